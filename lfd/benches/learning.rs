@@ -1,0 +1,78 @@
+//! Benchmarks of the learning core: EM, GMR, DMP and the whole `learn` (issue targets are in
+//! the README). `benches/em_points.rs` is shared with the scikit-learn comparison script.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lfd::em::{self, EmSettings};
+use lfd::gmr::{VarianceMode, regress};
+use lfd::{DemoSet, Dmp, DmpSettings, LearnConfig};
+
+#[path = "em_points.rs"]
+mod em_points;
+
+fn em_k5_7000(c: &mut Criterion) {
+    let points = em_points::points();
+    let settings = EmSettings {
+        components: 5,
+        max_iterations: em_points::ITERATIONS,
+        tolerance_abs: 0.0,
+        tolerance_rel: 0.0,
+        restarts: 1,
+        seed: 0,
+        regularization: 1e-6,
+    };
+    c.bench_function("em/gmm_k5_7000_points_100_iterations", |b| {
+        b.iter(|| em::fit(black_box(&points), &settings, &mut |_, _, _| true))
+    });
+}
+
+fn demo_set(name: &str) -> DemoSet {
+    let path = format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    DemoSet::from_json(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn gmr_1000(c: &mut Criterion) {
+    let points = em_points::points();
+    let fit = em::fit(&points, &EmSettings::default(), &mut |_, _, _| true)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let queries: Vec<f64> = (0..1000).map(|i| -3.0 + 6.0 * i as f64 / 999.0).collect();
+    c.bench_function("gmr/gmm_k5_1000_queries", |b| {
+        b.iter(|| {
+            queries
+                .iter()
+                .map(|&t| regress(&fit.mixture, t, VarianceMode::Total).mean)
+                .sum::<f64>()
+        })
+    });
+}
+
+fn dmp_fit_rollout(c: &mut Criterion) {
+    let t: Vec<f64> = (0..=200).map(|i| i as f64 * 0.01).collect();
+    let y: Vec<Vec<f64>> = t
+        .iter()
+        .map(|&s| vec![(3.0 * s).sin() * 0.05, (2.0 * s).cos() * 0.04])
+        .collect();
+    let settings = DmpSettings::default();
+    c.bench_function("dmp/fit_and_1000_step_rollout_2d", |b| {
+        b.iter(|| {
+            let dmp = Dmp::fit(black_box(&t), &y, &settings).unwrap_or_else(|e| panic!("{e}"));
+            dmp.rollout(&dmp.start, &dmp.goal, 2.0, 0.002)
+        })
+    });
+}
+
+fn learn_yong(c: &mut Criterion) {
+    let set = demo_set("u6c38_n3.json");
+    let config = LearnConfig::default();
+    let mut group = c.benchmark_group("learn");
+    group.sample_size(20);
+    group.bench_function("u6c38_n3_defaults", |b| {
+        b.iter(|| lfd::learn(black_box(&set), &config))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, em_k5_7000, gmr_1000, dmp_fit_rollout, learn_yong);
+criterion_main!(benches);

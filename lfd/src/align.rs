@@ -1,0 +1,354 @@
+//! Time alignment of the demonstrations of one stroke: `none` (time from the stroke's start,
+//! as the paper), `normalize` (linear rescaling to the mean duration) or `dtw` (dynamic time
+//! warping onto the medoid demonstration, then a common time base of the mean duration).
+//! The paper names misaligned demonstrations as its main limitation; this module lifts it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::demo::Stroke;
+
+/// Alignment method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Alignment {
+    /// Time from the stroke's first sample, unchanged (the paper's layout).
+    None,
+    /// Each demonstration's stroke rescaled linearly to the mean duration.
+    Normalize,
+    /// Dynamic time warping onto the medoid demonstration (the default).
+    #[default]
+    Dtw,
+}
+
+/// One demonstration's stroke after alignment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignedDemo {
+    /// Times on the common time base (s, from 0), non-decreasing.
+    pub t: Vec<f64>,
+    /// Positions, row-major.
+    pub p: Vec<f64>,
+}
+
+/// The demonstrations of one stroke on a common time base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignedStroke {
+    /// The common duration (s): the mean of the demonstrations' durations.
+    pub duration: f64,
+    /// The aligned demonstrations, in input order.
+    pub demos: Vec<AlignedDemo>,
+    /// The DTW reference (medoid) demonstration, if DTW was used.
+    pub reference: Option<usize>,
+}
+
+/// Aligns the same stroke of several demonstrations. `band` is the Sakoe–Chiba band of
+/// DTW as a fraction of the normalised time (0 < band ≤ 1).
+pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke {
+    let duration = strokes.iter().map(|s| s.duration()).sum::<f64>() / strokes.len().max(1) as f64;
+    let shifted = |s: &Stroke, factor: f64| AlignedDemo {
+        t: s.times()
+            .iter()
+            .map(|t| (t - s.times()[0]) * factor)
+            .collect(),
+        p: s.positions_flat().to_vec(),
+    };
+    match method {
+        Alignment::None => AlignedStroke {
+            duration,
+            demos: strokes.iter().map(|s| shifted(s, 1.0)).collect(),
+            reference: None,
+        },
+        Alignment::Normalize => AlignedStroke {
+            duration,
+            demos: strokes
+                .iter()
+                .map(|s| shifted(s, duration / s.duration()))
+                .collect(),
+            reference: None,
+        },
+        Alignment::Dtw => dtw_align(strokes, duration, band),
+    }
+}
+
+/// DTW features: positions centred on the path's centroid weighted by arc length and divided
+/// by the path length, so that a demonstration's offset and size do not pull the warping
+/// path. (A plain sample mean would depend on the speed profile: a demo that lingers
+/// somewhere shifts its mean there.)
+fn shape_features(s: &Stroke) -> Vec<f64> {
+    let d = s.dims();
+    let mut centroid = vec![0.0; d];
+    let mut length = 0.0;
+    for i in 1..s.len() {
+        let (a, b) = (s.point(i - 1), s.point(i));
+        let l = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        length += l;
+        for c in 0..d {
+            centroid[c] += l * 0.5 * (a[c] + b[c]);
+        }
+    }
+    if length > 0.0 {
+        centroid.iter_mut().for_each(|c| *c /= length);
+    } else {
+        centroid.copy_from_slice(s.point(0));
+        length = 1.0;
+    }
+    s.positions_flat()
+        .iter()
+        .enumerate()
+        .map(|(i, x)| (x - centroid[i % d]) / length)
+        .collect()
+}
+
+fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
+    let m = strokes.len();
+    let features: Vec<Vec<f64>> = strokes.iter().map(|s| shape_features(s)).collect();
+    let dims = strokes.first().map_or(1, |s| s.dims());
+    // The medoid: least total DTW distance to the others. Beyond 16 demonstrations compare
+    // against 16 evenly spread ones to keep this quadratic step bounded.
+    let probes: Vec<usize> = if m <= 16 {
+        (0..m).collect()
+    } else {
+        (0..16).map(|i| i * m / 16).collect()
+    };
+    let mut reference = 0;
+    if m > 1 {
+        let mut best = f64::INFINITY;
+        let mut cache = std::collections::HashMap::new();
+        for i in 0..m {
+            let mut total = 0.0;
+            for &j in &probes {
+                if i != j {
+                    let key = (i.min(j), i.max(j));
+                    total += *cache
+                        .entry(key)
+                        .or_insert_with(|| dtw(&features[key.0], &features[key.1], dims, band).0);
+                }
+            }
+            if total < best {
+                best = total;
+                reference = i;
+            }
+        }
+    }
+    let r = strokes[reference];
+    let n_ref = r.len();
+    // For each reference sample: each demonstration's mean position and mean normalised
+    // time over the samples the warping path matches to it.
+    let mut positions = Vec::with_capacity(m);
+    let mut time_base = vec![0.0; n_ref];
+    for (i, s) in strokes.iter().enumerate() {
+        let path = if i == reference {
+            (0..n_ref).map(|j| (j, j)).collect()
+        } else {
+            dtw(&features[reference], &features[i], dims, band).1
+        };
+        let mut sum = vec![0.0; n_ref * dims];
+        let mut time = vec![0.0; n_ref];
+        let mut count = vec![0usize; n_ref];
+        let t0 = s.times()[0];
+        let scale = duration / s.duration();
+        for (j, q) in path {
+            for c in 0..dims {
+                sum[j * dims + c] += s.point(q)[c];
+            }
+            time[j] += (s.times()[q] - t0) * scale;
+            count[j] += 1;
+        }
+        for j in 0..n_ref {
+            let c = count[j].max(1) as f64;
+            for v in &mut sum[j * dims..(j + 1) * dims] {
+                *v /= c;
+            }
+            time_base[j] += time[j] / c / m as f64;
+        }
+        positions.push(sum);
+    }
+    // Averaging the matched times pulls the ends inward where a demonstration lingers at
+    // them; stretch the base back onto exactly [0, duration].
+    let (first, last) = (time_base[0], time_base[n_ref - 1]);
+    if last > first {
+        for t in &mut time_base {
+            *t = (*t - first) / (last - first) * duration;
+        }
+    }
+    AlignedStroke {
+        duration,
+        demos: positions
+            .into_iter()
+            .map(|p| AlignedDemo {
+                t: time_base.clone(),
+                p,
+            })
+            .collect(),
+        reference: Some(reference),
+    }
+}
+
+/// Dynamic time warping of two sequences of `dims`-dimensional points (row-major) under a
+/// Sakoe–Chiba band on normalised time, with the symmetric step pattern (diagonal steps
+/// count the local distance twice, so no path shape is favoured). Returns the normalised
+/// distance and the warping path as `(index in a, index in b)` pairs from `(0, 0)` to the
+/// ends.
+pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, usize)>) {
+    let (n, m) = (a.len() / dims, b.len() / dims);
+    if n == 0 || m == 0 {
+        return (f64::INFINITY, Vec::new());
+    }
+    let band = band.clamp(0.0, 1.0);
+    // Column window for row i: |i/(n−1) − j/(m−1)| ≤ band, widened so the window always
+    // admits a connected path from (0,0) to (n−1,m−1).
+    let ratio = if n > 1 {
+        (m - 1) as f64 / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let half = band * (m - 1) as f64 + ratio.max(1.0);
+    let window = |i: usize| {
+        let centre = i as f64 * ratio;
+        let lo = (centre - half).floor().max(0.0) as usize;
+        let hi = ((centre + half).ceil() as usize).min(m - 1);
+        (lo, hi)
+    };
+    let local = |i: usize, j: usize| {
+        let mut s = 0.0;
+        for c in 0..dims {
+            s += (a[i * dims + c] - b[j * dims + c]).powi(2);
+        }
+        s.sqrt()
+    };
+    let mut cost = vec![f64::INFINITY; n * m];
+    for i in 0..n {
+        let (lo, hi) = window(i);
+        for j in lo..=hi {
+            let d = local(i, j);
+            let c = if i == 0 && j == 0 {
+                d
+            } else {
+                let mut best = f64::INFINITY;
+                if i > 0 && j > 0 {
+                    best = best.min(cost[(i - 1) * m + j - 1] + 2.0 * d);
+                }
+                if i > 0 {
+                    best = best.min(cost[(i - 1) * m + j] + d);
+                }
+                if j > 0 {
+                    best = best.min(cost[i * m + j - 1] + d);
+                }
+                best
+            };
+            cost[i * m + j] = c;
+        }
+    }
+    let mut path = Vec::with_capacity(n + m);
+    let (mut i, mut j) = (n - 1, m - 1);
+    path.push((i, j));
+    while i > 0 || j > 0 {
+        // Follow the predecessor that produced cost[i][j] (diagonal steps count d twice).
+        let d = local(i, j);
+        let diag = if i > 0 && j > 0 {
+            cost[(i - 1) * m + j - 1] + d
+        } else {
+            f64::INFINITY
+        };
+        let up = if i > 0 {
+            cost[(i - 1) * m + j]
+        } else {
+            f64::INFINITY
+        };
+        let left = if j > 0 {
+            cost[i * m + j - 1]
+        } else {
+            f64::INFINITY
+        };
+        if diag <= up && diag <= left {
+            i -= 1;
+            j -= 1;
+        } else if up <= left {
+            i -= 1;
+        } else {
+            j -= 1;
+        }
+        path.push((i, j));
+    }
+    path.reverse();
+    (cost[n * m - 1] / (n + m) as f64, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn curve(u: f64) -> [f64; 2] {
+        let a = std::f64::consts::TAU * u;
+        [a.cos() + 0.3 * u, (2.0 * a).sin()]
+    }
+
+    fn stroke(times: &[f64], warp: impl Fn(f64) -> f64) -> Stroke {
+        let total = times[times.len() - 1] - times[0];
+        let p = times
+            .iter()
+            .map(|t| curve(warp((t - times[0]) / total)).to_vec())
+            .collect();
+        Stroke::new(times.to_vec(), p).expect("valid stroke")
+    }
+
+    #[test]
+    fn dtw_aligns_a_time_warped_copy_back_onto_the_original() {
+        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let original = stroke(&t, |u| u);
+        // Same path, warped in time and 30 % longer.
+        let t2: Vec<f64> = (0..260).map(|i| i as f64 * 0.01).collect();
+        let warped = stroke(&t2, |u| u * u * (3.0 - 2.0 * u));
+        let aligned = align(&[&original, &warped], Alignment::Dtw, 0.3);
+        // After alignment both demonstrations sit on the same points at the same times.
+        let a = &aligned.demos[0];
+        let b = &aligned.demos[1];
+        assert_eq!(a.t, b.t);
+        let worst =
+            a.p.chunks(2)
+                .zip(b.p.chunks(2))
+                .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+                .fold(0.0, f64::max);
+        assert!(worst < 0.05, "largest gap after DTW {worst}");
+        // Linear normalisation leaves them far apart in the middle.
+        let lin = align(&[&original, &warped], Alignment::Normalize, 0.3);
+        let mid = |d: &AlignedDemo, tq: f64| {
+            let i = d.t.iter().position(|&t| t >= tq).expect("in range");
+            [d.p[2 * i], d.p[2 * i + 1]]
+        };
+        let (x, y) = (mid(&lin.demos[0], 0.6), mid(&lin.demos[1], 0.6));
+        assert!((x[0] - y[0]).hypot(x[1] - y[1]) > 0.2);
+        assert!((aligned.duration - 2.29).abs() < 1e-9);
+        assert!(a.t.windows(2).all(|w| w[1] > w[0]));
+        assert!((a.t[a.t.len() - 1] - aligned.duration).abs() < 1e-9);
+    }
+
+    #[test]
+    fn normalize_rescales_to_the_mean_duration_and_none_keeps_time() {
+        let t1: Vec<f64> = (0..100).map(|i| 5.0 + i as f64 * 0.01).collect();
+        let t2: Vec<f64> = (0..300).map(|i| i as f64 * 0.01).collect();
+        let (a, b) = (stroke(&t1, |u| u), stroke(&t2, |u| u));
+        let n = align(&[&a, &b], Alignment::Normalize, 0.2);
+        assert!((n.duration - 1.99).abs() < 1e-12);
+        for d in &n.demos {
+            assert!(d.t[0].abs() < 1e-12 && (d.t[d.t.len() - 1] - 1.99).abs() < 1e-9);
+        }
+        let none = align(&[&a, &b], Alignment::None, 0.2);
+        assert!((none.demos[0].t[99] - 0.99).abs() < 1e-9);
+        assert!((none.demos[1].t[299] - 2.99).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_medoid_is_the_reference() {
+        let t: Vec<f64> = (0..120).map(|i| i as f64 * 0.01).collect();
+        let a = stroke(&t, |u| u);
+        let b = stroke(&t, |u| u.powf(1.3));
+        let c = stroke(&t, |u| u.powf(1.6));
+        let aligned = align(&[&a, &c, &b], Alignment::Dtw, 0.3);
+        assert_eq!(aligned.reference, Some(2));
+    }
+}

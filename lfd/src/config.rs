@@ -1,0 +1,294 @@
+//! Learning settings (`LearnConfig`): what the CLI flags, the server's per-job overrides and
+//! the skill JSON's `config` object all mean. Defaults follow acag-spec §16.
+
+use serde::de::{self, Deserializer, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::align::Alignment;
+use crate::dmp::DmpSettings;
+use crate::error::LearnError;
+use crate::gmr::VarianceMode;
+
+/// Which mixture model is fitted per output coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Conventional Gaussian mixture.
+    #[default]
+    Gmm,
+    /// Generalized mixture of Gaussians and active curve axis Gaussians (AcaG).
+    Ggmm,
+}
+
+impl ModelKind {
+    /// Lower-case name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Gmm => "gmm",
+            ModelKind::Ggmm => "ggmm",
+        }
+    }
+}
+
+/// The number of mixture components: fixed, or chosen by BIC over `1..=max_components`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ComponentCount {
+    /// Exactly this many (fewer if components die during EM).
+    Fixed(usize),
+    /// The K in `1..=max_components` with the lowest BIC, per mixture.
+    Auto,
+}
+
+impl Default for ComponentCount {
+    fn default() -> Self {
+        ComponentCount::Fixed(5)
+    }
+}
+
+impl std::str::FromStr for ComponentCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "auto" {
+            return Ok(ComponentCount::Auto);
+        }
+        s.parse()
+            .map(ComponentCount::Fixed)
+            .map_err(|_| format!("`{s}` is neither a whole number nor `auto`"))
+    }
+}
+
+impl std::fmt::Display for ComponentCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ComponentCount::Fixed(k) => write!(f, "{k}"),
+            ComponentCount::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+impl Serialize for ComponentCount {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ComponentCount::Fixed(k) => s.serialize_u64(*k as u64),
+            ComponentCount::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ComponentCount {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct CountVisitor;
+        impl Visitor<'_> for CountVisitor {
+            type Value = ComponentCount;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a positive whole number or \"auto\"")
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(ComponentCount::Fixed(
+                    usize::try_from(v).map_err(E::custom)?,
+                ))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                usize::try_from(v)
+                    .map(ComponentCount::Fixed)
+                    .map_err(|_| E::custom("components must be positive"))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                v.parse().map_err(E::custom)
+            }
+        }
+        d.deserialize_any(CountVisitor)
+    }
+}
+
+/// Every setting of a learning run. Serialized as the skill's `config`; unknown fields are
+/// rejected so that a misspelt override is an error, not silently ignored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnConfig {
+    /// `gmm` or `ggmm`.
+    pub model: ModelKind,
+    /// Components per mixture, or `auto`.
+    pub components: ComponentCount,
+    /// Largest K tried by `auto`.
+    pub max_components: usize,
+    /// EM iteration cap (the paper used a fixed 10).
+    pub iterations: usize,
+    /// EM absolute tolerance per point (acag-spec §8.5).
+    pub tolerance_abs: f64,
+    /// EM relative tolerance (acag-spec §8.5).
+    pub tolerance_rel: f64,
+    /// k-means++ restarts of the whole EM, keeping the best log-likelihood.
+    pub restarts: usize,
+    /// Seed of the first restart.
+    pub seed: u64,
+    /// Time alignment of the demonstrations.
+    pub align: Alignment,
+    /// DTW band as a fraction of normalised time.
+    pub dtw_band: f64,
+    /// Time stretch γ after z-scoring (acag-spec §2).
+    pub time_stretch: f64,
+    /// Variance floor relative to the data's variance (acag-spec §7).
+    pub regularization: f64,
+    /// GMR grid step (s).
+    pub gmr_dt: f64,
+    /// How the GMR variance is formed.
+    pub variance: VarianceMode,
+    /// DMP settings.
+    pub dmp: DmpSettings,
+    /// Sample step of rollouts (s).
+    pub rollout_dt: f64,
+}
+
+impl Default for LearnConfig {
+    fn default() -> Self {
+        LearnConfig {
+            model: ModelKind::Gmm,
+            components: ComponentCount::Fixed(5),
+            max_components: 10,
+            iterations: 200,
+            tolerance_abs: 1e-6,
+            tolerance_rel: 1e-10,
+            restarts: 3,
+            seed: 0,
+            align: Alignment::Dtw,
+            dtw_band: 0.2,
+            time_stretch: 3.0,
+            regularization: 1e-6,
+            gmr_dt: 0.01,
+            variance: VarianceMode::Total,
+            dmp: DmpSettings::default(),
+            rollout_dt: 0.01,
+        }
+    }
+}
+
+impl LearnConfig {
+    /// Checks every range, naming the setting at fault.
+    pub fn check(&self) -> Result<(), LearnError> {
+        fn bad(setting: &'static str, reason: &str) -> Result<(), LearnError> {
+            Err(LearnError::Config {
+                setting,
+                reason: reason.to_string(),
+            })
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        match self.components {
+            ComponentCount::Fixed(k) if !(1..=64).contains(&k) => {
+                return bad("components", "must be between 1 and 64, or \"auto\"");
+            }
+            _ => {}
+        }
+        if !(1..=64).contains(&self.max_components) {
+            return bad("max_components", "must be between 1 and 64");
+        }
+        if !(1..=10_000).contains(&self.iterations) {
+            return bad("iterations", "must be between 1 and 10000");
+        }
+        if !(self.tolerance_abs >= 0.0 && self.tolerance_abs.is_finite()) {
+            return bad("tolerance_abs", "must be a non-negative number");
+        }
+        if !(self.tolerance_rel >= 0.0 && self.tolerance_rel.is_finite()) {
+            return bad("tolerance_rel", "must be a non-negative number");
+        }
+        if !(1..=100).contains(&self.restarts) {
+            return bad("restarts", "must be between 1 and 100");
+        }
+        if !(self.dtw_band > 0.0 && self.dtw_band <= 1.0) {
+            return bad("dtw_band", "must lie in (0, 1]");
+        }
+        if !(positive(self.time_stretch) && self.time_stretch <= 100.0) {
+            return bad("time_stretch", "must lie in (0, 100]");
+        }
+        if !(positive(self.regularization) && self.regularization < 1.0) {
+            return bad("regularization", "must lie in (0, 1)");
+        }
+        if !(self.gmr_dt >= 1e-4 && self.gmr_dt <= 1.0) {
+            return bad("gmr_dt", "must lie in [0.0001, 1] s");
+        }
+        if !(self.rollout_dt >= 1e-4 && self.rollout_dt <= 1.0) {
+            return bad("rollout_dt", "must lie in [0.0001, 1] s");
+        }
+        self.dmp.check()
+    }
+
+    /// Parses a (partial) JSON config over the defaults, e.g. a job's overrides.
+    pub fn from_json(text: &str) -> Result<Self, LearnError> {
+        let config: LearnConfig = serde_json::from_str(text).map_err(|e| LearnError::Config {
+            setting: "config",
+            reason: e.to_string(),
+        })?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// Applies the fields of `overrides` (a JSON object) on top of `self`.
+    pub fn with_overrides(&self, overrides: &serde_json::Value) -> Result<Self, LearnError> {
+        let mut base = serde_json::to_value(self).map_err(|e| LearnError::Config {
+            setting: "config",
+            reason: e.to_string(),
+        })?;
+        merge(&mut base, overrides);
+        let config: LearnConfig = serde_json::from_value(base).map_err(|e| LearnError::Config {
+            setting: "config",
+            reason: e.to_string(),
+        })?;
+        config.check()?;
+        Ok(config)
+    }
+}
+
+fn merge(base: &mut serde_json::Value, overrides: &serde_json::Value) {
+    match (base, overrides) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (key, value) in o {
+                match b.get_mut(key) {
+                    Some(slot) if slot.is_object() && value.is_object() => merge(slot, value),
+                    _ => {
+                        b.insert(key.clone(), value.clone());
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let c = LearnConfig::default();
+        c.check().expect("valid defaults");
+        let text = serde_json::to_string(&c).expect("serializes");
+        assert_eq!(LearnConfig::from_json(&text).expect("parses"), c);
+    }
+
+    #[test]
+    fn components_accept_numbers_and_auto() {
+        let c = LearnConfig::from_json(r#"{"components": "auto"}"#).expect("auto");
+        assert_eq!(c.components, ComponentCount::Auto);
+        let c = LearnConfig::from_json(r#"{"components": 7, "dmp": {"basis": 12}}"#).expect("7");
+        assert_eq!(c.components, ComponentCount::Fixed(7));
+        assert_eq!(c.dmp.basis, 12);
+        assert!(LearnConfig::from_json(r#"{"components": 0}"#).is_err());
+        assert!(LearnConfig::from_json(r#"{"components": "many"}"#).is_err());
+    }
+
+    #[test]
+    fn unknown_and_out_of_range_settings_are_named() {
+        let e = LearnConfig::from_json(r#"{"componets": 3}"#).expect_err("typo");
+        assert!(e.to_string().contains("componets"), "{e}");
+        let e = LearnConfig::default()
+            .with_overrides(&serde_json::json!({"time_stretch": -1.0}))
+            .expect_err("negative");
+        assert!(e.to_string().contains("time_stretch"), "{e}");
+        let c = LearnConfig::default()
+            .with_overrides(&serde_json::json!({"dmp": {"form": "ijspeert"}}))
+            .expect("nested override");
+        assert_eq!(c.dmp.form, crate::dmp::DmpForm::Ijspeert);
+        assert_eq!(c.dmp.basis, DmpSettings::default().basis);
+    }
+}

@@ -1,0 +1,487 @@
+//! Discrete dynamic movement primitives (acag-spec §13): Park/Pastor form by default, the
+//! seed's Ijspeert form as an option; LWR weights; one canonical phase shared by all
+//! dimensions; semi-implicit Euler with the exact canonical update; rollout to a new start,
+//! goal and duration; and a step-by-step runner for online use.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::LearnError;
+
+/// Which transformation system (acag-spec §13.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DmpForm {
+    /// Park et al. 2008 / Pastor et al. 2009: `τv̇ = k(g−x) − dv − k(g−x0)s + k f(s)`. New
+    /// goals translate the shape; no division by `g − x0`.
+    #[default]
+    Pastor,
+    /// Ijspeert et al. 2013 (the seed's eqs. 1–9): `τv̇ = k(g−x) − dv + f(s)(g−x0)`. Refuses
+    /// to fit when `|g − x0|` is tiny.
+    Ijspeert,
+}
+
+/// DMP hyper-parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DmpSettings {
+    /// Transformation system.
+    pub form: DmpForm,
+    /// Number of basis functions per dimension.
+    pub basis: usize,
+    /// Spring constant `k` (acag-spec §13.1 default 156.25).
+    pub stiffness: f64,
+    /// Damping `d`; critical at `2 sqrt(k)` (default 25).
+    pub damping: f64,
+    /// Phase at the end of the demonstration, `s(τ)`; `α = −ln(phase_end)` (default 0.01).
+    pub phase_end: f64,
+}
+
+impl Default for DmpSettings {
+    fn default() -> Self {
+        DmpSettings {
+            form: DmpForm::Pastor,
+            basis: 30,
+            stiffness: 156.25,
+            damping: 25.0,
+            phase_end: 0.01,
+        }
+    }
+}
+
+impl DmpSettings {
+    /// Checks ranges.
+    pub fn check(&self) -> Result<(), LearnError> {
+        let bad = |setting, reason: &str| {
+            Err(LearnError::Config {
+                setting,
+                reason: reason.to_string(),
+            })
+        };
+        if !(2..=1000).contains(&self.basis) {
+            return bad("dmp.basis", "must be between 2 and 1000");
+        }
+        if !(self.stiffness.is_finite() && self.stiffness > 0.0) {
+            return bad("dmp.stiffness", "must be a positive number");
+        }
+        if !(self.damping.is_finite() && self.damping > 0.0) {
+            return bad("dmp.damping", "must be a positive number");
+        }
+        if !(self.phase_end > 0.0 && self.phase_end < 1.0) {
+            return bad("dmp.phase_end", "must lie strictly between 0 and 1");
+        }
+        Ok(())
+    }
+}
+
+/// A learned multi-dimensional DMP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dmp {
+    /// Transformation system.
+    pub form: DmpForm,
+    /// Duration of the demonstration, τ (s).
+    pub tau: f64,
+    /// Start of the demonstration.
+    pub start: Vec<f64>,
+    /// Goal of the demonstration.
+    pub goal: Vec<f64>,
+    /// Spring constant.
+    pub stiffness: f64,
+    /// Damping.
+    pub damping: f64,
+    /// Canonical decay `α` (`s = exp(−α t/τ)`).
+    pub alpha: f64,
+    /// Basis centres in phase.
+    pub centres: Vec<f64>,
+    /// Basis widths `h_i`.
+    pub widths: Vec<f64>,
+    /// Weights, one row per dimension.
+    pub weights: Vec<Vec<f64>>,
+}
+
+impl Dmp {
+    /// Fits a DMP to a trajectory sampled at times `t` (uniformly spaced, increasing) with
+    /// positions `y[i]` (one row per sample) by locally weighted regression (acag-spec
+    /// §13.2–13.5). Derivatives come from central differences, one-sided at the ends.
+    pub fn fit(t: &[f64], y: &[Vec<f64>], settings: &DmpSettings) -> Result<Dmp, LearnError> {
+        settings.check()?;
+        let p = t.len();
+        if p < 3 || y.len() != p {
+            return Err(LearnError::Dmp {
+                reason: format!(
+                    "need at least 3 samples with one position each, got {p} times and {} positions",
+                    y.len()
+                ),
+            });
+        }
+        let dims = y[0].len();
+        let tau = t[p - 1] - t[0];
+        if !(tau > 0.0) || y.iter().any(|r| r.len() != dims) {
+            return Err(LearnError::Dmp {
+                reason: "the trajectory must have positive duration and one dimension".into(),
+            });
+        }
+        let alpha = -settings.phase_end.ln();
+        let n = settings.basis;
+        let centres: Vec<f64> = (0..n)
+            .map(|i| (-alpha * i as f64 / (n - 1) as f64).exp())
+            .collect();
+        let mut widths: Vec<f64> = centres
+            .windows(2)
+            .map(|c| 4.0 * std::f64::consts::LN_2 / (c[1] - c[0]).powi(2))
+            .collect();
+        widths.push(widths[n - 2]);
+        let phases: Vec<f64> = t
+            .iter()
+            .map(|ti| (-alpha * (ti - t[0]) / tau).exp())
+            .collect();
+        let (k, d) = (settings.stiffness, settings.damping);
+        let start = y[0].clone();
+        let goal = y[p - 1].clone();
+        let mut weights = Vec::with_capacity(dims);
+        for j in 0..dims {
+            let x: Vec<f64> = y.iter().map(|r| r[j]).collect();
+            let (velocity, acceleration) = derivatives(t, &x);
+            let span = x.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                - x.iter().copied().fold(f64::INFINITY, f64::min);
+            let (g, x0) = (goal[j], start[j]);
+            if settings.form == DmpForm::Ijspeert && (g - x0).abs() < 1e-6 * span.max(1e-300) {
+                return Err(LearnError::Dmp {
+                    reason: format!(
+                        "dimension {j}: goal and start coincide (|g − x0| = {:.3e}), so the \
+                         Ijspeert form's forcing term vanishes and its weights explode; use \
+                         `dmp.form = \"pastor\"`",
+                        (g - x0).abs()
+                    ),
+                });
+            }
+            let mut numerator = vec![0.0; n];
+            let mut denominator = vec![0.0; n];
+            for i in 0..p {
+                let s = phases[i];
+                let drive = tau * tau * acceleration[i] + d * tau * velocity[i];
+                let (target, regressor) = match settings.form {
+                    DmpForm::Pastor => (drive / k - (g - x[i]) + (g - x0) * s, s),
+                    DmpForm::Ijspeert => (drive - k * (g - x[i]), s * (g - x0)),
+                };
+                for b in 0..n {
+                    let psi = (-widths[b] * (s - centres[b]).powi(2)).exp();
+                    numerator[b] += psi * regressor * target;
+                    denominator[b] += psi * regressor * regressor;
+                }
+            }
+            weights.push(
+                numerator
+                    .iter()
+                    .zip(&denominator)
+                    .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
+                    .collect(),
+            );
+        }
+        Ok(Dmp {
+            form: settings.form,
+            tau,
+            start,
+            goal,
+            stiffness: k,
+            damping: d,
+            alpha,
+            centres,
+            widths,
+            weights,
+        })
+    }
+
+    /// Position dimension.
+    pub fn dims(&self) -> usize {
+        self.start.len()
+    }
+
+    /// Starts an online run from `start` to `goal` lasting `duration` seconds (the
+    /// demonstration's when `None`).
+    pub fn runner(&self, start: &[f64], goal: &[f64], duration: Option<f64>) -> DmpRunner<'_> {
+        let tau = duration.unwrap_or(self.tau);
+        DmpRunner {
+            dmp: self,
+            start: start.to_vec(),
+            goal: goal.to_vec(),
+            tau,
+            phase: 1.0,
+            time: 0.0,
+            position: start.to_vec(),
+            velocity: vec![0.0; start.len()],
+            psi: vec![0.0; self.centres.len()],
+        }
+    }
+
+    /// Rolls the DMP out from `start` to `goal` over `duration` seconds, sampled every `dt`
+    /// seconds (the last sample is at exactly `duration`). Returns times and positions.
+    pub fn rollout(
+        &self,
+        start: &[f64],
+        goal: &[f64],
+        duration: f64,
+        dt: f64,
+    ) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let mut runner = self.runner(start, goal, Some(duration));
+        let steps = ((duration / dt) - 1e-9).ceil().max(1.0) as usize;
+        let mut times = Vec::with_capacity(steps + 1);
+        let mut positions = Vec::with_capacity(steps + 1);
+        times.push(0.0);
+        positions.push(runner.position().to_vec());
+        for i in 1..=steps {
+            let target = if i == steps { duration } else { i as f64 * dt };
+            runner.step(target - runner.time());
+            times.push(target);
+            positions.push(runner.position().to_vec());
+        }
+        (times, positions)
+    }
+
+    /// Rolls out with the learned start, goal and duration.
+    pub fn reproduce(&self, dt: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+        self.rollout(&self.start, &self.goal, self.tau, dt)
+    }
+}
+
+/// An online DMP run: advance it with [`DmpRunner::step`], read [`DmpRunner::position`],
+/// move the goal with [`DmpRunner::set_goal`].
+#[derive(Debug, Clone)]
+pub struct DmpRunner<'a> {
+    dmp: &'a Dmp,
+    start: Vec<f64>,
+    goal: Vec<f64>,
+    tau: f64,
+    phase: f64,
+    time: f64,
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    psi: Vec<f64>,
+}
+
+impl DmpRunner<'_> {
+    /// Current position.
+    pub fn position(&self) -> &[f64] {
+        &self.position
+    }
+
+    /// Current velocity (units per second).
+    pub fn velocity(&self) -> Vec<f64> {
+        self.velocity.iter().map(|v| v / self.tau).collect()
+    }
+
+    /// Time since the start (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Canonical phase `s`.
+    pub fn phase(&self) -> f64 {
+        self.phase
+    }
+
+    /// Changes the goal while running.
+    pub fn set_goal(&mut self, goal: &[f64]) {
+        self.goal = goal.to_vec();
+    }
+
+    /// Advances by `dt` seconds, sub-stepping so that `h·sqrt(k)/τ ≤ 0.05` (acag-spec §13.6).
+    pub fn step(&mut self, dt: f64) -> &[f64] {
+        if !(dt > 0.0) {
+            return &self.position;
+        }
+        let h_max = 0.05 * self.tau / self.dmp.stiffness.sqrt();
+        let substeps = (dt / h_max).ceil().max(1.0) as usize;
+        let h = dt / substeps as f64;
+        let decay = (-self.dmp.alpha * h / self.tau).exp();
+        for _ in 0..substeps {
+            self.substep(h);
+            self.phase *= decay;
+        }
+        self.time += dt;
+        &self.position
+    }
+
+    fn substep(&mut self, h: f64) {
+        let dmp = self.dmp;
+        let s = self.phase;
+        let mut psi_sum = 0.0;
+        for (p, (c, w)) in self.psi.iter_mut().zip(dmp.centres.iter().zip(&dmp.widths)) {
+            *p = (-w * (s - c).powi(2)).exp();
+            psi_sum += *p;
+        }
+        let (k, d) = (dmp.stiffness, dmp.damping);
+        for j in 0..self.position.len() {
+            let weighted: f64 = self
+                .psi
+                .iter()
+                .zip(&dmp.weights[j])
+                .map(|(p, w)| p * w)
+                .sum();
+            let f = if psi_sum > 0.0 {
+                weighted / psi_sum * s
+            } else {
+                0.0
+            };
+            let (g, x0, x, v) = (
+                self.goal[j],
+                self.start[j],
+                self.position[j],
+                self.velocity[j],
+            );
+            let accel = match dmp.form {
+                DmpForm::Pastor => k * (g - x) - d * v - k * (g - x0) * s + k * f,
+                DmpForm::Ijspeert => k * (g - x) - d * v + f * (g - x0),
+            };
+            self.velocity[j] += h / self.tau * accel;
+            self.position[j] += h / self.tau * self.velocity[j];
+        }
+    }
+}
+
+/// Velocity and acceleration by central differences (one-sided at the ends).
+fn derivatives(t: &[f64], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let p = x.len();
+    let mut v = vec![0.0; p];
+    let mut a = vec![0.0; p];
+    for (i, (vi, ai)) in v.iter_mut().zip(a.iter_mut()).enumerate() {
+        let (lo, hi) = (i.saturating_sub(1), (i + 1).min(p - 1));
+        *vi = (x[hi] - x[lo]) / (t[hi] - t[lo]);
+        let c = i.clamp(1, p - 2);
+        let (h0, h1) = (t[c] - t[c - 1], t[c + 1] - t[c]);
+        *ai = 2.0 * (h0 * x[c + 1] - (h0 + h1) * x[c] + h1 * x[c - 1]) / (h0 * h1 * (h0 + h1));
+    }
+    (v, a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settings(form: DmpForm, basis: usize) -> DmpSettings {
+        DmpSettings {
+            form,
+            basis,
+            ..DmpSettings::default()
+        }
+    }
+
+    fn grid(duration: f64, dt: f64) -> Vec<f64> {
+        let n = (duration / dt).round() as usize;
+        (0..=n).map(|i| i as f64 * dt).collect()
+    }
+
+    fn zero_weight_dmp(form: DmpForm, tau: f64) -> Dmp {
+        let t = grid(tau, 1e-3);
+        let y: Vec<Vec<f64>> = t.iter().map(|&ti| vec![ti / tau]).collect();
+        let mut dmp = Dmp::fit(&t, &y, &settings(form, 20)).expect("fits");
+        dmp.weights = vec![vec![0.0; 20]];
+        dmp
+    }
+
+    #[test]
+    fn zero_weights_reach_the_goal_without_overshoot() {
+        // acag-spec §12 item 16.
+        // Run for 2τ with τ = 1 s.
+        let run = |form| {
+            let dmp = zero_weight_dmp(form, 1.0);
+            let mut runner = dmp.runner(&[0.0], &[1.0], Some(1.0));
+            let mut peak = f64::NEG_INFINITY;
+            for _ in 0..2000 {
+                peak = peak.max(runner.step(1e-3)[0]);
+            }
+            (peak, runner.position()[0])
+        };
+        let (peak, end) = run(DmpForm::Ijspeert);
+        assert!(peak <= 1.0 + 1e-9, "overshoot {peak}");
+        assert!((end - 1.0).abs() < 1e-6, "{end}");
+        let (peak, _) = run(DmpForm::Pastor);
+        assert!(peak <= 1.0 + 1e-9, "overshoot {peak}");
+    }
+
+    fn demo_curve(t: f64) -> f64 {
+        use std::f64::consts::PI;
+        1.5 * (PI * t / 4.0).sin().powi(2) + 0.3 * (3.0 * PI * t / 2.0).sin() * (PI * t / 2.0).sin()
+    }
+
+    fn rms(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+        let s: f64 = a.iter().zip(b).map(|(x, y)| (x[0] - y[0]).powi(2)).sum();
+        (s / a.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn reproduces_a_demonstration_and_forms_agree() {
+        // acag-spec §12 item 17.
+        let t = grid(2.0, 1e-3);
+        let y: Vec<Vec<f64>> = t.iter().map(|&ti| vec![demo_curve(ti)]).collect();
+        for (basis, bound) in [(30, 1e-2), (60, 3e-3)] {
+            let dmp = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, basis)).expect("fits");
+            let (_, x) = dmp.reproduce(1e-3);
+            let e = rms(&x, &y);
+            assert!(e < bound, "N = {basis}: RMS {e}");
+            let ijspeert = Dmp::fit(&t, &y, &settings(DmpForm::Ijspeert, basis)).expect("fits");
+            let (_, xi) = ijspeert.reproduce(1e-3);
+            let diff = x
+                .iter()
+                .zip(&xi)
+                .map(|(a, b)| (a[0] - b[0]).abs())
+                .fold(0.0, f64::max);
+            assert!(diff < 1e-9, "forms differ by {diff}");
+        }
+    }
+
+    #[test]
+    fn coinciding_start_and_goal() {
+        // acag-spec §12 item 18.
+        let t = grid(1.0, 1e-3);
+        let y: Vec<Vec<f64>> = t
+            .iter()
+            .map(|&ti| vec![0.8 * (std::f64::consts::PI * ti).sin()])
+            .collect();
+        let err = Dmp::fit(&t, &y, &settings(DmpForm::Ijspeert, 30));
+        assert!(matches!(err, Err(LearnError::Dmp { .. })), "{err:?}");
+        let dmp = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, 30)).expect("fits");
+        let max_w = dmp.weights[0].iter().fold(0.0f64, |m, w| m.max(w.abs()));
+        assert!(max_w.is_finite() && max_w < 1e3, "{max_w}");
+        let (_, x) = dmp.rollout(&[0.0], &[0.05], 1.0, 1e-3);
+        let peak = x.iter().map(|r| r[0].abs()).fold(0.0, f64::max);
+        assert!(peak > 0.5 && peak < 1.0, "peak {peak}");
+    }
+
+    #[test]
+    fn slower_rollout_is_the_same_path_in_stretched_time() {
+        // acag-spec §12 item 19.
+        let t = grid(2.0, 1e-3);
+        let y: Vec<Vec<f64>> = t.iter().map(|&ti| vec![demo_curve(ti)]).collect();
+        let dmp = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, 30)).expect("fits");
+        let (_, fast) = dmp.rollout(&[0.0], &[y[y.len() - 1][0]], 2.0, 1e-3);
+        let (_, slow) = dmp.rollout(&[0.0], &[y[y.len() - 1][0]], 4.0, 2e-3);
+        let diff = fast
+            .iter()
+            .zip(&slow)
+            .map(|(a, b)| (a[0] - b[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-2, "{diff}");
+    }
+
+    #[test]
+    fn a_new_goal_translates_the_end_and_the_runner_matches_rollout() {
+        let t = grid(2.0, 1e-3);
+        let y: Vec<Vec<f64>> = t
+            .iter()
+            .map(|&ti| vec![demo_curve(ti), -demo_curve(ti)])
+            .collect();
+        let dmp = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, 40)).expect("fits");
+        let (_, x) = dmp.rollout(&[0.5, 0.5], &[2.0, -1.0], 2.0, 0.01);
+        let end = &x[x.len() - 1];
+        assert!(
+            (end[0] - 2.0).abs() < 0.02 && (end[1] + 1.0).abs() < 0.02,
+            "{end:?}"
+        );
+        let mut runner = dmp.runner(&[0.5, 0.5], &[2.0, -1.0], Some(2.0));
+        for _ in 0..100 {
+            runner.step(0.01);
+        }
+        let (_, y100) = dmp.rollout(&[0.5, 0.5], &[2.0, -1.0], 2.0, 0.01);
+        assert!((runner.position()[0] - y100[100][0]).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,411 @@
+//! Expectation–maximisation for a mixture over 2-D (t, x) points (acag-spec §7–8): k-means++
+//! initialisation, log-domain E-step, M-step with a variance floor, dead-component removal,
+//! convergence test and `n_init` restarts keeping the best log-likelihood.
+
+use crate::error::LearnError;
+use crate::gaussian::Gaussian;
+use crate::kmeans::kmeans;
+use crate::mixture::{Component, Mixture};
+
+/// Settings of one mixture fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmSettings {
+    /// Number of components to start from.
+    pub components: usize,
+    /// Iteration cap (acag-spec §8.5; the paper used a fixed 10).
+    pub max_iterations: usize,
+    /// Absolute tolerance per point: stop when the gain is at most `tolerance_abs · N`.
+    pub tolerance_abs: f64,
+    /// Relative tolerance: stop when the gain is at most `tolerance_rel · |LL|`.
+    pub tolerance_rel: f64,
+    /// Number of k-means++ restarts of the whole EM.
+    pub restarts: usize,
+    /// Seed of the first restart (restart r uses `seed + r`).
+    pub seed: u64,
+    /// Variance floor relative to the mean per-coordinate variance of the data.
+    pub regularization: f64,
+}
+
+impl Default for EmSettings {
+    fn default() -> Self {
+        EmSettings {
+            components: 5,
+            max_iterations: 200,
+            tolerance_abs: 1e-9,
+            tolerance_rel: 1e-10,
+            restarts: 5,
+            seed: 0,
+            regularization: 1e-6,
+        }
+    }
+}
+
+/// The result of a mixture fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MixtureFit {
+    /// The fitted mixture.
+    pub mixture: Mixture,
+    /// Its log-likelihood on the data.
+    pub log_likelihood: f64,
+    /// EM iterations of the kept restart.
+    pub iterations: usize,
+    /// Whether the kept restart met the tolerance before the iteration cap.
+    pub converged: bool,
+    /// Components removed as dead (initial clusters under 3 points, or responsibility mass
+    /// below `max(3, 1e-4 N)`), in the kept restart.
+    pub removed_components: usize,
+    /// Log-likelihood before each iteration's M-step, then of the final parameters.
+    pub history: Vec<f64>,
+    /// Index of the kept restart.
+    pub restart: usize,
+}
+
+/// Called after every EM iteration with `(restart, iteration, log_likelihood)`; returning
+/// `false` cancels the fit.
+pub type IterationHook<'a> = &'a mut dyn FnMut(usize, usize, f64) -> bool;
+
+/// Fits a Gaussian mixture to `points` by EM with restarts.
+pub fn fit(
+    points: &[[f64; 2]],
+    settings: &EmSettings,
+    hook: IterationHook<'_>,
+) -> Result<MixtureFit, LearnError> {
+    if points.len() < 3 {
+        return Err(mixture_error(format!(
+            "{} points are too few for a mixture (at least 3)",
+            points.len()
+        )));
+    }
+    let floor = variance_floor(points, settings.regularization);
+    let mut best: Option<MixtureFit> = None;
+    for restart in 0..settings.restarts.max(1) {
+        let seed = settings.seed.wrapping_add(restart as u64);
+        let Some(initial) = initialise(points, settings.components, seed, floor) else {
+            continue;
+        };
+        let fit = run(points, initial, settings, floor, restart, hook)?;
+        if best
+            .as_ref()
+            .is_none_or(|b| fit.log_likelihood > b.log_likelihood)
+        {
+            best = Some(fit);
+        }
+    }
+    best.ok_or_else(|| {
+        mixture_error(
+            "every initialisation was degenerate (all points coincide?); use fewer components or \
+             raise `regularization`"
+                .into(),
+        )
+    })
+}
+
+fn mixture_error(reason: String) -> LearnError {
+    LearnError::Mixture {
+        stroke: 0,
+        dim: 0,
+        reason,
+    }
+}
+
+/// `regularization · mean of the per-coordinate variances` (acag-spec §7).
+pub fn variance_floor(points: &[[f64; 2]], regularization: f64) -> f64 {
+    let ones = vec![1.0; points.len()];
+    crate::gaussian::weighted_moments(points, &ones)
+        .map_or(regularization, |(_, _, s)| {
+            regularization * 0.5 * (s.tt + s.xx)
+        })
+        .max(f64::MIN_POSITIVE)
+}
+
+/// k-means++ clusters to initial components (acag-spec §7): clusters with fewer than 3
+/// points are dropped.
+fn initialise(points: &[[f64; 2]], k: usize, seed: u64, floor: f64) -> Option<(Mixture, usize)> {
+    let clustering = kmeans(points, k, seed, 100);
+    let n = points.len() as f64;
+    let mut weights = Vec::new();
+    let mut components = Vec::new();
+    let mut removed = 0;
+    let mut mask = vec![0.0; points.len()];
+    for j in 0..clustering.centres.len() {
+        let mut count = 0usize;
+        for (m, &l) in mask.iter_mut().zip(&clustering.labels) {
+            *m = if l == j { 1.0 } else { 0.0 };
+            count += (l == j) as usize;
+        }
+        let component = if count >= 3 {
+            Gaussian::fit_weighted(points, &mask, floor)
+        } else {
+            None
+        };
+        match component {
+            Some(g) => {
+                weights.push(count as f64 / n);
+                components.push(Component::Gaussian(g));
+            }
+            None => removed += 1,
+        }
+    }
+    if components.is_empty() {
+        return None;
+    }
+    let total: f64 = weights.iter().sum();
+    weights.iter_mut().for_each(|w| *w /= total);
+    Some((
+        Mixture {
+            weights,
+            components,
+        },
+        removed,
+    ))
+}
+
+fn run(
+    points: &[[f64; 2]],
+    (mut mixture, mut removed): (Mixture, usize),
+    settings: &EmSettings,
+    floor: f64,
+    restart: usize,
+    hook: IterationHook<'_>,
+) -> Result<MixtureFit, LearnError> {
+    let n = points.len();
+    let dead_mass = 3f64.max(1e-4 * n as f64);
+    let mut responsibilities = Vec::new();
+    let mut history = Vec::new();
+    let mut previous: Option<(Mixture, f64)> = None;
+    let mut converged = false;
+    let mut iterations = 0;
+    loop {
+        let ll = mixture.e_step(points, &mut responsibilities);
+        if let Some((old, old_ll)) = &previous {
+            let gain = ll - old_ll;
+            if gain < -1e-9 * old_ll.abs() {
+                // Rounding (or a removed component) made the likelihood fall: keep the
+                // better parameters (acag-spec §8.5).
+                mixture = old.clone();
+                history.push(*old_ll);
+                converged = true;
+                break;
+            }
+            if gain
+                <= (settings.tolerance_abs * n as f64).max(settings.tolerance_rel * old_ll.abs())
+            {
+                history.push(ll);
+                converged = true;
+                break;
+            }
+        }
+        history.push(ll);
+        if iterations >= settings.max_iterations {
+            break;
+        }
+        iterations += 1;
+        if !hook(restart, iterations, ll) {
+            return Err(LearnError::Cancelled);
+        }
+        let (next, dropped) = m_step(points, &responsibilities, &mixture, floor, dead_mass);
+        removed += dropped;
+        // A removed component invalidates the monotonicity baseline for one iteration.
+        previous = if dropped == 0 {
+            Some((mixture, ll))
+        } else {
+            None
+        };
+        mixture = next;
+    }
+    let log_likelihood = *history.last().unwrap_or(&f64::NEG_INFINITY);
+    Ok(MixtureFit {
+        mixture,
+        log_likelihood,
+        iterations,
+        converged,
+        removed_components: removed,
+        history,
+        restart,
+    })
+}
+
+/// M-step (acag-spec §8.2–8.3, §8.5): new weights and components; components whose
+/// responsibility mass falls below `dead_mass` (or that turn degenerate) are removed.
+fn m_step(
+    points: &[[f64; 2]],
+    responsibilities: &[f64],
+    current: &Mixture,
+    floor: f64,
+    dead_mass: f64,
+) -> (Mixture, usize) {
+    let n = points.len();
+    let mut weights = Vec::with_capacity(current.len());
+    let mut components = Vec::with_capacity(current.len());
+    let mut dropped = 0;
+    for j in 0..current.len() {
+        let r = &responsibilities[j * n..(j + 1) * n];
+        let mass: f64 = r.iter().sum();
+        let fitted = if mass >= dead_mass {
+            Gaussian::fit_weighted(points, r, floor).map(Component::Gaussian)
+        } else {
+            None
+        };
+        match fitted {
+            Some(c) => {
+                weights.push(mass / n as f64);
+                components.push(c);
+            }
+            None => dropped += 1,
+        }
+    }
+    if components.is_empty() {
+        return (current.clone(), 0);
+    }
+    let total: f64 = weights.iter().sum();
+    weights.iter_mut().for_each(|w| *w /= total);
+    (
+        Mixture {
+            weights,
+            components,
+        },
+        dropped,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gaussian::Covariance2;
+    use crate::random::Rng;
+
+    fn sample(g: &Gaussian, rng: &mut Rng) -> [f64; 2] {
+        let c = g.covariance();
+        let l00 = c.tt.sqrt();
+        let l10 = c.tx / l00;
+        let l11 = (c.xx - l10 * l10).sqrt();
+        let (a, b) = (rng.normal(), rng.normal());
+        let m = g.mean();
+        [m[0] + l00 * a, m[1] + l10 * a + l11 * b]
+    }
+
+    #[test]
+    fn recovers_a_sampled_known_mixture() {
+        let truth = [
+            (
+                0.3,
+                Gaussian::new(
+                    [0.0, 0.0],
+                    Covariance2 {
+                        tt: 1.0,
+                        tx: 0.5,
+                        xx: 0.8,
+                    },
+                ),
+            ),
+            (
+                0.5,
+                Gaussian::new(
+                    [6.0, 3.0],
+                    Covariance2 {
+                        tt: 0.6,
+                        tx: -0.2,
+                        xx: 0.4,
+                    },
+                ),
+            ),
+            (
+                0.2,
+                Gaussian::new(
+                    [2.0, 7.0],
+                    Covariance2 {
+                        tt: 0.3,
+                        tx: 0.0,
+                        xx: 1.2,
+                    },
+                ),
+            ),
+        ];
+        let mut rng = Rng::new(42);
+        let n = 9000;
+        let mut points = Vec::with_capacity(n);
+        for _ in 0..n {
+            let u = rng.uniform();
+            let g = if u < 0.3 {
+                &truth[0].1
+            } else if u < 0.8 {
+                &truth[1].1
+            } else {
+                &truth[2].1
+            };
+            points.push(sample(g.as_ref().expect("valid"), &mut rng));
+        }
+        let settings = EmSettings {
+            components: 3,
+            ..EmSettings::default()
+        };
+        let fit = fit(&points, &settings, &mut |_, _, _| true).expect("fits");
+        assert_eq!(fit.mixture.len(), 3);
+        assert!(fit.converged);
+        for (w, g) in &truth {
+            let g = g.as_ref().expect("valid");
+            let (j, found) = fit
+                .mixture
+                .components
+                .iter()
+                .enumerate()
+                .map(|(j, c)| match c {
+                    Component::Gaussian(f) => (j, *f),
+                })
+                .min_by(|a, b| {
+                    let d =
+                        |f: &Gaussian| (f.mean()[0] - g.mean()[0]).hypot(f.mean()[1] - g.mean()[1]);
+                    d(&a.1).total_cmp(&d(&b.1))
+                })
+                .expect("components");
+            assert!(
+                (fit.mixture.weights[j] - w).abs() < 0.02,
+                "weight {}",
+                fit.mixture.weights[j]
+            );
+            assert!((found.mean()[0] - g.mean()[0]).abs() < 0.06);
+            assert!((found.mean()[1] - g.mean()[1]).abs() < 0.06);
+            let (a, b) = (found.covariance(), g.covariance());
+            for (x, y) in [(a.tt, b.tt), (a.tx, b.tx), (a.xx, b.xx)] {
+                assert!((x - y).abs() < 0.08, "covariance {x} vs {y}");
+            }
+        }
+        // EM never lowers the likelihood.
+        for w in fit.history.windows(2) {
+            assert!(w[1] >= w[0] - 1e-9 * w[0].abs(), "{w:?}");
+        }
+    }
+
+    #[test]
+    fn empty_components_are_removed_and_reported() {
+        // Two tight blobs, asked for 6 components of which most get starved.
+        let mut rng = Rng::new(1);
+        let mut points: Vec<[f64; 2]> = (0..40)
+            .map(|_| [rng.normal() * 0.01, rng.normal() * 0.01])
+            .collect();
+        points.extend((0..40).map(|_| [10.0 + rng.normal() * 0.01, rng.normal() * 0.01]));
+        points.push([5.0, 100.0]);
+        let settings = EmSettings {
+            components: 6,
+            restarts: 1,
+            ..EmSettings::default()
+        };
+        let fit = fit(&points, &settings, &mut |_, _, _| true).expect("fits");
+        assert!(fit.mixture.len() < 6);
+        assert_eq!(fit.mixture.len() + fit.removed_components, 6);
+        assert!(fit.log_likelihood.is_finite());
+    }
+
+    #[test]
+    fn too_few_points_is_an_error() {
+        let err = fit(&[[0.0, 0.0]], &EmSettings::default(), &mut |_, _, _| true);
+        assert!(matches!(err, Err(LearnError::Mixture { .. })));
+    }
+
+    #[test]
+    fn the_hook_cancels() {
+        let points: Vec<[f64; 2]> = (0..50).map(|i| [i as f64, (i as f64).sin()]).collect();
+        let err = fit(&points, &EmSettings::default(), &mut |_, _, _| false);
+        assert_eq!(err, Err(LearnError::Cancelled));
+    }
+}

@@ -1,0 +1,191 @@
+//! The error types of the learning core: one for demonstration input, one for learning.
+
+use thiserror::Error;
+
+/// Why a demonstration set (or a single demonstration) was rejected.
+///
+/// Locations are written as JSON paths into the input (`demos[1].strokes[0].t[17]`, indices
+/// from 0), so that a user can find the offending value whether the input came as JSON or CSV
+/// (CSV errors also name the line).
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum DemoError {
+    /// The JSON text could not be read as a demonstration set.
+    #[error("invalid JSON at line {line}, column {column}: {message}")]
+    Json {
+        /// 1-based line of the problem.
+        line: usize,
+        /// 1-based column of the problem.
+        column: usize,
+        /// What the JSON reader found wrong.
+        message: String,
+    },
+    /// The CSV text could not be read.
+    #[error("invalid CSV at line {line}: {message}")]
+    Csv {
+        /// 1-based line of the problem.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// The set holds no demonstration at all.
+    #[error("the demonstration set is empty: give at least one demo")]
+    NoDemos,
+    /// A demonstration holds no stroke.
+    #[error("{location}: the demo has no strokes")]
+    NoStrokes {
+        /// Where, e.g. `demos[2]`.
+        location: String,
+    },
+    /// Demos of one set must have the same number of strokes, in the same order.
+    #[error(
+        "{location}: has {found} strokes but demos[0] has {expected}; every demo of a set must have the same strokes"
+    )]
+    StrokeCountMismatch {
+        /// Where, e.g. `demos[2].strokes`.
+        location: String,
+        /// Stroke count of the first demo.
+        expected: usize,
+        /// Stroke count of this demo.
+        found: usize,
+    },
+    /// `t` and `p` of a stroke have different lengths.
+    #[error(
+        "{location}: {times} time stamps but {positions} positions; `t` and `p` must have one entry per sample"
+    )]
+    LengthMismatch {
+        /// Where, e.g. `demos[0].strokes[1]`.
+        location: String,
+        /// Number of time stamps.
+        times: usize,
+        /// Number of positions.
+        positions: usize,
+    },
+    /// A stroke is too short to learn from.
+    #[error("{location}: {found} samples, at least {minimum} are needed per stroke")]
+    TooFewSamples {
+        /// Where, e.g. `demos[0].strokes[1]`.
+        location: String,
+        /// Samples present.
+        found: usize,
+        /// Samples required.
+        minimum: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("{location}: value {value} is not finite")]
+    NonFinite {
+        /// Where, e.g. `demos[0].strokes[1].p[4][1]`.
+        location: String,
+        /// The offending value (as text, since it is not a number).
+        value: String,
+    },
+    /// Time must increase strictly within a stroke.
+    #[error(
+        "{location}: time {current} s is not greater than the previous sample's {previous} s; time must increase strictly within a stroke"
+    )]
+    NonIncreasingTime {
+        /// Where, e.g. `demos[0].strokes[1].t[9]`.
+        location: String,
+        /// The previous sample's time (s).
+        previous: f64,
+        /// This sample's time (s).
+        current: f64,
+    },
+    /// Positions must all have the same dimension.
+    #[error("{location}: position has {found} coordinates but the set's positions have {expected}")]
+    DimensionMismatch {
+        /// Where, e.g. `demos[0].strokes[1].p[4]`.
+        location: String,
+        /// The dimension of the first position of the set.
+        expected: usize,
+        /// This position's dimension.
+        found: usize,
+    },
+    /// A position with no coordinate.
+    #[error("{location}: position has no coordinates; positions need at least one")]
+    EmptyPosition {
+        /// Where, e.g. `demos[0].strokes[1].p[4]`.
+        location: String,
+    },
+    /// The input exceeds a configured limit.
+    #[error("{what}: {found} exceeds the limit of {limit}")]
+    TooLarge {
+        /// What was counted (e.g. `samples in demos[0].strokes[1]`).
+        what: String,
+        /// The configured limit.
+        limit: usize,
+        /// What the input has.
+        found: usize,
+    },
+}
+
+/// Why learning (or a rollout) failed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum LearnError {
+    /// The demonstrations are invalid.
+    #[error(transparent)]
+    Demo(#[from] DemoError),
+    /// A configuration value is out of range.
+    #[error("invalid setting `{setting}`: {reason}")]
+    Config {
+        /// The setting's name as in the skill JSON `config` object.
+        setting: &'static str,
+        /// What is wrong and what is allowed.
+        reason: String,
+    },
+    /// Mixture fitting could not produce a model.
+    #[error("stroke {stroke}, coordinate {dim}: {reason}")]
+    Mixture {
+        /// Stroke index (from 0).
+        stroke: usize,
+        /// Output coordinate (from 0).
+        dim: usize,
+        /// What went wrong and which setting to change.
+        reason: String,
+    },
+    /// The DMP cannot be fitted in the chosen form.
+    #[error("DMP: {reason}")]
+    Dmp {
+        /// What went wrong and which setting to change.
+        reason: String,
+    },
+    /// A rollout request cannot be served.
+    #[error("rollout: {reason}")]
+    Rollout {
+        /// What is wrong with the request.
+        reason: String,
+    },
+    /// The caller asked to stop.
+    #[error("learning was cancelled")]
+    Cancelled,
+}
+
+/// Why a stored skill document could not be read.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SkillError {
+    /// The JSON text is not a skill.
+    #[error("invalid skill JSON at line {line}, column {column}: {message}")]
+    Json {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the reader found wrong.
+        message: String,
+    },
+    /// The document parses but is inconsistent.
+    #[error("invalid skill: {0}")]
+    Invalid(String),
+}
+
+impl DemoError {
+    pub(crate) fn from_json(error: &serde_json::Error) -> Self {
+        DemoError::Json {
+            line: error.line(),
+            column: error.column(),
+            message: error.to_string(),
+        }
+    }
+}

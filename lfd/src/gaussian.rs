@@ -1,0 +1,203 @@
+//! The conventional 2-D Gaussian component over (t, x): density, weighted fit
+//! (acag-spec §8.3 "Conventional Gaussian") and the GMR conditional (acag-spec §9.1).
+
+use serde::{Deserialize, Serialize};
+
+const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
+
+/// A symmetric 2×2 covariance `[[tt, tx], [tx, xx]]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Covariance2 {
+    /// Variance of the first coordinate (time).
+    pub tt: f64,
+    /// Covariance of time and position.
+    pub tx: f64,
+    /// Variance of the second coordinate (position).
+    pub xx: f64,
+}
+
+impl Covariance2 {
+    /// Determinant.
+    pub fn det(&self) -> f64 {
+        self.tt * self.xx - self.tx * self.tx
+    }
+
+    /// As a row-major 2×2 matrix.
+    pub fn matrix(&self) -> [[f64; 2]; 2] {
+        [[self.tt, self.tx], [self.tx, self.xx]]
+    }
+}
+
+/// A 2-D Gaussian with its precision and normaliser cached for fast density evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gaussian {
+    mean: [f64; 2],
+    covariance: Covariance2,
+    precision: Covariance2,
+    log_normaliser: f64,
+}
+
+impl Gaussian {
+    /// A Gaussian with the given mean and covariance, or `None` when the covariance is not
+    /// positive definite (or not finite).
+    pub fn new(mean: [f64; 2], covariance: Covariance2) -> Option<Self> {
+        let det = covariance.det();
+        if !(det > 0.0
+            && covariance.tt > 0.0
+            && det.is_finite()
+            && mean.iter().all(|m| m.is_finite()))
+        {
+            return None;
+        }
+        let precision = Covariance2 {
+            tt: covariance.xx / det,
+            tx: -covariance.tx / det,
+            xx: covariance.tt / det,
+        };
+        Some(Gaussian {
+            mean,
+            covariance,
+            precision,
+            log_normaliser: -LOG_TAU - 0.5 * det.ln(),
+        })
+    }
+
+    /// The weighted maximum-likelihood Gaussian of `points` with weights `weights`, plus
+    /// `floor` on the diagonal (acag-spec §7 regularisation). `None` if the weights sum to
+    /// zero or the result is degenerate.
+    pub fn fit_weighted(points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<Self> {
+        let (total, mean, scatter) = weighted_moments(points, weights)?;
+        let _ = total;
+        Gaussian::new(
+            mean,
+            Covariance2 {
+                tt: scatter.tt + floor,
+                tx: scatter.tx,
+                xx: scatter.xx + floor,
+            },
+        )
+    }
+
+    /// Mean `[t, x]`.
+    pub fn mean(&self) -> [f64; 2] {
+        self.mean
+    }
+
+    /// Covariance.
+    pub fn covariance(&self) -> Covariance2 {
+        self.covariance
+    }
+
+    /// Natural log of the density at `p`.
+    #[inline]
+    pub fn log_density(&self, p: &[f64; 2]) -> f64 {
+        let dt = p[0] - self.mean[0];
+        let dx = p[1] - self.mean[1];
+        let q = self.precision.tt * dt * dt
+            + 2.0 * self.precision.tx * dt * dx
+            + self.precision.xx * dx * dx;
+        self.log_normaliser - 0.5 * q
+    }
+
+    /// GMR conditional given the first coordinate (acag-spec §9.1): `(log p(t), E[x|t],
+    /// Var[x|t])`.
+    pub fn condition_on_time(&self, t: f64) -> Conditional {
+        let c = &self.covariance;
+        let dt = t - self.mean[0];
+        Conditional {
+            log_marginal: -0.5 * (LOG_TAU + c.tt.ln()) - 0.5 * dt * dt / c.tt,
+            mean: self.mean[1] + c.tx / c.tt * dt,
+            variance: c.xx - c.tx * c.tx / c.tt,
+        }
+    }
+
+    /// Number of free parameters (2 mean, 3 covariance), for BIC.
+    pub const PARAMETERS: usize = 5;
+}
+
+/// One component's conditional of position given time, used by GMR.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conditional {
+    /// `log p(t_q | k)`.
+    pub log_marginal: f64,
+    /// `E[x | t_q, k]`.
+    pub mean: f64,
+    /// `Var[x | t_q, k]`.
+    pub variance: f64,
+}
+
+/// Weighted total, mean and (biased) scatter of 2-D points; `None` if the weights sum to
+/// zero.
+pub fn weighted_moments(
+    points: &[[f64; 2]],
+    weights: &[f64],
+) -> Option<(f64, [f64; 2], Covariance2)> {
+    let mut w_sum = 0.0;
+    let mut m = [0.0; 2];
+    for (p, &w) in points.iter().zip(weights) {
+        w_sum += w;
+        m[0] += w * p[0];
+        m[1] += w * p[1];
+    }
+    if !(w_sum > 0.0) {
+        return None;
+    }
+    m[0] /= w_sum;
+    m[1] /= w_sum;
+    let mut s = Covariance2 {
+        tt: 0.0,
+        tx: 0.0,
+        xx: 0.0,
+    };
+    for (p, &w) in points.iter().zip(weights) {
+        let dt = p[0] - m[0];
+        let dx = p[1] - m[1];
+        s.tt += w * dt * dt;
+        s.tx += w * dt * dx;
+        s.xx += w * dx * dx;
+    }
+    s.tt /= w_sum;
+    s.tx /= w_sum;
+    s.xx /= w_sum;
+    Some((w_sum, m, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn density_integrates_to_one_and_matches_closed_form() {
+        let g = Gaussian::new(
+            [1.0, -2.0],
+            Covariance2 {
+                tt: 0.5,
+                tx: 0.2,
+                xx: 0.3,
+            },
+        )
+        .expect("positive definite");
+        let h = 0.02;
+        let mut total = 0.0;
+        for i in -300..=300 {
+            for j in -300..=300 {
+                let p = [1.0 + i as f64 * h, -2.0 + j as f64 * h];
+                total += g.log_density(&p).exp() * h * h;
+            }
+        }
+        assert!((total - 1.0).abs() < 1e-6, "{total}");
+        let at_mean = g.log_density(&[1.0, -2.0]);
+        let expected = -(std::f64::consts::TAU).ln() - 0.5 * (0.5f64 * 0.3 - 0.04).ln();
+        assert!((at_mean - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_singular_covariance() {
+        let c = Covariance2 {
+            tt: 1.0,
+            tx: 1.0,
+            xx: 1.0,
+        };
+        assert!(Gaussian::new([0.0, 0.0], c).is_none());
+    }
+}

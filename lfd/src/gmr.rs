@@ -1,0 +1,124 @@
+//! Gaussian mixture regression of position on time (acag-spec §9.1 and §9.6): per-component
+//! conditionals mixed by `β_k ∝ α_k p(t_q | k)`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::mixture::Mixture;
+
+/// How the regression variance is formed (acag-spec §9.6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VarianceMode {
+    /// Law of total variance: `Σ β_k (σ̂²_k + x̂_k²) − x̂²` (the default).
+    #[default]
+    Total,
+    /// The paper's eq. 28: `Σ β_k² σ̂²_k`.
+    Paper,
+}
+
+/// The regression at one query time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// Conditional mean `x̂`.
+    pub mean: f64,
+    /// Conditional variance `σ̂²`.
+    pub variance: f64,
+}
+
+/// Mixes per-component conditionals `(log α_k + log p(t|k), x̂_k, σ̂²_k)` (acag-spec §9.6).
+pub fn mix(terms: &[(f64, f64, f64)], mode: VarianceMode) -> Prediction {
+    let m = terms.iter().map(|t| t.0).fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        // No component has mass at this time: fall back to equal weights so the output
+        // stays defined (and continuous in the limit).
+        let k = terms.len().max(1) as f64;
+        let mean = terms.iter().map(|t| t.1).sum::<f64>() / k;
+        let variance = terms.iter().map(|t| t.2 + t.1 * t.1).sum::<f64>() / k - mean * mean;
+        return Prediction { mean, variance };
+    }
+    let betas: Vec<f64> = terms.iter().map(|t| (t.0 - m).exp()).collect();
+    let z: f64 = betas.iter().sum();
+    let mut mean = 0.0;
+    let mut second = 0.0;
+    let mut paper = 0.0;
+    for (b, t) in betas.iter().zip(terms) {
+        let b = b / z;
+        mean += b * t.1;
+        second += b * (t.2 + t.1 * t.1);
+        paper += b * b * t.2;
+    }
+    let variance = match mode {
+        VarianceMode::Total => (second - mean * mean).max(0.0),
+        VarianceMode::Paper => paper,
+    };
+    Prediction { mean, variance }
+}
+
+/// GMR of `x` given `t` (both in the mixture's space).
+pub fn regress(mixture: &Mixture, t: f64, mode: VarianceMode) -> Prediction {
+    let terms: Vec<(f64, f64, f64)> = mixture
+        .components
+        .iter()
+        .zip(&mixture.weights)
+        .map(|(c, w)| {
+            let cond = c.condition_on_time(t);
+            (w.ln() + cond.log_marginal, cond.mean, cond.variance)
+        })
+        .collect();
+    mix(&terms, mode)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gaussian::{Covariance2, Gaussian};
+    use crate::mixture::Component;
+
+    #[test]
+    fn single_gaussian_gives_its_regression_line_and_constant_variance() {
+        let c = Covariance2 {
+            tt: 2.0,
+            tx: 0.6,
+            xx: 0.5,
+        };
+        let g = Gaussian::new([1.0, 3.0], c).expect("valid");
+        let mixture = Mixture {
+            weights: vec![1.0],
+            components: vec![Component::Gaussian(g)],
+        };
+        for t in [-3.0, 0.0, 1.0, 2.5, 10.0] {
+            let p = regress(&mixture, t, VarianceMode::Total);
+            assert!((p.mean - (3.0 + 0.3 * (t - 1.0))).abs() < 1e-12);
+            assert!((p.variance - (0.5 - 0.36 / 2.0)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn total_variance_versus_the_papers_beta_squared() {
+        // acag-spec §12 item 14.
+        let terms = [(0.5f64.ln(), 0.0, 1.0), (0.5f64.ln(), 2.0, 1.0)];
+        let total = mix(&terms, VarianceMode::Total);
+        let paper = mix(&terms, VarianceMode::Paper);
+        assert!((total.mean - 1.0).abs() < 1e-12);
+        assert!((total.variance - 2.0).abs() < 1e-12);
+        assert!((paper.variance - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mixing_weights_enter_beta() {
+        // Two components with the same time marginal but unequal weights.
+        let c = Covariance2 {
+            tt: 1.0,
+            tx: 0.0,
+            xx: 1.0,
+        };
+        let a = Gaussian::new([0.0, 0.0], c).expect("valid");
+        let b = Gaussian::new([0.0, 4.0], c).expect("valid");
+        let mixture = Mixture {
+            weights: vec![0.75, 0.25],
+            components: vec![Component::Gaussian(a), Component::Gaussian(b)],
+        };
+        let p = regress(&mixture, 0.3, VarianceMode::Total);
+        assert!((p.mean - 1.0).abs() < 1e-12);
+    }
+}

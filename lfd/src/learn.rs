@@ -1,0 +1,324 @@
+//! The learning pipeline (`learn`): per stroke, align → per output coordinate a mixture on
+//! (t, x_d) → GMR on a uniform grid → DMP fit → reproduction; plus the pen-up transitions.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use crate::align::{AlignedStroke, align};
+use crate::config::{ComponentCount, LearnConfig, ModelKind};
+use crate::demo::{DemoSet, Limits};
+use crate::dmp::Dmp;
+use crate::em::{self, EmSettings, MixtureFit};
+use crate::error::LearnError;
+use crate::gmr::regress;
+use crate::mixture::{Component, Mixture};
+use crate::preprocess::Scaling;
+use crate::progress::{Event, Observer, Silent, Stage};
+use crate::skill::{
+    AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT, Skill,
+    SkillStroke, Stats, Transition,
+};
+
+/// Learns a skill from a demonstration set.
+pub fn learn(set: &DemoSet, config: &LearnConfig) -> Result<Skill, LearnError> {
+    learn_with(set, config, &Silent)
+}
+
+/// Learns a skill, reporting progress to `observer` and stopping when it asks.
+pub fn learn_with(
+    set: &DemoSet,
+    config: &LearnConfig,
+    observer: &dyn Observer,
+) -> Result<Skill, LearnError> {
+    let started = Instant::now();
+    config.check()?;
+    set.check_consistency(&Limits::unbounded())?;
+    if config.model == ModelKind::Ggmm {
+        return Err(LearnError::Config {
+            setting: "model",
+            reason: "the generalized mixture (`ggmm`) is not available in this build; use `gmm`"
+                .into(),
+        });
+    }
+    let dims = set.dims();
+    let strokes = set.stroke_count();
+
+    let aligned: Vec<AlignedStroke> = (0..strokes)
+        .map(|k| {
+            observer.event(&Event::Stage {
+                stroke: k,
+                stage: Stage::Align,
+            });
+            let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
+            align(&parts, config.align, config.dtw_band)
+        })
+        .collect();
+    if observer.cancelled() {
+        return Err(LearnError::Cancelled);
+    }
+
+    // Every (stroke, coordinate) mixture is independent: fit them on all cores.
+    let tasks: Vec<(usize, usize)> = (0..strokes)
+        .flat_map(|k| (0..dims).map(move |d| (k, d)))
+        .collect();
+    let results: Vec<Mutex<Option<Result<FittedMixture, LearnError>>>> =
+        tasks.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(tasks.len())
+        .max(1);
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&(k, d)) = tasks.get(i) else { break };
+            let result = fit_coordinate(&aligned[k], k, d, config, observer);
+            if let Ok(mut slot) = results[i].lock() {
+                *slot = Some(result);
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 1..threads {
+            scope.spawn(work);
+        }
+        work();
+    });
+    let mut fitted = Vec::with_capacity(tasks.len());
+    for slot in results {
+        let result = slot
+            .into_inner()
+            .ok()
+            .flatten()
+            .ok_or_else(|| LearnError::Mixture {
+                stroke: 0,
+                dim: 0,
+                reason: "a worker thread stopped unexpectedly".into(),
+            })?;
+        fitted.push(result?);
+    }
+
+    let mut skill_strokes = Vec::with_capacity(strokes);
+    for (k, stroke) in aligned.iter().enumerate() {
+        let mixtures = &fitted[k * dims..(k + 1) * dims];
+        observer.event(&Event::Stage {
+            stroke: k,
+            stage: Stage::Regression,
+        });
+        let gmr = regression_curve(mixtures, stroke.duration, config);
+        observer.event(&Event::Stage {
+            stroke: k,
+            stage: Stage::Dmp,
+        });
+        let dmp = Dmp::fit(&gmr.t, &gmr.mean, &config.dmp)?;
+        let (t, p) = dmp.reproduce(config.rollout_dt);
+        skill_strokes.push(SkillStroke {
+            duration: stroke.duration,
+            alignment: AlignmentReport {
+                method: config.align,
+                reference_demo: stroke.reference,
+            },
+            mixtures: mixtures.iter().map(|m| m.report.clone()).collect(),
+            gmr,
+            dmp,
+            rollout: Path { t, p },
+        });
+        if observer.cancelled() {
+            return Err(LearnError::Cancelled);
+        }
+    }
+
+    Ok(Skill {
+        format: SKILL_FORMAT.into(),
+        name: set.name.clone(),
+        dims,
+        units: set.units.clone(),
+        config: config.clone(),
+        strokes: skill_strokes,
+        transitions: transitions(set),
+        stats: Stats {
+            learn_ms: started.elapsed().as_secs_f64() * 1e3,
+            demos: set.demos.len(),
+            samples: set.total_samples(),
+        },
+    })
+}
+
+/// A mixture fitted in z-space, with the map back to data units.
+struct FittedMixture {
+    mixture: Mixture,
+    scaling: Scaling,
+    report: MixtureReport,
+}
+
+fn fit_coordinate(
+    stroke: &AlignedStroke,
+    k: usize,
+    d: usize,
+    config: &LearnConfig,
+    observer: &dyn Observer,
+) -> Result<FittedMixture, LearnError> {
+    let dims = stroke
+        .demos
+        .first()
+        .map_or(1, |a| a.p.len() / a.t.len().max(1));
+    let data: Vec<[f64; 2]> = stroke
+        .demos
+        .iter()
+        .flat_map(|a| {
+            a.t.iter()
+                .enumerate()
+                .map(move |(i, &t)| [t, a.p[i * dims + d]])
+        })
+        .collect();
+    let scaling = Scaling::fit(&data, config.time_stretch);
+    let points: Vec<[f64; 2]> = data.iter().map(|&p| scaling.to_z(p)).collect();
+    let settings = |components| EmSettings {
+        components,
+        max_iterations: config.iterations,
+        tolerance_abs: config.tolerance_abs,
+        tolerance_rel: config.tolerance_rel,
+        restarts: config.restarts,
+        seed: config.seed,
+        regularization: config.regularization,
+    };
+    let run = |components: usize| -> Result<MixtureFit, LearnError> {
+        let mut hook = |restart, iteration, log_likelihood| {
+            observer.event(&Event::EmIteration {
+                stroke: k,
+                dim: d,
+                components,
+                restart,
+                iteration,
+                log_likelihood,
+            });
+            !observer.cancelled()
+        };
+        em::fit(&points, &settings(components), &mut hook).map_err(|e| match e {
+            LearnError::Mixture { reason, .. } => LearnError::Mixture {
+                stroke: k,
+                dim: d,
+                reason,
+            },
+            other => other,
+        })
+    };
+    let fit = match config.components {
+        ComponentCount::Fixed(c) => run(c)?,
+        ComponentCount::Auto => {
+            let mut best: Option<(f64, MixtureFit)> = None;
+            for c in 1..=config.max_components.min(points.len() / 3).max(1) {
+                let fit = run(c)?;
+                let bic = fit.mixture.bic(fit.log_likelihood, points.len());
+                if best.as_ref().is_none_or(|(b, _)| bic < *b) {
+                    best = Some((bic, fit));
+                }
+            }
+            best.map(|(_, f)| f).ok_or_else(|| LearnError::Mixture {
+                stroke: k,
+                dim: d,
+                reason: "no component count could be fitted".into(),
+            })?
+        }
+    };
+    observer.event(&Event::MixtureDone { stroke: k, dim: d });
+    // Densities in data units differ from z-space ones by the Jacobian of the scaling.
+    let [st, sx] = scaling.scale();
+    let log_jacobian = -(st * sx).ln();
+    let n = points.len() as f64;
+    let to_data = |ll: f64| ll + n * log_jacobian;
+    let log_likelihood = to_data(fit.log_likelihood);
+    let report = MixtureReport {
+        dim: d,
+        log_likelihood,
+        bic: fit.mixture.bic(log_likelihood, points.len()),
+        iterations: fit.iterations,
+        converged: fit.converged,
+        removed_components: fit.removed_components,
+        points: points.len(),
+        scaling,
+        history: fit.history.iter().map(|&ll| to_data(ll)).collect(),
+        components: component_reports(&fit.mixture, &scaling),
+    };
+    Ok(FittedMixture {
+        mixture: fit.mixture,
+        scaling,
+        report,
+    })
+}
+
+/// The components of a z-space mixture, in data units.
+pub(crate) fn component_reports(mixture: &Mixture, scaling: &Scaling) -> Vec<ComponentReport> {
+    let [st, sx] = scaling.scale();
+    mixture
+        .components
+        .iter()
+        .zip(&mixture.weights)
+        .map(|(c, &weight)| match c {
+            Component::Gaussian(g) => {
+                let s = g.covariance();
+                ComponentReport::Gaussian {
+                    weight,
+                    mean: scaling.from_z(g.mean()),
+                    covariance: [
+                        [s.tt * st * st, s.tx * st * sx],
+                        [s.tx * st * sx, s.xx * sx * sx],
+                    ],
+                }
+            }
+        })
+        .collect()
+}
+
+/// GMR of every coordinate on a uniform grid over `[0, duration]`.
+fn regression_curve(mixtures: &[FittedMixture], duration: f64, config: &LearnConfig) -> GmrCurve {
+    let steps = (duration / config.gmr_dt).ceil().max(2.0) as usize;
+    let t: Vec<f64> = (0..=steps)
+        .map(|i| duration * i as f64 / steps as f64)
+        .collect();
+    let mut mean = Vec::with_capacity(t.len());
+    let mut var = Vec::with_capacity(t.len());
+    for &tq in &t {
+        let mut m = Vec::with_capacity(mixtures.len());
+        let mut v = Vec::with_capacity(mixtures.len());
+        for f in mixtures {
+            let s = &f.scaling;
+            let p = regress(&f.mixture, s.time_to_z(tq), config.variance);
+            m.push(s.x_mean + s.x_std * p.mean);
+            v.push(s.x_std * s.x_std * p.variance);
+        }
+        mean.push(m);
+        var.push(v);
+    }
+    GmrCurve { t, mean, var }
+}
+
+/// Mean pen-up time and displacement between consecutive strokes, from the demos' own
+/// clocks.
+fn transitions(set: &DemoSet) -> Vec<Transition> {
+    let n = set.demos.len() as f64;
+    let dims = set.dims();
+    (1..set.stroke_count())
+        .map(|k| {
+            let mut duration = 0.0;
+            let mut offset = vec![0.0; dims];
+            for demo in &set.demos {
+                let (a, b) = (&demo.strokes[k - 1], &demo.strokes[k]);
+                duration += (b.times()[0] - a.times()[a.len() - 1]).max(0.0) / n;
+                for (o, (x, y)) in offset
+                    .iter_mut()
+                    .zip(b.point(0).iter().zip(a.point(a.len() - 1)))
+                {
+                    *o += (x - y) / n;
+                }
+            }
+            Transition {
+                from: k - 1,
+                to: k,
+                duration,
+                offset,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,216 @@
+//! Rolling a skill out (architecture.md §5): every stroke's DMP under a similarity transform
+//! (origin, scale, rotation) and a duration factor, with optional explicit starts and goals,
+//! joined by smooth pen-up moves into one timed trajectory.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::LearnError;
+use crate::skill::Skill;
+
+/// The trajectory document's format tag.
+pub const TRAJECTORY_FORMAT: &str = "quill.trajectory/1";
+
+/// The most samples a rollout may produce.
+pub const MAX_ROLLOUT_SAMPLES: usize = 1_000_000;
+
+/// How to roll a skill out. Every field is optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RolloutRequest {
+    /// Where the skill frame's origin lands (m); zero by default.
+    pub origin: Option<Vec<f64>>,
+    /// Uniform scale of the shape (1 by default).
+    pub scale: Option<f64>,
+    /// Rotation about the origin (rad, counter-clockwise; 2-D skills only).
+    pub rotation: Option<f64>,
+    /// Duration factor: 2 writes twice as slowly (1 by default).
+    pub duration: Option<f64>,
+    /// Per stroke, an explicit start in the output frame (`null` keeps the learned one).
+    pub start: Option<Vec<Option<Vec<f64>>>>,
+    /// Per stroke, an explicit goal in the output frame (`null` keeps the learned one).
+    pub goal: Option<Vec<Option<Vec<f64>>>>,
+    /// Sample step (s), the skill's `rollout_dt` by default.
+    pub dt: Option<f64>,
+}
+
+/// A timed path with pen state (architecture.md §5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// Always [`TRAJECTORY_FORMAT`].
+    pub format: String,
+    /// The skill it came from.
+    pub skill: String,
+    /// An identifier of this rollout (set by the server).
+    pub rollout: String,
+    /// `paper`: metres on the writing plane.
+    pub frame: String,
+    /// Times (s), strictly increasing from 0.
+    pub t: Vec<f64>,
+    /// Positions (m).
+    pub p: Vec<Vec<f64>>,
+    /// Whether the pen touches the paper at each sample.
+    pub pen_down: Vec<bool>,
+}
+
+/// The similarity transform from the skill frame to the output frame.
+struct Similarity {
+    origin: Vec<f64>,
+    scale: f64,
+    cos: f64,
+    sin: f64,
+}
+
+impl Similarity {
+    fn apply(&self, p: &[f64]) -> Vec<f64> {
+        let mut q: Vec<f64> = p.iter().map(|x| x * self.scale).collect();
+        if q.len() == 2 {
+            let (x, y) = (q[0], q[1]);
+            q = vec![self.cos * x - self.sin * y, self.sin * x + self.cos * y];
+        }
+        q.iter().zip(&self.origin).map(|(a, b)| a + b).collect()
+    }
+
+    fn invert(&self, p: &[f64]) -> Vec<f64> {
+        let mut q: Vec<f64> = p.iter().zip(&self.origin).map(|(a, b)| a - b).collect();
+        if q.len() == 2 {
+            let (x, y) = (q[0], q[1]);
+            q = vec![self.cos * x + self.sin * y, -self.sin * x + self.cos * y];
+        }
+        q.iter().map(|x| x / self.scale).collect()
+    }
+}
+
+fn rollout_error(reason: String) -> LearnError {
+    LearnError::Rollout { reason }
+}
+
+fn per_stroke(
+    field: &str,
+    values: &Option<Vec<Option<Vec<f64>>>>,
+    strokes: usize,
+    dims: usize,
+) -> Result<Vec<Option<Vec<f64>>>, LearnError> {
+    let Some(values) = values else {
+        return Ok(vec![None; strokes]);
+    };
+    if values.len() != strokes {
+        return Err(rollout_error(format!(
+            "`{field}` has {} entries, the skill has {strokes} strokes",
+            values.len()
+        )));
+    }
+    for (k, v) in values.iter().enumerate() {
+        if let Some(v) = v
+            && (v.len() != dims || !v.iter().all(|x| x.is_finite()))
+        {
+            return Err(rollout_error(format!(
+                "`{field}[{k}]` must be {dims} finite numbers"
+            )));
+        }
+    }
+    Ok(values.clone())
+}
+
+impl Skill {
+    /// Rolls the skill out as one trajectory: strokes with `pen_down: true`, minimum-jerk
+    /// pen-up moves between them with `pen_down: false`.
+    pub fn rollout(&self, request: &RolloutRequest) -> Result<Trajectory, LearnError> {
+        let dims = self.dims;
+        let origin = request.origin.clone().unwrap_or_else(|| vec![0.0; dims]);
+        if origin.len() != dims || !origin.iter().all(|x| x.is_finite()) {
+            return Err(rollout_error(format!(
+                "`origin` must be {dims} finite numbers"
+            )));
+        }
+        let scale = request.scale.unwrap_or(1.0);
+        if !(1e-3..=1e3).contains(&scale) {
+            return Err(rollout_error(format!(
+                "`scale` {scale} must lie in [0.001, 1000]"
+            )));
+        }
+        let rotation = request.rotation.unwrap_or(0.0);
+        if !rotation.is_finite() || (rotation != 0.0 && dims != 2) {
+            return Err(rollout_error(
+                "`rotation` must be finite and needs a 2-D skill".into(),
+            ));
+        }
+        let factor = request.duration.unwrap_or(1.0);
+        if !(0.05..=100.0).contains(&factor) {
+            return Err(rollout_error(format!(
+                "`duration` factor {factor} must lie in [0.05, 100]"
+            )));
+        }
+        let dt = request.dt.unwrap_or(self.config.rollout_dt);
+        if !(1e-4..=1.0).contains(&dt) {
+            return Err(rollout_error(format!(
+                "`dt` {dt} s must lie in [0.0001, 1]"
+            )));
+        }
+        let n = self.strokes.len();
+        let starts = per_stroke("start", &request.start, n, dims)?;
+        let goals = per_stroke("goal", &request.goal, n, dims)?;
+        let total: f64 = self.strokes.iter().map(|s| s.dmp.tau).sum::<f64>()
+            + self.transitions.iter().map(|t| t.duration).sum::<f64>();
+        let samples = total * factor / dt + 2.0 * n as f64;
+        if samples > MAX_ROLLOUT_SAMPLES as f64 {
+            return Err(rollout_error(format!(
+                "about {samples:.0} samples exceed the limit of {MAX_ROLLOUT_SAMPLES}; raise `dt` or lower `duration`"
+            )));
+        }
+        let similarity = Similarity {
+            origin,
+            scale,
+            cos: rotation.cos(),
+            sin: rotation.sin(),
+        };
+        let mut out = Trajectory {
+            format: TRAJECTORY_FORMAT.into(),
+            skill: self.name.clone(),
+            rollout: String::new(),
+            frame: "paper".into(),
+            t: Vec::new(),
+            p: Vec::new(),
+            pen_down: Vec::new(),
+        };
+        let mut clock = 0.0;
+        for (k, stroke) in self.strokes.iter().enumerate() {
+            let dmp = &stroke.dmp;
+            let start = starts[k]
+                .as_ref()
+                .map_or_else(|| dmp.start.clone(), |s| similarity.invert(s));
+            let goal = goals[k]
+                .as_ref()
+                .map_or_else(|| dmp.goal.clone(), |g| similarity.invert(g));
+            let duration = dmp.tau * factor;
+            let (t, p) = dmp.rollout(&start, &goal, duration, dt);
+            if k > 0 {
+                let from = out.p.last().cloned().unwrap_or_default();
+                let to = similarity.apply(&p[0]);
+                let pause = (self.transitions[k - 1].duration * factor).max(dt);
+                pen_up_move(&mut out, &from, &to, clock, pause, dt);
+                clock += pause;
+            }
+            for (ti, pi) in t.iter().zip(&p) {
+                out.t.push(clock + ti);
+                out.p.push(similarity.apply(pi));
+                out.pen_down.push(true);
+            }
+            clock += duration;
+        }
+        Ok(out)
+    }
+}
+
+/// Minimum-jerk move from `from` to `to` over `duration` seconds starting at `t0`, sampled
+/// every `dt` strictly between the end points.
+fn pen_up_move(out: &mut Trajectory, from: &[f64], to: &[f64], t0: f64, duration: f64, dt: f64) {
+    let steps = (duration / dt).round().max(1.0) as usize;
+    for i in 1..steps {
+        let u = i as f64 / steps as f64;
+        let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        out.t.push(t0 + duration * u);
+        out.p
+            .push(from.iter().zip(to).map(|(a, b)| a + (b - a) * s).collect());
+        out.pen_down.push(false);
+    }
+}

@@ -1,0 +1,228 @@
+//! The learned skill (architecture.md §2): what `learn` produces, the server stores and
+//! serves, and a rollout is computed from.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::LearnConfig;
+use crate::dmp::Dmp;
+use crate::error::SkillError;
+use crate::preprocess::Scaling;
+
+/// The skill document's format tag.
+pub const SKILL_FORMAT: &str = "quill.skill/1";
+
+/// A learned skill.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Skill {
+    /// Always [`SKILL_FORMAT`].
+    pub format: String,
+    /// Name of the skill (from the demonstration set).
+    pub name: String,
+    /// Position dimension.
+    pub dims: usize,
+    /// Units of positions.
+    #[serde(default = "default_units")]
+    pub units: String,
+    /// The settings it was learned with.
+    pub config: LearnConfig,
+    /// One entry per stroke.
+    pub strokes: Vec<SkillStroke>,
+    /// Pen-up moves between consecutive strokes.
+    pub transitions: Vec<Transition>,
+    /// Measurements of the learning run.
+    pub stats: Stats,
+}
+
+fn default_units() -> String {
+    "m".into()
+}
+
+/// What was learned for one stroke.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkillStroke {
+    /// Common duration of the stroke (s).
+    pub duration: f64,
+    /// How the demonstrations were aligned.
+    pub alignment: AlignmentReport,
+    /// One mixture per output coordinate, over (t, x_dim).
+    pub mixtures: Vec<MixtureReport>,
+    /// GMR mean and variance on the stroke's time grid.
+    pub gmr: GmrCurve,
+    /// The DMP fitted to the GMR mean.
+    pub dmp: Dmp,
+    /// The DMP's reproduction with the learned start, goal and duration.
+    pub rollout: Path,
+}
+
+/// Alignment details of a stroke.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AlignmentReport {
+    /// `none`, `normalize` or `dtw`.
+    pub method: crate::align::Alignment,
+    /// Index of the DTW reference (medoid) demonstration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_demo: Option<usize>,
+}
+
+/// A fitted mixture over (t, x_dim), reported in data units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixtureReport {
+    /// Output coordinate.
+    pub dim: usize,
+    /// Log-likelihood of the data (data units: s and m).
+    pub log_likelihood: f64,
+    /// Bayesian information criterion (data units).
+    pub bic: f64,
+    /// EM iterations of the kept restart.
+    pub iterations: usize,
+    /// Whether EM met its tolerance before the iteration cap.
+    pub converged: bool,
+    /// Components removed as dead during fitting.
+    pub removed_components: usize,
+    /// Number of points fitted.
+    pub points: usize,
+    /// The map from data units to the space the mixture was fitted in (acag-spec §2).
+    pub scaling: Scaling,
+    /// Log-likelihood per EM iteration (data units).
+    pub history: Vec<f64>,
+    /// The components, in data units.
+    pub components: Vec<ComponentReport>,
+}
+
+/// One component in data units (time in s, position in m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ComponentReport {
+    /// A conventional Gaussian.
+    Gaussian {
+        /// Mixing weight.
+        weight: f64,
+        /// Mean `[t, x]`.
+        mean: [f64; 2],
+        /// Covariance `[[tt, tx], [tx, xx]]`.
+        covariance: [[f64; 2]; 2],
+    },
+}
+
+/// A regression curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GmrCurve {
+    /// Query times (s, from the stroke's start).
+    pub t: Vec<f64>,
+    /// Mean position at each time.
+    pub mean: Vec<Vec<f64>>,
+    /// Variance of each coordinate at each time (m²).
+    pub var: Vec<Vec<f64>>,
+}
+
+/// A timed path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    /// Times (s).
+    pub t: Vec<f64>,
+    /// Positions.
+    pub p: Vec<Vec<f64>>,
+}
+
+/// A pen-up move from the end of stroke `from` to the start of stroke `to`, learned from
+/// the demonstrations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Transition {
+    /// Stroke it leaves.
+    pub from: usize,
+    /// Stroke it reaches.
+    pub to: usize,
+    /// Mean time between the two strokes (s).
+    pub duration: f64,
+    /// Mean displacement from the end of `from` to the start of `to` (m).
+    pub offset: Vec<f64>,
+}
+
+/// Measurements of a learning run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Wall time of `learn` (ms).
+    pub learn_ms: f64,
+    /// Demonstrations used.
+    pub demos: usize,
+    /// Samples used.
+    pub samples: usize,
+}
+
+impl Skill {
+    /// Serializes to JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Serializes to indented JSON.
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Reads a skill document and checks that it can be rolled out.
+    pub fn from_json(text: &str) -> Result<Self, SkillError> {
+        let skill: Skill = serde_json::from_str(text).map_err(|e| SkillError::Json {
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        skill.check()?;
+        Ok(skill)
+    }
+
+    /// Consistency checks a rollout relies on.
+    pub fn check(&self) -> Result<(), SkillError> {
+        let bad = |m: String| Err(SkillError::Invalid(m));
+        if self.format != SKILL_FORMAT {
+            return bad(format!(
+                "format is `{}`, expected `{SKILL_FORMAT}`",
+                self.format
+            ));
+        }
+        if self.dims == 0 || self.strokes.is_empty() {
+            return bad("a skill needs at least one stroke and one dimension".into());
+        }
+        if self.transitions.len() + 1 != self.strokes.len() {
+            return bad(format!(
+                "{} strokes need {} transitions, found {}",
+                self.strokes.len(),
+                self.strokes.len() - 1,
+                self.transitions.len()
+            ));
+        }
+        for (k, s) in self.strokes.iter().enumerate() {
+            let d = &s.dmp;
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            if d.start.len() != self.dims
+                || d.goal.len() != self.dims
+                || d.weights.len() != self.dims
+                || d.centres.len() != d.widths.len()
+                || d.centres.len() < 2
+                || d.weights
+                    .iter()
+                    .any(|w| w.len() != d.centres.len() || !finite(w))
+                || !finite(&d.start)
+                || !finite(&d.goal)
+                || !finite(&d.centres)
+                || !finite(&d.widths)
+                || !(d.tau > 0.0 && d.tau.is_finite())
+                || !(d.stiffness > 0.0 && d.stiffness.is_finite())
+                || !(d.damping > 0.0 && d.damping.is_finite())
+                || !(d.alpha > 0.0 && d.alpha.is_finite())
+            {
+                return bad(format!("strokes[{k}].dmp is inconsistent or not finite"));
+            }
+        }
+        for (k, t) in self.transitions.iter().enumerate() {
+            if t.from != k
+                || t.to != k + 1
+                || t.offset.len() != self.dims
+                || !(t.duration >= 0.0 && t.duration.is_finite())
+            {
+                return bad(format!("transitions[{k}] is inconsistent"));
+            }
+        }
+        Ok(())
+    }
+}

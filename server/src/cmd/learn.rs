@@ -1,0 +1,170 @@
+//! `quill-server learn DEMOS.json`: learn a skill offline and write its JSON.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lfd::{Alignment, ComponentCount, DemoSet, Event, LearnConfig, ModelKind, Observer};
+
+/// Arguments of `learn`.
+#[derive(Debug, Args)]
+pub struct LearnArgs {
+    /// Demonstration set: JSON (architecture.md §1) or CSV (`demo,stroke,t,x,y`).
+    pub demos: PathBuf,
+    /// Where to write the skill JSON; standard output when absent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Mixture model per output coordinate.
+    #[arg(long, value_parser = parse_model)]
+    pub model: Option<ModelKind>,
+    /// Components per mixture, or `auto` (BIC over 1..=10).
+    #[arg(long)]
+    pub components: Option<ComponentCount>,
+    /// EM iteration cap.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Time alignment of the demonstrations.
+    #[arg(long, value_parser = parse_align)]
+    pub align: Option<Alignment>,
+    /// Further settings as a JSON object over the defaults, e.g. '{"dmp": {"basis": 40}}'.
+    #[arg(long)]
+    pub config: Option<String>,
+    /// Indent the JSON output.
+    #[arg(long)]
+    pub pretty: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_model(s: &str) -> Result<ModelKind, String> {
+    match s {
+        "gmm" => Ok(ModelKind::Gmm),
+        "ggmm" => Ok(ModelKind::Ggmm),
+        _ => Err(format!("`{s}` is not a model; use `gmm` or `ggmm`")),
+    }
+}
+
+fn parse_align(s: &str) -> Result<Alignment, String> {
+    match s {
+        "none" => Ok(Alignment::None),
+        "normalize" => Ok(Alignment::Normalize),
+        "dtw" => Ok(Alignment::Dtw),
+        _ => Err(format!(
+            "`{s}` is not an alignment; use `none`, `normalize` or `dtw`"
+        )),
+    }
+}
+
+/// Shows EM progress on standard error, but only once learning has run for a moment: quick
+/// runs stay quiet.
+struct Progress {
+    bar: Mutex<Option<ProgressBar>>,
+    started: std::time::Instant,
+    mixtures: u64,
+}
+
+impl Observer for Progress {
+    fn event(&self, event: &Event) {
+        let Ok(mut bar) = self.bar.lock() else { return };
+        if bar.is_none() && self.started.elapsed() > Duration::from_millis(300) {
+            let b =
+                ProgressBar::with_draw_target(Some(self.mixtures), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} learning [{bar:30}] {pos}/{len} mixtures {msg}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            *bar = Some(b);
+        }
+        let Some(b) = bar.as_ref() else { return };
+        match event {
+            Event::MixtureDone { .. } => b.inc(1),
+            Event::EmIteration {
+                stroke,
+                dim,
+                components,
+                iteration,
+                log_likelihood,
+                ..
+            } => b.set_message(format!(
+                "stroke {stroke} dim {dim} K={components} iteration {iteration} LL {log_likelihood:.1}"
+            )),
+            Event::Stage { .. } => {}
+        }
+    }
+}
+
+/// Runs `learn`.
+pub fn run(args: LearnArgs) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(&args.demos)
+        .with_context(|| format!("cannot read {}", args.demos.display()))?;
+    let is_csv = args
+        .demos
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let set = if is_csv {
+        let name = args
+            .demos
+            .file_stem()
+            .map_or_else(|| "skill".into(), |s| s.to_string_lossy().into_owned());
+        DemoSet::from_csv(&name, &text)
+    } else {
+        DemoSet::from_json(&text)
+    }
+    .with_context(|| format!("{}", args.demos.display()))?;
+
+    let mut config = LearnConfig::default();
+    if let Some(extra) = &args.config {
+        let value: serde_json::Value =
+            serde_json::from_str(extra).context("--config is not a JSON object")?;
+        config = config.with_overrides(&value)?;
+    }
+    if let Some(m) = args.model {
+        config.model = m;
+    }
+    if let Some(c) = args.components {
+        config.components = c;
+    }
+    if let Some(i) = args.iterations {
+        config.iterations = i;
+    }
+    if let Some(a) = args.align {
+        config.align = a;
+    }
+    config.check()?;
+
+    let progress = Progress {
+        bar: Mutex::new(None),
+        started: std::time::Instant::now(),
+        mixtures: (set.stroke_count() * set.dims()) as u64,
+    };
+    let skill = if args.quiet {
+        lfd::learn(&set, &config)?
+    } else {
+        lfd::learn_with(&set, &config, &progress)?
+    };
+    if let Ok(Some(bar)) = progress.bar.lock().map(|mut b| b.take()) {
+        bar.finish_and_clear();
+    }
+    let json = if args.pretty {
+        skill.to_json_pretty()
+    } else {
+        skill.to_json()
+    };
+    match &args.out {
+        Some(path) => std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(json.as_bytes())?;
+            out.write_all(b"\n")?;
+        }
+    }
+    Ok(())
+}
