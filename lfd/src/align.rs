@@ -115,17 +115,19 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
         (0..16).map(|i| i * m / 16).collect()
     };
     let mut reference = 0;
+    // Warping paths computed while looking for the medoid, kept for the alignment itself.
+    let mut paths = std::collections::HashMap::new();
     if m > 1 {
         let mut best = f64::INFINITY;
-        let mut cache = std::collections::HashMap::new();
         for i in 0..m {
             let mut total = 0.0;
             for &j in &probes {
                 if i != j {
                     let key = (i.min(j), i.max(j));
-                    total += *cache
+                    total += paths
                         .entry(key)
-                        .or_insert_with(|| dtw(&features[key.0], &features[key.1], dims, band).0);
+                        .or_insert_with(|| dtw(&features[key.0], &features[key.1], dims, band))
+                        .0;
                 }
             }
             if total < best {
@@ -141,8 +143,15 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
     let mut positions = Vec::with_capacity(m);
     let mut time_base = vec![0.0; n_ref];
     for (i, s) in strokes.iter().enumerate() {
-        let path = if i == reference {
+        let path: Vec<(usize, usize)> = if i == reference {
             (0..n_ref).map(|j| (j, j)).collect()
+        } else if let Some((_, p)) = paths.remove(&(reference.min(i), reference.max(i))) {
+            // Stored as (smaller index, larger index); put the reference first.
+            if reference < i {
+                p
+            } else {
+                p.into_iter().map(|(a, b)| (b, a)).collect()
+            }
         } else {
             dtw(&features[reference], &features[i], dims, band).1
         };
@@ -151,7 +160,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
         let mut count = vec![0usize; n_ref];
         let t0 = s.times()[0];
         let scale = duration / s.duration();
-        for (j, q) in path {
+        for &(j, q) in &path {
             for c in 0..dims {
                 sum[j * dims + c] += s.point(q)[c];
             }
@@ -163,7 +172,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
             for v in &mut sum[j * dims..(j + 1) * dims] {
                 *v /= c;
             }
-            time_base[j] += time[j] / c / m as f64;
+            time_base[j] += time[j] / count[j].max(1) as f64 / m as f64;
         }
         positions.push(sum);
     }
@@ -175,17 +184,49 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
             *t = (*t - first) / (last - first) * duration;
         }
     }
+    // The mean warp is uneven where the reference lingers (a pause crowds many of its
+    // samples into a short stretch of mean time): resample every demonstration onto a
+    // uniform grid, so that the mixture sees evenly spread time and no component is drawn
+    // to a crowd of near-equal time stamps.
+    let n_out = n_ref.max(2);
+    let grid: Vec<f64> = (0..n_out)
+        .map(|i| duration * i as f64 / (n_out - 1) as f64)
+        .collect();
+    let demos = positions
+        .into_iter()
+        .map(|p| AlignedDemo {
+            t: grid.clone(),
+            p: resample(&time_base, &p, dims, &grid),
+        })
+        .collect();
     AlignedStroke {
         duration,
-        demos: positions
-            .into_iter()
-            .map(|p| AlignedDemo {
-                t: time_base.clone(),
-                p,
-            })
-            .collect(),
+        demos,
         reference: Some(reference),
     }
+}
+
+/// Linear interpolation of `dims`-dimensional samples at increasing times `t` onto `grid`
+/// (clamped at the ends).
+fn resample(t: &[f64], p: &[f64], dims: usize, grid: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(grid.len() * dims);
+    let mut j = 0;
+    for &g in grid {
+        while j + 2 < t.len() && t[j + 1] < g {
+            j += 1;
+        }
+        let (t0, t1) = (t[j], t[(j + 1).min(t.len() - 1)]);
+        let u = if t1 > t0 {
+            ((g - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let k = (j + 1).min(t.len() - 1);
+        for c in 0..dims {
+            out.push(p[j * dims + c] * (1.0 - u) + p[k * dims + c] * u);
+        }
+    }
+    out
 }
 
 /// Dynamic time warping of two sequences of `dims`-dimensional points (row-major) under a

@@ -147,7 +147,7 @@ impl Default for LearnConfig {
             components: ComponentCount::Fixed(5),
             max_components: 10,
             iterations: 200,
-            tolerance_abs: 1e-6,
+            tolerance_abs: 1e-5,
             tolerance_rel: 1e-10,
             restarts: 3,
             seed: 0,

@@ -34,6 +34,8 @@ pub struct DmpSettings {
     pub damping: f64,
     /// Phase at the end of the demonstration, `s(τ)`; `α = −ln(phase_end)` (default 0.01).
     pub phase_end: f64,
+    /// Start rollouts at rest instead of with the demonstration's start velocity.
+    pub start_at_rest: bool,
 }
 
 impl Default for DmpSettings {
@@ -44,6 +46,7 @@ impl Default for DmpSettings {
             stiffness: 156.25,
             damping: 25.0,
             phase_end: 0.01,
+            start_at_rest: false,
         }
     }
 }
@@ -84,6 +87,11 @@ pub struct Dmp {
     pub start: Vec<f64>,
     /// Goal of the demonstration.
     pub goal: Vec<f64>,
+    /// Velocity of the demonstration at its start (units/s). A rollout starts with it, as
+    /// the demonstration did: starting at rest instead makes the DMP lag and then overshoot
+    /// on strokes that begin briskly (acag-spec §13.7 notes the mismatch).
+    #[serde(default)]
+    pub start_velocity: Vec<f64>,
     /// Spring constant.
     pub stiffness: f64,
     /// Damping.
@@ -138,9 +146,15 @@ impl Dmp {
         let start = y[0].clone();
         let goal = y[p - 1].clone();
         let mut weights = Vec::with_capacity(dims);
+        let mut start_velocity = Vec::with_capacity(dims);
         for j in 0..dims {
             let x: Vec<f64> = y.iter().map(|r| r[j]).collect();
             let (velocity, acceleration) = derivatives(t, &x);
+            start_velocity.push(if settings.start_at_rest {
+                0.0
+            } else {
+                velocity[0]
+            });
             let span = x.iter().copied().fold(f64::NEG_INFINITY, f64::max)
                 - x.iter().copied().fold(f64::INFINITY, f64::min);
             let (g, x0) = (goal[j], start[j]);
@@ -182,6 +196,7 @@ impl Dmp {
             tau,
             start,
             goal,
+            start_velocity,
             stiffness: k,
             damping: d,
             alpha,
@@ -208,7 +223,10 @@ impl Dmp {
             phase: 1.0,
             time: 0.0,
             position: start.to_vec(),
-            velocity: vec![0.0; start.len()],
+            // Internal velocity is τ·ẋ; the demonstration's start velocity belongs to its τ.
+            velocity: (0..start.len())
+                .map(|j| self.start_velocity.get(j).copied().unwrap_or(0.0) * self.tau)
+                .collect(),
             psi: vec![0.0; self.centres.len()],
         }
     }
@@ -357,10 +375,12 @@ fn derivatives(t: &[f64], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
 mod tests {
     use super::*;
 
+    /// The spec's prototype started every rollout at rest.
     fn settings(form: DmpForm, basis: usize) -> DmpSettings {
         DmpSettings {
             form,
             basis,
+            start_at_rest: true,
             ..DmpSettings::default()
         }
     }
@@ -461,6 +481,27 @@ mod tests {
             .map(|(a, b)| (a[0] - b[0]).abs())
             .fold(0.0, f64::max);
         assert!(diff < 1e-2, "{diff}");
+    }
+
+    #[test]
+    fn starting_with_the_demonstrations_velocity_follows_a_brisk_start() {
+        let t = grid(1.0, 1e-3);
+        let y: Vec<Vec<f64>> = t.iter().map(|&ti| vec![(2.0 * ti).sin()]).collect();
+        let at_rest = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, 30)).expect("fits");
+        let moving = Dmp::fit(
+            &t,
+            &y,
+            &DmpSettings {
+                start_at_rest: false,
+                ..settings(DmpForm::Pastor, 30)
+            },
+        )
+        .expect("fits");
+        assert!((moving.start_velocity[0] - 2.0).abs() < 1e-2);
+        let (_, a) = at_rest.reproduce(1e-3);
+        let (_, b) = moving.reproduce(1e-3);
+        let (ea, eb) = (rms(&a, &y), rms(&b, &y));
+        assert!(eb < 0.5 * ea, "with start velocity {eb}, from rest {ea}");
     }
 
     #[test]

@@ -77,27 +77,36 @@ pub fn fit(
         )));
     }
     let floor = variance_floor(points, settings.regularization);
-    let mut best: Option<MixtureFit> = None;
+    // Every restart runs a few iterations; only the most likely one runs to convergence
+    // ("short EM" screening: the restarts cost little more than one fit).
+    let mut runs = Vec::with_capacity(settings.restarts.max(1));
     for restart in 0..settings.restarts.max(1) {
         let seed = settings.seed.wrapping_add(restart as u64);
-        let Some(initial) = initialise(points, settings.components, seed, floor) else {
-            continue;
-        };
-        let fit = run(points, initial, settings, floor, restart, hook)?;
-        if best
-            .as_ref()
-            .is_none_or(|b| fit.log_likelihood > b.log_likelihood)
-        {
-            best = Some(fit);
+        if let Some(initial) = initialise(points, settings.components, seed, floor) {
+            let mut run = EmRun::new(initial, restart);
+            let screen = if settings.restarts > 1 {
+                SCREENING_ITERATIONS
+            } else {
+                usize::MAX
+            };
+            run.advance(points, settings, floor, screen, hook)?;
+            runs.push(run);
         }
     }
-    best.ok_or_else(|| {
-        mixture_error(
-            "every initialisation was degenerate (all points coincide?); use fewer components or \
-             raise `regularization`"
-                .into(),
-        )
-    })
+    let mut best = runs
+        .into_iter()
+        .max_by(|a, b| a.log_likelihood().total_cmp(&b.log_likelihood()))
+        .ok_or_else(|| {
+            mixture_error(
+                "every initialisation was degenerate (all points coincide?); use fewer \
+                 components or raise `regularization`"
+                    .into(),
+            )
+        })?;
+    if !best.finished {
+        best.advance(points, settings, floor, usize::MAX, hook)?;
+    }
+    Ok(best.into_fit())
 }
 
 fn mixture_error(reason: String) -> LearnError {
@@ -160,69 +169,126 @@ fn initialise(points: &[[f64; 2]], k: usize, seed: u64, floor: f64) -> Option<(M
     ))
 }
 
-fn run(
-    points: &[[f64; 2]],
-    (mut mixture, mut removed): (Mixture, usize),
-    settings: &EmSettings,
-    floor: f64,
+/// Iterations every restart runs before the best one is chosen to run to convergence.
+pub const SCREENING_ITERATIONS: usize = 5;
+
+/// One EM run in progress (one restart).
+struct EmRun {
+    mixture: Mixture,
+    removed: usize,
+    responsibilities: Vec<f64>,
+    history: Vec<f64>,
+    previous: Option<(Mixture, f64)>,
+    iterations: usize,
+    finished: bool,
+    converged: bool,
     restart: usize,
-    hook: IterationHook<'_>,
-) -> Result<MixtureFit, LearnError> {
-    let n = points.len();
-    let dead_mass = 3f64.max(1e-4 * n as f64);
-    let mut responsibilities = Vec::new();
-    let mut history = Vec::new();
-    let mut previous: Option<(Mixture, f64)> = None;
-    let mut converged = false;
-    let mut iterations = 0;
-    loop {
-        let ll = mixture.e_step(points, &mut responsibilities);
-        if let Some((old, old_ll)) = &previous {
-            let gain = ll - old_ll;
-            if gain < -1e-9 * old_ll.abs() {
-                // Rounding (or a removed component) made the likelihood fall: keep the
-                // better parameters (acag-spec §8.5).
-                mixture = old.clone();
-                history.push(*old_ll);
-                converged = true;
-                break;
-            }
-            if gain
-                <= (settings.tolerance_abs * n as f64).max(settings.tolerance_rel * old_ll.abs())
-            {
-                history.push(ll);
-                converged = true;
-                break;
-            }
+    /// Log-likelihood of the current parameters when a run was paused after its E-step
+    /// (the responsibilities are still those of that E-step).
+    pending: Option<f64>,
+}
+
+impl EmRun {
+    fn new((mixture, removed): (Mixture, usize), restart: usize) -> Self {
+        EmRun {
+            mixture,
+            removed,
+            responsibilities: Vec::new(),
+            history: Vec::new(),
+            previous: None,
+            iterations: 0,
+            finished: false,
+            converged: false,
+            restart,
+            pending: None,
         }
-        history.push(ll);
-        if iterations >= settings.max_iterations {
-            break;
-        }
-        iterations += 1;
-        if !hook(restart, iterations, ll) {
-            return Err(LearnError::Cancelled);
-        }
-        let (next, dropped) = m_step(points, &responsibilities, &mixture, floor, dead_mass);
-        removed += dropped;
-        // A removed component invalidates the monotonicity baseline for one iteration.
-        previous = if dropped == 0 {
-            Some((mixture, ll))
-        } else {
-            None
-        };
-        mixture = next;
     }
-    let log_likelihood = *history.last().unwrap_or(&f64::NEG_INFINITY);
-    Ok(MixtureFit {
-        mixture,
-        log_likelihood,
-        iterations,
-        converged,
-        removed_components: removed,
-        history,
-        restart,
-    })
+
+    /// The log-likelihood of the current parameters, once evaluated.
+    fn log_likelihood(&self) -> f64 {
+        self.pending
+            .or_else(|| self.history.last().copied())
+            .unwrap_or(f64::NEG_INFINITY)
+    }
+
+    /// Runs E- and M-steps until convergence, the iteration cap, or `until` iterations.
+    fn advance(
+        &mut self,
+        points: &[[f64; 2]],
+        settings: &EmSettings,
+        floor: f64,
+        until: usize,
+        hook: IterationHook<'_>,
+    ) -> Result<(), LearnError> {
+        let n = points.len();
+        let dead_mass = 3f64.max(1e-4 * n as f64);
+        while !self.finished {
+            let ll = match self.pending.take() {
+                Some(ll) => ll,
+                None => self.mixture.e_step(points, &mut self.responsibilities),
+            };
+            if let Some((_, old_ll)) = &self.previous {
+                let old_ll = *old_ll;
+                let gain = ll - old_ll;
+                if gain < -1e-9 * old_ll.abs() {
+                    // Rounding made the likelihood fall: keep the better parameters
+                    // (acag-spec §8.5).
+                    if let Some((old, _)) = self.previous.take() {
+                        self.mixture = old;
+                    }
+                    self.history.push(old_ll);
+                    self.finished = true;
+                    self.converged = true;
+                    break;
+                }
+                let tolerance =
+                    (settings.tolerance_abs * n as f64).max(settings.tolerance_rel * old_ll.abs());
+                if gain <= tolerance {
+                    self.history.push(ll);
+                    self.finished = true;
+                    self.converged = true;
+                    break;
+                }
+            }
+            if self.iterations >= until && self.iterations < settings.max_iterations {
+                self.pending = Some(ll);
+                break;
+            }
+            self.history.push(ll);
+            if self.iterations >= settings.max_iterations {
+                self.finished = true;
+                break;
+            }
+            self.iterations += 1;
+            if !hook(self.restart, self.iterations, ll) {
+                return Err(LearnError::Cancelled);
+            }
+            let (next, dropped) = m_step(
+                points,
+                &self.responsibilities,
+                &self.mixture,
+                floor,
+                dead_mass,
+            );
+            self.removed += dropped;
+            // A removed component invalidates the monotonicity baseline for one iteration.
+            let old = std::mem::replace(&mut self.mixture, next);
+            self.previous = (dropped == 0).then_some((old, ll));
+        }
+        Ok(())
+    }
+
+    fn into_fit(self) -> MixtureFit {
+        MixtureFit {
+            log_likelihood: self.log_likelihood(),
+            mixture: self.mixture,
+            iterations: self.iterations,
+            converged: self.converged,
+            removed_components: self.removed,
+            history: self.history,
+            restart: self.restart,
+        }
+    }
 }
 
 /// M-step (acag-spec §8.2–8.3, §8.5): new weights and components; components whose

@@ -127,39 +127,53 @@ pub struct Conditional {
 }
 
 /// Weighted total, mean and (biased) scatter of 2-D points; `None` if the weights sum to
-/// zero.
+/// zero. One pass over the data, accumulating about the first point so that the running
+/// sums stay small whatever the data's offset.
 pub fn weighted_moments(
     points: &[[f64; 2]],
     weights: &[f64],
 ) -> Option<(f64, [f64; 2], Covariance2)> {
-    let mut w_sum = 0.0;
-    let mut m = [0.0; 2];
-    for (p, &w) in points.iter().zip(weights) {
-        w_sum += w;
-        m[0] += w * p[0];
-        m[1] += w * p[1];
+    let origin = *points.first()?;
+    // Two independent lanes of accumulators break the add dependency chain (so the loop
+    // runs at the machine's throughput, not its latency) without spilling registers.
+    let mut acc = [[0.0f64; 2]; 6];
+    let lanes = points.len() / 2 * 2;
+    for (p4, w4) in points[..lanes]
+        .chunks_exact(2)
+        .zip(weights[..lanes].chunks_exact(2))
+    {
+        for l in 0..2 {
+            let (t, x, w) = (p4[l][0] - origin[0], p4[l][1] - origin[1], w4[l]);
+            let (wt, wx) = (w * t, w * x);
+            acc[0][l] += w;
+            acc[1][l] += wt;
+            acc[2][l] += wx;
+            acc[3][l] += wt * t;
+            acc[4][l] += wt * x;
+            acc[5][l] += wx * x;
+        }
     }
+    for (p, &w) in points[lanes..].iter().zip(&weights[lanes..]) {
+        let (t, x) = (p[0] - origin[0], p[1] - origin[1]);
+        let (wt, wx) = (w * t, w * x);
+        acc[0][0] += w;
+        acc[1][0] += wt;
+        acc[2][0] += wx;
+        acc[3][0] += wt * t;
+        acc[4][0] += wt * x;
+        acc[5][0] += wx * x;
+    }
+    let [w_sum, st, sx, stt, stx, sxx] = acc.map(|a| a[0] + a[1]);
     if !(w_sum > 0.0) {
         return None;
     }
-    m[0] /= w_sum;
-    m[1] /= w_sum;
-    let mut s = Covariance2 {
-        tt: 0.0,
-        tx: 0.0,
-        xx: 0.0,
+    let (mt, mx) = (st / w_sum, sx / w_sum);
+    let scatter = Covariance2 {
+        tt: (stt / w_sum - mt * mt).max(0.0),
+        tx: stx / w_sum - mt * mx,
+        xx: (sxx / w_sum - mx * mx).max(0.0),
     };
-    for (p, &w) in points.iter().zip(weights) {
-        let dt = p[0] - m[0];
-        let dx = p[1] - m[1];
-        s.tt += w * dt * dt;
-        s.tx += w * dt * dx;
-        s.xx += w * dx * dx;
-    }
-    s.tt /= w_sum;
-    s.tx /= w_sum;
-    s.xx /= w_sum;
-    Some((w_sum, m, s))
+    Some((w_sum, [origin[0] + mt, origin[1] + mx], scatter))
 }
 
 #[cfg(test)]

@@ -59,9 +59,12 @@ pub fn learn_with(
     }
 
     // Every (stroke, coordinate) mixture is independent: fit them on all cores.
-    let tasks: Vec<(usize, usize)> = (0..strokes)
+    let mut tasks: Vec<(usize, usize)> = (0..strokes)
         .flat_map(|k| (0..dims).map(move |d| (k, d)))
         .collect();
+    // Largest first, so that the last task to start is a small one (balanced cores).
+    let size = |k: usize| aligned[k].demos.iter().map(|d| d.t.len()).sum::<usize>();
+    tasks.sort_by_key(|&(k, _)| std::cmp::Reverse(size(k)));
     let results: Vec<Mutex<Option<Result<FittedMixture, LearnError>>>> =
         tasks.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
@@ -85,19 +88,20 @@ pub fn learn_with(
         }
         work();
     });
-    let mut fitted = Vec::with_capacity(tasks.len());
-    for slot in results {
+    let mut fitted: Vec<Option<FittedMixture>> = (0..tasks.len()).map(|_| None).collect();
+    for (slot, &(k, d)) in results.into_iter().zip(&tasks) {
         let result = slot
             .into_inner()
             .ok()
             .flatten()
             .ok_or_else(|| LearnError::Mixture {
-                stroke: 0,
-                dim: 0,
+                stroke: k,
+                dim: d,
                 reason: "a worker thread stopped unexpectedly".into(),
             })?;
-        fitted.push(result?);
+        fitted[k * dims + d] = Some(result?);
     }
+    let fitted: Vec<FittedMixture> = fitted.into_iter().flatten().collect();
 
     let mut skill_strokes = Vec::with_capacity(strokes);
     for (k, stroke) in aligned.iter().enumerate() {

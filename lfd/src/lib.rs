@@ -23,6 +23,7 @@ mod demo_csv;
 pub mod dmp;
 pub mod em;
 pub mod error;
+mod fastmath;
 pub mod gaussian;
 pub mod gmr;
 pub mod kmeans;

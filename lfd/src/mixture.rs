@@ -1,6 +1,7 @@
 //! A mixture over (t, x) whose components are conventional Gaussians (or, with the
 //! generalized model, AcaGs): density, responsibilities (acag-spec §8.1) and BIC.
 
+use crate::fastmath::exp_nonpositive;
 use crate::gaussian::{Conditional, Gaussian};
 
 /// One mixture component.
@@ -16,6 +17,18 @@ impl Component {
     pub fn log_density(&self, p: &[f64; 2]) -> f64 {
         match self {
             Component::Gaussian(g) => g.log_density(p),
+        }
+    }
+
+    /// Writes `offset + log p(ξ_n)` for every point into `out` (one dispatch per call, so
+    /// that the loop inside is specialised and vectorised).
+    pub fn log_density_into(&self, points: &[[f64; 2]], offset: f64, out: &mut [f64]) {
+        match self {
+            Component::Gaussian(g) => {
+                for (o, p) in out.iter_mut().zip(points) {
+                    *o = offset + g.log_density(p);
+                }
+            }
         }
     }
 
@@ -89,38 +102,47 @@ impl Mixture {
         responsibilities.clear();
         responsibilities.resize(n * k, 0.0);
         for (j, (component, &w)) in self.components.iter().zip(&self.weights).enumerate() {
-            let log_w = w.ln();
-            let row = &mut responsibilities[j * n..(j + 1) * n];
-            for (r, p) in row.iter_mut().zip(points) {
-                *r = log_w + component.log_density(p);
+            component.log_density_into(points, w.ln(), &mut responsibilities[j * n..(j + 1) * n]);
+        }
+        // Component-major passes over contiguous rows, so that the compiler can vectorise
+        // the log-sum-exp.
+        let mut maxes = vec![f64::NEG_INFINITY; n];
+        for row in responsibilities.chunks_exact(n) {
+            for (m, &l) in maxes.iter_mut().zip(row) {
+                *m = m.max(l);
             }
         }
-        let mut total = 0.0;
-        for i in 0..n {
-            let mut m = f64::NEG_INFINITY;
+        let stranded: Vec<usize> = (0..n).filter(|&i| !maxes[i].is_finite()).collect();
+        for &i in &stranded {
+            maxes[i] = 0.0;
+        }
+        let mut sums = vec![0.0; n];
+        for row in responsibilities.chunks_exact_mut(n) {
+            for ((r, &m), s) in row.iter_mut().zip(&maxes).zip(sums.iter_mut()) {
+                let e = exp_nonpositive(*r - m);
+                *r = e;
+                *s += e;
+            }
+        }
+        let inverse: Vec<f64> = sums.iter().map(|s| 1.0 / s).collect();
+        for row in responsibilities.chunks_exact_mut(n) {
+            for (r, inv) in row.iter_mut().zip(&inverse) {
+                *r *= inv;
+            }
+        }
+        // Sums of exp lie in [1, K]; multiplying 16 of them before one `ln` stays far from
+        // overflow (64^16 = 8e28) and saves most logarithms.
+        let mut total: f64 = maxes.iter().sum();
+        for chunk in sums.chunks(16) {
+            total += chunk.iter().product::<f64>().ln();
+        }
+        for &i in &stranded {
+            // No component gives the point any density: share it equally rather than produce
+            // NaN; the log-likelihood reports the problem as -inf.
             for j in 0..k {
-                m = m.max(responsibilities[j * n + i]);
+                responsibilities[j * n + i] = 1.0 / k as f64;
             }
-            if !m.is_finite() {
-                // No component gives the point any density: share it equally rather than
-                // produce NaN; the log-likelihood reports the problem as -inf.
-                for j in 0..k {
-                    responsibilities[j * n + i] = 1.0 / k as f64;
-                }
-                total += m;
-                continue;
-            }
-            let mut sum = 0.0;
-            for j in 0..k {
-                let e = (responsibilities[j * n + i] - m).exp();
-                responsibilities[j * n + i] = e;
-                sum += e;
-            }
-            let inv = 1.0 / sum;
-            for j in 0..k {
-                responsibilities[j * n + i] *= inv;
-            }
-            total += m + sum.ln();
+            total = f64::NEG_INFINITY;
         }
         total
     }
