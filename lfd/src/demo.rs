@@ -440,3 +440,277 @@ impl RawStroke {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stroke_json(n: usize, t0: f64) -> String {
+        let t: Vec<String> = (0..n)
+            .map(|i| format!("{}", t0 + i as f64 * 0.01))
+            .collect();
+        let p: Vec<String> = (0..n)
+            .map(|i| format!("[{}, {}]", i as f64 * 0.001, 0.05))
+            .collect();
+        format!(r#"{{"t": [{}], "p": [{}]}}"#, t.join(","), p.join(","))
+    }
+
+    fn set_json(demos: &[Vec<String>]) -> String {
+        let d: Vec<String> = demos
+            .iter()
+            .map(|s| format!(r#"{{"strokes": [{}]}}"#, s.join(",")))
+            .collect();
+        format!(r#"{{"name": "test", "demos": [{}]}}"#, d.join(","))
+    }
+
+    fn error(text: &str) -> DemoError {
+        DemoSet::from_json(text).expect_err("should be rejected")
+    }
+
+    #[test]
+    fn accepts_xy_alias_any_dimension_and_ignores_unknown_fields() {
+        let text = r#"{"name": "永", "units": "m", "meta": {"x": 1}, "reference": {},
+            "demos": [{"pen_up": [], "strokes": [{"t": [0,1,2,3,4,5,6,7], "xy": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,1]], "extra": 3}]}]}"#;
+        let set = DemoSet::from_json(text).expect("valid");
+        assert_eq!(set.name, "永");
+        assert_eq!(set.dims(), 2);
+        assert_eq!(set.demos[0].strokes[0].point(7), &[7.0, 1.0]);
+        let three = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0,0],[1,0,0],[2,0,0],[3,0,0],[4,0,0],[5,0,0],[6,0,0],[7,1,2]]}]}]}"#;
+        assert_eq!(DemoSet::from_json(three).expect("3-D").dims(), 3);
+        let one = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#;
+        assert_eq!(DemoSet::from_json(one).expect("1-D").dims(), 1);
+    }
+
+    #[test]
+    fn round_trips_through_json() {
+        let text = set_json(&[vec![stroke_json(10, 0.0)], vec![stroke_json(12, 3.0)]]);
+        let set = DemoSet::from_json(&text).expect("valid");
+        assert_eq!(DemoSet::from_json(&set.to_json()).expect("again"), set);
+        let demo = Demo::from_json(&set.demos[1].to_json()).expect("single demo");
+        assert_eq!(demo, set.demos[1]);
+    }
+
+    #[test]
+    fn rejects_invalid_json_with_its_position() {
+        let e = error("{\n  \"demos\": [ oops ] }");
+        assert!(matches!(e, DemoError::Json { line: 2, .. }), "{e}");
+        assert!(matches!(
+            error(r#"{"demos": [{"strokes": [{"t": [0, null]}]}]}"#),
+            DemoError::Json { .. }
+        ));
+        // JSON has no NaN, and numbers beyond f64 are rejected by the reader.
+        assert!(matches!(
+            error(r#"{"demos": [{"strokes": [{"t": [1e400], "p": [[0]]}]}]}"#),
+            DemoError::Json { .. }
+        ));
+    }
+
+    #[test]
+    fn rejects_an_empty_set_and_a_demo_without_strokes() {
+        assert_eq!(error(r#"{"demos": []}"#), DemoError::NoDemos);
+        let e = error(r#"{"demos": [{"strokes": []}]}"#);
+        assert_eq!(e.to_string(), "demos[0]: the demo has no strokes");
+    }
+
+    #[test]
+    fn rejects_stroke_count_mismatch() {
+        let text = set_json(&[
+            vec![stroke_json(10, 0.0), stroke_json(10, 1.0)],
+            vec![stroke_json(10, 0.0)],
+        ]);
+        let e = error(&text);
+        assert!(
+            matches!(
+                e,
+                DemoError::StrokeCountMismatch {
+                    expected: 2,
+                    found: 1,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("demos[1].strokes:"), "{e}");
+    }
+
+    #[test]
+    fn rejects_length_mismatch_and_short_strokes() {
+        let e = error(
+            r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7,8], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#,
+        );
+        assert!(
+            matches!(
+                e,
+                DemoError::LengthMismatch {
+                    times: 9,
+                    positions: 8,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = error(&set_json(&[vec![stroke_json(7, 0.0)]]));
+        assert!(
+            matches!(
+                e,
+                DemoError::TooFewSamples {
+                    found: 7,
+                    minimum: 8,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("demos[0].strokes[0]"), "{e}");
+    }
+
+    #[test]
+    fn rejects_non_increasing_time_naming_the_sample() {
+        let e = error(
+            r#"{"demos": [{"strokes": [{"t": [0,1,2,3,3,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#,
+        );
+        assert_eq!(
+            e.to_string(),
+            "demos[0].strokes[0].t[4]: time 3 s is not greater than the previous sample's 3 s; time must increase strictly within a stroke"
+        );
+    }
+
+    #[test]
+    fn rejects_non_finite_values_built_in_code() {
+        let mut p: Vec<Vec<f64>> = (0..8).map(|i| vec![i as f64, 0.0]).collect();
+        p[5][1] = f64::NAN;
+        let e = Stroke::new((0..8).map(f64::from).collect(), p).expect_err("NaN");
+        assert_eq!(e.to_string(), "strokes[0].p[5][1]: value NaN is not finite");
+        let mut t: Vec<f64> = (0..8).map(f64::from).collect();
+        t[2] = f64::INFINITY;
+        let p: Vec<Vec<f64>> = (0..8).map(|i| vec![i as f64]).collect();
+        let e = Stroke::new(t, p).expect_err("inf");
+        assert!(matches!(e, DemoError::NonFinite { .. }), "{e}");
+    }
+
+    #[test]
+    fn rejects_mixed_and_empty_dimensions() {
+        let e = error(
+            r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3],[4,0],[5,0],[6,0],[7,0]]}]}]}"#,
+        );
+        assert!(
+            matches!(
+                e,
+                DemoError::DimensionMismatch {
+                    expected: 2,
+                    found: 1,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("demos[0].strokes[0].p[3]"), "{e}");
+        let e = error(
+            r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[],[],[],[],[],[],[],[]]}]}]}"#,
+        );
+        assert!(matches!(e, DemoError::EmptyPosition { .. }), "{e}");
+        // Across demos too.
+        let a = stroke_json(10, 0.0);
+        let b = r#"{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}"#.to_string();
+        let e = error(&set_json(&[vec![a], vec![b]]));
+        assert!(matches!(e, DemoError::DimensionMismatch { .. }), "{e}");
+    }
+
+    #[test]
+    fn enforces_size_limits() {
+        let limits = Limits {
+            max_samples_per_stroke: 9,
+            ..Limits::default()
+        };
+        let e = DemoSet::from_json_with_limits(&set_json(&[vec![stroke_json(10, 0.0)]]), &limits)
+            .expect_err("too long");
+        assert!(
+            matches!(
+                e,
+                DemoError::TooLarge {
+                    limit: 9,
+                    found: 10,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let limits = Limits {
+            max_demos: 1,
+            ..Limits::default()
+        };
+        let text = set_json(&[vec![stroke_json(10, 0.0)], vec![stroke_json(10, 0.0)]]);
+        let e = DemoSet::from_json_with_limits(&text, &limits).expect_err("too many");
+        assert!(matches!(e, DemoError::TooLarge { .. }), "{e}");
+        let limits = Limits {
+            max_total_samples: 15,
+            ..Limits::default()
+        };
+        let e = DemoSet::from_json_with_limits(&text, &limits).expect_err("too many samples");
+        assert!(matches!(e, DemoError::TooLarge { .. }), "{e}");
+    }
+
+    #[test]
+    fn reads_csv_with_named_and_numbered_columns() {
+        let mut text = String::from("demo,stroke,t,x,y\n");
+        for d in 0..2 {
+            for k in 0..2 {
+                for i in 0..9 {
+                    text += &format!(
+                        "{d},{k},{},{},{}\n",
+                        i as f64 * 0.01,
+                        i as f64 * 0.001,
+                        k as f64
+                    );
+                }
+            }
+        }
+        let set = DemoSet::from_csv("c", &text).expect("valid CSV");
+        assert_eq!(set.demos.len(), 2);
+        assert_eq!(set.stroke_count(), 2);
+        assert_eq!(set.demos[1].strokes[1].point(8), &[0.008, 1.0]);
+        let numbered = text.replacen("demo,stroke,t,x,y", "demo,stroke,t,p0,p1", 1);
+        assert_eq!(DemoSet::from_csv("c", &numbered).expect("p0,p1"), set);
+    }
+
+    #[test]
+    fn rejects_bad_csv_with_the_line() {
+        let bad_header = DemoSet::from_csv("c", "demo,t,x\n0,0,0\n").expect_err("header");
+        assert!(
+            matches!(bad_header, DemoError::Csv { line: 1, .. }),
+            "{bad_header}"
+        );
+        let mut text = String::from("demo,stroke,t,x\n");
+        for i in 0..8 {
+            text += &format!(
+                "a,0,{i},{}\n",
+                if i == 3 {
+                    "abc".to_string()
+                } else {
+                    i.to_string()
+                }
+            );
+        }
+        let e = DemoSet::from_csv("c", &text).expect_err("not a number");
+        assert_eq!(
+            e.to_string(),
+            "invalid CSV at line 5: column `x`: `abc` is not a number"
+        );
+        let e = DemoSet::from_csv("c", "demo,stroke,t,x\na,0,0\n").expect_err("short row");
+        assert!(matches!(e, DemoError::Csv { line: 2, .. }), "{e}");
+        let e = DemoSet::from_csv("c", "demo,stroke,t,x\na,0,0,NaN\n").expect_err("NaN");
+        assert!(e.to_string().contains("not finite"), "{e}");
+        let mut gap = String::from("demo,stroke,t,x\n");
+        for i in 0..8 {
+            gap += &format!("a,1,{i},{i}\n");
+        }
+        let e = DemoSet::from_csv("c", &gap).expect_err("no stroke 0");
+        assert!(e.to_string().contains("no stroke 0"), "{e}");
+        let mut backwards = String::from("demo,stroke,t,x\n");
+        for i in (0..8).rev() {
+            backwards += &format!("a,0,{i},{i}\n");
+        }
+        let e = DemoSet::from_csv("c", &backwards).expect_err("time");
+        assert!(matches!(e, DemoError::NonIncreasingTime { .. }), "{e}");
+    }
+}

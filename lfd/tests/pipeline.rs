@@ -1,0 +1,215 @@
+//! The whole learning pipeline on the shipped demonstrations: structure of the skill,
+//! determinism, quality against the clean reference, progress and cancellation.
+
+mod common;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use lfd::{Alignment, ComponentCount, Event, LearnConfig, LearnError, Observer, Skill};
+
+fn gmm(components: usize) -> LearnConfig {
+    LearnConfig {
+        components: ComponentCount::Fixed(components),
+        ..LearnConfig::default()
+    }
+}
+
+#[test]
+fn learns_a_complete_finite_skill_and_round_trips_its_json() {
+    let set = common::demos("u6c38_n3.json");
+    let skill = lfd::learn(&set, &LearnConfig::default()).expect("learns");
+    assert_eq!(skill.strokes.len(), 5);
+    assert_eq!(skill.transitions.len(), 4);
+    assert_eq!(skill.dims, 2);
+    for stroke in &skill.strokes {
+        assert_eq!(stroke.mixtures.len(), 2);
+        assert_eq!(stroke.gmr.t.len(), stroke.gmr.mean.len());
+        assert!(stroke.gmr.mean.iter().flatten().all(|x| x.is_finite()));
+        assert!(
+            stroke
+                .gmr
+                .var
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite() && *v >= 0.0)
+        );
+        assert!(stroke.rollout.p.iter().flatten().all(|x| x.is_finite()));
+        assert!((stroke.rollout.t[stroke.rollout.t.len() - 1] - stroke.duration).abs() < 1e-9);
+        for m in &stroke.mixtures {
+            let total: f64 = m
+                .components
+                .iter()
+                .map(|c| match c {
+                    lfd::skill::ComponentReport::Gaussian { weight, .. } => *weight,
+                    _ => 0.0,
+                })
+                .sum();
+            assert!((total - 1.0).abs() < 1e-9, "weights sum to {total}");
+            assert!(
+                m.history
+                    .windows(2)
+                    .all(|w| w[1] >= w[0] - 1e-9 * w[0].abs())
+            );
+        }
+    }
+    for t in &skill.transitions {
+        assert!(
+            t.duration > 0.2 && t.duration < 3.0,
+            "pen-up {} s",
+            t.duration
+        );
+    }
+    let back = Skill::from_json(&skill.to_json()).expect("reads back");
+    assert_eq!(back, skill);
+}
+
+#[test]
+fn is_deterministic_for_a_seed() {
+    let set = common::demos("u4eba_n3.json");
+    let mut a = lfd::learn(&set, &LearnConfig::default()).expect("learns");
+    let mut b = lfd::learn(&set, &LearnConfig::default()).expect("learns");
+    a.stats.learn_ms = 0.0;
+    b.stats.learn_ms = 0.0;
+    assert_eq!(a, b);
+}
+
+#[test]
+fn beats_the_average_demonstration_and_improves_with_more_demonstrations() {
+    for name in ["u6c38", "u53e3", "u4eba"] {
+        let three = common::ratio(
+            &format!("{name}_n3.json"),
+            &lfd::learn(&common::demos(&format!("{name}_n3.json")), &gmm(5)).expect("learns"),
+        );
+        let seven = common::ratio(
+            &format!("{name}_n7.json"),
+            &lfd::learn(&common::demos(&format!("{name}_n7.json")), &gmm(5)).expect("learns"),
+        );
+        assert!(three < 0.85, "{name}: 3 demos ratio {three}");
+        assert!(
+            seven < three,
+            "{name}: 7 demos {seven} not better than 3 demos {three}"
+        );
+    }
+}
+
+#[test]
+fn time_warping_beats_no_alignment_on_misaligned_demonstrations() {
+    let set = common::demos("u6c38_n7.json");
+    let with = |align| {
+        let config = LearnConfig { align, ..gmm(5) };
+        common::ratio("u6c38_n7.json", &lfd::learn(&set, &config).expect("learns"))
+    };
+    let (dtw, none, normalize) = (
+        with(Alignment::Dtw),
+        with(Alignment::None),
+        with(Alignment::Normalize),
+    );
+    assert!(
+        dtw < normalize && normalize < none,
+        "dtw {dtw}, normalize {normalize}, none {none}"
+    );
+}
+
+#[test]
+fn auto_picks_the_component_count_with_the_lowest_bic() {
+    let set = common::demos("u4eba_n3.json");
+    let config = LearnConfig {
+        components: ComponentCount::Auto,
+        ..LearnConfig::default()
+    };
+    let auto = lfd::learn(&set, &config).expect("learns");
+    let fixed: Vec<Skill> = (1..=10)
+        .map(|k| lfd::learn(&set, &gmm(k)).expect("learns"))
+        .collect();
+    for (k, stroke) in auto.strokes.iter().enumerate() {
+        for (d, m) in stroke.mixtures.iter().enumerate() {
+            let best = fixed
+                .iter()
+                .map(|s| s.strokes[k].mixtures[d].bic)
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                (m.bic - best).abs() < 1e-9 * best.abs(),
+                "stroke {k} dim {d}: {} vs {best}",
+                m.bic
+            );
+            assert!(
+                m.components.len() > 1,
+                "a curved stroke needs more than one component"
+            );
+        }
+    }
+}
+
+struct Counter {
+    iterations: AtomicUsize,
+    stop_after: usize,
+}
+
+impl Observer for Counter {
+    fn event(&self, event: &Event) {
+        if matches!(event, Event::EmIteration { .. }) {
+            self.iterations.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    fn cancelled(&self) -> bool {
+        self.iterations.load(Ordering::Relaxed) >= self.stop_after
+    }
+}
+
+#[test]
+fn reports_progress_and_stops_when_cancelled() {
+    let set = common::demos("u6c38_n3.json");
+    let counter = Counter {
+        iterations: AtomicUsize::new(0),
+        stop_after: usize::MAX,
+    };
+    lfd::learn_with(&set, &LearnConfig::default(), &counter).expect("learns");
+    assert!(counter.iterations.load(Ordering::Relaxed) > 50);
+    let cancel = Counter {
+        iterations: AtomicUsize::new(0),
+        stop_after: 20,
+    };
+    let result = lfd::learn_with(&set, &LearnConfig::default(), &cancel);
+    assert_eq!(result, Err(LearnError::Cancelled));
+}
+
+#[test]
+fn the_papers_fixed_ten_iterations_are_available() {
+    let set = common::demos("u4eba_n3.json");
+    let config = LearnConfig {
+        iterations: 10,
+        tolerance_abs: 0.0,
+        tolerance_rel: 0.0,
+        ..LearnConfig::default()
+    };
+    let skill = lfd::learn(&set, &config).expect("learns");
+    assert!(
+        skill
+            .strokes
+            .iter()
+            .flat_map(|s| &s.mixtures)
+            .all(|m| m.iterations == 10)
+    );
+}
+
+#[test]
+fn ijspeert_form_is_refused_when_a_coordinate_starts_where_it_ends() {
+    // A horizontal line: the y coordinate never moves, so its goal equals its start.
+    let n = 60;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.02).collect();
+    let demo = |speed: f64| {
+        let p = (0..n)
+            .map(|i| vec![0.05 * (i as f64 / (n - 1) as f64).powf(speed), 0.03])
+            .collect();
+        lfd::Demo {
+            strokes: vec![lfd::Stroke::new(t.clone(), p).expect("stroke")],
+        }
+    };
+    let set = lfd::DemoSet::new("line", vec![demo(1.0), demo(1.2)]).expect("set");
+    let mut config = gmm(3);
+    config.dmp.form = lfd::DmpForm::Ijspeert;
+    let err = lfd::learn(&set, &config).err();
+    assert!(matches!(err, Some(LearnError::Dmp { .. })), "{err:?}");
+    config.dmp.form = lfd::DmpForm::Pastor;
+    assert!(lfd::learn(&set, &config).is_ok());
+}

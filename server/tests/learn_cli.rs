@@ -1,0 +1,145 @@
+//! `quill-server learn` as a user runs it: a real process, real files, exit codes and the
+//! one-line errors.
+
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_quill-server"))
+}
+
+fn data(name: &str) -> String {
+    format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("quill-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+#[test]
+fn learns_the_shipped_demos_to_a_file_and_to_stdout() {
+    let dir = temp_dir("ok");
+    let out = dir.join("skill.json");
+    let status = bin()
+        .args(["learn", &data("u6c38_n3.json"), "--out"])
+        .arg(&out)
+        .args([
+            "--model",
+            "gmm",
+            "--components",
+            "4",
+            "--iterations",
+            "50",
+            "--align",
+            "normalize",
+            "-q",
+        ])
+        .status()
+        .expect("runs");
+    assert!(status.success());
+    let skill =
+        lfd::Skill::from_json(&std::fs::read_to_string(&out).expect("written")).expect("a skill");
+    assert_eq!(skill.strokes.len(), 5);
+    assert_eq!(skill.config.components, lfd::ComponentCount::Fixed(4));
+    assert_eq!(skill.config.iterations, 50);
+    assert_eq!(skill.config.align, lfd::Alignment::Normalize);
+    assert!(
+        skill
+            .strokes
+            .iter()
+            .flat_map(|s| &s.mixtures)
+            .all(|m| m.components.len() <= 4)
+    );
+
+    let output = bin()
+        .args([
+            "learn",
+            &data("u4eba_n3.json"),
+            "--components",
+            "auto",
+            "--config",
+            r#"{"dmp": {"basis": 12}}"#,
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let skill =
+        lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("a skill on stdout");
+    assert_eq!(skill.config.components, lfd::ComponentCount::Auto);
+    assert_eq!(skill.strokes[0].dmp.weights[0].len(), 12);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn learns_from_csv() {
+    let dir = temp_dir("csv");
+    let csv = dir.join("line.csv");
+    let mut text = String::from("demo,stroke,t,x,y\n");
+    for d in 0..3 {
+        for i in 0..50 {
+            let u = i as f64 / 49.0;
+            text += &format!(
+                "{d},0,{},{},{}\n",
+                i as f64 * 0.02,
+                0.05 * u + 0.001 * d as f64,
+                0.02 * (3.0 * u).sin()
+            );
+        }
+    }
+    std::fs::write(&csv, text).expect("write");
+    let output = bin()
+        .args(["learn", "-q"])
+        .arg(&csv)
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let skill = lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("skill");
+    assert_eq!(skill.name, "line");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn bad_input_fails_with_one_line_naming_the_sample() {
+    let dir = temp_dir("bad");
+    let bad = dir.join("bad.json");
+    std::fs::write(
+        &bad,
+        r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]},
+                      {"strokes": [{"t": [0,1,2,2,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}]}"#,
+    )
+    .expect("write");
+    let output = bin().args(["learn"]).arg(&bad).output().expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("demos[1].strokes[0].t[3]"), "{stderr}");
+
+    for args in [
+        vec!["learn", "/nonexistent/demos.json"],
+        vec!["learn", "--components", "zero", "x.json"],
+    ] {
+        let output = bin().args(&args).output().expect("runs");
+        assert!(!output.status.success(), "{args:?}");
+    }
+    let output = bin()
+        .args([
+            "learn",
+            &data("u4eba_n3.json"),
+            "--config",
+            r#"{"time_stretch": -3}"#,
+        ])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("time_stretch"));
+    let _ = std::fs::remove_dir_all(dir);
+}
