@@ -1,7 +1,7 @@
 //! Shared helpers of the `lfd` integration tests: the shipped data and the fidelity metric of
 //! `score.py` (symmetric mean closest-point distance to the clean reference path).
 
-#![allow(dead_code)]
+#![allow(dead_code, clippy::expect_used, clippy::unwrap_used)]
 
 use lfd::{DemoSet, Skill};
 
