@@ -1,4 +1,6 @@
 //! `quill-server learn` as a user runs it: a real process, real files, exit codes and the
+
+#![allow(clippy::expect_used)]
 //! one-line errors.
 
 use std::process::Command;
