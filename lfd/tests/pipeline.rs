@@ -1,6 +1,8 @@
 //! The whole learning pipeline on the shipped demonstrations: structure of the skill,
 //! determinism, quality against the clean reference, progress and cancellation.
 
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
 mod common;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -41,7 +43,6 @@ fn learns_a_complete_finite_skill_and_round_trips_its_json() {
                 .iter()
                 .map(|c| match c {
                     lfd::skill::ComponentReport::Gaussian { weight, .. } => *weight,
-                    _ => 0.0,
                 })
                 .sum();
             assert!((total - 1.0).abs() < 1e-9, "weights sum to {total}");

@@ -1,6 +1,8 @@
 //! Skill rollouts: the similarity transform, duration factor, explicit starts and goals,
 //! pen-up moves, and rejected requests.
 
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
 mod common;
 
 use lfd::{LearnConfig, RolloutRequest, Skill};
