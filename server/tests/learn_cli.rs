@@ -1,8 +1,7 @@
 //! `quill-server learn` as a user runs it: a real process, real files, exit codes and the
+//! one-line errors.
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
-
-//! one-line errors.
 
 use std::process::Command;
 
