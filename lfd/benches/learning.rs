@@ -19,8 +19,7 @@ fn em_k5_7000(c: &mut Criterion) {
         tolerance_abs: 0.0,
         tolerance_rel: 0.0,
         restarts: 1,
-        seed: 0,
-        regularization: 1e-6,
+        ..EmSettings::default()
     };
     c.bench_function("em/gmm_k5_7000_points_100_iterations", |b| {
         b.iter(|| em::fit(black_box(&points), &settings, &mut |_, _, _| true))

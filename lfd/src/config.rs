@@ -4,6 +4,7 @@
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
+use crate::acag::AcagSettings;
 use crate::align::Alignment;
 use crate::dmp::DmpSettings;
 use crate::error::LearnError;
@@ -134,6 +135,8 @@ pub struct LearnConfig {
     pub gmr_dt: f64,
     /// How the GMR variance is formed.
     pub variance: VarianceMode,
+    /// AcaG settings of the generalized mixture.
+    pub acag: AcagSettings,
     /// DMP settings.
     pub dmp: DmpSettings,
     /// Sample step of rollouts (s).
@@ -157,6 +160,7 @@ impl Default for LearnConfig {
             regularization: 1e-6,
             gmr_dt: 0.01,
             variance: VarianceMode::Total,
+            acag: AcagSettings::default(),
             dmp: DmpSettings::default(),
             rollout_dt: 0.01,
         }
@@ -208,6 +212,18 @@ impl LearnConfig {
         }
         if !(self.rollout_dt >= 1e-4 && self.rollout_dt <= 1.0) {
             return bad("rollout_dt", "must lie in [0.0001, 1] s");
+        }
+        match self.acag.curvature_test {
+            crate::acag::CurvatureTest::ScaleFree { epsilon }
+            | crate::acag::CurvatureTest::Raw { epsilon }
+                if !(epsilon >= 0.0 && epsilon.is_finite()) =>
+            {
+                return bad(
+                    "acag.curvature_test.epsilon",
+                    "must be a non-negative number",
+                );
+            }
+            _ => {}
         }
         self.dmp.check()
     }

@@ -2,6 +2,8 @@
 //! initialisation, log-domain E-step, M-step with a variance floor, dead-component removal,
 //! convergence test and `n_init` restarts keeping the best log-likelihood.
 
+use crate::acag::{AcaG, AcagSettings};
+use crate::config::ModelKind;
 use crate::error::LearnError;
 use crate::gaussian::Gaussian;
 use crate::kmeans::kmeans;
@@ -24,6 +26,10 @@ pub struct EmSettings {
     pub seed: u64,
     /// Variance floor relative to the mean per-coordinate variance of the data.
     pub regularization: f64,
+    /// Conventional (`Gmm`) or generalized (`Ggmm`) mixture.
+    pub model: ModelKind,
+    /// AcaG settings (used by `Ggmm`).
+    pub acag: AcagSettings,
 }
 
 impl Default for EmSettings {
@@ -36,6 +42,8 @@ impl Default for EmSettings {
             restarts: 5,
             seed: 0,
             regularization: 1e-6,
+            model: ModelKind::Gmm,
+            acag: AcagSettings::default(),
         }
     }
 }
@@ -82,7 +90,7 @@ pub fn fit(
     let mut runs = Vec::with_capacity(settings.restarts.max(1));
     for restart in 0..settings.restarts.max(1) {
         let seed = settings.seed.wrapping_add(restart as u64);
-        if let Some(initial) = initialise(points, settings.components, seed, floor) {
+        if let Some(initial) = initialise(points, settings, seed, floor) {
             let mut run = EmRun::new(initial, restart);
             let screen = if settings.restarts > 1 {
                 SCREENING_ITERATIONS
@@ -128,9 +136,15 @@ pub fn variance_floor(points: &[[f64; 2]], regularization: f64) -> f64 {
 }
 
 /// k-means++ clusters to initial components (acag-spec §7): clusters with fewer than 3
-/// points are dropped.
-fn initialise(points: &[[f64; 2]], k: usize, seed: u64, floor: f64) -> Option<(Mixture, usize)> {
-    let clustering = kmeans(points, k, seed, 100);
+/// points are dropped; with the generalized model each cluster becomes an AcaG when its
+/// PCA frame and parabola pass the curvature test (eqs. 13–14 for the variances).
+fn initialise(
+    points: &[[f64; 2]],
+    settings: &EmSettings,
+    seed: u64,
+    floor: f64,
+) -> Option<(Mixture, usize)> {
+    let clustering = kmeans(points, settings.components, seed, 100);
     let n = points.len() as f64;
     let mut weights = Vec::new();
     let mut components = Vec::new();
@@ -143,14 +157,14 @@ fn initialise(points: &[[f64; 2]], k: usize, seed: u64, floor: f64) -> Option<(M
             count += (l == j) as usize;
         }
         let component = if count >= 3 {
-            Gaussian::fit_weighted(points, &mask, floor)
+            fit_component(points, &mask, floor, settings)
         } else {
             None
         };
         match component {
-            Some(g) => {
+            Some(c) => {
                 weights.push(count as f64 / n);
-                components.push(Component::Gaussian(g));
+                components.push(c);
             }
             None => removed += 1,
         }
@@ -164,9 +178,63 @@ fn initialise(points: &[[f64; 2]], k: usize, seed: u64, floor: f64) -> Option<(M
         Mixture {
             weights,
             components,
+            density: settings.acag.density,
         },
         removed,
     ))
+}
+
+/// A fresh component fitted with weights: a Gaussian for `Gmm`; for `Ggmm` an AcaG when
+/// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian.
+fn fit_component(
+    points: &[[f64; 2]],
+    weights: &[f64],
+    floor: f64,
+    settings: &EmSettings,
+) -> Option<Component> {
+    if settings.model == ModelKind::Ggmm
+        && let Some((acag, frame)) = AcaG::fit(points, weights, floor)
+        && acag.passes(settings.acag.curvature_test, &frame, points.len())
+    {
+        return Some(Component::AcaG(acag));
+    }
+    Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian)
+}
+
+/// The new parameters of one component (acag-spec §8.3–8.4). With the safeguard, the fresh
+/// fit competes with the old geometry under re-estimated variances and with the unchanged
+/// old parameters; the one with the largest weighted log-likelihood wins, so no component's
+/// term of the EM lower bound decreases.
+fn update_component(
+    points: &[[f64; 2]],
+    weights: &[f64],
+    current: &Component,
+    floor: f64,
+    settings: &EmSettings,
+) -> Option<Component> {
+    if settings.model == ModelKind::Gmm {
+        return Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian);
+    }
+    let fresh = fit_component(points, weights, floor, settings);
+    if !settings.acag.safeguard {
+        return fresh;
+    }
+    let kept = match current {
+        Component::Gaussian(_) => {
+            Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian)
+        }
+        Component::AcaG(g) => g
+            .with_variances(points, weights, floor)
+            .map(Component::AcaG),
+    };
+    let density = settings.acag.density;
+    [fresh, kept, Some(current.clone())]
+        .into_iter()
+        .flatten()
+        .map(|c| (c.weighted_log_likelihood(points, weights, density), c))
+        .filter(|(ll, _)| !ll.is_nan())
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c)
 }
 
 /// Iterations every restart runs before the best one is chosen to run to convergence.
@@ -269,6 +337,7 @@ impl EmRun {
                 &self.mixture,
                 floor,
                 dead_mass,
+                settings,
             );
             self.removed += dropped;
             // A removed component invalidates the monotonicity baseline for one iteration.
@@ -291,26 +360,30 @@ impl EmRun {
     }
 }
 
-/// M-step (acag-spec §8.2–8.3, §8.5): new weights and components; components whose
-/// responsibility mass falls below `dead_mass` (or that turn degenerate) are removed.
+/// M-step (acag-spec §8.2–8.5): new weights and components; components whose
+/// responsibility mass falls below `dead_mass` (or that turn degenerate) are removed, and an
+/// AcaG with less than 5 points of mass becomes a Gaussian.
 fn m_step(
     points: &[[f64; 2]],
     responsibilities: &[f64],
     current: &Mixture,
     floor: f64,
     dead_mass: f64,
+    settings: &EmSettings,
 ) -> (Mixture, usize) {
     let n = points.len();
     let mut weights = Vec::with_capacity(current.len());
     let mut components = Vec::with_capacity(current.len());
     let mut dropped = 0;
-    for j in 0..current.len() {
+    for (j, component) in current.components.iter().enumerate() {
         let r = &responsibilities[j * n..(j + 1) * n];
         let mass: f64 = r.iter().sum();
-        let fitted = if mass >= dead_mass {
+        let fitted = if mass < dead_mass {
+            None
+        } else if mass < 5.0 && matches!(component, Component::AcaG(_)) {
             Gaussian::fit_weighted(points, r, floor).map(Component::Gaussian)
         } else {
-            None
+            update_component(points, r, component, floor, settings)
         };
         match fitted {
             Some(c) => {
@@ -329,6 +402,7 @@ fn m_step(
         Mixture {
             weights,
             components,
+            density: current.density,
         },
         dropped,
     )
@@ -415,8 +489,9 @@ mod tests {
                 .components
                 .iter()
                 .enumerate()
-                .map(|(j, c)| match c {
-                    Component::Gaussian(f) => (j, *f),
+                .filter_map(|(j, c)| match c {
+                    Component::Gaussian(f) => Some((j, *f)),
+                    Component::AcaG(_) => None,
                 })
                 .min_by(|a, b| {
                     let d =

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::acag::GmrMode;
 use crate::mixture::Mixture;
 
 /// How the regression variance is formed (acag-spec §9.6).
@@ -54,17 +55,28 @@ pub fn mix(terms: &[(f64, f64, f64)], mode: VarianceMode) -> Prediction {
     Prediction { mean, variance }
 }
 
-/// GMR of `x` given `t` (both in the mixture's space).
+/// GMR of `x` given `t` (both in the mixture's space), AcaGs by the tangent rule.
 pub fn regress(mixture: &Mixture, t: f64, mode: VarianceMode) -> Prediction {
+    regress_with(mixture, t, mode, GmrMode::Tangent)
+}
+
+/// GMR of `x` given `t` with an explicit treatment of AcaG components (acag-spec §9.5).
+/// `PaperLiteral` also switches to the paper's β² variance.
+pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode) -> Prediction {
     let terms: Vec<(f64, f64, f64)> = mixture
         .components
         .iter()
         .zip(&mixture.weights)
         .map(|(c, w)| {
-            let cond = c.condition_on_time(t);
+            let cond = c.condition_on_time(t, gmr, mixture.density);
             (w.ln() + cond.log_marginal, cond.mean, cond.variance)
         })
         .collect();
+    let mode = if gmr == GmrMode::PaperLiteral {
+        VarianceMode::Paper
+    } else {
+        mode
+    };
     mix(&terms, mode)
 }
 
@@ -85,6 +97,7 @@ mod tests {
         let mixture = Mixture {
             weights: vec![1.0],
             components: vec![Component::Gaussian(g)],
+            density: Default::default(),
         };
         for t in [-3.0, 0.0, 1.0, 2.5, 10.0] {
             let p = regress(&mixture, t, VarianceMode::Total);
@@ -117,6 +130,7 @@ mod tests {
         let mixture = Mixture {
             weights: vec![0.75, 0.25],
             components: vec![Component::Gaussian(a), Component::Gaussian(b)],
+            density: Default::default(),
         };
         let p = regress(&mixture, 0.3, VarianceMode::Total);
         assert!((p.mean - 1.0).abs() < 1e-12);

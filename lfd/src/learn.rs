@@ -6,18 +6,18 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, align};
-use crate::config::{ComponentCount, LearnConfig, ModelKind};
+use crate::config::{ComponentCount, LearnConfig};
 use crate::demo::{DemoSet, Limits};
 use crate::dmp::Dmp;
 use crate::em::{self, EmSettings, MixtureFit};
 use crate::error::LearnError;
-use crate::gmr::regress;
+use crate::gmr::regress_with;
 use crate::mixture::{Component, Mixture};
 use crate::preprocess::Scaling;
 use crate::progress::{Event, Observer, Silent, Stage};
 use crate::skill::{
-    AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT, Skill,
-    SkillStroke, Stats, Transition,
+    AcagFrame, AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT,
+    Skill, SkillStroke, Stats, Transition,
 };
 
 /// Learns a skill from a demonstration set.
@@ -34,13 +34,6 @@ pub fn learn_with(
     let started = Instant::now();
     config.check()?;
     set.check_consistency(&Limits::unbounded())?;
-    if config.model == ModelKind::Ggmm {
-        return Err(LearnError::Config {
-            setting: "model",
-            reason: "the generalized mixture (`ggmm`) is not available in this build; use `gmm`"
-                .into(),
-        });
-    }
     let dims = set.dims();
     let strokes = set.stroke_count();
 
@@ -186,6 +179,8 @@ fn fit_coordinate(
         restarts: config.restarts,
         seed: config.seed,
         regularization: config.regularization,
+        model: config.model,
+        acag: config.acag,
     };
     let run = |components: usize| -> Result<MixtureFit, LearnError> {
         let mut hook = |restart, iteration, log_likelihood| {
@@ -271,6 +266,26 @@ pub(crate) fn component_reports(mixture: &Mixture, scaling: &Scaling) -> Vec<Com
                     ],
                 }
             }
+            Component::AcaG(g) => {
+                let spread = 2.0 * g.var_arc.sqrt();
+                let axis = (0..=20)
+                    .map(|i| scaling.from_z(g.tube_point(spread * (i as f64 / 10.0 - 1.0), 0.0)))
+                    .collect();
+                ComponentReport::Acag {
+                    weight,
+                    frame: AcagFrame {
+                        origin: g.origin,
+                        axes: g.axes,
+                    },
+                    a: g.a,
+                    b: g.b,
+                    sigma1: g.var_arc,
+                    sigma2: g.var_normal,
+                    vertex: scaling.from_z(g.vertex()),
+                    axis,
+                    too_thick: g.too_thick(),
+                }
+            }
         })
         .collect()
 }
@@ -288,7 +303,12 @@ fn regression_curve(mixtures: &[FittedMixture], duration: f64, config: &LearnCon
         let mut v = Vec::with_capacity(mixtures.len());
         for f in mixtures {
             let s = &f.scaling;
-            let p = regress(&f.mixture, s.time_to_z(tq), config.variance);
+            let p = regress_with(
+                &f.mixture,
+                s.time_to_z(tq),
+                config.variance,
+                config.acag.gmr,
+            );
             m.push(s.x_mean + s.x_std * p.mean);
             v.push(s.x_std * s.x_std * p.variance);
         }

@@ -16,6 +16,7 @@
 //!
 //! This crate is pure computation: no I/O, no async, no networking.
 
+pub mod acag;
 pub mod align;
 pub mod config;
 pub mod demo;
@@ -29,6 +30,7 @@ pub mod gmr;
 pub mod kmeans;
 pub mod learn;
 pub mod mixture;
+pub mod parabola;
 pub mod preprocess;
 pub mod progress;
 pub mod random;

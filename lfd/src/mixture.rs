@@ -1,6 +1,7 @@
 //! A mixture over (t, x) whose components are conventional Gaussians (or, with the
 //! generalized model, AcaGs): density, responsibilities (acag-spec §8.1) and BIC.
 
+use crate::acag::{AcaG, DensityMode, GmrMode};
 use crate::fastmath::exp_nonpositive;
 use crate::gaussian::{Conditional, Gaussian};
 
@@ -9,33 +10,63 @@ use crate::gaussian::{Conditional, Gaussian};
 pub enum Component {
     /// A conventional Gaussian.
     Gaussian(Gaussian),
+    /// An active curve axis Gaussian.
+    AcaG(AcaG),
 }
 
 impl Component {
     /// Natural log of the component density at `p`.
     #[inline]
-    pub fn log_density(&self, p: &[f64; 2]) -> f64 {
+    pub fn log_density(&self, p: &[f64; 2], density: DensityMode) -> f64 {
         match self {
             Component::Gaussian(g) => g.log_density(p),
+            Component::AcaG(g) => g.log_density(p, density),
         }
+    }
+
+    /// `Σ_n w_n log p(ξ_n)` over the points with positive weight.
+    pub fn weighted_log_likelihood(
+        &self,
+        points: &[[f64; 2]],
+        weights: &[f64],
+        density: DensityMode,
+    ) -> f64 {
+        points
+            .iter()
+            .zip(weights)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(p, w)| w * self.log_density(p, density))
+            .sum()
     }
 
     /// Writes `offset + log p(ξ_n)` for every point into `out` (one dispatch per call, so
     /// that the loop inside is specialised and vectorised).
-    pub fn log_density_into(&self, points: &[[f64; 2]], offset: f64, out: &mut [f64]) {
+    pub fn log_density_into(
+        &self,
+        points: &[[f64; 2]],
+        offset: f64,
+        density: DensityMode,
+        out: &mut [f64],
+    ) {
         match self {
             Component::Gaussian(g) => {
                 for (o, p) in out.iter_mut().zip(points) {
                     *o = offset + g.log_density(p);
                 }
             }
+            Component::AcaG(g) => {
+                for (o, p) in out.iter_mut().zip(points) {
+                    *o = offset + g.log_density(p, density);
+                }
+            }
         }
     }
 
     /// The GMR conditional of position given time.
-    pub fn condition_on_time(&self, t: f64) -> Conditional {
+    pub fn condition_on_time(&self, t: f64, gmr: GmrMode, density: DensityMode) -> Conditional {
         match self {
             Component::Gaussian(g) => g.condition_on_time(t),
+            Component::AcaG(g) => g.condition_on_time(t, gmr, density),
         }
     }
 
@@ -43,6 +74,7 @@ impl Component {
     pub fn parameter_count(&self) -> usize {
         match self {
             Component::Gaussian(_) => Gaussian::PARAMETERS,
+            Component::AcaG(_) => AcaG::PARAMETERS,
         }
     }
 
@@ -50,6 +82,7 @@ impl Component {
     pub fn kind(&self) -> &'static str {
         match self {
             Component::Gaussian(_) => "gaussian",
+            Component::AcaG(_) => "acag",
         }
     }
 }
@@ -61,6 +94,8 @@ pub struct Mixture {
     pub weights: Vec<f64>,
     /// The components.
     pub components: Vec<Component>,
+    /// How AcaG components evaluate their density.
+    pub density: DensityMode,
 }
 
 impl Mixture {
@@ -102,7 +137,12 @@ impl Mixture {
         responsibilities.clear();
         responsibilities.resize(n * k, 0.0);
         for (j, (component, &w)) in self.components.iter().zip(&self.weights).enumerate() {
-            component.log_density_into(points, w.ln(), &mut responsibilities[j * n..(j + 1) * n]);
+            component.log_density_into(
+                points,
+                w.ln(),
+                self.density,
+                &mut responsibilities[j * n..(j + 1) * n],
+            );
         }
         // Component-major passes over contiguous rows, so that the compiler can vectorise
         // the log-sum-exp.

@@ -102,6 +102,39 @@ pub enum ComponentReport {
         /// Covariance `[[tt, tx], [tx, xx]]`.
         covariance: [[f64; 2]; 2],
     },
+    /// An active curve axis Gaussian. Its geometry lives in the mixture's fitted space
+    /// (`MixtureReport::scaling` maps it to data units: the AcaG is bent in that space, and
+    /// an anisotropic rescaling would not keep it a parabola with a rigid frame); `vertex`
+    /// and `axis` are given in data units for drawing.
+    Acag {
+        /// Mixing weight.
+        weight: f64,
+        /// Local frame (fitted space).
+        frame: AcagFrame,
+        /// Curvature coefficient of `v = a u² + b` (fitted space).
+        a: f64,
+        /// Offset of `v = a u² + b` (fitted space).
+        b: f64,
+        /// Variance of the arc length Σ1 (fitted space).
+        sigma1: f64,
+        /// Variance of the normal distance Σ2 (fitted space).
+        sigma2: f64,
+        /// The vertex (the centre of arc length) in data units `[t, x]`.
+        vertex: [f64; 2],
+        /// The bent principal axis from −2√Σ1 to +2√Σ1 of arc length, in data units.
+        axis: Vec<[f64; 2]>,
+        /// The tube is thick for its curvature (`2|a|√Σ2 > 0.5`, acag-spec §6.2).
+        too_thick: bool,
+    },
+}
+
+/// The local frame of an AcaG: `y = Q (ξ − T)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AcagFrame {
+    /// T, the weighted mean.
+    pub origin: [f64; 2],
+    /// Rows of Q: e1 (major direction, forward in time) and e2.
+    pub axes: [[f64; 2]; 2],
 }
 
 /// A regression curve.

@@ -42,7 +42,8 @@ fn learns_a_complete_finite_skill_and_round_trips_its_json() {
                 .components
                 .iter()
                 .map(|c| match c {
-                    lfd::skill::ComponentReport::Gaussian { weight, .. } => *weight,
+                    lfd::skill::ComponentReport::Gaussian { weight, .. }
+                    | lfd::skill::ComponentReport::Acag { weight, .. } => *weight,
                 })
                 .sum();
             assert!((total - 1.0).abs() < 1e-9, "weights sum to {total}");

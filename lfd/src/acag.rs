@@ -1,0 +1,556 @@
+//! The active curve axis Gaussian (AcaG): a Gaussian bent along a parabola (acag-spec §3, §6,
+//! §8.3, §9.2–9.5). In its local frame `y = Q(ξ − T)` the axis is `v = a u² + b`; a point is
+//! described by the arc length `s` from the vertex to its nearest foot point and its signed
+//! distance `d` from the axis, with `s ~ N(0, Σ1)` and `d ~ N(0, Σ2)` independent.
+
+use serde::{Deserialize, Serialize};
+
+use crate::gaussian::{Conditional, weighted_moments};
+use crate::parabola::{
+    arc_length, foot_points, inverse_arc_length, nearest_foot_point, tube_coordinates,
+};
+
+const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
+
+/// How the AcaG density treats several foot points (acag-spec §6.1–6.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityMode {
+    /// Nearest foot point only (the default: integrates to 1 for tubes thin against their
+    /// curvature).
+    #[default]
+    Nearest,
+    /// The paper's sum over all foot points (integrates to `E|1 − κd| ≥ 1`).
+    Sum,
+}
+
+/// Which test decides between an AcaG and a straight Gaussian (acag-spec §3.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum CurvatureTest {
+    /// AcaG iff `|a|·sqrt(λ1) ≥ epsilon` (scale-free; default ε = 0.05).
+    ScaleFree {
+        /// ε_rel.
+        epsilon: f64,
+    },
+    /// The paper's AcaG iff `|a| ≥ epsilon` (raw units; ε = 1e-3 in the reference code).
+    Raw {
+        /// ε.
+        epsilon: f64,
+    },
+    /// AcaG iff its log-likelihood gain over the Gaussian beats the BIC penalty of its
+    /// extra parameter: `(W/2) ln(det S / (Σ1 Σ2)) > ½ ln N`.
+    Bic,
+}
+
+impl Default for CurvatureTest {
+    fn default() -> Self {
+        CurvatureTest::ScaleFree { epsilon: 0.05 }
+    }
+}
+
+/// GMR treatment of AcaG components (acag-spec §9.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GmrMode {
+    /// Tangent Gaussian at the crossing, exact quadrature where the time line misses the
+    /// axis or crosses it nearly tangentially, blended in between (the default).
+    #[default]
+    Tangent,
+    /// Exact 1-D quadrature for every AcaG (oracle; slower).
+    Exact,
+    /// The paper's reading (axis point as mean, `α N(s;0,Σ1)/sqrt(2πΣ2)` as weight, misses
+    /// dropped); for comparison only.
+    PaperLiteral,
+}
+
+/// A fitted AcaG (in the space the mixture is fitted in).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AcaG {
+    /// Frame origin T (the weighted mean).
+    pub origin: [f64; 2],
+    /// Frame rows: e1 (major direction, forward in time) and e2 = e1 rotated +90°.
+    pub axes: [[f64; 2]; 2],
+    /// Curvature coefficient a of `v = a u² + b`.
+    pub a: f64,
+    /// Offset b of `v = a u² + b` (the vertex is at local (0, b)).
+    pub b: f64,
+    /// Variance of the arc length, Σ1.
+    pub var_arc: f64,
+    /// Variance of the normal distance, Σ2.
+    pub var_normal: f64,
+    /// Eigenvalues of the weighted scatter (λ1 ≥ λ2), kept for the curvature test and the
+    /// turning-point warning.
+    pub lambda: [f64; 2],
+    log_normaliser: f64,
+}
+
+/// Weighted PCA frame (acag-spec §3.1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// Weighted mean T.
+    pub origin: [f64; 2],
+    /// Rows e1, e2 with det = +1 and `e1[0] ≥ 0`.
+    pub axes: [[f64; 2]; 2],
+    /// λ1 ≥ λ2.
+    pub lambda: [f64; 2],
+    /// Total weight W.
+    pub weight: f64,
+    /// The weighted scatter's determinant.
+    pub det: f64,
+}
+
+impl Frame {
+    /// The weighted PCA frame, or `None` when the weights vanish or the scatter is isotropic
+    /// (direction undefined).
+    pub fn fit(points: &[[f64; 2]], weights: &[f64]) -> Option<Frame> {
+        let (weight, origin, s) = weighted_moments(points, weights)?;
+        let theta = 0.5 * (2.0 * s.tx).atan2(s.tt - s.xx);
+        let (mut e1, mut e2) = ([theta.cos(), theta.sin()], [-theta.sin(), theta.cos()]);
+        if e1[0] < 0.0 || (e1[0] == 0.0 && e1[1] < 0.0) {
+            e1 = [-e1[0], -e1[1]];
+            e2 = [-e2[0], -e2[1]];
+        }
+        let tr = s.tt + s.xx;
+        let det = s.det();
+        let root = (0.25 * tr * tr - det).max(0.0).sqrt();
+        let lambda = [0.5 * tr + root, 0.5 * tr - root];
+        if !(lambda[0] - lambda[1] > 1e-9 * (lambda[0] + lambda[1])) {
+            return None;
+        }
+        Some(Frame {
+            origin,
+            axes: [e1, e2],
+            lambda,
+            weight,
+            det,
+        })
+    }
+
+    /// Local coordinates `Q(ξ − T)`.
+    #[inline]
+    pub fn local(&self, p: &[f64; 2]) -> (f64, f64) {
+        let (dt, dx) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        (
+            self.axes[0][0] * dt + self.axes[0][1] * dx,
+            self.axes[1][0] * dt + self.axes[1][1] * dx,
+        )
+    }
+}
+
+/// Weighted least squares of `v = a u² + b` in a frame (acag-spec §3.2); `None` when the
+/// design is degenerate.
+pub fn fit_parabola(frame: &Frame, points: &[[f64; 2]], weights: &[f64]) -> Option<(f64, f64)> {
+    let (mut m2, mut m4, mut mv, mut c) = (0.0, 0.0, 0.0, 0.0);
+    for (p, &w) in points.iter().zip(weights) {
+        let (u, v) = frame.local(p);
+        let u2 = u * u;
+        m2 += w * u2;
+        m4 += w * u2 * u2;
+        mv += w * v;
+        c += w * u2 * v;
+    }
+    let total = frame.weight;
+    let (m2, m4, mv, c) = (m2 / total, m4 / total, mv / total, c / total);
+    let den = m4 - m2 * m2;
+    if !(den > 1e-12 * m2 * m2) {
+        return None;
+    }
+    let a = (c - m2 * mv) / den;
+    Some((a, mv - a * m2))
+}
+
+impl AcaG {
+    /// An AcaG from its geometry and variances (which must be positive).
+    pub fn new(frame: &Frame, a: f64, b: f64, var_arc: f64, var_normal: f64) -> Option<AcaG> {
+        if !(var_arc > 0.0 && var_normal > 0.0 && a.is_finite() && b.is_finite()) {
+            return None;
+        }
+        Some(AcaG {
+            origin: frame.origin,
+            axes: frame.axes,
+            a,
+            b,
+            var_arc,
+            var_normal,
+            lambda: frame.lambda,
+            log_normaliser: -LOG_TAU - 0.5 * (var_arc.ln() + var_normal.ln()),
+        })
+    }
+
+    /// The frame of this AcaG.
+    pub fn frame(&self) -> Frame {
+        Frame {
+            origin: self.origin,
+            axes: self.axes,
+            lambda: self.lambda,
+            weight: 1.0,
+            det: self.lambda[0] * self.lambda[1],
+        }
+    }
+
+    /// The vertex (the centre μ, origin of arc length): `T + Qᵀ[0, b]ᵀ` (acag-spec §5).
+    pub fn vertex(&self) -> [f64; 2] {
+        self.axis_point(0.0)
+    }
+
+    /// The axis point at local abscissa `u`: `T + Qᵀ (u, a u² + b)`.
+    pub fn axis_point(&self, u: f64) -> [f64; 2] {
+        let v = self.a * u * u + self.b;
+        [
+            self.origin[0] + self.axes[0][0] * u + self.axes[1][0] * v,
+            self.origin[1] + self.axes[0][1] * u + self.axes[1][1] * v,
+        ]
+    }
+
+    /// A point at arc length `s` along the axis and normal offset `d` from it (tube
+    /// coordinates to data space; used to draw the bent outlines and to sample).
+    pub fn tube_point(&self, s: f64, d: f64) -> [f64; 2] {
+        let u = inverse_arc_length(self.a, s);
+        let w = (1.0 + 4.0 * self.a * self.a * u * u).sqrt();
+        let normal_local = [-2.0 * self.a * u / w, 1.0 / w];
+        let p = self.axis_point(u);
+        [
+            p[0] + d * (self.axes[0][0] * normal_local[0] + self.axes[1][0] * normal_local[1]),
+            p[1] + d * (self.axes[0][1] * normal_local[0] + self.axes[1][1] * normal_local[1]),
+        ]
+    }
+
+    /// `(s, d)` of the nearest foot point of `p` (acag-spec §5).
+    #[inline]
+    pub fn tube_coordinates(&self, p: &[f64; 2]) -> (f64, f64) {
+        let (u0, v0) = self.frame_local(p);
+        let u = nearest_foot_point(self.a, self.b, u0, v0);
+        tube_coordinates(self.a, self.b, u, u0, v0)
+    }
+
+    #[inline]
+    fn frame_local(&self, p: &[f64; 2]) -> (f64, f64) {
+        let (dt, dx) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        (
+            self.axes[0][0] * dt + self.axes[0][1] * dx,
+            self.axes[1][0] * dt + self.axes[1][1] * dx,
+        )
+    }
+
+    /// Log-density given tube coordinates (acag-spec §6.1).
+    #[inline]
+    pub fn log_density_at(&self, s: f64, d: f64) -> f64 {
+        self.log_normaliser - 0.5 * (s * s / self.var_arc + d * d / self.var_normal)
+    }
+
+    /// Log-density at `p` (acag-spec §6.1, or the paper's sum over foot points).
+    pub fn log_density(&self, p: &[f64; 2], mode: DensityMode) -> f64 {
+        match mode {
+            DensityMode::Nearest => {
+                let (s, d) = self.tube_coordinates(p);
+                self.log_density_at(s, d)
+            }
+            DensityMode::Sum => {
+                let (u0, v0) = self.frame_local(p);
+                let roots = foot_points(self.a, self.b, u0, v0);
+                let terms: Vec<f64> = roots
+                    .as_slice()
+                    .iter()
+                    .map(|&u| {
+                        let (s, d) = tube_coordinates(self.a, self.b, u, u0, v0);
+                        self.log_density_at(s, d)
+                    })
+                    .collect();
+                let m = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                m + terms.iter().map(|t| (t - m).exp()).sum::<f64>().ln()
+            }
+        }
+    }
+
+    /// Whether the tube is too thick for its curvature (`2|a|·sqrt(Σ2) > 0.5`, acag-spec
+    /// §6.2): the model is then poor and the density variants disagree.
+    pub fn too_thick(&self) -> bool {
+        2.0 * self.a.abs() * self.var_normal.sqrt() > 0.5
+    }
+
+    /// Free parameters (T: 2, θ, a, Σ1, Σ2), for BIC.
+    pub const PARAMETERS: usize = 6;
+
+    /// Fits the AcaG of acag-spec §8.3 with weights `weights`: weighted PCA, weighted LS
+    /// parabola, then the variances from the squared arc lengths and distances of every
+    /// point's nearest foot point. Returns the frame too, for the curvature test; `None` if
+    /// the geometry is degenerate.
+    pub fn fit(points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<(AcaG, Frame)> {
+        let frame = Frame::fit(points, weights)?;
+        let (a, b) = fit_parabola(&frame, points, weights)?;
+        let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
+        Some((shape.with_variances(points, weights, floor)?, frame))
+    }
+
+    /// The same geometry with Σ1, Σ2 re-estimated from weighted squared arc lengths and
+    /// distances (the exact maximiser for fixed geometry, acag-spec §8.3 step 5).
+    pub fn with_variances(&self, points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<AcaG> {
+        let (mut ss, mut dd, mut total) = (0.0, 0.0, 0.0);
+        for (p, &w) in points.iter().zip(weights) {
+            if w <= 0.0 {
+                continue;
+            }
+            let (s, d) = self.tube_coordinates(p);
+            ss += w * s * s;
+            dd += w * d * d;
+            total += w;
+        }
+        if !(total > 0.0) {
+            return None;
+        }
+        AcaG::new(
+            &self.frame(),
+            self.a,
+            self.b,
+            ss / total + floor,
+            dd / total + floor,
+        )
+    }
+
+    /// Whether the curvature test of acag-spec §3.3 keeps this fit as an AcaG.
+    pub fn passes(&self, test: CurvatureTest, frame: &Frame, points: usize) -> bool {
+        if frame.weight < 5.0 {
+            return false;
+        }
+        match test {
+            CurvatureTest::ScaleFree { epsilon } => {
+                self.a.abs() * frame.lambda[0].sqrt() >= epsilon
+            }
+            CurvatureTest::Raw { epsilon } => self.a.abs() >= epsilon,
+            CurvatureTest::Bic => {
+                0.5 * frame.weight * (frame.det / (self.var_arc * self.var_normal)).ln()
+                    > 0.5 * (points as f64).ln()
+            }
+        }
+    }
+
+    /// The crossing of the time line `t = t_q` with the axis on the vertex branch
+    /// (acag-spec §9.2): the local abscissa, or `None` when the line misses the axis.
+    pub fn crossing(&self, t_q: f64) -> Option<f64> {
+        let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
+        let big_a = self.a * q10;
+        let big_b = q00;
+        let big_c = self.origin[0] + q10 * self.b - t_q;
+        if big_a == 0.0 && big_b == 0.0 {
+            return None;
+        }
+        let disc = big_b * big_b - 4.0 * big_a * big_c;
+        if disc < 0.0 {
+            return None;
+        }
+        // Stable for A → 0 too; B = q00 ≥ 0 by the frame's sign rule.
+        let den = big_b + disc.sqrt();
+        if den == 0.0 {
+            return None;
+        }
+        Some(-2.0 * big_c / den)
+    }
+
+    /// Both real crossings of the time line with the whole axis (for the quadrature
+    /// windows).
+    fn all_crossings(&self, t_q: f64) -> Vec<f64> {
+        let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
+        let (big_a, big_b, big_c) = (self.a * q10, q00, self.origin[0] + q10 * self.b - t_q);
+        let disc = big_b * big_b - 4.0 * big_a * big_c;
+        let mut out = Vec::with_capacity(2);
+        if let Some(u) = self.crossing(t_q) {
+            out.push(u);
+        }
+        if big_a != 0.0 && disc >= 0.0 {
+            out.push((-big_b - disc.sqrt()) / (2.0 * big_a));
+        }
+        out
+    }
+
+    /// Unit tangent in data space at local abscissa `u`.
+    fn tangent(&self, u: f64) -> [f64; 2] {
+        let w = (1.0 + 4.0 * self.a * self.a * u * u).sqrt();
+        let (l0, l1) = (1.0 / w, 2.0 * self.a * u / w);
+        [
+            self.axes[0][0] * l0 + self.axes[1][0] * l1,
+            self.axes[0][1] * l0 + self.axes[1][1] * l1,
+        ]
+    }
+
+    /// The tangent-Gaussian conditional at the crossing `u` (acag-spec §9.3) and `|τ_t|`.
+    fn tangent_conditional(&self, u: f64) -> (Conditional, f64) {
+        let p = self.axis_point(u);
+        let s = arc_length(self.a, u);
+        let tau = self.tangent(u);
+        let (s1, s2) = (self.var_arc, self.var_normal);
+        let s_tt = s1 * tau[0] * tau[0] + s2 * tau[1] * tau[1];
+        (
+            Conditional {
+                log_marginal: -0.5 * (LOG_TAU + s_tt.ln()) - 0.5 * s * s * tau[0] * tau[0] / s_tt,
+                mean: p[1] - s * s2 * tau[1] / s_tt,
+                variance: s1 * s2 / s_tt,
+            },
+            tau[0].abs(),
+        )
+    }
+
+    /// The exact conditional by 1-D quadrature of the density along `t = t_q`
+    /// (acag-spec §9.4).
+    pub fn exact_conditional(&self, t_q: f64, mode: DensityMode) -> Conditional {
+        let (s1, s2) = (self.var_arc, self.var_normal);
+        let mut windows: Vec<(f64, f64)> = Vec::new();
+        for u in self.all_crossings(t_q) {
+            let s = arc_length(self.a, u);
+            if s.abs() > 10.0 * s1.sqrt() {
+                continue;
+            }
+            let (c, _) = self.tangent_conditional(u);
+            let p = self.axis_point(u);
+            let shifted = c.mean;
+            let pad = 8.0 * c.variance.sqrt() + 4.0 * s2.sqrt();
+            windows.push((p[1].min(shifted) - pad, p[1].max(shifted) + pad));
+        }
+        if windows.is_empty() {
+            // The line misses the axis (or only far arms cross it): integrate around the
+            // time turning point.
+            let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
+            let big_a = self.a * q10;
+            let u_ext = if big_a != 0.0 {
+                -q00 / (2.0 * big_a)
+            } else {
+                0.0
+            };
+            let p = self.axis_point(u_ext);
+            let half = 8.0 * s1.sqrt() + 8.0 * s2.sqrt();
+            windows.push((p[1] - half, p[1] + half));
+        }
+        windows.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::new();
+        for w in windows {
+            match merged.last_mut() {
+                Some(last) if w.0 <= last.1 => last.1 = last.1.max(w.1),
+                _ => merged.push(w),
+            }
+        }
+        let span: f64 = merged.iter().map(|w| w.1 - w.0).sum();
+        let mut h = s1.min(s2).sqrt() / 4.0;
+        if span / h > 20_000.0 {
+            h = span / 20_000.0;
+        }
+        let x_ref = 0.5 * (merged[0].0 + merged[merged.len() - 1].1);
+        // Log-domain trapezoid: first the maximum, then the moments.
+        let mut nodes: Vec<(f64, f64, f64)> = Vec::new(); // (x, log density, trapezoid weight)
+        for (lo, hi) in &merged {
+            let steps = ((hi - lo) / h).ceil().max(1.0) as usize;
+            let step = (hi - lo) / steps as f64;
+            for i in 0..=steps {
+                let x = lo + step * i as f64;
+                let weight = if i == 0 || i == steps {
+                    0.5 * step
+                } else {
+                    step
+                };
+                nodes.push((x, self.log_density(&[t_q, x], mode), weight));
+            }
+        }
+        let m = nodes.iter().map(|n| n.1).fold(f64::NEG_INFINITY, f64::max);
+        let (mut z0, mut z1, mut z2) = (0.0, 0.0, 0.0);
+        for (x, l, w) in &nodes {
+            let e = w * (l - m).exp();
+            let dx = x - x_ref;
+            z0 += e;
+            z1 += e * dx;
+            z2 += e * dx * dx;
+        }
+        if !(z0 > 0.0) || !m.is_finite() {
+            return Conditional {
+                log_marginal: f64::NEG_INFINITY,
+                mean: x_ref,
+                variance: s2,
+            };
+        }
+        let mean = z1 / z0;
+        Conditional {
+            log_marginal: m + z0.ln(),
+            mean: x_ref + mean,
+            variance: (z2 / z0 - mean * mean).max(0.0),
+        }
+    }
+
+    /// The GMR conditional of position given time (acag-spec §9.5).
+    pub fn condition_on_time(&self, t_q: f64, gmr: GmrMode, density: DensityMode) -> Conditional {
+        match gmr {
+            GmrMode::Exact => self.exact_conditional(t_q, density),
+            GmrMode::PaperLiteral => match self.crossing(t_q) {
+                Some(u) => {
+                    let s = arc_length(self.a, u);
+                    Conditional {
+                        log_marginal: -0.5 * (LOG_TAU + self.var_arc.ln())
+                            - 0.5 * s * s / self.var_arc
+                            - 0.5 * (LOG_TAU + self.var_normal.ln()),
+                        mean: self.axis_point(u)[1],
+                        variance: self.var_normal,
+                    }
+                }
+                None => Conditional {
+                    log_marginal: f64::NEG_INFINITY,
+                    mean: 0.0,
+                    variance: self.var_normal,
+                },
+            },
+            GmrMode::Tangent => {
+                let Some(u) = self.crossing(t_q) else {
+                    return self.exact_conditional(t_q, density);
+                };
+                let (tangent, tau_t) = self.tangent_conditional(u);
+                if tau_t >= 0.8 {
+                    return tangent;
+                }
+                let exact = self.exact_conditional(t_q, density);
+                if tau_t <= 0.5 {
+                    return exact;
+                }
+                // Two-part mixture, continuous in t_q (the DMP differentiates the output).
+                let omega = (tau_t - 0.5) / 0.3;
+                let m = tangent.log_marginal.max(exact.log_marginal);
+                let (pt, pe) = (
+                    omega * (tangent.log_marginal - m).exp(),
+                    (1.0 - omega) * (exact.log_marginal - m).exp(),
+                );
+                let p = pt + pe;
+                let mean = (pt * tangent.mean + pe * exact.mean) / p;
+                let second = (pt * (tangent.variance + tangent.mean * tangent.mean)
+                    + pe * (exact.variance + exact.mean * exact.mean))
+                    / p;
+                Conditional {
+                    log_marginal: m + p.ln(),
+                    mean,
+                    variance: (second - mean * mean).max(0.0),
+                }
+            }
+        }
+    }
+}
+
+/// Settings of the generalized mixture's AcaG components.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AcagSettings {
+    /// AcaG-or-Gaussian test.
+    pub curvature_test: CurvatureTest,
+    /// Nearest foot point or the paper's sum.
+    pub density: DensityMode,
+    /// The generalized-EM safeguard (acag-spec §8.4): a component's new geometry is taken
+    /// only if its weighted log-likelihood does not drop, so the log-likelihood never
+    /// decreases. Off reproduces the paper's plain updates.
+    pub safeguard: bool,
+    /// GMR treatment of AcaG components.
+    pub gmr: GmrMode,
+}
+
+impl Default for AcagSettings {
+    fn default() -> Self {
+        AcagSettings {
+            curvature_test: CurvatureTest::default(),
+            density: DensityMode::Nearest,
+            safeguard: true,
+            gmr: GmrMode::Tangent,
+        }
+    }
+}
