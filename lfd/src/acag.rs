@@ -12,6 +12,13 @@ use crate::parabola::{
 
 const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
 
+/// Points whose density bound lies this far (in nats) below the peak are not projected.
+const FAR_LOG_DENSITY: f64 = 400.0;
+
+/// Weights at or below this contribute nothing representable to any weighted sum here (the
+/// total weight of a live component is at least 3), so their points are not projected.
+pub const NEGLIGIBLE_WEIGHT: f64 = 1e-100;
+
 /// How the AcaG density treats several foot points (acag-spec §6.1–6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -233,6 +240,23 @@ impl AcaG {
         )
     }
 
+    /// Log-density at `p`, with the tube coordinates it came from; for a point so far from
+    /// the vertex that its density is below e^−400 of the peak, a cheap upper bound instead
+    /// and no tube coordinates. (With `|ξ − μ| ≤ |s| + |d|`, `s²/Σ1 + d²/Σ2 ≥ |ξ − μ|² /
+    /// (2 max Σ)`.) Such a point's responsibility is below 1e-170 whenever any component
+    /// explains it, so the E-step skips its projection onto the axis.
+    #[inline]
+    pub fn log_density_or_bound(&self, p: &[f64; 2]) -> (f64, Option<(f64, f64)>) {
+        let mu = self.vertex();
+        let r2 = (p[0] - mu[0]).powi(2) + (p[1] - mu[1]).powi(2);
+        let excess = r2 / (4.0 * self.var_arc.max(self.var_normal));
+        if excess > FAR_LOG_DENSITY {
+            return (self.log_normaliser - excess, None);
+        }
+        let (s, d) = self.tube_coordinates(p);
+        (self.log_density_at(s, d), Some((s, d)))
+    }
+
     /// Log-density given tube coordinates (acag-spec §6.1).
     #[inline]
     pub fn log_density_at(&self, s: f64, d: f64) -> f64 {
@@ -277,21 +301,69 @@ impl AcaG {
     /// point's nearest foot point. Returns the frame too, for the curvature test; `None` if
     /// the geometry is degenerate.
     pub fn fit(points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<(AcaG, Frame)> {
+        let mut tube = Vec::new();
+        Self::fit_with_tube(points, weights, floor, &mut tube)
+    }
+
+    /// Like [`AcaG::fit`], leaving every point's tube coordinates under the new geometry
+    /// in `tube` ((0, 0) for points of weight 0, which are not projected).
+    pub fn fit_with_tube(
+        points: &[[f64; 2]],
+        weights: &[f64],
+        floor: f64,
+        tube: &mut Vec<(f64, f64)>,
+    ) -> Option<(AcaG, Frame)> {
         let frame = Frame::fit(points, weights)?;
         let (a, b) = fit_parabola(&frame, points, weights)?;
         let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
-        Some((shape.with_variances(points, weights, floor)?, frame))
+        tube.clear();
+        tube.extend(points.iter().zip(weights).map(|(p, &w)| {
+            if w > NEGLIGIBLE_WEIGHT {
+                shape.tube_coordinates(p)
+            } else {
+                (f64::NAN, f64::NAN)
+            }
+        }));
+        Some((
+            shape.with_variances_from(points, tube, weights, floor)?,
+            frame,
+        ))
     }
 
     /// The same geometry with Σ1, Σ2 re-estimated from weighted squared arc lengths and
     /// distances (the exact maximiser for fixed geometry, acag-spec §8.3 step 5).
     pub fn with_variances(&self, points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<AcaG> {
+        let tube = vec![(f64::NAN, f64::NAN); points.len()];
+        self.with_variances_from(points, &tube, weights, floor)
+    }
+
+    /// The tube coordinates of point `i` from `tube`, projecting it now if the cache left
+    /// it out (a far point) but its weight matters.
+    #[inline]
+    fn cached_tube(&self, points: &[[f64; 2]], tube: &[(f64, f64)], i: usize) -> (f64, f64) {
+        let (s, d) = tube[i];
+        if s.is_nan() {
+            self.tube_coordinates(&points[i])
+        } else {
+            (s, d)
+        }
+    }
+
+    /// [`AcaG::with_variances`] from tube coordinates already computed for this geometry
+    /// (entries left out as far are projected when their weight is not negligible).
+    pub fn with_variances_from(
+        &self,
+        points: &[[f64; 2]],
+        tube: &[(f64, f64)],
+        weights: &[f64],
+        floor: f64,
+    ) -> Option<AcaG> {
         let (mut ss, mut dd, mut total) = (0.0, 0.0, 0.0);
-        for (p, &w) in points.iter().zip(weights) {
-            if w <= 0.0 {
+        for (i, &w) in weights.iter().enumerate() {
+            if w <= NEGLIGIBLE_WEIGHT {
                 continue;
             }
-            let (s, d) = self.tube_coordinates(p);
+            let (s, d) = self.cached_tube(points, tube, i);
             ss += w * s * s;
             dd += w * d * d;
             total += w;
@@ -306,6 +378,23 @@ impl AcaG {
             ss / total + floor,
             dd / total + floor,
         )
+    }
+
+    /// `Σ_n w_n log p(ξ_n)` from tube coordinates computed for this geometry.
+    pub fn weighted_log_likelihood_from(
+        &self,
+        points: &[[f64; 2]],
+        tube: &[(f64, f64)],
+        weights: &[f64],
+    ) -> f64 {
+        let mut total = 0.0;
+        for (i, &w) in weights.iter().enumerate() {
+            if w > NEGLIGIBLE_WEIGHT {
+                let (s, d) = self.cached_tube(points, tube, i);
+                total += w * self.log_density_at(s, d);
+            }
+        }
+        total
     }
 
     /// Whether the curvature test of acag-spec §3.3 keeps this fit as an AcaG.
@@ -471,6 +560,31 @@ impl AcaG {
             mean: x_ref + mean,
             variance: (z2 / z0 - mean * mean).max(0.0),
         }
+    }
+
+    /// When the time line `t = t_q` misses the axis: an upper bound of the log-marginal the
+    /// quadrature of [`AcaG::exact_conditional`] would return, and the axis' turning point
+    /// position. Every point of the line is at least `Δ = |t_q − t_ext|` from the axis, so
+    /// the density on it is at most `e^{−Δ²/2Σ2} / (2π sqrt(Σ1Σ2))`, over a window of width
+    /// `2(8√Σ1 + 8√Σ2)`.
+    pub fn miss_bound(&self, t_q: f64) -> Option<(f64, f64)> {
+        if self.crossing(t_q).is_some() {
+            return None;
+        }
+        let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
+        let big_a = self.a * q10;
+        let u_ext = if big_a != 0.0 {
+            -q00 / (2.0 * big_a)
+        } else {
+            0.0
+        };
+        let turn = self.axis_point(u_ext);
+        let gap = t_q - turn[0];
+        let width = 16.0 * (self.var_arc.sqrt() + self.var_normal.sqrt());
+        Some((
+            self.log_normaliser - 0.5 * gap * gap / self.var_normal + width.ln(),
+            turn[1],
+        ))
     }
 
     /// The GMR conditional of position given time (acag-spec §9.5).

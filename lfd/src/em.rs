@@ -2,7 +2,7 @@
 //! initialisation, log-domain E-step, M-step with a variance floor, dead-component removal,
 //! convergence test and `n_init` restarts keeping the best log-likelihood.
 
-use crate::acag::{AcaG, AcagSettings};
+use crate::acag::{AcaG, AcagSettings, DensityMode};
 use crate::config::ModelKind;
 use crate::error::LearnError;
 use crate::gaussian::Gaussian;
@@ -209,29 +209,65 @@ fn update_component(
     points: &[[f64; 2]],
     weights: &[f64],
     current: &Component,
+    current_tube: &[(f64, f64)],
     floor: f64,
     settings: &EmSettings,
 ) -> Option<Component> {
     if settings.model == ModelKind::Gmm {
         return Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian);
     }
-    let fresh = fit_component(points, weights, floor, settings);
-    if !settings.acag.safeguard {
-        return fresh;
-    }
-    let kept = match current {
-        Component::Gaussian(_) => {
-            Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian)
-        }
-        Component::AcaG(g) => g
-            .with_variances(points, weights, floor)
-            .map(Component::AcaG),
-    };
     let density = settings.acag.density;
-    [fresh, kept, Some(current.clone())]
+    let test = settings.acag.curvature_test;
+    let mut fresh_tube = Vec::new();
+    // The fresh fit: an AcaG if the curvature test passes, else a Gaussian.
+    let fresh = match AcaG::fit_with_tube(points, weights, floor, &mut fresh_tube) {
+        Some((acag, frame)) if acag.passes(test, &frame, points.len()) => {
+            let ll = if density == DensityMode::Nearest {
+                acag.weighted_log_likelihood_from(points, &fresh_tube, weights)
+            } else {
+                Component::AcaG(acag).weighted_log_likelihood(points, weights, density)
+            };
+            Some((ll, Component::AcaG(acag)))
+        }
+        _ => Gaussian::fit_weighted(points, weights, floor).map(|g| {
+            let c = Component::Gaussian(g);
+            (c.weighted_log_likelihood(points, weights, density), c)
+        }),
+    };
+    if !settings.acag.safeguard {
+        return fresh.map(|(_, c)| c);
+    }
+    // The old geometry with re-estimated variances, and the unchanged old parameters; for
+    // an AcaG both are scored from the E-step's tube coordinates.
+    let cached = density == DensityMode::Nearest && current_tube.len() == points.len();
+    let score = |c: Component| -> (f64, Component) {
+        let ll = match (&c, cached) {
+            (Component::AcaG(g), true) => {
+                g.weighted_log_likelihood_from(points, current_tube, weights)
+            }
+            _ => c.weighted_log_likelihood(points, weights, density),
+        };
+        (ll, c)
+    };
+    let kept = match current {
+        Component::Gaussian(_) => fresh
+            .as_ref()
+            .filter(|(_, c)| matches!(c, Component::Gaussian(_)))
+            .cloned()
+            .or_else(|| {
+                Gaussian::fit_weighted(points, weights, floor)
+                    .map(|g| score(Component::Gaussian(g)))
+            }),
+        Component::AcaG(g) => if cached {
+            g.with_variances_from(points, current_tube, weights, floor)
+        } else {
+            g.with_variances(points, weights, floor)
+        }
+        .map(|g| score(Component::AcaG(g))),
+    };
+    [fresh, kept, Some(score(current.clone()))]
         .into_iter()
         .flatten()
-        .map(|c| (c.weighted_log_likelihood(points, weights, density), c))
         .filter(|(ll, _)| !ll.is_nan())
         .max_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, c)| c)
@@ -245,6 +281,8 @@ struct EmRun {
     mixture: Mixture,
     removed: usize,
     responsibilities: Vec<f64>,
+    /// Tube coordinates of every point for each AcaG, from the last E-step.
+    tubes: Vec<Vec<(f64, f64)>>,
     history: Vec<f64>,
     previous: Option<(Mixture, f64)>,
     iterations: usize,
@@ -262,6 +300,7 @@ impl EmRun {
             mixture,
             removed,
             responsibilities: Vec::new(),
+            tubes: Vec::new(),
             history: Vec::new(),
             previous: None,
             iterations: 0,
@@ -293,7 +332,11 @@ impl EmRun {
         while !self.finished {
             let ll = match self.pending.take() {
                 Some(ll) => ll,
-                None => self.mixture.e_step(points, &mut self.responsibilities),
+                None => self.mixture.e_step_with_tubes(
+                    points,
+                    &mut self.responsibilities,
+                    &mut self.tubes,
+                ),
             };
             if let Some((_, old_ll)) = &self.previous {
                 let old_ll = *old_ll;
@@ -334,6 +377,7 @@ impl EmRun {
             let (next, dropped) = m_step(
                 points,
                 &self.responsibilities,
+                &self.tubes,
                 &self.mixture,
                 floor,
                 dead_mass,
@@ -366,6 +410,7 @@ impl EmRun {
 fn m_step(
     points: &[[f64; 2]],
     responsibilities: &[f64],
+    tubes: &[Vec<(f64, f64)>],
     current: &Mixture,
     floor: f64,
     dead_mass: f64,
@@ -383,7 +428,8 @@ fn m_step(
         } else if mass < 5.0 && matches!(component, Component::AcaG(_)) {
             Gaussian::fit_weighted(points, r, floor).map(Component::Gaussian)
         } else {
-            update_component(points, r, component, floor, settings)
+            let tube = tubes.get(j).map_or(&[][..], Vec::as_slice);
+            update_component(points, r, component, tube, floor, settings)
         };
         match fitted {
             Some(c) => {

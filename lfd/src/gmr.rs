@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::acag::GmrMode;
-use crate::mixture::Mixture;
+use crate::mixture::{Component, Mixture};
 
 /// How the regression variance is formed (acag-spec §9.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -62,16 +62,45 @@ pub fn regress(mixture: &Mixture, t: f64, mode: VarianceMode) -> Prediction {
 
 /// GMR of `x` given `t` with an explicit treatment of AcaG components (acag-spec §9.5).
 /// `PaperLiteral` also switches to the paper's β² variance.
+///
+/// In `Tangent` mode an AcaG whose axis the time line misses is integrated numerically only
+/// if its bound ([`crate::acag::AcaG::miss_bound`]) could reach within e^−50 of the
+/// strongest component; otherwise its term enters with the bound itself, a weight below
+/// 1e-21 of the others', which no output can tell apart from the exact one.
 pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode) -> Prediction {
-    let terms: Vec<(f64, f64, f64)> = mixture
-        .components
-        .iter()
-        .zip(&mixture.weights)
-        .map(|(c, w)| {
-            let cond = c.condition_on_time(t, gmr, mixture.density);
-            (w.ln() + cond.log_marginal, cond.mean, cond.variance)
-        })
-        .collect();
+    let density = mixture.density;
+    let mut terms: Vec<(f64, f64, f64)> = Vec::with_capacity(mixture.len());
+    let mut deferred: Vec<(usize, f64)> = Vec::new();
+    for (j, (c, w)) in mixture.components.iter().zip(&mixture.weights).enumerate() {
+        if gmr == GmrMode::Tangent
+            && let Component::AcaG(g) = c
+            && let Some((bound, x_turn)) = g.miss_bound(t)
+        {
+            deferred.push((j, w.ln() + bound));
+            terms.push((w.ln() + bound, x_turn, g.var_normal));
+            continue;
+        }
+        let cond = c.condition_on_time(t, gmr, density);
+        terms.push((w.ln() + cond.log_marginal, cond.mean, cond.variance));
+    }
+    if !deferred.is_empty() {
+        let strongest = terms
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| !deferred.iter().any(|(d, _)| d == j))
+            .map(|(_, t)| t.0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        for (j, bound) in deferred {
+            if bound > strongest - 50.0 {
+                let cond = mixture.components[j].condition_on_time(t, gmr, density);
+                terms[j] = (
+                    mixture.weights[j].ln() + cond.log_marginal,
+                    cond.mean,
+                    cond.variance,
+                );
+            }
+        }
+    }
     let mode = if gmr == GmrMode::PaperLiteral {
         VarianceMode::Paper
     } else {

@@ -142,10 +142,11 @@ pub fn learn_with(
     })
 }
 
-/// A mixture fitted in z-space, with the map back to data units.
+/// A fitted mixture's report and regression.
 struct FittedMixture {
-    mixture: Mixture,
-    scaling: Scaling,
+    /// GMR `(mean, variance)` in data units on the stroke's grid (computed on the worker
+    /// thread: GMR of AcaGs may integrate numerically and is not cheap).
+    regression: Vec<(f64, f64)>,
     report: MixtureReport,
 }
 
@@ -241,8 +242,7 @@ fn fit_coordinate(
         components: component_reports(&fit.mixture, &scaling),
     };
     Ok(FittedMixture {
-        mixture: fit.mixture,
-        scaling,
+        regression: regress_coordinate(&fit.mixture, &scaling, stroke.duration, config),
         report,
     })
 }
@@ -292,30 +292,46 @@ pub(crate) fn component_reports(mixture: &Mixture, scaling: &Scaling) -> Vec<Com
 
 /// GMR of every coordinate on a uniform grid over `[0, duration]`.
 fn regression_curve(mixtures: &[FittedMixture], duration: f64, config: &LearnConfig) -> GmrCurve {
-    let steps = (duration / config.gmr_dt).ceil().max(2.0) as usize;
-    let t: Vec<f64> = (0..=steps)
-        .map(|i| duration * i as f64 / steps as f64)
+    let t = regression_grid(duration, config);
+    let mean = (0..t.len())
+        .map(|i| mixtures.iter().map(|f| f.regression[i].0).collect())
         .collect();
-    let mut mean = Vec::with_capacity(t.len());
-    let mut var = Vec::with_capacity(t.len());
-    for &tq in &t {
-        let mut m = Vec::with_capacity(mixtures.len());
-        let mut v = Vec::with_capacity(mixtures.len());
-        for f in mixtures {
-            let s = &f.scaling;
+    let var = (0..t.len())
+        .map(|i| mixtures.iter().map(|f| f.regression[i].1).collect())
+        .collect();
+    GmrCurve { t, mean, var }
+}
+
+/// The uniform GMR grid over `[0, duration]`.
+fn regression_grid(duration: f64, config: &LearnConfig) -> Vec<f64> {
+    let steps = (duration / config.gmr_dt).ceil().max(2.0) as usize;
+    (0..=steps)
+        .map(|i| duration * i as f64 / steps as f64)
+        .collect()
+}
+
+/// GMR of one coordinate on the grid, in data units: `(mean, variance)` per time.
+fn regress_coordinate(
+    mixture: &Mixture,
+    scaling: &Scaling,
+    duration: f64,
+    config: &LearnConfig,
+) -> Vec<(f64, f64)> {
+    regression_grid(duration, config)
+        .iter()
+        .map(|&tq| {
             let p = regress_with(
-                &f.mixture,
-                s.time_to_z(tq),
+                mixture,
+                scaling.time_to_z(tq),
                 config.variance,
                 config.acag.gmr,
             );
-            m.push(s.x_mean + s.x_std * p.mean);
-            v.push(s.x_std * s.x_std * p.variance);
-        }
-        mean.push(m);
-        var.push(v);
-    }
-    GmrCurve { t, mean, var }
+            (
+                scaling.x_mean + scaling.x_std * p.mean,
+                scaling.x_std * scaling.x_std * p.variance,
+            )
+        })
+        .collect()
 }
 
 /// Mean pen-up time and displacement between consecutive strokes, from the demos' own

@@ -132,17 +132,38 @@ impl Mixture {
     /// E-step (acag-spec §8.1): fills `responsibilities` (component-major, `K × N`) and
     /// returns the log-likelihood. Evaluated in the log domain with log-sum-exp.
     pub fn e_step(&self, points: &[[f64; 2]], responsibilities: &mut Vec<f64>) -> f64 {
+        self.e_step_with_tubes(points, responsibilities, &mut Vec::new())
+    }
+
+    /// E-step that also keeps, for every AcaG component (nearest-foot-point density), the
+    /// tube coordinates `(s, d)` of every point, so that the M-step can score the current
+    /// geometry without projecting the points again. `tubes[j]` is empty for the others.
+    pub fn e_step_with_tubes(
+        &self,
+        points: &[[f64; 2]],
+        responsibilities: &mut Vec<f64>,
+        tubes: &mut Vec<Vec<(f64, f64)>>,
+    ) -> f64 {
         let n = points.len();
         let k = self.len();
         responsibilities.clear();
         responsibilities.resize(n * k, 0.0);
+        tubes.resize_with(k, Vec::new);
         for (j, (component, &w)) in self.components.iter().zip(&self.weights).enumerate() {
-            component.log_density_into(
-                points,
-                w.ln(),
-                self.density,
-                &mut responsibilities[j * n..(j + 1) * n],
-            );
+            let row = &mut responsibilities[j * n..(j + 1) * n];
+            let tube = &mut tubes[j];
+            tube.clear();
+            match component {
+                Component::AcaG(g) if self.density == DensityMode::Nearest => {
+                    let offset = w.ln();
+                    for (o, p) in row.iter_mut().zip(points) {
+                        let (log_density, coordinates) = g.log_density_or_bound(p);
+                        *o = offset + log_density;
+                        tube.push(coordinates.unwrap_or((f64::NAN, f64::NAN)));
+                    }
+                }
+                _ => component.log_density_into(points, w.ln(), self.density, row),
+            }
         }
         // Component-major passes over contiguous rows, so that the compiler can vectorise
         // the log-sum-exp.

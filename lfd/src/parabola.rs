@@ -86,8 +86,48 @@ pub fn foot_points(a: f64, b: f64, u0: f64, v0: f64) -> FootRoots {
     out
 }
 
+/// The single foot point when `c1 = 1 − 2a(v0 − b) > 0` (the cubic is then increasing, so
+/// there is exactly one root), by Newton's method from the smaller of the two bounds
+/// `|u| ≤ |u0|/c1` and `|u| ≤ cbrt(|u0|/(2a²))`. On the root's side of 0 the cubic is convex
+/// (u0 > 0) or concave (u0 < 0), so from either bound Newton descends monotonically onto
+/// the root, never crossing it: a few multiplications instead of the closed form's
+/// `asinh` and `sinh`.
+#[inline]
+fn single_foot_point(a: f64, c1: f64, u0: f64) -> f64 {
+    let a2x2 = 2.0 * a * a;
+    let linear = u0.abs() / c1;
+    // The cube root only when it is the smaller bound.
+    let bound = if a2x2 * linear * linear * linear <= u0.abs() {
+        linear
+    } else {
+        (u0.abs() / a2x2).cbrt()
+    };
+    let mut u = bound.copysign(u0);
+    for _ in 0..60 {
+        let f = a2x2 * u * u * u + c1 * u - u0;
+        let df = 3.0 * a2x2 * u * u + c1;
+        let step = f / df;
+        // Monotone convergence: a step that does not shrink |u| means we have arrived.
+        if !(step * u > 0.0) || step.abs() <= 1e-16 * u.abs() {
+            if step * u > 0.0 {
+                u -= step;
+            }
+            break;
+        }
+        u -= step;
+    }
+    u
+}
+
 /// The foot point nearest to `(u0, v0)` (ties, on the medial axis, go to the smaller u).
 pub fn nearest_foot_point(a: f64, b: f64, u0: f64, v0: f64) -> f64 {
+    let c1 = 1.0 - 2.0 * a * (v0 - b);
+    if a.abs() < STRAIGHT_A {
+        return u0 / c1;
+    }
+    if c1 > 0.0 {
+        return single_foot_point(a, c1, u0);
+    }
     let roots = foot_points(a, b, u0, v0);
     let mut best = roots.as_slice()[0];
     let mut best_d = f64::INFINITY;
@@ -107,20 +147,15 @@ pub fn nearest_foot_point(a: f64, b: f64, u0: f64, v0: f64) -> f64 {
 pub fn arc_length(a: f64, u: f64) -> f64 {
     let z = 2.0 * a.abs() * u;
     let z2 = z * z;
+    // Beyond |Z| = 1e-3, ln(|Z| + sqrt(1 + Z²)) loses at most ~1e-13 relative (the
+    // argument is at least 1.001), far inside what arc lengths need, and `ln` is cheaper
+    // than `ln_1p`; below it the series is exact to rounding.
     let g = if z.abs() < 1e-3 {
         1.0 - z2 / 6.0 + 3.0 * z2 * z2 / 40.0
     } else {
-        asinh(z) / z
+        (z.abs() + (1.0 + z2).sqrt()).ln() / z.abs()
     };
     0.5 * u * ((1.0 + z2).sqrt() + g)
-}
-
-/// `asinh` without cancellation for small or large arguments.
-#[inline]
-fn asinh(z: f64) -> f64 {
-    let x = z.abs();
-    let s = (x + x * x / (1.0 + (1.0 + x * x).sqrt())).ln_1p();
-    s.copysign(z)
 }
 
 /// The `u` whose arc length from the vertex is `s`: Newton on `s(u) − s` from `u = s`
