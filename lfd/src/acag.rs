@@ -668,3 +668,271 @@ impl Default for AcagSettings {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::Rng;
+
+    fn rotation(theta: f64) -> [[f64; 2]; 2] {
+        [[theta.cos(), theta.sin()], [-theta.sin(), theta.cos()]]
+    }
+
+    /// `x = T0 + Rᵀ y` with R's rows the rotated axes.
+    fn place(t0: [f64; 2], theta: f64, y: [f64; 2]) -> [f64; 2] {
+        let r = rotation(theta);
+        [
+            t0[0] + r[0][0] * y[0] + r[1][0] * y[1],
+            t0[1] + r[0][1] * y[0] + r[1][1] * y[1],
+        ]
+    }
+
+    fn frame_at(t0: [f64; 2], theta: f64) -> Frame {
+        Frame {
+            origin: t0,
+            axes: rotation(theta),
+            lambda: [1.0, 0.1],
+            weight: 1.0,
+            det: 0.1,
+        }
+    }
+
+    #[test]
+    fn recovers_an_exact_parabola_under_rigid_motion() {
+        // acag-spec §12 item 3.
+        let t0 = [1.5, -0.5];
+        for a in [0.3, -1.2] {
+            for theta in [0.0, 0.7, -2.0] {
+                let points: Vec<[f64; 2]> = (0..61)
+                    .map(|i| {
+                        let u = -1.5 + 3.0 * i as f64 / 60.0;
+                        place(t0, theta, [u, a * u * u])
+                    })
+                    .collect();
+                let w = vec![1.0; points.len()];
+                let floor = 1e-9;
+                let (g, frame) = AcaG::fit(&points, &w, floor).expect("fits");
+                assert!(
+                    g.passes(CurvatureTest::default(), &frame, points.len()),
+                    "a = {a}, θ = {theta}"
+                );
+                assert!(
+                    (g.a.abs() - a.abs()).abs() < 1e-9,
+                    "a = {a}, θ = {theta}: {}",
+                    g.a
+                );
+                let v = g.vertex();
+                assert!(
+                    (v[0] - t0[0]).abs() < 1e-9 && (v[1] - t0[1]).abs() < 1e-9,
+                    "vertex {v:?}"
+                );
+                assert!((g.var_normal - floor).abs() < 1e-12, "Σ2 {}", g.var_normal);
+            }
+        }
+    }
+
+    #[test]
+    fn a_deep_u_and_a_straight_line_become_gaussians() {
+        // acag-spec §12 items 4 and 5.
+        let u: Vec<f64> = (0..61).map(|i| -1.5 + 3.0 * i as f64 / 60.0).collect();
+        let deep: Vec<[f64; 2]> = u.iter().map(|&u| [u, 2.0 * u * u]).collect();
+        let w = vec![1.0; 61];
+        let (g, frame) = AcaG::fit(&deep, &w, 1e-9).expect("fits");
+        assert!(g.a.is_finite() && g.var_arc.is_finite());
+        assert!(
+            !g.passes(CurvatureTest::default(), &frame, 61),
+            "deep U kept as AcaG, a = {}",
+            g.a
+        );
+        let mut rng = Rng::new(9);
+        let line: Vec<[f64; 2]> = u
+            .iter()
+            .map(|&u| [u, 0.5 * u + 0.01 * rng.normal()])
+            .collect();
+        let (g, frame) = AcaG::fit(&line, &w, 1e-9).expect("fits");
+        assert!(
+            !g.passes(CurvatureTest::default(), &frame, 61),
+            "line kept as AcaG, a = {}",
+            g.a
+        );
+    }
+
+    #[test]
+    fn an_asymmetric_arc_underestimates_a_as_the_spec_says() {
+        // acag-spec §12 item 6.
+        let points: Vec<[f64; 2]> = (0..61)
+            .map(|i| {
+                let u = -0.5 + 2.0 * i as f64 / 60.0;
+                [u, 0.3 * u * u]
+            })
+            .collect();
+        let (g, _) = AcaG::fit(&points, &[1.0; 61], 1e-9).expect("fits");
+        assert!((g.a.abs() - 0.2578).abs() < 1e-3, "{}", g.a);
+    }
+
+    fn sample(g: &AcaG, rng: &mut Rng) -> [f64; 2] {
+        let s = g.var_arc.sqrt() * rng.normal();
+        let d = g.var_normal.sqrt() * rng.normal();
+        g.tube_point(s, d)
+    }
+
+    #[test]
+    fn fits_a_sampled_acag() {
+        // acag-spec §12 item 7.
+        let truth = AcaG::new(&frame_at([1.0, 2.0], 0.5), 0.4, 0.0, 1.0, 0.01).expect("valid");
+        let mut rng = Rng::new(2024);
+        let points: Vec<[f64; 2]> = (0..3000).map(|_| sample(&truth, &mut rng)).collect();
+        let (g, frame) = AcaG::fit(&points, &vec![1.0; 3000], 1e-9).expect("fits");
+        assert!(g.passes(CurvatureTest::default(), &frame, 3000));
+        assert!((g.a.abs() / 0.4 - 1.0).abs() < 0.1, "a {}", g.a);
+        assert!((g.var_arc - 1.0).abs() < 0.05, "Σ1 {}", g.var_arc);
+        assert!(
+            (g.var_normal / 0.01 - 1.0).abs() < 0.1,
+            "Σ2 {}",
+            g.var_normal
+        );
+        let v = g.vertex();
+        assert!((v[0] - 1.0).hypot(v[1] - 2.0) < 0.05, "vertex {v:?}");
+    }
+
+    fn integral(g: &AcaG, mode: DensityMode) -> f64 {
+        let h = 0.01;
+        let mut total = 0.0;
+        for i in 0..1400 {
+            for j in 0..1200 {
+                let p = [-7.0 + h * (i as f64 + 0.5), -4.0 + h * (j as f64 + 0.5)];
+                total += g.log_density(&p, mode).exp();
+            }
+        }
+        total * h * h
+    }
+
+    #[test]
+    fn the_nearest_foot_point_density_integrates_to_one() {
+        // acag-spec §12 item 8.
+        for var_normal in [0.01, 0.25] {
+            let g =
+                AcaG::new(&frame_at([0.0, 0.0], 0.0), 0.5, 0.0, 1.0, var_normal).expect("valid");
+            let nearest = integral(&g, DensityMode::Nearest);
+            assert!((nearest - 1.0).abs() < 1e-3, "Σ2 = {var_normal}: {nearest}");
+            let sum = integral(&g, DensityMode::Sum);
+            assert!(sum >= 1.0 - 1e-3, "sum version {sum}");
+            if var_normal == 0.25 {
+                assert!((sum - 1.0014).abs() < 2e-3, "sum version {sum}");
+            }
+        }
+        let thin = AcaG::new(&frame_at([0.0, 0.0], 0.0), 0.5, 0.0, 1.0, 0.01).expect("valid");
+        assert!(!thin.too_thick());
+        let thick = AcaG::new(&frame_at([0.0, 0.0], 0.0), 0.5, 0.0, 1.0, 0.36).expect("valid");
+        assert!(thick.too_thick());
+    }
+
+    #[test]
+    fn a_nearly_straight_acag_regresses_like_its_gaussian() {
+        // acag-spec §12 item 12.
+        let g = AcaG::new(&frame_at([1.0, 2.0], 0.4), 1e-13, 0.0, 0.8, 0.05).expect("valid");
+        let q = rotation(0.4);
+        // Σ = Qᵀ diag(Σ1, Σ2) Q.
+        let cov = |i: usize, j: usize| 0.8 * q[0][i] * q[0][j] + 0.05 * q[1][i] * q[1][j];
+        let gauss = crate::gaussian::Gaussian::new(
+            [1.0, 2.0],
+            crate::gaussian::Covariance2 {
+                tt: cov(0, 0),
+                tx: cov(0, 1),
+                xx: cov(1, 1),
+            },
+        )
+        .expect("valid");
+        for t in [0.2, 1.0, 1.7] {
+            let a = g.condition_on_time(t, GmrMode::Tangent, DensityMode::Nearest);
+            let b = gauss.condition_on_time(t);
+            assert!(
+                (a.log_marginal.exp() - b.log_marginal.exp()).abs() < 1e-9,
+                "t = {t}"
+            );
+            assert!(
+                (a.mean - b.mean).abs() < 1e-9,
+                "t = {t}: {} vs {}",
+                a.mean,
+                b.mean
+            );
+            assert!((a.variance - b.variance).abs() < 1e-9, "t = {t}");
+        }
+    }
+
+    #[test]
+    fn tangent_and_exact_conditionals_match_the_prototype() {
+        // acag-spec §12 item 13: (p, x̂, σ̂²), tangent / exact.
+        let g = AcaG::new(&frame_at([1.0, 2.0], 0.4), 0.6, -0.1, 0.8, 0.01).expect("valid");
+        let cases = [
+            (
+                0.0,
+                Some((0.23855, 2.00770, 0.01210)),
+                (0.23791, 2.00896, 0.01204),
+            ),
+            (
+                0.5,
+                Some((0.37398, 1.85324, 0.01024)),
+                (0.37374, 1.85350, 0.01023),
+            ),
+            (
+                1.0,
+                Some((0.47388, 1.89277, 0.01131)),
+                (0.47567, 1.89553, 0.01149),
+            ),
+            (2.0, None, (0.08371, 3.55043, 0.18969)),
+        ];
+        for (t, tangent, exact) in cases {
+            let e = g.exact_conditional(t, DensityMode::Nearest);
+            assert!(
+                (e.log_marginal.exp() - exact.0).abs() < 1e-4,
+                "t = {t}: p {}",
+                e.log_marginal.exp()
+            );
+            assert!((e.mean - exact.1).abs() < 1e-4, "t = {t}: x̂ {}", e.mean);
+            assert!(
+                (e.variance - exact.2).abs() < 1e-4,
+                "t = {t}: σ̂² {}",
+                e.variance
+            );
+            match (tangent, g.crossing(t)) {
+                (Some(expected), Some(u)) => {
+                    let (c, tau_t) = g.tangent_conditional(u);
+                    assert!((c.log_marginal.exp() - expected.0).abs() < 1e-4, "t = {t}");
+                    assert!((c.mean - expected.1).abs() < 1e-4, "t = {t}: {}", c.mean);
+                    assert!((c.variance - expected.2).abs() < 1e-4, "t = {t}");
+                    if tau_t > 0.9 {
+                        assert!((c.mean - e.mean).abs() < 0.05 * e.variance.sqrt());
+                        assert!((c.log_marginal.exp() / e.log_marginal.exp() - 1.0).abs() < 0.01);
+                    }
+                }
+                (None, None) => {}
+                (expected, found) => {
+                    panic!("t = {t}: crossing expected {expected:?}, found {found:?}")
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_tangent_mode_is_continuous_in_time() {
+        let g = AcaG::new(&frame_at([1.0, 2.0], 0.9), 0.8, -0.2, 0.8, 0.02).expect("valid");
+        let mut previous: Option<Conditional> = None;
+        for i in 0..=400 {
+            let t = -1.0 + 4.0 * i as f64 / 400.0;
+            let c = g.condition_on_time(t, GmrMode::Tangent, DensityMode::Nearest);
+            assert!(c.mean.is_finite() && c.variance.is_finite() && !c.log_marginal.is_nan());
+            if let Some(p) = previous
+                && p.log_marginal > -20.0
+            {
+                assert!(
+                    (c.mean - p.mean).abs() < 0.1,
+                    "jump at t = {t}: {} -> {}",
+                    p.mean,
+                    c.mean
+                );
+            }
+            previous = Some(c);
+        }
+    }
+}
