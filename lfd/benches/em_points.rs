@@ -5,6 +5,12 @@
 /// EM iterations of the timed fit (tolerance 0, so exactly this many run).
 pub const ITERATIONS: usize = 100;
 
+/// The benchmark points with time stretched by γ = 3, as the pipeline fits them
+/// (acag-spec §2).
+pub fn stretched() -> Vec<[f64; 2]> {
+    points().into_iter().map(|p| [3.0 * p[0], p[1]]).collect()
+}
+
 /// The benchmark points in z-space.
 pub fn points() -> Vec<[f64; 2]> {
     let mut raw = Vec::with_capacity(7000);

@@ -6,7 +6,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use lfd::em::{self, EmSettings};
 use lfd::gmr::{VarianceMode, regress};
-use lfd::{DemoSet, Dmp, DmpSettings, LearnConfig};
+use lfd::{DemoSet, Dmp, DmpSettings, LearnConfig, ModelKind};
 
 #[path = "em_points.rs"]
 mod em_points;
@@ -23,6 +23,53 @@ fn em_k5_7000(c: &mut Criterion) {
     };
     c.bench_function("em/gmm_k5_7000_points_100_iterations", |b| {
         b.iter(|| em::fit(black_box(&points), &settings, &mut |_, _, _| true))
+    });
+}
+
+fn ggmm_k4_7000(c: &mut Criterion) {
+    let points = em_points::stretched();
+    let mut group = c.benchmark_group("em");
+    group.sample_size(10);
+    for (name, iterations, tolerance) in [("10_iterations", 10, 0.0), ("converged", 200, 1e-4)] {
+        let settings = EmSettings {
+            components: 4,
+            model: ModelKind::Ggmm,
+            max_iterations: iterations,
+            tolerance_abs: tolerance,
+            tolerance_rel: 0.0,
+            restarts: 1,
+            ..EmSettings::default()
+        };
+        group.bench_function(format!("ggmm_k4_7000_points_{name}"), |b| {
+            b.iter(|| em::fit(black_box(&points), &settings, &mut |_, _, _| true))
+        });
+    }
+    group.finish();
+}
+
+fn gmr_acag_1000(c: &mut Criterion) {
+    let points = em_points::stretched();
+    let settings = EmSettings {
+        components: 4,
+        model: ModelKind::Ggmm,
+        ..EmSettings::default()
+    };
+    let fit = em::fit(&points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"));
+    let acags = fit
+        .mixture
+        .components
+        .iter()
+        .filter(|c| matches!(c, lfd::mixture::Component::AcaG(_)))
+        .count();
+    assert!(acags > 0, "the benchmark mixture should hold AcaGs");
+    let queries: Vec<f64> = (0..1000).map(|i| -5.0 + 10.0 * i as f64 / 999.0).collect();
+    c.bench_function("gmr/ggmm_k4_1000_queries", |b| {
+        b.iter(|| {
+            queries
+                .iter()
+                .map(|&t| regress(&fit.mixture, t, VarianceMode::Total).mean)
+                .sum::<f64>()
+        })
     });
 }
 
@@ -64,14 +111,29 @@ fn dmp_fit_rollout(c: &mut Criterion) {
 
 fn learn_yong(c: &mut Criterion) {
     let set = demo_set("u6c38_n3.json");
-    let config = LearnConfig::default();
     let mut group = c.benchmark_group("learn");
     group.sample_size(20);
+    let defaults = LearnConfig::default();
     group.bench_function("u6c38_n3_defaults", |b| {
-        b.iter(|| lfd::learn(black_box(&set), &config))
+        b.iter(|| lfd::learn(black_box(&set), &defaults))
+    });
+    let gmm = LearnConfig {
+        model: ModelKind::Gmm,
+        ..LearnConfig::default()
+    };
+    group.bench_function("u6c38_n3_gmm_k5", |b| {
+        b.iter(|| lfd::learn(black_box(&set), &gmm))
     });
     group.finish();
 }
 
-criterion_group!(benches, em_k5_7000, gmr_1000, dmp_fit_rollout, learn_yong);
+criterion_group!(
+    benches,
+    em_k5_7000,
+    ggmm_k4_7000,
+    gmr_1000,
+    gmr_acag_1000,
+    dmp_fit_rollout,
+    learn_yong
+);
 criterion_main!(benches);

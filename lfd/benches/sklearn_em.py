@@ -42,13 +42,16 @@ def main():
     ap.add_argument("--components", type=int, default=5)
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--stretch", type=float, default=1.0, help="time stretch (3 = em_points::stretched)")
+    ap.add_argument("--tol", type=float, default=0.0, help="sklearn tol (0: run --iterations exactly)")
     a = ap.parse_args()
     X = points()
+    X[:, 0] *= a.stretch
     times = []
     for r in range(a.repeats):
         t0 = time.perf_counter()
         g = GaussianMixture(n_components=a.components, covariance_type="full", max_iter=a.iterations,
-                            tol=0.0, n_init=1, random_state=r, reg_covar=1e-6).fit(X)
+                            tol=a.tol, n_init=1, random_state=r, reg_covar=1e-6).fit(X)
         times.append(time.perf_counter() - t0)
     print(json.dumps({"median_ms": 1e3 * statistics.median(times), "n_iter": int(g.n_iter_),
                       "mean_log_likelihood": float(g.score(X))}))

@@ -462,6 +462,12 @@ impl AcaG {
         ]
     }
 
+    /// The tangent-Gaussian conditional where the time line crosses the axis (acag-spec
+    /// §9.3) and `|τ_t|` there; `None` when it misses.
+    pub fn tangent_at(&self, t_q: f64) -> Option<(Conditional, f64)> {
+        self.crossing(t_q).map(|u| self.tangent_conditional(u))
+    }
+
     /// The tangent-Gaussian conditional at the crossing `u` (acag-spec §9.3) and `|τ_t|`.
     fn tangent_conditional(&self, u: f64) -> (Conditional, f64) {
         let p = self.axis_point(u);
@@ -480,8 +486,17 @@ impl AcaG {
     }
 
     /// The exact conditional by 1-D quadrature of the density along `t = t_q`
-    /// (acag-spec §9.4).
+    /// (acag-spec §9.4), with the spec's node spacing `sqrt(min(Σ1, Σ2))/4`.
     pub fn exact_conditional(&self, t_q: f64, mode: DensityMode) -> Conditional {
+        self.quadrature(t_q, mode, 0.25)
+    }
+
+    /// The quadrature with spacing `spacing · sqrt(min(Σ1, Σ2))`. The `Tangent` mode's
+    /// fallback uses 1/2: it runs only where the line misses the axis or crosses it at
+    /// `|τ_t| < 0.8`, where the thin tube is at least `1.25·sqrt(Σ2)` wide along the line,
+    /// and the trapezoid rule on a Gaussian bump of width σ with step σ/2 errs by about
+    /// e^−2π²·4 — far below anything GMR reports.
+    fn quadrature(&self, t_q: f64, mode: DensityMode, spacing: f64) -> Conditional {
         let (s1, s2) = (self.var_arc, self.var_normal);
         let mut windows: Vec<(f64, f64)> = Vec::new();
         for u in self.all_crossings(t_q) {
@@ -518,7 +533,7 @@ impl AcaG {
             }
         }
         let span: f64 = merged.iter().map(|w| w.1 - w.0).sum();
-        let mut h = s1.min(s2).sqrt() / 4.0;
+        let mut h = s1.min(s2).sqrt() * spacing;
         if span / h > 20_000.0 {
             h = span / 20_000.0;
         }
@@ -610,13 +625,13 @@ impl AcaG {
             },
             GmrMode::Tangent => {
                 let Some(u) = self.crossing(t_q) else {
-                    return self.exact_conditional(t_q, density);
+                    return self.quadrature(t_q, density, 0.5);
                 };
                 let (tangent, tau_t) = self.tangent_conditional(u);
                 if tau_t >= 0.8 {
                     return tangent;
                 }
-                let exact = self.exact_conditional(t_q, density);
+                let exact = self.quadrature(t_q, density, 0.5);
                 if tau_t <= 0.5 {
                     return exact;
                 }

@@ -15,9 +15,9 @@ use crate::gmr::VarianceMode;
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
     /// Conventional Gaussian mixture.
-    #[default]
     Gmm,
-    /// Generalized mixture of Gaussians and active curve axis Gaussians (AcaG).
+    /// Generalized mixture of Gaussians and active curve axis Gaussians (AcaG): the default.
+    #[default]
     Ggmm,
 }
 
@@ -146,11 +146,11 @@ pub struct LearnConfig {
 impl Default for LearnConfig {
     fn default() -> Self {
         LearnConfig {
-            model: ModelKind::Gmm,
+            model: ModelKind::Ggmm,
             components: ComponentCount::Fixed(5),
             max_components: 10,
             iterations: 200,
-            tolerance_abs: 1e-5,
+            tolerance_abs: 1e-4,
             tolerance_rel: 1e-10,
             restarts: 3,
             seed: 0,

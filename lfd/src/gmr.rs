@@ -63,35 +63,51 @@ pub fn regress(mixture: &Mixture, t: f64, mode: VarianceMode) -> Prediction {
 /// GMR of `x` given `t` with an explicit treatment of AcaG components (acag-spec §9.5).
 /// `PaperLiteral` also switches to the paper's β² variance.
 ///
-/// In `Tangent` mode an AcaG whose axis the time line misses is integrated numerically only
-/// if its bound ([`crate::acag::AcaG::miss_bound`]) could reach within e^−50 of the
-/// strongest component; otherwise its term enters with the bound itself, a weight below
-/// 1e-21 of the others', which no output can tell apart from the exact one.
+/// In `Tangent` mode an AcaG that needs the numerical quadrature (the time line misses its
+/// axis, or crosses it at `|τ_t| < 0.8`) gets it only if a cheap estimate of its weight —
+/// the bound of [`crate::acag::AcaG::miss_bound`], or the tangent Gaussian's — comes within
+/// e^−30 of the strongest component; otherwise the estimate stands in, at a weight below
+/// 1e-13 of the others', which no output can tell apart from the exact one.
 pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode) -> Prediction {
     let density = mixture.density;
     let mut terms: Vec<(f64, f64, f64)> = Vec::with_capacity(mixture.len());
-    let mut deferred: Vec<(usize, f64)> = Vec::new();
+    let mut deferred: Vec<usize> = Vec::new();
     for (j, (c, w)) in mixture.components.iter().zip(&mixture.weights).enumerate() {
         if gmr == GmrMode::Tangent
             && let Component::AcaG(g) = c
-            && let Some((bound, x_turn)) = g.miss_bound(t)
         {
-            deferred.push((j, w.ln() + bound));
-            terms.push((w.ln() + bound, x_turn, g.var_normal));
+            match g.tangent_at(t) {
+                Some((tangent, tau_t)) => {
+                    terms.push((w.ln() + tangent.log_marginal, tangent.mean, tangent.variance));
+                    if tau_t < 0.8 {
+                        deferred.push(j);
+                    }
+                }
+                None => {
+                    let (bound, x_turn) = g.miss_bound(t).unwrap_or((f64::NEG_INFINITY, 0.0));
+                    terms.push((w.ln() + bound, x_turn, g.var_normal));
+                    deferred.push(j);
+                }
+            }
             continue;
         }
         let cond = c.condition_on_time(t, gmr, density);
         terms.push((w.ln() + cond.log_marginal, cond.mean, cond.variance));
     }
     if !deferred.is_empty() {
-        let strongest = terms
+        let settled = terms
             .iter()
             .enumerate()
-            .filter(|(j, _)| !deferred.iter().any(|(d, _)| d == j))
+            .filter(|(j, _)| !deferred.contains(j))
             .map(|(_, t)| t.0)
             .fold(f64::NEG_INFINITY, f64::max);
-        for (j, bound) in deferred {
-            if bound > strongest - 50.0 {
+        let strongest = if settled.is_finite() {
+            settled
+        } else {
+            deferred.iter().map(|&j| terms[j].0).fold(f64::NEG_INFINITY, f64::max)
+        };
+        for j in deferred {
+            if terms[j].0 > strongest - 30.0 {
                 let cond = mixture.components[j].condition_on_time(t, gmr, density);
                 terms[j] = (
                     mixture.weights[j].ln() + cond.log_marginal,

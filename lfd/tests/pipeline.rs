@@ -7,10 +7,11 @@ mod common;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use lfd::{Alignment, ComponentCount, Event, LearnConfig, LearnError, Observer, Skill};
+use lfd::{Alignment, ComponentCount, Event, LearnConfig, LearnError, ModelKind, Observer, Skill};
 
 fn gmm(components: usize) -> LearnConfig {
     LearnConfig {
+        model: ModelKind::Gmm,
         components: ComponentCount::Fixed(components),
         ..LearnConfig::default()
     }
@@ -95,6 +96,32 @@ fn beats_the_average_demonstration_and_improves_with_more_demonstrations() {
 }
 
 #[test]
+fn the_generalized_mixture_is_the_default_and_not_worse_than_the_conventional_one() {
+    let defaults = LearnConfig::default();
+    assert_eq!(defaults.model, ModelKind::Ggmm);
+    let (mut generalized, mut conventional) = (0.0, 0.0);
+    for name in ["u6c38", "u53e3", "u4eba"] {
+        let three = format!("{name}_n3.json");
+        let seven = format!("{name}_n7.json");
+        let g3 = common::ratio(&three, &lfd::learn(&common::demos(&three), &defaults).expect("learns"));
+        let g7 = common::ratio(&seven, &lfd::learn(&common::demos(&seven), &defaults).expect("learns"));
+        assert!(g7 < g3, "{name}: 7 demos {g7} not better than 3 demos {g3}");
+        generalized += g3;
+        conventional += common::ratio(&three, &lfd::learn(&common::demos(&three), &gmm(5)).expect("learns"));
+    }
+    assert!(generalized <= conventional, "ggmm {generalized} vs gmm {conventional}");
+    let skill = lfd::learn(&common::demos("u6c38_n3.json"), &defaults).expect("learns");
+    let acags = skill
+        .strokes
+        .iter()
+        .flat_map(|s| &s.mixtures)
+        .flat_map(|m| &m.components)
+        .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
+        .count();
+    assert!(acags > 0, "the curved strokes of 永 should use AcaG components");
+}
+
+#[test]
 fn time_warping_beats_no_alignment_on_misaligned_demonstrations() {
     let set = common::demos("u6c38_n7.json");
     let with = |align| {
@@ -120,8 +147,15 @@ fn auto_picks_the_component_count_with_the_lowest_bic() {
         ..LearnConfig::default()
     };
     let auto = lfd::learn(&set, &config).expect("learns");
+    // Same model (the default, generalized) at every fixed K.
     let fixed: Vec<Skill> = (1..=10)
-        .map(|k| lfd::learn(&set, &gmm(k)).expect("learns"))
+        .map(|k| {
+            let config = LearnConfig {
+                components: ComponentCount::Fixed(k),
+                ..LearnConfig::default()
+            };
+            lfd::learn(&set, &config).expect("learns")
+        })
         .collect();
     for (k, stroke) in auto.strokes.iter().enumerate() {
         for (d, m) in stroke.mixtures.iter().enumerate() {
