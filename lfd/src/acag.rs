@@ -12,12 +12,10 @@ use crate::parabola::{
 
 const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
 
-/// Points whose density bound lies this far (in nats) below the peak are not projected.
-const FAR_LOG_DENSITY: f64 = 400.0;
-
-/// Weights at or below this contribute nothing representable to any weighted sum here (the
-/// total weight of a live component is at least 3), so their points are not projected.
-pub const NEGLIGIBLE_WEIGHT: f64 = 1e-100;
+/// Responsibilities at or below this are left out of the AcaG's weighted sums (and their
+/// points are not projected onto the axis): against a live component's total weight of at
+/// least 3, even a million such points change a variance by less than 1e-6 of itself.
+pub const NEGLIGIBLE_WEIGHT: f64 = 1e-12;
 
 /// How the AcaG density treats several foot points (acag-spec §6.1–6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -240,21 +238,14 @@ impl AcaG {
         )
     }
 
-    /// Log-density at `p`, with the tube coordinates it came from; for a point so far from
-    /// the vertex that its density is below e^−400 of the peak, a cheap upper bound instead
-    /// and no tube coordinates. (With `|ξ − μ| ≤ |s| + |d|`, `s²/Σ1 + d²/Σ2 ≥ |ξ − μ|² /
-    /// (2 max Σ)`.) Such a point's responsibility is below 1e-170 whenever any component
-    /// explains it, so the E-step skips its projection onto the axis.
+    /// An upper bound of the log-density at `p`, without projecting it onto the axis: with
+    /// `r = |ξ − μ| ≤ |s| + |d|`, the least `s²/Σ1 + d²/Σ2` on `|s| + |d| = r` is
+    /// `r²/(Σ1 + Σ2)`.
     #[inline]
-    pub fn log_density_or_bound(&self, p: &[f64; 2]) -> (f64, Option<(f64, f64)>) {
+    pub fn log_density_bound(&self, p: &[f64; 2]) -> f64 {
         let mu = self.vertex();
         let r2 = (p[0] - mu[0]).powi(2) + (p[1] - mu[1]).powi(2);
-        let excess = r2 / (4.0 * self.var_arc.max(self.var_normal));
-        if excess > FAR_LOG_DENSITY {
-            return (self.log_normaliser - excess, None);
-        }
-        let (s, d) = self.tube_coordinates(p);
-        (self.log_density_at(s, d), Some((s, d)))
+        self.log_normaliser - 0.5 * r2 / (self.var_arc + self.var_normal)
     }
 
     /// Log-density given tube coordinates (acag-spec §6.1).

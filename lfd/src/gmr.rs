@@ -78,7 +78,11 @@ pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode)
         {
             match g.tangent_at(t) {
                 Some((tangent, tau_t)) => {
-                    terms.push((w.ln() + tangent.log_marginal, tangent.mean, tangent.variance));
+                    terms.push((
+                        w.ln() + tangent.log_marginal,
+                        tangent.mean,
+                        tangent.variance,
+                    ));
                     if tau_t < 0.8 {
                         deferred.push(j);
                     }
@@ -104,7 +108,10 @@ pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode)
         let strongest = if settled.is_finite() {
             settled
         } else {
-            deferred.iter().map(|&j| terms[j].0).fold(f64::NEG_INFINITY, f64::max)
+            deferred
+                .iter()
+                .map(|&j| terms[j].0)
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         for j in deferred {
             if terms[j].0 > strongest - 30.0 {

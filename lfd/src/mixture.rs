@@ -149,20 +149,57 @@ impl Mixture {
         responsibilities.clear();
         responsibilities.resize(n * k, 0.0);
         tubes.resize_with(k, Vec::new);
+        let mut acags: Vec<(usize, &AcaG)> = Vec::new();
         for (j, (component, &w)) in self.components.iter().zip(&self.weights).enumerate() {
             let row = &mut responsibilities[j * n..(j + 1) * n];
-            let tube = &mut tubes[j];
-            tube.clear();
+            tubes[j].clear();
             match component {
                 Component::AcaG(g) if self.density == DensityMode::Nearest => {
+                    // Bounds now, exact values below where they can matter.
                     let offset = w.ln();
                     for (o, p) in row.iter_mut().zip(points) {
-                        let (log_density, coordinates) = g.log_density_or_bound(p);
-                        *o = offset + log_density;
-                        tube.push(coordinates.unwrap_or((f64::NAN, f64::NAN)));
+                        *o = offset + g.log_density_bound(p);
                     }
+                    tubes[j].resize(n, (f64::NAN, f64::NAN));
+                    acags.push((j, g));
                 }
                 _ => component.log_density_into(points, w.ln(), self.density, row),
+            }
+        }
+        if !acags.is_empty() {
+            // Per point, project onto the AcaGs in order of their bound, and only while a
+            // bound is within PRUNE nats of the best exact value so far: a skipped
+            // component keeps its bound, and its responsibility (below e^−40) changes
+            // nothing the EM reports.
+            const PRUNE: f64 = 40.0;
+            let exact_rows: Vec<usize> = (0..k)
+                .filter(|j| !acags.iter().any(|(a, _)| a == j))
+                .collect();
+            let mut order: Vec<(f64, usize)> = Vec::with_capacity(acags.len());
+            for (i, p) in points.iter().enumerate() {
+                let mut best = exact_rows
+                    .iter()
+                    .map(|&j| responsibilities[j * n + i])
+                    .fold(f64::NEG_INFINITY, f64::max);
+                order.clear();
+                order.extend(
+                    acags
+                        .iter()
+                        .enumerate()
+                        .map(|(a, (j, _))| (responsibilities[j * n + i], a)),
+                );
+                order.sort_by(|x, y| y.0.total_cmp(&x.0));
+                for &(bound, a) in &order {
+                    if bound <= best - PRUNE {
+                        break;
+                    }
+                    let (j, g) = acags[a];
+                    let (s, d) = g.tube_coordinates(p);
+                    let value = self.weights[j].ln() + g.log_density_at(s, d);
+                    responsibilities[j * n + i] = value;
+                    tubes[j][i] = (s, d);
+                    best = best.max(value);
+                }
             }
         }
         // Component-major passes over contiguous rows, so that the compiler can vectorise

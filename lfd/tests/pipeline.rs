@@ -103,13 +103,25 @@ fn the_generalized_mixture_is_the_default_and_not_worse_than_the_conventional_on
     for name in ["u6c38", "u53e3", "u4eba"] {
         let three = format!("{name}_n3.json");
         let seven = format!("{name}_n7.json");
-        let g3 = common::ratio(&three, &lfd::learn(&common::demos(&three), &defaults).expect("learns"));
-        let g7 = common::ratio(&seven, &lfd::learn(&common::demos(&seven), &defaults).expect("learns"));
+        let g3 = common::ratio(
+            &three,
+            &lfd::learn(&common::demos(&three), &defaults).expect("learns"),
+        );
+        let g7 = common::ratio(
+            &seven,
+            &lfd::learn(&common::demos(&seven), &defaults).expect("learns"),
+        );
         assert!(g7 < g3, "{name}: 7 demos {g7} not better than 3 demos {g3}");
         generalized += g3;
-        conventional += common::ratio(&three, &lfd::learn(&common::demos(&three), &gmm(5)).expect("learns"));
+        conventional += common::ratio(
+            &three,
+            &lfd::learn(&common::demos(&three), &gmm(5)).expect("learns"),
+        );
     }
-    assert!(generalized <= conventional, "ggmm {generalized} vs gmm {conventional}");
+    assert!(
+        generalized <= conventional,
+        "ggmm {generalized} vs gmm {conventional}"
+    );
     let skill = lfd::learn(&common::demos("u6c38_n3.json"), &defaults).expect("learns");
     let acags = skill
         .strokes
@@ -118,7 +130,10 @@ fn the_generalized_mixture_is_the_default_and_not_worse_than_the_conventional_on
         .flat_map(|m| &m.components)
         .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
         .count();
-    assert!(acags > 0, "the curved strokes of 永 should use AcaG components");
+    assert!(
+        acags > 0,
+        "the curved strokes of 永 should use AcaG components"
+    );
 }
 
 #[test]
