@@ -9,6 +9,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "quill-server", version, about)]
 struct Cli {
+    /// Log format on standard error.
+    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
+    log_format: String,
     #[command(subcommand)]
     command: Command,
 }
@@ -17,19 +20,29 @@ struct Cli {
 enum Command {
     /// Learn a skill from a demonstration set (JSON or CSV) and write the skill JSON.
     Learn(cmd::learn::LearnArgs),
+    /// Serve the HTTP API, storage and learning jobs until SIGINT or SIGTERM.
+    Serve(cmd::serve::ServeArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
+    let default_level = match cli.command {
+        Command::Serve(_) => "info",
+        Command::Learn(_) => "warn",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level));
+    let logs = tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
-        .init();
+        .with_env_filter(filter);
+    if cli.log_format == "json" {
+        logs.json().init();
+    } else {
+        logs.init();
+    }
     let result = match cli.command {
         Command::Learn(args) => cmd::learn::run(args),
+        Command::Serve(args) => cmd::serve::run(args),
     };
     if let Err(error) = result {
         // One line, as architecture.md §3 promises.

@@ -1,0 +1,607 @@
+//! The HTTP API (architecture.md §4): skills, demonstrations, learning jobs with server-sent
+//! progress, the latest model, rollouts, and the operational routes.
+
+pub mod problem;
+
+use std::convert::Infallible;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{DefaultBodyLimit, Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{delete, get, post};
+use axum::{Json, Router};
+use futures_util::stream::{self, Stream};
+use lfd::{Demo, DemoSet, LearnConfig, Limits, RolloutRequest, Skill};
+use serde::Deserialize;
+
+use crate::jobs::{JobEvent, JobRunner};
+use crate::store::Store;
+use problem::ApiError;
+
+/// What every handler shares.
+#[derive(Debug)]
+pub struct AppState {
+    /// Storage.
+    pub store: Store,
+    /// Learning jobs.
+    pub runner: Arc<JobRunner>,
+    /// Upload limits.
+    pub limits: Limits,
+    /// Most demonstrations a skill may hold.
+    pub max_demos_per_skill: usize,
+    /// HTTP requests served.
+    pub requests: AtomicU64,
+    /// Rollouts served.
+    pub rollouts: AtomicU64,
+}
+
+type Shared = State<Arc<AppState>>;
+
+/// The router with every route, the body limit and (when tokens are set) authorisation.
+pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
+    Router::new()
+        .route("/v1/skills", post(create_skill).get(list_skills))
+        .route("/v1/skills/{id}", get(get_skill).delete(delete_skill))
+        .route("/v1/skills/{id}/demos", post(add_demos).get(list_demos))
+        .route("/v1/skills/{id}/demos/{demo}", delete(delete_demo))
+        .route("/v1/skills/{id}/jobs", post(start_job))
+        .route("/v1/skills/{id}/model", get(get_model))
+        .route("/v1/skills/{id}/rollouts", post(rollout))
+        .route("/v1/jobs/{job}", get(get_job).delete(cancel_job))
+        .route("/v1/jobs/{job}/events", get(job_events))
+        .route("/healthz", get(|| async { "ok\n" }))
+        .route("/readyz", get(ready))
+        .route("/metrics", get(metrics))
+        .fallback(|| async { ApiError::new(StatusCode::NOT_FOUND, "no such route") })
+        .method_not_allowed_fallback(|| async {
+            ApiError::new(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "this route does not take that method",
+            )
+        })
+        // Bodies beyond the limit are refused before they are read in full.
+        .layer(DefaultBodyLimit::max(max_body_bytes))
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::clone(&state),
+            count_requests,
+        ))
+        .with_state(state)
+}
+
+async fn count_requests(
+    State(state): Shared,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    state.requests.fetch_add(1, Ordering::Relaxed);
+    next.run(request).await
+}
+
+fn body(result: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
+    result.map_err(|e| {
+        let status = e.status();
+        if status == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(
+                status,
+                "the request body exceeds the server's limit (max_body_bytes)",
+            )
+        } else {
+            ApiError::new(status, format!("cannot read the request body: {e}"))
+        }
+    })
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(bytes: &Bytes, what: &str) -> Result<T, ApiError> {
+    if bytes.is_empty() {
+        return serde_json::from_slice(b"{}")
+            .map_err(|e| ApiError::bad_request(format!("{what}: {e}")));
+    }
+    serde_json::from_slice(bytes).map_err(|e| {
+        if e.is_syntax() || e.is_eof() {
+            ApiError::bad_request(format!("{what} is not valid JSON: {e}"))
+        } else {
+            ApiError::invalid(format!("{what}: {e}"))
+        }
+    })
+}
+
+fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
+    match headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+    {
+        None => Ok(()),
+        Some(t) if t.starts_with("application/json") => Ok(()),
+        Some(t) => Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!("content type `{t}` is not accepted here; send application/json"),
+        )),
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CreateSkill {
+    name: String,
+    #[serde(default)]
+    config: Option<serde_json::Value>,
+}
+
+async fn create_skill(
+    State(state): Shared,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: CreateSkill = parse_json(&body(raw)?, "the skill")?;
+    let name = request.name.trim();
+    if name.is_empty() || name.chars().count() > 200 {
+        return Err(ApiError::invalid("`name` must have 1 to 200 characters"));
+    }
+    let config = LearnConfig::default()
+        .with_overrides(request.config.as_ref().unwrap_or(&serde_json::json!({})))
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let config = serde_json::to_value(&config).map_err(|e| ApiError::invalid(e.to_string()))?;
+    let skill = state.store.create_skill(name, &config).await?;
+    let location = format!("/v1/skills/{}", skill.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(skill),
+    )
+        .into_response())
+}
+
+async fn list_skills(State(state): Shared) -> Result<Response, ApiError> {
+    Ok(Json(state.store.list_skills().await?).into_response())
+}
+
+async fn skill_or_404(state: &AppState, id: &str) -> Result<crate::store::SkillRecord, ApiError> {
+    state
+        .store
+        .get_skill(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("skill", id))
+}
+
+async fn get_skill(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
+    Ok(Json(skill_or_404(&state, &id).await?).into_response())
+}
+
+async fn delete_skill(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
+    if state.store.delete_skill(&id).await? {
+        Ok(StatusCode::NO_CONTENT.into_response())
+    } else {
+        Err(ApiError::not_found("skill", &id))
+    }
+}
+
+/// Parses an uploaded body as a demonstration set, a single demonstration, or CSV.
+pub fn parse_upload(
+    content_type: Option<&str>,
+    bytes: &[u8],
+    limits: &Limits,
+) -> Result<Vec<Demo>, ApiError> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| ApiError::bad_request(format!("the body is not UTF-8: {e}")))?;
+    let content_type = content_type.unwrap_or("application/json");
+    if content_type.starts_with("text/csv") {
+        return DemoSet::from_csv_with_limits("upload", text, limits)
+            .map(|s| s.demos)
+            .map_err(|e| demo_error(&e));
+    }
+    if !content_type.starts_with("application/json") {
+        return Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!(
+                "content type `{content_type}` is not accepted; send application/json or text/csv"
+            ),
+        ));
+    }
+    let value: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| ApiError::bad_request(format!("the body is not valid JSON: {e}")))?;
+    if value.get("demos").is_some() {
+        DemoSet::from_json_with_limits(text, limits)
+            .map(|s| s.demos)
+            .map_err(|e| demo_error(&e))
+    } else if value.get("strokes").is_some() {
+        Demo::from_json_with_limits(text, limits)
+            .map(|d| vec![d])
+            .map_err(|e| demo_error(&e))
+    } else {
+        Err(ApiError::invalid(
+            "the body must be a demonstration set {\"demos\": [...]} or one demonstration {\"strokes\": [...]}",
+        ))
+    }
+}
+
+fn demo_error(e: &lfd::DemoError) -> ApiError {
+    match e {
+        lfd::DemoError::Json { .. } | lfd::DemoError::Csv { .. } => {
+            ApiError::bad_request(e.to_string())
+        }
+        lfd::DemoError::TooLarge { .. } => {
+            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, e.to_string())
+        }
+        _ => ApiError::invalid(e.to_string()),
+    }
+}
+
+async fn add_demos(
+    State(state): Shared,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    let bytes = body(raw)?;
+    let content_type = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok());
+    let demos = parse_upload(content_type, &bytes, &state.limits)?;
+    let ids = store_demos(&state, &id, demos).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(serde_json::json!({ "demos": ids })),
+    )
+        .into_response())
+}
+
+/// Checks uploaded demonstrations against the skill's existing ones (same strokes and
+/// dimension) and stores them; used by HTTP and by the Zenoh queryable.
+pub async fn store_demos(
+    state: &AppState,
+    skill: &str,
+    demos: Vec<Demo>,
+) -> Result<Vec<String>, ApiError> {
+    let existing = state.store.demo_bodies(skill).await?;
+    if existing.len() + demos.len() > state.max_demos_per_skill {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!(
+                "the skill would hold {} demos; the limit is {}",
+                existing.len() + demos.len(),
+                state.max_demos_per_skill
+            ),
+        ));
+    }
+    let reference = match existing.first() {
+        Some(body) => Some(
+            Demo::from_json_with_limits(body, &Limits::unbounded()).map_err(|e| {
+                ApiError::new(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    format!("a stored demo is unreadable: {e}"),
+                )
+            })?,
+        ),
+        None => None,
+    };
+    let first = reference.as_ref().or(demos.first());
+    if let Some(first) = first {
+        for (i, d) in demos.iter().enumerate() {
+            if d.strokes.len() != first.strokes.len() || d.dims() != first.dims() {
+                return Err(ApiError::new(
+                    StatusCode::CONFLICT,
+                    format!(
+                        "demos[{i}] has {} strokes of dimension {}, but this skill's demos have {} strokes of dimension {}",
+                        d.strokes.len(),
+                        d.dims(),
+                        first.strokes.len(),
+                        first.dims()
+                    ),
+                ));
+            }
+        }
+    }
+    let rows: Vec<(String, usize, usize)> = demos
+        .iter()
+        .map(|d| {
+            let samples = d.strokes.iter().map(lfd::Stroke::len).sum();
+            (d.to_json(), d.strokes.len(), samples)
+        })
+        .collect();
+    Ok(state.store.add_demos(skill, &rows).await?)
+}
+
+async fn list_demos(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    Ok(Json(state.store.list_demos(&id).await?).into_response())
+}
+
+async fn delete_demo(
+    State(state): Shared,
+    Path((id, demo)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    if state.store.delete_demo(&id, &demo).await? {
+        Ok(StatusCode::NO_CONTENT.into_response())
+    } else {
+        Err(ApiError::not_found("demo of this skill", &demo))
+    }
+}
+
+async fn start_job(
+    State(state): Shared,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let skill = skill_or_404(&state, &id).await?;
+    let overrides: serde_json::Value = parse_json(&body(raw)?, "the job's config overrides")?;
+    if !overrides.is_object() {
+        return Err(ApiError::invalid(
+            "the body must be a JSON object of config overrides",
+        ));
+    }
+    let base: LearnConfig = serde_json::from_value(skill.config.clone()).map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("stored config: {e}"),
+        )
+    })?;
+    let config = base
+        .with_overrides(&overrides)
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let demos = state.store.list_demos(&id).await?;
+    if demos.is_empty() {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "the skill has no demonstrations yet; upload some to /v1/skills/{id}/demos first",
+        ));
+    }
+    let config = serde_json::to_value(&config).map_err(|e| ApiError::invalid(e.to_string()))?;
+    let job = state.store.create_job(&id, &config).await?;
+    state.runner.notify();
+    let location = format!("/v1/jobs/{}", job.id);
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        Json(job),
+    )
+        .into_response())
+}
+
+async fn job_or_404(state: &AppState, id: &str) -> Result<crate::store::JobRecord, ApiError> {
+    state
+        .store
+        .get_job(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", id))
+}
+
+async fn get_job(State(state): Shared, Path(job): Path<String>) -> Result<Response, ApiError> {
+    Ok(Json(job_or_404(&state, &job).await?).into_response())
+}
+
+async fn cancel_job(State(state): Shared, Path(job): Path<String>) -> Result<Response, ApiError> {
+    let record = state
+        .store
+        .cancel_job(&job)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", &job))?;
+    state.runner.cancel_local(&job);
+    let status = if record.is_final() {
+        StatusCode::OK
+    } else {
+        StatusCode::ACCEPTED
+    };
+    Ok((status, Json(record)).into_response())
+}
+
+/// Server-sent events of a job: its current state, progress while it runs, then the final
+/// state, after which the stream ends. The store is polled too, so a job that another
+/// server runs (shared PostgreSQL) is followed as well.
+async fn job_events(
+    State(state): Shared,
+    Path(job): Path<String>,
+) -> Result<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>, ApiError> {
+    let receiver = state.runner.subscribe(&job);
+    let record = job_or_404(&state, &job).await?;
+    let first = JobEvent::state(&job, &record.state, record.error.clone());
+    struct Follow {
+        state: Arc<AppState>,
+        job: String,
+        receiver: tokio::sync::broadcast::Receiver<JobEvent>,
+        pending: Option<JobEvent>,
+        done: bool,
+    }
+    let follow = Follow {
+        state: Arc::clone(&state),
+        job,
+        receiver,
+        done: record.is_final(),
+        pending: Some(first),
+    };
+    let stream = stream::unfold(follow, |mut f| async move {
+        if let Some(event) = f.pending.take() {
+            return Some((Ok(sse(&event)), f));
+        }
+        if f.done {
+            return None;
+        }
+        loop {
+            tokio::select! {
+                received = f.receiver.recv() => match received {
+                    Ok(event) => {
+                        f.done = matches!(event.state.as_str(), "succeeded" | "failed" | "cancelled");
+                        return Some((Ok(sse(&event)), f));
+                    }
+                    Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
+                    Err(tokio::sync::broadcast::error::RecvError::Closed) => {
+                        tokio::time::sleep(Duration::from_millis(500)).await;
+                        f.receiver = f.state.runner.subscribe(&f.job);
+                    }
+                },
+                _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+            }
+            if let Ok(Some(record)) = f.state.store.get_job(&f.job).await
+                && record.is_final()
+            {
+                f.done = true;
+                let event = JobEvent::state(&f.job, &record.state, record.error.clone());
+                return Some((Ok(sse(&event)), f));
+            }
+        }
+    });
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(10))))
+}
+
+fn sse(event: &JobEvent) -> SseEvent {
+    let kind = if matches!(event.state.as_str(), "succeeded" | "failed" | "cancelled") {
+        "state"
+    } else if event.stage.is_some() {
+        "progress"
+    } else {
+        "state"
+    };
+    SseEvent::default()
+        .event(kind)
+        .data(serde_json::to_string(event).unwrap_or_default())
+}
+
+async fn get_model(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    let model = state.store.latest_model(&id).await?.ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "the skill has no learned model yet; start a job",
+        )
+    })?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], model).into_response())
+}
+
+/// A rollout request: `lfd::RolloutRequest` plus the robot to send it to.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RolloutBody {
+    origin: Option<Vec<f64>>,
+    scale: Option<f64>,
+    rotation: Option<f64>,
+    duration: Option<f64>,
+    start: Option<Vec<Option<Vec<f64>>>>,
+    goal: Option<Vec<Option<Vec<f64>>>>,
+    dt: Option<f64>,
+    /// Robot whose bridge should execute the trajectory.
+    pub robot: Option<String>,
+}
+
+async fn rollout(
+    State(state): Shared,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: RolloutBody = parse_json(&body(raw)?, "the rollout request")?;
+    if let Some(robot) = &request.robot
+        && (robot.is_empty()
+            || robot.len() > 64
+            || !robot
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'))
+    {
+        return Err(ApiError::invalid(
+            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
+        ));
+    }
+    skill_or_404(&state, &id).await?;
+    let model = state.store.latest_model(&id).await?.ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "the skill has no learned model yet; start a job",
+        )
+    })?;
+    let skill = Skill::from_json(&model).map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("stored model: {e}"),
+        )
+    })?;
+    let lfd_request = RolloutRequest {
+        origin: request.origin,
+        scale: request.scale,
+        rotation: request.rotation,
+        duration: request.duration,
+        start: request.start,
+        goal: request.goal,
+        dt: request.dt,
+    };
+    let mut trajectory = tokio::task::spawn_blocking(move || skill.rollout(&lfd_request))
+        .await
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    trajectory.skill = id;
+    trajectory.rollout = crate::store::new_id();
+    state.rollouts.fetch_add(1, Ordering::Relaxed);
+    Ok(Json(trajectory).into_response())
+}
+
+async fn ready(State(state): Shared) -> Response {
+    if state.store.ping().await {
+        "ready\n".into_response()
+    } else {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the database does not answer",
+        )
+        .into_response()
+    }
+}
+
+async fn metrics(State(state): Shared) -> Response {
+    let m = &state.runner.metrics;
+    let mut text = String::new();
+    let mut line = |name: &str, help: &str, kind: &str, value: String| {
+        text += &format!("# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}\n");
+    };
+    line(
+        "quill_http_requests_total",
+        "HTTP requests served.",
+        "counter",
+        state.requests.load(Ordering::Relaxed).to_string(),
+    );
+    line(
+        "quill_rollouts_total",
+        "Rollouts computed.",
+        "counter",
+        state.rollouts.load(Ordering::Relaxed).to_string(),
+    );
+    line(
+        "quill_jobs_succeeded_total",
+        "Learning jobs that succeeded here.",
+        "counter",
+        m.succeeded.load(Ordering::Relaxed).to_string(),
+    );
+    line(
+        "quill_jobs_failed_total",
+        "Learning jobs that failed here.",
+        "counter",
+        m.failed.load(Ordering::Relaxed).to_string(),
+    );
+    line(
+        "quill_jobs_cancelled_total",
+        "Learning jobs cancelled while running here.",
+        "counter",
+        m.cancelled.load(Ordering::Relaxed).to_string(),
+    );
+    line(
+        "quill_learn_seconds_total",
+        "Time spent learning.",
+        "counter",
+        format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
+    );
+    if let Ok(counts) = state.store.job_counts().await {
+        text += "# HELP quill_jobs Jobs in the store by state.\n# TYPE quill_jobs gauge\n";
+        for (s, n) in counts {
+            text += &format!("quill_jobs{{state=\"{s}\"}} {n}\n");
+        }
+    }
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response()
+}

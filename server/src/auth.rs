@@ -1,0 +1,61 @@
+//! Bearer-token authorisation: when tokens are configured every route but the operational
+//! ones needs `Authorization: Bearer TOKEN`; read-only tokens may only read.
+
+use std::sync::Arc;
+
+use axum::extract::{Request, State};
+use axum::http::{Method, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+
+use crate::api::problem::ApiError;
+use crate::config::Token;
+
+/// Routes anyone may call (probes and scrapers carry no tokens).
+const OPEN: &[&str] = &["/healthz", "/readyz", "/metrics"];
+
+/// Compares in time that depends only on the lengths, not on where they differ.
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// The middleware.
+pub async fn require_token(
+    State(tokens): State<Arc<Vec<Token>>>,
+    request: Request,
+    next: Next,
+) -> Response {
+    if tokens.is_empty() || OPEN.contains(&request.uri().path()) {
+        return next.run(request).await;
+    }
+    let presented = request
+        .headers()
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(str::trim);
+    let Some(presented) = presented else {
+        return ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "this server needs `Authorization: Bearer TOKEN`",
+        )
+        .into_response();
+    };
+    // Check every token so the time taken does not reveal which one matched.
+    let mut matched: Option<&Token> = None;
+    for token in tokens.iter() {
+        if constant_time_eq(token.secret.as_bytes(), presented.as_bytes()) {
+            matched = Some(token);
+        }
+    }
+    match matched {
+        None => ApiError::new(StatusCode::UNAUTHORIZED, "the token is not valid").into_response(),
+        Some(token) if !token.write && !matches!(*request.method(), Method::GET | Method::HEAD) => {
+            ApiError::new(StatusCode::FORBIDDEN, "this token may only read").into_response()
+        }
+        Some(_) => next.run(request).await,
+    }
+}

@@ -1,0 +1,416 @@
+//! The learning job runner: a persistent queue in the store, a bounded pool of workers that
+//! claim jobs with a lease, run `lfd::learn` off the async runtime, report progress, obey
+//! cancellation and a time limit, and hand a job back to the queue when the server stops.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use lfd::{Demo, DemoSet, Event, LearnConfig, LearnError, Observer, Stage};
+use serde::Serialize;
+use tokio::sync::{Notify, broadcast};
+
+use crate::store::{Store, now_ms};
+
+/// How long a claimed job stays ours without a heartbeat (ms).
+const LEASE_MS: i64 = 30_000;
+/// How often a running job renews its lease, saves progress and checks for cancellation.
+const HEARTBEAT: Duration = Duration::from_secs(2);
+
+/// A progress or state event of one job, as sent to SSE clients.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct JobEvent {
+    /// Job id.
+    pub job: String,
+    /// `queued`, `running`, `succeeded`, `failed` or `cancelled`.
+    pub state: String,
+    /// Stage of learning (`align`, `mixture`, `gmr`, `dmp`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage: Option<String>,
+    /// Stroke being learned.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stroke: Option<usize>,
+    /// Output coordinate of the mixture being fitted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dim: Option<usize>,
+    /// EM iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iteration: Option<usize>,
+    /// Log-likelihood at that iteration (fitted space).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_likelihood: Option<f64>,
+    /// Mixtures finished out of all.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mixtures_done: Option<u64>,
+    /// Why it failed or was cancelled.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+impl JobEvent {
+    /// An event carrying only a state.
+    pub fn state(job: &str, state: &str, error: Option<String>) -> Self {
+        JobEvent {
+            job: job.to_string(),
+            state: state.to_string(),
+            stage: None,
+            stroke: None,
+            dim: None,
+            iteration: None,
+            log_likelihood: None,
+            mixtures_done: None,
+            error,
+        }
+    }
+}
+
+/// Counters for `/metrics`.
+#[derive(Debug, Default)]
+pub struct JobMetrics {
+    /// Jobs that succeeded in this process.
+    pub succeeded: AtomicU64,
+    /// Jobs that failed in this process.
+    pub failed: AtomicU64,
+    /// Jobs cancelled while running here.
+    pub cancelled: AtomicU64,
+    /// Total learning time (ms).
+    pub learn_ms: AtomicU64,
+}
+
+/// Shared state of the runner.
+#[derive(Debug)]
+pub struct JobRunner {
+    store: Store,
+    owner: String,
+    time_limit: Duration,
+    wake: Notify,
+    stopping: AtomicBool,
+    running: Mutex<HashMap<String, Arc<AtomicBool>>>,
+    channels: Mutex<HashMap<String, broadcast::Sender<JobEvent>>>,
+    /// Counters.
+    pub metrics: JobMetrics,
+}
+
+impl JobRunner {
+    /// A runner for `store`, identified as `owner` in job leases.
+    pub fn new(store: Store, owner: String, time_limit: Duration) -> Arc<Self> {
+        Arc::new(JobRunner {
+            store,
+            owner,
+            time_limit,
+            wake: Notify::new(),
+            stopping: AtomicBool::new(false),
+            running: Mutex::new(HashMap::new()),
+            channels: Mutex::new(HashMap::new()),
+            metrics: JobMetrics::default(),
+        })
+    }
+
+    /// Starts `workers` worker tasks and the lease sweeper.
+    pub fn spawn(self: &Arc<Self>, workers: usize) -> Vec<tokio::task::JoinHandle<()>> {
+        let mut handles: Vec<_> = (0..workers)
+            .map(|_| {
+                let runner = Arc::clone(self);
+                tokio::spawn(async move { runner.work().await })
+            })
+            .collect();
+        let sweeper = Arc::clone(self);
+        handles.push(tokio::spawn(async move {
+            while !sweeper.stopping.load(Ordering::Relaxed) {
+                match sweeper.store.recover(now_ms(), false).await {
+                    Ok(n) if n > 0 => {
+                        tracing::warn!(
+                            jobs = n,
+                            "requeued jobs whose server stopped renewing them"
+                        );
+                        sweeper.wake.notify_waiters();
+                    }
+                    Ok(_) => {}
+                    Err(e) => tracing::warn!(error = %e, "lease sweep failed"),
+                }
+                // Woken early by `stop`.
+                let _ = tokio::time::timeout(Duration::from_secs(5), sweeper.wake.notified()).await;
+            }
+        }));
+        handles
+    }
+
+    /// Wakes a worker: a job was queued.
+    pub fn notify(&self) {
+        self.wake.notify_one();
+    }
+
+    /// Subscribes to a job's events.
+    pub fn subscribe(&self, job: &str) -> broadcast::Receiver<JobEvent> {
+        let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        channels
+            .entry(job.to_string())
+            .or_insert_with(|| broadcast::channel(256).0)
+            .subscribe()
+    }
+
+    fn publish(&self, event: JobEvent) {
+        let channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(tx) = channels.get(&event.job) {
+            let _ = tx.send(event);
+        }
+    }
+
+    /// Asks a job running in this process to stop.
+    pub fn cancel_local(&self, job: &str) {
+        let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(flag) = running.get(job) {
+            flag.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// Stops claiming jobs and asks running ones to stop; they return to the queue.
+    pub fn stop(&self) {
+        self.stopping.store(true, Ordering::Relaxed);
+        let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        for flag in running.values() {
+            flag.store(true, Ordering::Relaxed);
+        }
+        drop(running);
+        self.wake.notify_waiters();
+    }
+
+    async fn work(self: Arc<Self>) {
+        while !self.stopping.load(Ordering::Relaxed) {
+            let claimed = self.store.claim_job(&self.owner, now_ms() + LEASE_MS).await;
+            match claimed {
+                Ok(Some(job)) => self.run(job).await,
+                Ok(None) => {
+                    let _ = tokio::time::timeout(Duration::from_millis(500), self.wake.notified())
+                        .await;
+                }
+                Err(e) => {
+                    tracing::warn!(error = %e, "claiming a job failed");
+                    tokio::time::sleep(Duration::from_secs(1)).await;
+                }
+            }
+        }
+    }
+
+    async fn run(&self, job: crate::store::JobRecord) {
+        let id = job.id.clone();
+        let cancel = Arc::new(AtomicBool::new(false));
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(id.clone(), Arc::clone(&cancel));
+        self.publish(JobEvent::state(&id, "running", None));
+        tracing::info!(job = %id, skill = %job.skill, attempt = job.attempts, "job started");
+
+        let outcome = self.learn(&job, Arc::clone(&cancel)).await;
+        let stopping = self.stopping.load(Ordering::Relaxed);
+        let (state, error, model) = match outcome {
+            Ok((skill, _)) => ("succeeded", None, Some(skill)),
+            Err(LearnFailure::Cancelled) if stopping => {
+                // Shutting down: the job goes back to the queue and runs again later.
+                if let Err(e) = self.store.requeue(&id, &self.owner).await {
+                    tracing::warn!(job = %id, error = %e, "could not requeue job");
+                }
+                self.publish(JobEvent::state(&id, "queued", None));
+                self.forget(&id);
+                return;
+            }
+            Err(LearnFailure::Cancelled) => (
+                "cancelled",
+                Some("cancelled while running".to_string()),
+                None,
+            ),
+            Err(LearnFailure::TimeLimit) => (
+                "failed",
+                Some(format!(
+                    "stopped at the time limit of {:.0} s",
+                    self.time_limit.as_secs_f64()
+                )),
+                None,
+            ),
+            Err(LearnFailure::Error(message)) => ("failed", Some(message), None),
+        };
+        let counter = match state {
+            "succeeded" => &self.metrics.succeeded,
+            "cancelled" => &self.metrics.cancelled,
+            _ => &self.metrics.failed,
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
+        let progress = serde_json::json!({"state": state});
+        match self
+            .store
+            .finish_job(
+                &id,
+                &self.owner,
+                state,
+                error.as_deref(),
+                &progress,
+                model.as_deref(),
+            )
+            .await
+        {
+            Ok(true) => tracing::info!(job = %id, state, "job ended"),
+            Ok(false) => tracing::warn!(job = %id, "job was taken from this server (lease lost)"),
+            Err(e) => tracing::error!(job = %id, error = %e, "could not record the job's end"),
+        }
+        self.publish(JobEvent::state(&id, state, error));
+        self.forget(&id);
+    }
+
+    fn forget(&self, id: &str) {
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(id);
+        self.channels
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(id);
+    }
+
+    async fn learn(
+        &self,
+        job: &crate::store::JobRecord,
+        cancel: Arc<AtomicBool>,
+    ) -> Result<(String, f64), LearnFailure> {
+        let config: LearnConfig = serde_json::from_value(job.config.clone())
+            .map_err(|e| LearnFailure::Error(format!("stored config is invalid: {e}")))?;
+        let bodies = self
+            .store
+            .demo_bodies(&job.skill)
+            .await
+            .map_err(|e| LearnFailure::Error(e.to_string()))?;
+        let demos = bodies
+            .iter()
+            .map(|b| Demo::from_json_with_limits(b, &lfd::Limits::unbounded()))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| LearnFailure::Error(format!("a stored demo is invalid: {e}")))?;
+        let name = self
+            .store
+            .get_skill(&job.skill)
+            .await
+            .ok()
+            .flatten()
+            .map_or_else(|| job.skill.clone(), |s| s.name);
+        let set = DemoSet::new(name, demos).map_err(|e| LearnFailure::Error(e.to_string()))?;
+        let observer = Arc::new(JobObserver {
+            job: job.id.clone(),
+            cancel,
+            deadline: Instant::now() + self.time_limit,
+            timed_out: AtomicBool::new(false),
+            mixtures_done: AtomicU64::new(0),
+            latest: Mutex::new(JobEvent::state(&job.id, "running", None)),
+            sender: self
+                .channels
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .entry(job.id.clone())
+                .or_insert_with(|| broadcast::channel(256).0)
+                .clone(),
+        });
+        let started = Instant::now();
+        let worker_observer = Arc::clone(&observer);
+        let mut task = tokio::task::spawn_blocking(move || {
+            lfd::learn_with(&set, &config, worker_observer.as_ref())
+        });
+        let result = loop {
+            tokio::select! {
+                result = &mut task => break result,
+                _ = tokio::time::sleep(HEARTBEAT) => {
+                    let progress = observer.latest();
+                    match self.store.heartbeat(&job.id, &self.owner, now_ms() + LEASE_MS, &progress).await {
+                        Ok(true) => observer.cancel.store(true, Ordering::Relaxed),
+                        Ok(false) => {}
+                        Err(e) => tracing::warn!(job = %job.id, error = %e, "heartbeat failed"),
+                    }
+                }
+            }
+        };
+        self.metrics
+            .learn_ms
+            .fetch_add(started.elapsed().as_millis() as u64, Ordering::Relaxed);
+        match result {
+            Ok(Ok(skill)) => Ok((skill.to_json(), skill.stats.learn_ms)),
+            Ok(Err(LearnError::Cancelled)) if observer.timed_out.load(Ordering::Relaxed) => {
+                Err(LearnFailure::TimeLimit)
+            }
+            Ok(Err(LearnError::Cancelled)) => Err(LearnFailure::Cancelled),
+            Ok(Err(e)) => Err(LearnFailure::Error(e.to_string())),
+            Err(e) => Err(LearnFailure::Error(format!(
+                "learning stopped unexpectedly: {e}"
+            ))),
+        }
+    }
+}
+
+enum LearnFailure {
+    Cancelled,
+    TimeLimit,
+    Error(String),
+}
+
+/// Forwards learning progress to SSE subscribers and checks cancellation and the deadline.
+struct JobObserver {
+    job: String,
+    cancel: Arc<AtomicBool>,
+    deadline: Instant,
+    timed_out: AtomicBool,
+    mixtures_done: AtomicU64,
+    latest: Mutex<JobEvent>,
+    sender: broadcast::Sender<JobEvent>,
+}
+
+impl JobObserver {
+    fn latest(&self) -> serde_json::Value {
+        let latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
+        serde_json::to_value(&*latest).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+impl Observer for JobObserver {
+    fn event(&self, event: &Event) {
+        let mut e = JobEvent::state(&self.job, "running", None);
+        match event {
+            Event::Stage { stroke, stage } => {
+                e.stage = Some(stage.name().to_string());
+                e.stroke = Some(*stroke);
+            }
+            Event::EmIteration {
+                stroke,
+                dim,
+                iteration,
+                log_likelihood,
+                ..
+            } => {
+                // Every iteration would flood subscribers; every fifth is plenty to follow.
+                if iteration % 5 != 1 {
+                    return;
+                }
+                e.stage = Some(Stage::Mixture.name().to_string());
+                e.stroke = Some(*stroke);
+                e.dim = Some(*dim);
+                e.iteration = Some(*iteration);
+                e.log_likelihood = Some(*log_likelihood);
+            }
+            Event::MixtureDone { stroke, dim } => {
+                e.stage = Some(Stage::Mixture.name().to_string());
+                e.stroke = Some(*stroke);
+                e.dim = Some(*dim);
+                e.mixtures_done = Some(self.mixtures_done.fetch_add(1, Ordering::Relaxed) + 1);
+            }
+        }
+        if let Ok(mut latest) = self.latest.lock() {
+            *latest = e.clone();
+        }
+        let _ = self.sender.send(e);
+    }
+
+    fn cancelled(&self) -> bool {
+        if Instant::now() > self.deadline {
+            self.timed_out.store(true, Ordering::Relaxed);
+            return true;
+        }
+        self.cancel.load(Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,142 @@
+//! Quill's skill server: storage, learning jobs and the HTTP API, started by
+//! `quill-server serve` (and by tests, in-process, on a loopback port).
+
+pub mod api;
+pub mod auth;
+pub mod config;
+pub mod jobs;
+pub mod store;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::AtomicU64;
+use std::time::Duration;
+
+use thiserror::Error;
+use tokio::sync::watch;
+
+use crate::api::AppState;
+use crate::config::{ConfigError, ServerConfig};
+use crate::jobs::JobRunner;
+use crate::store::{Backend, Store, StoreError};
+
+/// Why the server could not start.
+#[derive(Debug, Error)]
+pub enum StartError {
+    /// Bad configuration.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The database could not be opened.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// The data directory or socket could not be set up.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// A running server.
+#[derive(Debug)]
+pub struct RunningServer {
+    /// The address it listens on.
+    pub addr: SocketAddr,
+    /// Its store.
+    pub store: Store,
+    runner: Arc<JobRunner>,
+    stop: watch::Sender<bool>,
+    http: tokio::task::JoinHandle<()>,
+    workers: Vec<tokio::task::JoinHandle<()>>,
+}
+
+impl RunningServer {
+    /// Stops gracefully: no new requests or jobs; running jobs return to the queue; the
+    /// store is closed.
+    pub async fn shutdown(self) {
+        let _ = self.stop.send(true);
+        self.runner.stop();
+        let _ = self.http.await;
+        for worker in self.workers {
+            let _ = tokio::time::timeout(Duration::from_secs(30), worker).await;
+        }
+        self.store.close().await;
+    }
+}
+
+/// Opens the store, recovers interrupted jobs, starts the workers and the HTTP listener.
+pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
+    let tokens = config.check()?;
+    let url = config.database_url();
+    if url.starts_with("sqlite:") && config.database.is_none() {
+        std::fs::create_dir_all(&config.data_dir)?;
+    }
+    let store = Store::open(&url).await?;
+    // An embedded store has one server: whatever was running died with the last process.
+    // A shared store waits for leases to expire (the runner's sweeper).
+    if store.backend() == Backend::Sqlite {
+        let recovered = store.recover(store::now_ms(), true).await?;
+        if recovered > 0 {
+            tracing::warn!(
+                jobs = recovered,
+                "requeued jobs interrupted by the last stop"
+            );
+        }
+    }
+    let owner = format!("server-{}", store::new_id());
+    let runner = JobRunner::new(
+        store.clone(),
+        owner,
+        Duration::from_secs_f64(config.job_time_limit_s),
+    );
+    let workers = runner.spawn(config.workers);
+    let limits = lfd::Limits {
+        max_total_samples: config.max_samples_per_upload,
+        ..lfd::Limits::default()
+    };
+    let state = Arc::new(AppState {
+        store: store.clone(),
+        runner: Arc::clone(&runner),
+        limits,
+        max_demos_per_skill: config.max_demos_per_skill,
+        requests: AtomicU64::new(0),
+        rollouts: AtomicU64::new(0),
+    });
+    let mut router = api::router(state, config.max_body_bytes);
+    if !tokens.is_empty() {
+        router = router.layer(axum::middleware::from_fn_with_state(
+            Arc::new(tokens),
+            auth::require_token,
+        ));
+    }
+    let listener = tokio::net::TcpListener::bind(config.listen).await?;
+    let addr = listener.local_addr()?;
+    let (stop, mut stopped) = watch::channel(false);
+    let http = tokio::spawn(async move {
+        let shutdown = async move {
+            let _ = stopped.wait_for(|s| *s).await;
+        };
+        if let Err(e) = axum::serve(listener, router)
+            .with_graceful_shutdown(shutdown)
+            .await
+        {
+            tracing::error!(error = %e, "HTTP server failed");
+        }
+    });
+    tracing::info!(%addr, database = %redact(&url), "quill-server listening");
+    Ok(RunningServer {
+        addr,
+        store,
+        runner,
+        stop,
+        http,
+        workers,
+    })
+}
+
+/// A database URL without its password, for logs.
+fn redact(url: &str) -> String {
+    match (url.find("://"), url.rfind('@')) {
+        (Some(scheme), Some(at)) if at > scheme => {
+            format!("{}://***@{}", &url[..scheme], &url[at + 1..])
+        }
+        _ => url.to_string(),
+    }
+}

@@ -1,0 +1,145 @@
+//! Test harness of the server tests: a server on a loopback port with its own temporary
+//! SQLite file (or a given database), a real HTTP client, and helpers for the flows.
+
+#![allow(dead_code, clippy::expect_used, clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use quill_server::RunningServer;
+use quill_server::config::ServerConfig;
+
+/// A temporary directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!(
+            "quill-test-{tag}-{}",
+            uuid::Uuid::new_v4().simple()
+        ));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        TempDir(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A server started in this process.
+pub struct Harness {
+    pub server: Option<RunningServer>,
+    pub base: String,
+    pub client: reqwest::Client,
+    pub dir: Option<TempDir>,
+}
+
+pub fn config(dir: &TempDir) -> ServerConfig {
+    ServerConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        data_dir: dir.0.clone(),
+        ..ServerConfig::default()
+    }
+}
+
+impl Harness {
+    pub async fn start(tag: &str) -> Self {
+        let dir = TempDir::new(tag);
+        let config = config(&dir);
+        Self::with_config(Some(dir), config).await
+    }
+
+    /// A server on `config`; `dir` (removed when the harness goes) may be `None` when the
+    /// caller keeps the directory for a restart.
+    pub async fn with_config(dir: Option<TempDir>, config: ServerConfig) -> Self {
+        let server = quill_server::start(config).await.expect("server starts");
+        let base = format!("http://{}", server.addr);
+        Harness {
+            server: Some(server),
+            base,
+            client: reqwest::Client::new(),
+            dir,
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    pub async fn stop(mut self) {
+        if let Some(server) = self.server.take() {
+            server.shutdown().await;
+        }
+    }
+}
+
+pub fn data(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("data file")
+}
+
+/// POSTs JSON, returning status and body.
+pub async fn post(client: &reqwest::Client, url: &str, body: &str) -> (u16, serde_json::Value) {
+    let response = client
+        .post(url)
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .await
+        .expect("request");
+    let status = response.status().as_u16();
+    let text = response.text().await.expect("body");
+    (
+        status,
+        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+    )
+}
+
+pub async fn get(client: &reqwest::Client, url: &str) -> (u16, serde_json::Value) {
+    let response = client.get(url).send().await.expect("request");
+    let status = response.status().as_u16();
+    let text = response.text().await.expect("body");
+    (
+        status,
+        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+    )
+}
+
+/// Creates a skill and uploads a shipped demonstration set; returns the skill id.
+pub async fn skill_with_demos(client: &reqwest::Client, base: &str, file: &str) -> String {
+    let (status, skill) = post(client, &format!("{base}/v1/skills"), r#"{"name": "永"}"#).await;
+    assert_eq!(status, 201, "{skill}");
+    let id = skill["id"].as_str().expect("id").to_string();
+    let (status, body) = post(client, &format!("{base}/v1/skills/{id}/demos"), &data(file)).await;
+    assert_eq!(status, 201, "{body}");
+    id
+}
+
+/// Polls a job until it ends (or panics after `limit`).
+pub async fn wait_for_job(
+    client: &reqwest::Client,
+    base: &str,
+    job: &str,
+    limit: Duration,
+) -> serde_json::Value {
+    let started = Instant::now();
+    loop {
+        let (status, body) = get(client, &format!("{base}/v1/jobs/{job}")).await;
+        assert_eq!(status, 200, "{body}");
+        if matches!(
+            body["state"].as_str(),
+            Some("succeeded" | "failed" | "cancelled")
+        ) {
+            return body;
+        }
+        assert!(
+            started.elapsed() < limit,
+            "job {job} still {} after {limit:?}",
+            body["state"]
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}

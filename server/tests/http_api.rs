@@ -1,0 +1,473 @@
+//! The HTTP API over real TCP with a real SQLite file: the whole flow, every route's
+//! errors, authorisation, cancellation, time limits and deletion.
+
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+use futures_util::StreamExt;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn upload_learn_follow_fetch_and_roll_out() {
+    let h = Harness::start("flow").await;
+    let c = &h.client;
+    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let (status, demos) = get(c, &h.url(&format!("/v1/skills/{id}/demos"))).await;
+    assert_eq!(status, 200);
+    assert_eq!(demos.as_array().unwrap().len(), 3);
+    assert_eq!(demos[0]["strokes"], 5);
+
+    let response = c
+        .post(h.url(&format!("/v1/skills/{id}/jobs")))
+        .header("content-type", "application/json")
+        .body(r#"{"components": 4, "restarts": 2}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 202);
+    let location = response.headers()["location"].to_str().unwrap().to_string();
+    assert!(location.starts_with("/v1/jobs/"));
+    let job: serde_json::Value = response.json().await.unwrap();
+    assert_eq!(job["config"]["components"], 4);
+
+    // Follow the server-sent events to the end.
+    let events = c
+        .get(h.url(&format!("{location}/events")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(events.headers()["content-type"], "text/event-stream");
+    let mut stream = events.bytes_stream();
+    let mut text = String::new();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
+    while let Ok(Some(chunk)) = tokio::time::timeout_at(deadline, stream.next()).await {
+        text += &String::from_utf8_lossy(&chunk.unwrap());
+        if text.contains("\"state\":\"succeeded\"") || text.contains("\"state\":\"failed\"") {
+            break;
+        }
+    }
+    assert!(text.contains("\"state\":\"succeeded\""), "events: {text}");
+    let done = wait_for_job(
+        c,
+        &h.base,
+        job["id"].as_str().unwrap(),
+        Duration::from_secs(10),
+    )
+    .await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(done["attempts"], 1);
+
+    let (status, model) = get(c, &h.url(&format!("/v1/skills/{id}/model"))).await;
+    assert_eq!(status, 200);
+    let skill = lfd::Skill::from_json(&model.to_string()).expect("a skill");
+    assert_eq!(skill.strokes.len(), 5);
+    assert_eq!(skill.config.components, lfd::ComponentCount::Fixed(4));
+
+    let (status, trajectory) = post(
+        c,
+        &h.url(&format!("/v1/skills/{id}/rollouts")),
+        r#"{"origin": [0.1, 0.2], "scale": 1.2, "robot": "baxter-left"}"#,
+    )
+    .await;
+    assert_eq!(status, 200, "{trajectory}");
+    assert_eq!(trajectory["format"], "quill.trajectory/1");
+    assert_eq!(trajectory["skill"], id.as_str());
+    let t = trajectory["t"].as_array().unwrap();
+    assert_eq!(t.len(), trajectory["p"].as_array().unwrap().len());
+    assert!(
+        trajectory["pen_down"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|v| v == false)
+    );
+    let expected = skill
+        .rollout(&lfd::RolloutRequest {
+            origin: Some(vec![0.1, 0.2]),
+            scale: Some(1.2),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(t.len(), expected.t.len());
+    assert_eq!(trajectory["p"][10][0].as_f64().unwrap(), expected.p[10][0]);
+
+    let (_, metrics) = get(c, &h.url("/metrics")).await;
+    let metrics = metrics.as_str().unwrap().to_string();
+    assert!(metrics.contains("quill_rollouts_total 1"), "{metrics}");
+    assert!(
+        metrics.contains("quill_jobs{state=\"succeeded\"} 1"),
+        "{metrics}"
+    );
+    h.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn errors_are_problem_details_with_the_right_status() {
+    let dir = TempDir::new("errors");
+    let config = quill_server::config::ServerConfig {
+        max_body_bytes: 64 * 1024,
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let (status, body) = get(c, &h.url("/v1/skills/nope")).await;
+    assert_eq!((status, body["status"].as_u64()), (404, Some(404)));
+    let r = c.get(h.url("/v1/jobs/nope")).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    assert_eq!(r.headers()["content-type"], "application/problem+json");
+    assert_eq!(get(c, &h.url("/v2/whatever")).await.0, 404);
+
+    assert_eq!(post(c, &h.url("/v1/skills"), "{not json").await.0, 400);
+    assert_eq!(
+        post(c, &h.url("/v1/skills"), r#"{"name": ""}"#).await.0,
+        422
+    );
+    assert_eq!(
+        post(c, &h.url("/v1/skills"), r#"{"name": "a", "colour": 1}"#)
+            .await
+            .0,
+        422
+    );
+    let (status, body) = post(
+        c,
+        &h.url("/v1/skills"),
+        r#"{"name": "a", "config": {"components": 0}}"#,
+    )
+    .await;
+    assert_eq!(status, 422);
+    assert!(
+        body["detail"].as_str().unwrap().contains("components"),
+        "{body}"
+    );
+    let r = c
+        .post(h.url("/v1/skills"))
+        .header("content-type", "text/plain")
+        .body("name=a")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 415);
+
+    let (_, skill) = post(c, &h.url("/v1/skills"), r#"{"name": "s"}"#).await;
+    let id = skill["id"].as_str().unwrap();
+    let demos = h.url(&format!("/v1/skills/{id}/demos"));
+    // A job before any demo.
+    assert_eq!(
+        post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}")
+            .await
+            .0,
+        409
+    );
+    // A bad sample, named precisely.
+    let bad = r#"{"strokes": [{"t": [0, 0.01, 0.02, 0.02, 0.04, 0.05, 0.06, 0.07], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}"#;
+    let (status, body) = post(c, &demos, bad).await;
+    assert_eq!(status, 422);
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .starts_with("demo.strokes[0].t[3]"),
+        "{body}"
+    );
+    let set = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}, {"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,"x"]]}]}]}"#;
+    assert_eq!(post(c, &demos, set).await.0, 400);
+    assert_eq!(post(c, &demos, r#"{"something": 1}"#).await.0, 422);
+    // Too large.
+    let huge = format!(
+        r#"{{"strokes": [{{"t": [{}]}}]}}"#,
+        vec!["0"; 40_000].join(",")
+    );
+    let (status, body) = post(c, &demos, &huge).await;
+    assert_eq!(status, 413, "{body}");
+    // One good demo, then one with a different stroke count.
+    let good = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7,8,9], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0],[8,0],[9,1]]}]}"#;
+    assert_eq!(post(c, &demos, good).await.0, 201);
+    let two = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}, {"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}"#;
+    let (status, body) = post(c, &demos, two).await;
+    assert_eq!(status, 409, "{body}");
+    // CSV uploads are accepted.
+    let mut csv = String::from("demo,stroke,t,x,y\n");
+    for i in 0..10 {
+        csv += &format!("a,0,{i},{i},{}\n", i % 3);
+    }
+    let r = c
+        .post(&demos)
+        .header("content-type", "text/csv")
+        .body(csv)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let r = c
+        .post(&demos)
+        .header("content-type", "image/png")
+        .body("x")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 415);
+    // Bad job overrides and rollouts before a model.
+    assert_eq!(
+        post(
+            c,
+            &h.url(&format!("/v1/skills/{id}/jobs")),
+            r#"{"iterations": -1}"#
+        )
+        .await
+        .0,
+        422
+    );
+    assert_eq!(
+        post(c, &h.url(&format!("/v1/skills/{id}/jobs")), r#"[1]"#)
+            .await
+            .0,
+        422
+    );
+    assert_eq!(
+        post(c, &h.url(&format!("/v1/skills/{id}/rollouts")), "{}")
+            .await
+            .0,
+        409
+    );
+    assert_eq!(
+        post(
+            c,
+            &h.url(&format!("/v1/skills/{id}/rollouts")),
+            r#"{"robot": "a/b"}"#
+        )
+        .await
+        .0,
+        422
+    );
+    assert_eq!(
+        get(c, &h.url(&format!("/v1/skills/{id}/model"))).await.0,
+        404
+    );
+    let r = c
+        .delete(h.url(&format!("/v1/skills/{id}/demos/nope")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let r = c.put(h.url("/v1/skills")).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 405);
+    h.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tokens_guard_every_route_but_the_operational_ones() {
+    let dir = TempDir::new("auth");
+    let config = quill_server::config::ServerConfig {
+        tokens: vec!["rw:writer-secret-1".into(), "ro:reader-secret-1".into()],
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let skills = h.url("/v1/skills");
+    let r = c.get(&skills).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 401);
+    assert_eq!(r.headers()["www-authenticate"], "Bearer");
+    let r = c
+        .get(&skills)
+        .bearer_auth("wrong-secret-0")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 401);
+    let r = c
+        .get(&skills)
+        .bearer_auth("reader-secret-1")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let r = c
+        .post(&skills)
+        .bearer_auth("reader-secret-1")
+        .header("content-type", "application/json")
+        .body(r#"{"name": "x"}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 403);
+    let r = c
+        .post(&skills)
+        .bearer_auth("writer-secret-1")
+        .header("content-type", "application/json")
+        .body(r#"{"name": "x"}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    for open in ["/healthz", "/readyz", "/metrics"] {
+        assert_eq!(
+            c.get(h.url(open)).send().await.unwrap().status().as_u16(),
+            200,
+            "{open}"
+        );
+    }
+    h.stop().await;
+}
+
+#[test]
+fn a_public_address_needs_tokens() {
+    let config = quill_server::config::ServerConfig {
+        listen: "0.0.0.0:0".parse().unwrap(),
+        ..Default::default()
+    };
+    let err = config.check().expect_err("refused");
+    assert!(err.to_string().contains("--insecure"), "{err}");
+    let insecure = quill_server::config::ServerConfig {
+        insecure: true,
+        ..config
+    };
+    assert!(insecure.check().is_ok());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
+    let dir = TempDir::new("cancel");
+    let config = quill_server::config::ServerConfig {
+        job_time_limit_s: 0.3,
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let id = skill_with_demos(c, &h.base, "u6c38_n7.json").await;
+    // Slow on purpose: BIC over 1..=10 with many restarts.
+    let slow = r#"{"components": "auto", "restarts": 20, "tolerance_abs": 0}"#;
+    let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
+    assert_eq!(status, 202);
+    let job_id = job["id"].as_str().unwrap();
+    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
+    assert_eq!(done["state"], "failed");
+    assert!(
+        done["error"].as_str().unwrap().contains("time limit"),
+        "{done}"
+    );
+    h.stop().await;
+
+    let h = Harness::start("cancel2").await;
+    let c = &h.client;
+    let id = skill_with_demos(c, &h.base, "u6c38_n7.json").await;
+    let (_, running) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
+    let (_, queued) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
+    let running = running["id"].as_str().unwrap().to_string();
+    let queued = queued["id"].as_str().unwrap().to_string();
+    // Wait until the first runs, then cancel both.
+    for _ in 0..200 {
+        if get(c, &h.url(&format!("/v1/jobs/{running}"))).await.1["state"] == "running" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let r = c
+        .delete(h.url(&format!("/v1/jobs/{queued}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let r = c
+        .delete(h.url(&format!("/v1/jobs/{running}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let a = wait_for_job(c, &h.base, &running, Duration::from_secs(30)).await;
+    let b = wait_for_job(c, &h.base, &queued, Duration::from_secs(5)).await;
+    assert_eq!(a["state"], "cancelled", "{a}");
+    assert_eq!(b["state"], "cancelled", "{b}");
+    assert_eq!(b["attempts"], 0, "a job cancelled in the queue never ran");
+    h.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deleting_a_skill_removes_its_demos_jobs_and_models() {
+    let h = Harness::start("delete").await;
+    let c = &h.client;
+    let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
+    let (_, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
+    let job = job["id"].as_str().unwrap().to_string();
+    assert_eq!(
+        wait_for_job(c, &h.base, &job, Duration::from_secs(30)).await["state"],
+        "succeeded"
+    );
+    let (_, demos) = get(c, &h.url(&format!("/v1/skills/{id}/demos"))).await;
+    let first = demos[0]["id"].as_str().unwrap();
+    let r = c
+        .delete(h.url(&format!("/v1/skills/{id}/demos/{first}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    assert_eq!(
+        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
+            .await
+            .1
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    let r = c
+        .delete(h.url(&format!("/v1/skills/{id}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    assert_eq!(get(c, &h.url(&format!("/v1/skills/{id}"))).await.0, 404);
+    assert_eq!(get(c, &h.url(&format!("/v1/jobs/{job}"))).await.0, 404);
+    assert_eq!(
+        get(c, &h.url(&format!("/v1/skills/{id}/model"))).await.0,
+        404
+    );
+    assert!(
+        h.server
+            .as_ref()
+            .unwrap()
+            .store
+            .demo_bodies(&id)
+            .await
+            .unwrap()
+            .is_empty()
+    );
+    h.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn everything_survives_a_graceful_restart() {
+    let dir = TempDir::new("restart");
+    let config = common::config(&dir);
+    let h = Harness::with_config(None, config.clone()).await;
+    let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
+    let (_, job) = post(&h.client, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
+    let job = job["id"].as_str().unwrap().to_string();
+    wait_for_job(&h.client, &h.base, &job, Duration::from_secs(30)).await;
+    h.stop().await;
+    let h = Harness::with_config(Some(dir), config).await;
+    let (status, skill) = get(&h.client, &h.url(&format!("/v1/skills/{id}"))).await;
+    assert_eq!(status, 200, "{skill}");
+    assert_eq!(
+        get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
+            .await
+            .1
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+    assert_eq!(
+        get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"],
+        "succeeded"
+    );
+    assert_eq!(
+        get(&h.client, &h.url(&format!("/v1/skills/{id}/model")))
+            .await
+            .0,
+        200
+    );
+    h.stop().await;
+}
