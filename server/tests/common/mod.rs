@@ -143,3 +143,45 @@ pub async fn wait_for_job(
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
 }
+
+/// The admin URL of the test PostgreSQL (`QUILL_TEST_POSTGRES`, started by
+/// `scripts/postgres-test-cluster.sh`). Under CI its absence fails the test; elsewhere the
+/// test says so and returns.
+pub fn postgres_admin_url() -> Option<String> {
+    match std::env::var("QUILL_TEST_POSTGRES") {
+        Ok(url) => Some(url),
+        Err(_) if std::env::var("CI").is_ok() => {
+            panic!("CI must provide QUILL_TEST_POSTGRES (see scripts/postgres-test-cluster.sh)")
+        }
+        Err(_) => {
+            eprintln!(
+                "QUILL_TEST_POSTGRES is not set: start scripts/postgres-test-cluster.sh to run this test"
+            );
+            None
+        }
+    }
+}
+
+/// A fresh database on the test server; returns its URL.
+pub async fn fresh_postgres_database(admin: &str) -> String {
+    sqlx::any::install_default_drivers();
+    let name = format!("quill_test_{}", uuid::Uuid::new_v4().simple());
+    let pool = sqlx::AnyPool::connect(admin)
+        .await
+        .expect("connect to the test PostgreSQL");
+    sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
+        .execute(&pool)
+        .await
+        .expect("create database");
+    pool.close().await;
+    let base = admin.rsplit_once('/').map_or(admin, |(b, _)| b);
+    format!("{base}/{name}")
+}
+
+/// A free loopback port (bound and released; zenoh's test helper does the same).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("free port")
+}
