@@ -91,6 +91,14 @@ pub struct ServerConfig {
     pub max_demos_per_skill: usize,
     /// Listen on a non-loopback address without tokens.
     pub insecure: bool,
+    /// Zenoh: a JSON5 session configuration file, or `off`; absent = the built-in default
+    /// (a peer listening on tcp/127.0.0.1:7447, no scouting).
+    pub zenoh: Option<String>,
+    /// Prefix of the Zenoh key space.
+    pub zenoh_prefix: String,
+    /// A JSON5 session configuration given in code (tests); wins over `zenoh`.
+    #[serde(skip)]
+    pub zenoh_json5: Option<String>,
 }
 
 impl Default for ServerConfig {
@@ -106,6 +114,9 @@ impl Default for ServerConfig {
             max_samples_per_upload: 200_000,
             max_demos_per_skill: 200,
             insecure: false,
+            zenoh: None,
+            zenoh_prefix: "quill".into(),
+            zenoh_json5: None,
         }
     }
 }
@@ -145,6 +156,9 @@ impl ServerConfig {
                 .map(String::from)
                 .collect();
         }
+        if let Ok(v) = std::env::var("QUILL_ZENOH") {
+            self.zenoh = Some(v);
+        }
         if let Ok(v) = std::env::var("QUILL_WORKERS") {
             self.workers = v.parse().map_err(|_| ConfigError::Invalid {
                 setting: "workers",
@@ -183,6 +197,25 @@ impl ServerConfig {
             );
         }
         Ok(tokens)
+    }
+
+    /// The Zenoh session configuration to use, or `None` when Zenoh is off.
+    pub fn zenoh_config(&self) -> Result<Option<String>, ConfigError> {
+        if let Some(json5) = &self.zenoh_json5 {
+            return Ok(Some(json5.clone()));
+        }
+        match self.zenoh.as_deref() {
+            None => Ok(Some(crate::bus::DEFAULT_CONFIG.to_string())),
+            Some("off") => Ok(None),
+            Some(path) => {
+                std::fs::read_to_string(path)
+                    .map(Some)
+                    .map_err(|source| ConfigError::Read {
+                        path: PathBuf::from(path),
+                        source,
+                    })
+            }
+        }
     }
 
     /// The database URL to open.

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use lfd::{Demo, DemoSet, Event, LearnConfig, LearnError, Observer, Stage};
 use serde::Serialize;
-use tokio::sync::{Notify, broadcast};
+use tokio::sync::{Notify, broadcast, mpsc};
 
 use crate::store::{Store, now_ms};
 
@@ -88,6 +88,8 @@ pub struct JobRunner {
     stopping: AtomicBool,
     running: Mutex<HashMap<String, Arc<AtomicBool>>>,
     channels: Mutex<HashMap<String, broadcast::Sender<JobEvent>>>,
+    /// Every event also goes here (the Zenoh publisher), when set.
+    sink: Mutex<Option<mpsc::UnboundedSender<JobEvent>>>,
     /// Counters.
     pub metrics: JobMetrics,
 }
@@ -103,6 +105,7 @@ impl JobRunner {
             stopping: AtomicBool::new(false),
             running: Mutex::new(HashMap::new()),
             channels: Mutex::new(HashMap::new()),
+            sink: Mutex::new(None),
             metrics: JobMetrics::default(),
         })
     }
@@ -150,7 +153,19 @@ impl JobRunner {
             .subscribe()
     }
 
+    /// Sends every job event to `sink` as well.
+    pub fn set_sink(&self, sink: mpsc::UnboundedSender<JobEvent>) {
+        *self.sink.lock().unwrap_or_else(|e| e.into_inner()) = Some(sink);
+    }
+
+    fn sink(&self) -> Option<mpsc::UnboundedSender<JobEvent>> {
+        self.sink.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
     fn publish(&self, event: JobEvent) {
+        if let Some(sink) = self.sink() {
+            let _ = sink.send(event.clone());
+        }
         let channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(tx) = channels.get(&event.job) {
             let _ = tx.send(event);
@@ -301,6 +316,7 @@ impl JobRunner {
             timed_out: AtomicBool::new(false),
             mixtures_done: AtomicU64::new(0),
             latest: Mutex::new(JobEvent::state(&job.id, "running", None)),
+            sink: self.sink(),
             sender: self
                 .channels
                 .lock()
@@ -358,6 +374,7 @@ struct JobObserver {
     timed_out: AtomicBool,
     mixtures_done: AtomicU64,
     latest: Mutex<JobEvent>,
+    sink: Option<mpsc::UnboundedSender<JobEvent>>,
     sender: broadcast::Sender<JobEvent>,
 }
 
@@ -402,6 +419,9 @@ impl Observer for JobObserver {
         }
         if let Ok(mut latest) = self.latest.lock() {
             *latest = e.clone();
+        }
+        if let Some(sink) = &self.sink {
+            let _ = sink.send(e.clone());
         }
         let _ = self.sender.send(e);
     }

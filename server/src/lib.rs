@@ -3,6 +3,7 @@
 
 pub mod api;
 pub mod auth;
+pub mod bus;
 pub mod config;
 pub mod jobs;
 pub mod store;
@@ -32,6 +33,9 @@ pub enum StartError {
     /// The data directory or socket could not be set up.
     #[error("{0}")]
     Io(#[from] std::io::Error),
+    /// The Zenoh session could not be opened.
+    #[error(transparent)]
+    Bus(#[from] bus::BusError),
 }
 
 /// A running server.
@@ -42,6 +46,7 @@ pub struct RunningServer {
     /// Its store.
     pub store: Store,
     runner: Arc<JobRunner>,
+    state: Arc<AppState>,
     stop: watch::Sender<bool>,
     http: tokio::task::JoinHandle<()>,
     workers: Vec<tokio::task::JoinHandle<()>>,
@@ -56,6 +61,9 @@ impl RunningServer {
         let _ = self.http.await;
         for worker in self.workers {
             let _ = tokio::time::timeout(Duration::from_secs(30), worker).await;
+        }
+        if let Some(bus) = self.state.bus.get() {
+            bus.close().await;
         }
         self.store.close().await;
     }
@@ -80,7 +88,9 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
             );
         }
     }
-    let owner = format!("server-{}", store::new_id());
+    let zenoh = config.zenoh_config()?;
+    let server_id = store::new_id();
+    let owner = format!("server-{server_id}");
     let runner = JobRunner::new(
         store.clone(),
         owner,
@@ -98,8 +108,24 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         max_demos_per_skill: config.max_demos_per_skill,
         requests: AtomicU64::new(0),
         rollouts: AtomicU64::new(0),
+        bus: std::sync::OnceLock::new(),
     });
+    if let Some(json5) = zenoh {
+        let (sink, events) = tokio::sync::mpsc::unbounded_channel();
+        runner.set_sink(sink);
+        let bus = bus::Bus::open(
+            &json5,
+            &config.zenoh_prefix,
+            &server_id,
+            Arc::clone(&state),
+            events,
+        )
+        .await?;
+        let _ = state.bus.set(Arc::new(bus));
+    }
+    let shared = Arc::clone(&state);
     let mut router = api::router(state, config.max_body_bytes);
+    let state = shared;
     if !tokens.is_empty() {
         router = router.layer(axum::middleware::from_fn_with_state(
             Arc::new(tokens),
@@ -125,6 +151,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         addr,
         store,
         runner,
+        state,
         stop,
         http,
         workers,

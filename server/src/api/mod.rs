@@ -39,6 +39,8 @@ pub struct AppState {
     pub requests: AtomicU64,
     /// Rollouts served.
     pub rollouts: AtomicU64,
+    /// The Zenoh session, once open (absent when Zenoh is off).
+    pub bus: std::sync::OnceLock<Arc<crate::bus::Bus>>,
 }
 
 type Shared = State<Arc<AppState>>;
@@ -537,10 +539,22 @@ async fn rollout(
         .await
         .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
         .map_err(|e| ApiError::invalid(e.to_string()))?;
-    trajectory.skill = id;
+    trajectory.skill = id.clone();
     trajectory.rollout = crate::store::new_id();
     state.rollouts.fetch_add(1, Ordering::Relaxed);
-    Ok(Json(trajectory).into_response())
+    let body = serde_json::to_string(&trajectory)
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    if let Some(bus) = state.bus.get()
+        && let Err(e) = bus
+            .publish_rollout(&id, request.robot.as_deref(), &body)
+            .await
+    {
+        return Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("the rollout was computed but could not be published: {e}"),
+        ));
+    }
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
 }
 
 async fn ready(State(state): Shared) -> Response {

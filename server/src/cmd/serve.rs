@@ -25,6 +25,9 @@ pub struct ServeArgs {
     /// Concurrent learning jobs.
     #[arg(long)]
     pub workers: Option<usize>,
+    /// Zenoh session configuration (JSON5 file), or `off`.
+    #[arg(long)]
+    pub zenoh: Option<String>,
     /// Allow a non-loopback listen address without API tokens.
     #[arg(long)]
     pub insecure: bool,
@@ -48,6 +51,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     }
     if let Some(workers) = args.workers {
         config.workers = workers;
+    }
+    if let Some(zenoh) = args.zenoh {
+        config.zenoh = Some(zenoh);
     }
     config.insecure |= args.insecure;
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -41,6 +41,8 @@ pub fn config(dir: &TempDir) -> ServerConfig {
     ServerConfig {
         listen: "127.0.0.1:0".parse().unwrap(),
         data_dir: dir.0.clone(),
+        // Tests that need Zenoh configure it on their own ports.
+        zenoh: Some("off".into()),
         ..ServerConfig::default()
     }
 }

@@ -1,0 +1,202 @@
+//! The server on real Zenoh sessions over loopback (multicast scouting off, explicit
+//! 127.0.0.1 endpoints): rollouts arrive on the skill's and the robot's keys, the model and
+//! demo-upload queryables answer, job progress is published, and the server's liveliness
+//! token is visible.
+
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+
+fn peer_config(listen: Option<u16>, connect: Option<u16>) -> String {
+    let listen = listen.map_or(String::new(), |p| {
+        format!(r#"listen: {{ endpoints: ["tcp/127.0.0.1:{p}"] }},"#)
+    });
+    let connect = connect.map_or(String::new(), |p| {
+        format!(r#"connect: {{ endpoints: ["tcp/127.0.0.1:{p}"] }},"#)
+    });
+    format!(
+        r#"{{ mode: "peer", {listen} {connect} scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    )
+}
+
+async fn recv_json(
+    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+) -> serde_json::Value {
+    let sample = tokio::time::timeout(Duration::from_secs(10), sub.recv_async())
+        .await
+        .expect("a sample within 10 s")
+        .expect("subscriber open");
+    serde_json::from_slice(&sample.payload().to_bytes()).expect("JSON payload")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
+    let port = common::free_port();
+    let dir = TempDir::new("zenoh");
+    let config = quill_server::config::ServerConfig {
+        zenoh_json5: Some(peer_config(Some(port), None)),
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let session = zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(port))).unwrap())
+        .await
+        .unwrap();
+
+    // Liveliness: the server announces itself.
+    let mut alive = Vec::new();
+    for _ in 0..50 {
+        let replies = session
+            .liveliness()
+            .get("quill/alive/server/*")
+            .await
+            .unwrap();
+        alive.clear();
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                alive.push(sample.key_expr().as_str().to_string());
+            }
+        }
+        if !alive.is_empty() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert_eq!(alive.len(), 1, "{alive:?}");
+
+    let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
+    let progress = session
+        .declare_subscriber("quill/jobs/*/progress")
+        .await
+        .unwrap();
+    let rollouts = session
+        .declare_subscriber(format!("quill/skills/{id}/rollouts"))
+        .await
+        .unwrap();
+    let robot = session
+        .declare_subscriber("quill/robots/baxter-left/trajectory")
+        .await
+        .unwrap();
+    // Declarations take a moment to reach the server's session.
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+
+    let (_, job) = post(
+        c,
+        &h.url(&format!("/v1/skills/{id}/jobs")),
+        r#"{"components": 3}"#,
+    )
+    .await;
+    let job = job["id"].as_str().unwrap().to_string();
+    assert_eq!(
+        wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
+        "succeeded"
+    );
+    let mut states = Vec::new();
+    while let Ok(Ok(sample)) =
+        tokio::time::timeout(Duration::from_secs(5), progress.recv_async()).await
+    {
+        let event: serde_json::Value =
+            serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+        assert_eq!(
+            sample.key_expr().as_str(),
+            format!("quill/jobs/{job}/progress")
+        );
+        states.push(event["state"].as_str().unwrap().to_string());
+        if event["state"] == "succeeded" {
+            break;
+        }
+    }
+    assert_eq!(
+        states.first().map(String::as_str),
+        Some("running"),
+        "{states:?}"
+    );
+    assert_eq!(
+        states.last().map(String::as_str),
+        Some("succeeded"),
+        "{states:?}"
+    );
+
+    let (status, trajectory) = post(
+        c,
+        &h.url(&format!("/v1/skills/{id}/rollouts")),
+        r#"{"robot": "baxter-left", "scale": 0.5}"#,
+    )
+    .await;
+    assert_eq!(status, 200, "{trajectory}");
+    assert_eq!(recv_json(&rollouts).await, trajectory);
+    assert_eq!(recv_json(&robot).await, trajectory);
+
+    // The model queryable.
+    let replies = session
+        .get(format!("quill/skills/{id}/model"))
+        .await
+        .unwrap();
+    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
+        .await
+        .unwrap()
+        .unwrap();
+    let model = reply.result().expect("a model");
+    let skill = lfd::Skill::from_json(&model.payload().try_to_string().unwrap()).unwrap();
+    assert_eq!(skill.strokes.len(), 2);
+
+    // Uploading a demonstration through the demos queryable.
+    let set: serde_json::Value = serde_json::from_str(&common::data("u4eba_n3.json")).unwrap();
+    let one = set["demos"][0].to_string();
+    let replies = session
+        .get(format!("quill/skills/{id}/demos"))
+        .payload(one)
+        .await
+        .unwrap();
+    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
+        .await
+        .unwrap()
+        .unwrap();
+    let answer: serde_json::Value =
+        serde_json::from_slice(&reply.result().expect("accepted").payload().to_bytes()).unwrap();
+    assert_eq!(answer["demos"].as_array().unwrap().len(), 1);
+    assert_eq!(
+        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
+            .await
+            .1
+            .as_array()
+            .unwrap()
+            .len(),
+        4
+    );
+    // A bad one is refused with the reason.
+    let bad = r#"{"strokes": [{"t": [0, 1], "p": [[0, 0], [1, 1]]}]}"#;
+    let replies = session
+        .get(format!("quill/skills/{id}/demos"))
+        .payload(bad)
+        .await
+        .unwrap();
+    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
+        .await
+        .unwrap()
+        .unwrap();
+    let refusal = reply.result().expect_err("refused");
+    let refusal: serde_json::Value = serde_json::from_slice(&refusal.payload().to_bytes()).unwrap();
+    assert_eq!(refusal["status"], 422);
+    assert!(
+        refusal["detail"].as_str().unwrap().contains("at least 8"),
+        "{refusal}"
+    );
+    assert_eq!(
+        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
+            .await
+            .1
+            .as_array()
+            .unwrap()
+            .len(),
+        4
+    );
+
+    drop((progress, rollouts, robot));
+    session.close().await.unwrap();
+    h.stop().await;
+}
