@@ -44,20 +44,21 @@ pub fn new_id() -> String {
 }
 
 /// A skill as stored.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct SkillRecord {
     /// Identifier.
     pub id: String,
     /// Human name (e.g. "永").
     pub name: String,
     /// The skill's learning settings (a complete `LearnConfig` as JSON).
+    #[schema(value_type = Object)]
     pub config: serde_json::Value,
     /// Creation time (ms since the epoch).
     pub created_at: i64,
 }
 
 /// A demonstration as listed.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct DemoRecord {
     /// Identifier.
     pub id: String,
@@ -70,7 +71,7 @@ pub struct DemoRecord {
 }
 
 /// A learning job as stored.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct JobRecord {
     /// Identifier.
     pub id: String,
@@ -79,8 +80,10 @@ pub struct JobRecord {
     /// `queued`, `running`, `succeeded`, `failed` or `cancelled`.
     pub state: String,
     /// The complete learning settings of this job.
+    #[schema(value_type = Object)]
     pub config: serde_json::Value,
     /// Latest progress (stage, EM iteration, log-likelihood, ...).
+    #[schema(value_type = Object)]
     pub progress: serde_json::Value,
     /// Why it failed or was cancelled.
     pub error: Option<String>,

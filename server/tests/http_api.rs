@@ -471,3 +471,79 @@ async fn everything_survives_a_graceful_restart() {
     );
     h.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
+    let h = Harness::start("openapi").await;
+    let (status, doc) = get(&h.client, &h.url("/openapi.json")).await;
+    assert_eq!(status, 200);
+    assert!(
+        doc["openapi"].as_str().unwrap().starts_with("3.1"),
+        "{}",
+        doc["openapi"]
+    );
+    let routes = [
+        ("post", "/v1/skills"),
+        ("get", "/v1/skills"),
+        ("get", "/v1/skills/{id}"),
+        ("delete", "/v1/skills/{id}"),
+        ("post", "/v1/skills/{id}/demos"),
+        ("get", "/v1/skills/{id}/demos"),
+        ("delete", "/v1/skills/{id}/demos/{demo}"),
+        ("post", "/v1/skills/{id}/jobs"),
+        ("get", "/v1/jobs/{job}"),
+        ("delete", "/v1/jobs/{job}"),
+        ("get", "/v1/jobs/{job}/events"),
+        ("get", "/v1/skills/{id}/model"),
+        ("post", "/v1/skills/{id}/rollouts"),
+        ("get", "/healthz"),
+        ("get", "/readyz"),
+        ("get", "/metrics"),
+        ("get", "/openapi.json"),
+    ];
+    let paths = doc["paths"].as_object().unwrap();
+    let documented: usize = paths.values().map(|p| p.as_object().unwrap().len()).sum();
+    assert_eq!(documented, routes.len(), "documented operations: {paths:?}");
+    for (method, path) in routes {
+        assert!(
+            doc["paths"][path][method].is_object(),
+            "{method} {path} is not documented"
+        );
+        // And the route really exists: anything but the router's own 404/405.
+        let response = h
+            .client
+            .request(
+                method.to_uppercase().parse().unwrap(),
+                h.url(
+                    &path
+                        .replace("{id}", "x")
+                        .replace("{job}", "x")
+                        .replace("{demo}", "x"),
+                ),
+            )
+            .header("content-type", "application/json")
+            .body("{}")
+            .send()
+            .await
+            .unwrap();
+        let text = response.text().await.unwrap();
+        assert!(
+            !text.contains("no such route") && !text.contains("does not take that method"),
+            "{method} {path}: {text}"
+        );
+    }
+    let page = h
+        .client
+        .get(h.url("/docs"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        page.contains("\"openapi\":\"3.1"),
+        "the docs page embeds the document"
+    );
+    h.stop().await;
+}

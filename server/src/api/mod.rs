@@ -23,6 +23,8 @@ use serde::Deserialize;
 use crate::jobs::{JobEvent, JobRunner};
 use crate::store::Store;
 use problem::ApiError;
+use utoipa::OpenApi;
+use utoipa_scalar::Servable;
 
 /// What every handler shares.
 #[derive(Debug)]
@@ -57,7 +59,9 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/skills/{id}/rollouts", post(rollout))
         .route("/v1/jobs/{job}", get(get_job).delete(cancel_job))
         .route("/v1/jobs/{job}/events", get(job_events))
-        .route("/healthz", get(|| async { "ok\n" }))
+        .route("/healthz", get(health))
+        .route("/openapi.json", get(openapi_json))
+        .merge(utoipa_scalar::Scalar::with_url("/docs", ApiDoc::openapi()))
         .route("/readyz", get(ready))
         .route("/metrics", get(metrics))
         .fallback(|| async { ApiError::new(StatusCode::NOT_FOUND, "no such route") })
@@ -127,14 +131,28 @@ fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
     }
 }
 
-#[derive(Deserialize)]
+/// A new skill.
+#[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
-struct CreateSkill {
+pub struct CreateSkill {
+    /// Human name, 1 to 200 characters.
     name: String,
+    /// Learning settings over the defaults (any field of `LearnConfig`).
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     config: Option<serde_json::Value>,
 }
 
+/// The ids of uploaded demonstrations.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+pub struct DemoIds {
+    /// In upload order.
+    pub demos: Vec<String>,
+}
+
+#[utoipa::path(post, path = "/v1/skills", tag = "skills", request_body = CreateSkill,
+    responses((status = 201, description = "Created", body = crate::store::SkillRecord),
+              (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 async fn create_skill(
     State(state): Shared,
     headers: HeaderMap,
@@ -160,6 +178,7 @@ async fn create_skill(
         .into_response())
 }
 
+#[utoipa::path(get, path = "/v1/skills", tag = "skills", responses((status = 200, description = "OK", body = Vec<crate::store::SkillRecord>)))]
 async fn list_skills(State(state): Shared) -> Result<Response, ApiError> {
     Ok(Json(state.store.list_skills().await?).into_response())
 }
@@ -172,10 +191,14 @@ async fn skill_or_404(state: &AppState, id: &str) -> Result<crate::store::SkillR
         .ok_or_else(|| ApiError::not_found("skill", id))
 }
 
+#[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 200, description = "OK", body = crate::store::SkillRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn get_skill(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
     Ok(Json(skill_or_404(&state, &id).await?).into_response())
 }
 
+#[utoipa::path(delete, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 204, description = "Deleted with its demos, jobs and models"), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn delete_skill(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
     if state.store.delete_skill(&id).await? {
         Ok(StatusCode::NO_CONTENT.into_response())
@@ -235,6 +258,10 @@ fn demo_error(e: &lfd::DemoError) -> ApiError {
     }
 }
 
+#[utoipa::path(post, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
+    request_body(content = Object, description = "A demonstration set {demos: [...]}, one demonstration {strokes: [...]} (application/json), or CSV demo,stroke,t,x,y (text/csv)", content_type = "application/json"),
+    responses((status = 201, description = "Created", body = DemoIds), (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 404, description = "Not found", body = problem::Problem),
+              (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 413, description = "Too large", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 async fn add_demos(
     State(state): Shared,
     Path(id): Path<String>,
@@ -311,11 +338,16 @@ pub async fn store_demos(
     Ok(state.store.add_demos(skill, &rows).await?)
 }
 
+#[utoipa::path(get, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
+    responses((status = 200, description = "OK", body = Vec<crate::store::DemoRecord>), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn list_demos(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
     skill_or_404(&state, &id).await?;
     Ok(Json(state.store.list_demos(&id).await?).into_response())
 }
 
+#[utoipa::path(delete, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
+    params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
+    responses((status = 204, description = "Deleted"), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn delete_demo(
     State(state): Shared,
     Path((id, demo)): Path<(String, String)>,
@@ -328,6 +360,10 @@ async fn delete_demo(
     }
 }
 
+#[utoipa::path(post, path = "/v1/skills/{id}/jobs", tag = "jobs", params(("id" = String, Path, description = "skill id")),
+    request_body(content = Object, description = "Learning settings over the skill's (any field of LearnConfig)"),
+    responses((status = 202, description = "Queued; Location names the job", body = crate::store::JobRecord),
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 async fn start_job(
     State(state): Shared,
     Path(id): Path<String>,
@@ -378,10 +414,15 @@ async fn job_or_404(state: &AppState, id: &str) -> Result<crate::store::JobRecor
         .ok_or_else(|| ApiError::not_found("job", id))
 }
 
+#[utoipa::path(get, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
+    responses((status = 200, description = "OK", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn get_job(State(state): Shared, Path(job): Path<String>) -> Result<Response, ApiError> {
     Ok(Json(job_or_404(&state, &job).await?).into_response())
 }
 
+#[utoipa::path(delete, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
+    responses((status = 200, description = "Ended (cancelled, or already over)", body = crate::store::JobRecord),
+              (status = 202, description = "Asked to stop", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn cancel_job(State(state): Shared, Path(job): Path<String>) -> Result<Response, ApiError> {
     let record = state
         .store
@@ -400,6 +441,9 @@ async fn cancel_job(State(state): Shared, Path(job): Path<String>) -> Result<Res
 /// Server-sent events of a job: its current state, progress while it runs, then the final
 /// state, after which the stream ends. The store is polled too, so a job that another
 /// server runs (shared PostgreSQL) is followed as well.
+#[utoipa::path(get, path = "/v1/jobs/{job}/events", tag = "jobs", params(("job" = String, Path, description = "job id")),
+    responses((status = 200, description = "Server-sent events: `state` and `progress` events with JSON data; ends after the final state", content_type = "text/event-stream", body = String),
+              (status = 404, description = "Not found", body = problem::Problem)))]
 async fn job_events(
     State(state): Shared,
     Path(job): Path<String>,
@@ -455,6 +499,54 @@ async fn job_events(
     Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(10))))
 }
 
+#[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, description = "OK", body = String)))]
+async fn health() -> &'static str {
+    "ok\n"
+}
+
+/// The OpenAPI 3.1 document of this API, generated from the handlers.
+#[derive(utoipa::OpenApi)]
+#[openapi(
+    info(
+        title = "Quill skill server",
+        description = "Learn robot skills from demonstrations and serve them."
+    ),
+    paths(
+        create_skill,
+        list_skills,
+        get_skill,
+        delete_skill,
+        add_demos,
+        list_demos,
+        delete_demo,
+        start_job,
+        get_job,
+        cancel_job,
+        job_events,
+        get_model,
+        rollout,
+        health,
+        ready,
+        metrics,
+        openapi_json
+    ),
+    components(schemas(
+        problem::Problem,
+        CreateSkill,
+        DemoIds,
+        RolloutBody,
+        crate::store::SkillRecord,
+        crate::store::DemoRecord,
+        crate::store::JobRecord
+    ))
+)]
+pub struct ApiDoc;
+
+#[utoipa::path(get, path = "/openapi.json", tag = "operations", responses((status = 200, description = "This document", body = Object)))]
+async fn openapi_json() -> Response {
+    Json(ApiDoc::openapi()).into_response()
+}
+
 fn sse(event: &JobEvent) -> SseEvent {
     let kind = if matches!(event.state.as_str(), "succeeded" | "failed" | "cancelled") {
         "state"
@@ -468,6 +560,8 @@ fn sse(event: &JobEvent) -> SseEvent {
         .data(serde_json::to_string(event).unwrap_or_default())
 }
 
+#[utoipa::path(get, path = "/v1/skills/{id}/model", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 200, description = "The latest learned skill (quill.skill/1)", body = Object), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn get_model(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
     skill_or_404(&state, &id).await?;
     let model = state.store.latest_model(&id).await?.ok_or_else(|| {
@@ -480,20 +574,31 @@ async fn get_model(State(state): Shared, Path(id): Path<String>) -> Result<Respo
 }
 
 /// A rollout request: `lfd::RolloutRequest` plus the robot to send it to.
-#[derive(Debug, Deserialize, Default)]
+#[derive(Debug, Deserialize, Default, utoipa::ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RolloutBody {
+    /// Where the skill frame's origin lands (m).
     origin: Option<Vec<f64>>,
+    /// Uniform scale (0.001 to 1000).
     scale: Option<f64>,
+    /// Rotation about the origin (rad; 2-D skills).
     rotation: Option<f64>,
+    /// Duration factor: 2 writes twice as slowly.
     duration: Option<f64>,
+    /// Per stroke, an explicit start (null keeps the learned one).
     start: Option<Vec<Option<Vec<f64>>>>,
+    /// Per stroke, an explicit goal (null keeps the learned one).
     goal: Option<Vec<Option<Vec<f64>>>>,
+    /// Sample step (s).
     dt: Option<f64>,
     /// Robot whose bridge should execute the trajectory.
     pub robot: Option<String>,
 }
 
+#[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    request_body = RolloutBody,
+    responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
 async fn rollout(
     State(state): Shared,
     Path(id): Path<String>,
@@ -557,6 +662,7 @@ async fn rollout(
     Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
 }
 
+#[utoipa::path(get, path = "/readyz", tag = "operations", responses((status = 200, description = "OK", body = String), (status = 503, description = "Unavailable", body = problem::Problem)))]
 async fn ready(State(state): Shared) -> Response {
     if state.store.ping().await {
         "ready\n".into_response()
@@ -569,6 +675,7 @@ async fn ready(State(state): Shared) -> Response {
     }
 }
 
+#[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text format", body = String)))]
 async fn metrics(State(state): Shared) -> Response {
     let m = &state.runner.metrics;
     let mut text = String::new();
