@@ -25,11 +25,24 @@ pub fn learn(set: &DemoSet, config: &LearnConfig) -> Result<Skill, LearnError> {
     learn_with(set, config, &Silent)
 }
 
-/// Learns a skill, reporting progress to `observer` and stopping when it asks.
+/// Learns a skill, reporting progress to `observer` and stopping when it asks; uses every
+/// core.
 pub fn learn_with(
     set: &DemoSet,
     config: &LearnConfig,
     observer: &dyn Observer,
+) -> Result<Skill, LearnError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    learn_with_threads(set, config, observer, cores)
+}
+
+/// [`learn_with`] on at most `threads` threads (a server running jobs beside its requests
+/// keeps a core for them). The result does not depend on `threads`.
+pub fn learn_with_threads(
+    set: &DemoSet,
+    config: &LearnConfig,
+    observer: &dyn Observer,
+    threads: usize,
 ) -> Result<Skill, LearnError> {
     let started = Instant::now();
     config.check()?;
@@ -61,10 +74,7 @@ pub fn learn_with(
     let results: Vec<Mutex<Option<Result<FittedMixture, LearnError>>>> =
         tasks.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(tasks.len())
-        .max(1);
+    let threads = threads.min(tasks.len()).max(1);
     let work = || {
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);

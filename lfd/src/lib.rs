@@ -42,7 +42,7 @@ pub use config::{ComponentCount, LearnConfig, ModelKind};
 pub use demo::{Demo, DemoSet, Limits, Stroke};
 pub use dmp::{Dmp, DmpForm, DmpRunner, DmpSettings};
 pub use error::{DemoError, LearnError, SkillError};
-pub use learn::{learn, learn_with};
+pub use learn::{learn, learn_with, learn_with_threads};
 pub use progress::{Event, Observer, Stage};
 pub use rollout::{RolloutRequest, Trajectory};
 pub use skill::Skill;

@@ -328,7 +328,9 @@ impl JobRunner {
         let started = Instant::now();
         let worker_observer = Arc::clone(&observer);
         let mut task = tokio::task::spawn_blocking(move || {
-            lfd::learn_with(&set, &config, worker_observer.as_ref())
+            // One thread per job: the workers bound the cores learning takes, and the
+            // requests keep theirs.
+            lfd::learn_with_threads(&set, &config, worker_observer.as_ref(), 1)
         });
         let result = loop {
             tokio::select! {

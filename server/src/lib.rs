@@ -109,6 +109,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         requests: AtomicU64::new(0),
         rollouts: AtomicU64::new(0),
         bus: std::sync::OnceLock::new(),
+        models: std::sync::Mutex::new(std::collections::HashMap::new()),
     });
     if let Some(json5) = zenoh {
         let (sink, events) = tokio::sync::mpsc::unbounded_channel();

@@ -556,6 +556,26 @@ impl Store {
         Ok(row.map(|r| r.try_get("body")).transpose()?)
     }
 
+    /// The id of the newest learned model of a skill.
+    pub async fn latest_model_id(&self, skill: &str) -> Result<Option<String>, StoreError> {
+        let row = sqlx::query(
+            "SELECT id FROM models WHERE skill_id = $1 ORDER BY created_at DESC, id DESC LIMIT 1",
+        )
+        .bind(skill)
+        .fetch_optional(&self.pool)
+        .await?;
+        Ok(row.map(|r| r.try_get("id")).transpose()?)
+    }
+
+    /// A model's skill JSON.
+    pub async fn model_body(&self, id: &str) -> Result<Option<String>, StoreError> {
+        let row = sqlx::query("SELECT body FROM models WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.map(|r| r.try_get("body")).transpose()?)
+    }
+
     /// Counts of jobs per state (for metrics and tests).
     pub async fn job_counts(&self) -> Result<Vec<(String, i64)>, StoreError> {
         let rows =

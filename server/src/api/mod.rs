@@ -43,6 +43,42 @@ pub struct AppState {
     pub rollouts: AtomicU64,
     /// The Zenoh session, once open (absent when Zenoh is off).
     pub bus: std::sync::OnceLock<Arc<crate::bus::Bus>>,
+    /// Parsed models by skill, keyed by model id: a rollout then costs one small query
+    /// instead of reading and parsing the whole skill document.
+    pub models: std::sync::Mutex<std::collections::HashMap<String, (String, Arc<Skill>)>>,
+}
+
+impl AppState {
+    /// The latest learned skill of `id`, parsed (cached per model).
+    async fn latest_skill(&self, id: &str) -> Result<Arc<Skill>, ApiError> {
+        let model_id = self.store.latest_model_id(id).await?.ok_or_else(|| {
+            ApiError::new(
+                StatusCode::CONFLICT,
+                "the skill has no learned model yet; start a job",
+            )
+        })?;
+        if let Ok(cache) = self.models.lock()
+            && let Some((cached, skill)) = cache.get(id)
+            && *cached == model_id
+        {
+            return Ok(Arc::clone(skill));
+        }
+        let body = self
+            .store
+            .model_body(&model_id)
+            .await?
+            .ok_or_else(|| ApiError::new(StatusCode::CONFLICT, "the model was just deleted"))?;
+        let skill = Arc::new(Skill::from_json(&body).map_err(|e| {
+            ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                format!("stored model: {e}"),
+            )
+        })?);
+        if let Ok(mut cache) = self.models.lock() {
+            cache.insert(id.to_string(), (model_id, Arc::clone(&skill)));
+        }
+        Ok(skill)
+    }
 }
 
 type Shared = State<Arc<AppState>>;
@@ -200,6 +236,9 @@ async fn get_skill(State(state): Shared, Path(id): Path<String>) -> Result<Respo
 #[utoipa::path(delete, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 204, description = "Deleted with its demos, jobs and models"), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn delete_skill(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
+    if let Ok(mut cache) = state.models.lock() {
+        cache.remove(&id);
+    }
     if state.store.delete_skill(&id).await? {
         Ok(StatusCode::NO_CONTENT.into_response())
     } else {
@@ -619,18 +658,7 @@ async fn rollout(
         ));
     }
     skill_or_404(&state, &id).await?;
-    let model = state.store.latest_model(&id).await?.ok_or_else(|| {
-        ApiError::new(
-            StatusCode::CONFLICT,
-            "the skill has no learned model yet; start a job",
-        )
-    })?;
-    let skill = Skill::from_json(&model).map_err(|e| {
-        ApiError::new(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            format!("stored model: {e}"),
-        )
-    })?;
+    let skill = state.latest_skill(&id).await?;
     let lfd_request = RolloutRequest {
         origin: request.origin,
         scale: request.scale,
@@ -640,9 +668,10 @@ async fn rollout(
         goal: request.goal,
         dt: request.dt,
     };
-    let mut trajectory = tokio::task::spawn_blocking(move || skill.rollout(&lfd_request))
-        .await
-        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+    // A rollout is a millisecond of arithmetic (bounded by MAX_ROLLOUT_SAMPLES): cheaper on
+    // this worker than a hop to the blocking pool.
+    let mut trajectory = skill
+        .rollout(&lfd_request)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
     trajectory.skill = id.clone();
     trajectory.rollout = crate::store::new_id();
