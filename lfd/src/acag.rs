@@ -427,6 +427,19 @@ impl AcaG {
         Some(-2.0 * big_c / den)
     }
 
+    /// The axis point where time turns back, `u_ext = −B/(2A)` (acag-spec §9.2); the vertex
+    /// region when the axis never turns (A = 0).
+    fn turning_point(&self) -> [f64; 2] {
+        let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
+        let big_a = self.a * q10;
+        let u_ext = if big_a != 0.0 {
+            -q00 / (2.0 * big_a)
+        } else {
+            0.0
+        };
+        self.axis_point(u_ext)
+    }
+
     /// Both real crossings of the time line with the whole axis (for the quadrature
     /// windows).
     fn all_crossings(&self, t_q: f64) -> Vec<f64> {
@@ -504,14 +517,7 @@ impl AcaG {
         if windows.is_empty() {
             // The line misses the axis (or only far arms cross it): integrate around the
             // time turning point.
-            let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
-            let big_a = self.a * q10;
-            let u_ext = if big_a != 0.0 {
-                -q00 / (2.0 * big_a)
-            } else {
-                0.0
-            };
-            let p = self.axis_point(u_ext);
+            let p = self.turning_point();
             let half = 8.0 * s1.sqrt() + 8.0 * s2.sqrt();
             windows.push((p[1] - half, p[1] + half));
         }
@@ -577,14 +583,7 @@ impl AcaG {
         if self.crossing(t_q).is_some() {
             return None;
         }
-        let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
-        let big_a = self.a * q10;
-        let u_ext = if big_a != 0.0 {
-            -q00 / (2.0 * big_a)
-        } else {
-            0.0
-        };
-        let turn = self.axis_point(u_ext);
+        let turn = self.turning_point();
         let gap = t_q - turn[0];
         let width = 16.0 * (self.var_arc.sqrt() + self.var_normal.sqrt());
         Some((
