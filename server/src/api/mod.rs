@@ -109,6 +109,8 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         })
         // Bodies beyond the limit are refused before they are read in full.
         .layer(DefaultBodyLimit::max(max_body_bytes))
+        // A tracing span per request, so that logs say which request they belong to.
+        .layer(tower_http::trace::TraceLayer::new_for_http())
         .layer(axum::middleware::from_fn_with_state(
             Arc::clone(&state),
             count_requests,
