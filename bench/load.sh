@@ -26,16 +26,20 @@ skill=$(curl -sf -X POST "$base/v1/skills" -H 'content-type: application/json' -
 curl -sf -X POST "$base/v1/skills/$skill/demos" -H 'content-type: application/json' --data-binary @data/u6c38_n3.json >/dev/null
 job=$(curl -sf -X POST "$base/v1/skills/$skill/jobs" -H 'content-type: application/json' -d '{}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 until curl -sf "$base/v1/jobs/$job" | grep -q '"succeeded"'; do sleep 0.1; done
-# A slower job learns while the load runs (7 demos, K by BIC).
-curl -sf -X POST "$base/v1/skills/$skill/demos" -H 'content-type: application/json' --data-binary @data/u6c38_n7.json >/dev/null
-submitted=$(date +%s.%N)
-busy=$(curl -sf -X POST "$base/v1/skills/$skill/jobs" -H 'content-type: application/json' -d '{"components": "auto"}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+# A slower job learns while the load runs (7 demos, K by BIC); QUILL_LOAD_IDLE=1 skips it.
+busy=""
+if [ -z "${QUILL_LOAD_IDLE:-}" ]; then
+  curl -sf -X POST "$base/v1/skills/$skill/demos" -H 'content-type: application/json' --data-binary @data/u6c38_n7.json >/dev/null
+  submitted=$(date +%s.%N)
+  busy=$(curl -sf -X POST "$base/v1/skills/$skill/jobs" -H 'content-type: application/json' -d '{"components": "auto"}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+fi
 cat >"$dir/post.lua" <<'LUA'
 wrk.method = "POST"
 wrk.body = "{}"
 wrk.headers["Content-Type"] = "application/json"
 LUA
-echo "wrk: POST /v1/skills/{id}/rollouts (永, defaults), $connections connections, ${seconds}s, a learning job running"
+echo "wrk: POST /v1/skills/{id}/rollouts (永, defaults), $connections connections, ${seconds}s, ${busy:+a learning job running}${busy:-no job running}"
 wrk -t2 -c"$connections" -d"${seconds}s" --latency -s "$dir/post.lua" "$base/v1/skills/$skill/rollouts" | grep -E "Requests/sec|Latency|50%|75%|90%|99%|Non-2xx|Socket errors|requests in"
+[ -n "$busy" ] || exit 0
 until curl -sf "$base/v1/jobs/$busy" | grep -qE '"(succeeded|failed)"'; do sleep 0.2; done
 echo "learning job (永, 10 demos, components auto) from submission to $(curl -sf "$base/v1/jobs/$busy" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'): $(python3 -c "import time; print(f'{time.time() - $submitted:.1f}')") s"
