@@ -38,8 +38,25 @@ wrk.method = "POST"
 wrk.body = "{}"
 wrk.headers["Content-Type"] = "application/json"
 LUA
-echo "wrk: POST /v1/skills/{id}/rollouts (永, defaults), $connections connections, ${seconds}s, ${busy:+a learning job running}${busy:-no job running}"
+label() { if [ -n "$1" ]; then echo "a learning job running"; else echo "no job running"; fi; }
+echo "wrk: POST /v1/skills/{id}/rollouts (永, defaults), $connections connections, ${seconds}s, $(label "$busy")"
 wrk -t2 -c"$connections" -d"${seconds}s" --latency -s "$dir/post.lua" "$base/v1/skills/$skill/rollouts" | grep -E "Requests/sec|Latency|50%|75%|90%|99%|Non-2xx|Socket errors|requests in"
-[ -n "$busy" ] || exit 0
-until curl -sf "$base/v1/jobs/$busy" | grep -qE '"(succeeded|failed)"'; do sleep 0.2; done
-echo "learning job (永, 10 demos, components auto) from submission to $(curl -sf "$base/v1/jobs/$busy" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'): $(python3 -c "import time; print(f'{time.time() - $submitted:.1f}')") s"
+if [ -n "$busy" ]; then
+  until curl -sf "$base/v1/jobs/$busy" | grep -qE '"(succeeded|failed)"'; do sleep 0.2; done
+  echo "first learning job (永, 10 demos, components auto) from submission to $(curl -sf "$base/v1/jobs/$busy" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'): $(python3 -c "import time; print(f'{time.time() - $submitted:.1f}')") s"
+fi
+# The same at a fixed offered rate (hey: 4 workers × 135/s = 540 rollouts/s), so that the
+# latency is that of a server keeping up rather than of a saturated queue.
+if command -v hey >/dev/null; then
+  second=""
+  if [ -n "$busy" ]; then
+    second=$(curl -sf -X POST "$base/v1/skills/$skill/jobs" -H 'content-type: application/json' -d '{"components": "auto", "seed": 1}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+    until curl -sf "$base/v1/jobs/$second" | grep -q '"running"'; do sleep 0.05; done
+  fi
+  echo "hey: 540 rollouts/s offered (4 workers × 135/s), ${seconds}s, $(label "$second")"
+  hey -z "${seconds}s" -c 4 -q 135 -m POST -T application/json -d '{}' "$base/v1/skills/$skill/rollouts" \
+    | grep -E "Requests/sec|Slowest|Average| 50%| 90%| 99%|\[2|\[4|\[5"
+  if [ -n "$second" ]; then
+    echo "the second job was $(curl -sf "$base/v1/jobs/$second" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])') when hey ended"
+  fi
+fi
