@@ -547,3 +547,33 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
     );
     h.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
+    let dir = TempDir::new("requeue");
+    let config = common::config(&dir);
+    let h = Harness::with_config(None, config.clone()).await;
+    let id = skill_with_demos(&h.client, &h.base, "u6c38_n7.json").await;
+    let (_, job) = post(
+        &h.client,
+        &h.url(&format!("/v1/skills/{id}/jobs")),
+        r#"{"components": "auto", "restarts": 4}"#,
+    )
+    .await;
+    let job = job["id"].as_str().unwrap().to_string();
+    for _ in 0..500 {
+        if get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"] == "running" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    h.stop().await;
+    let h = Harness::with_config(Some(dir), config).await;
+    let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(
+        done["attempts"], 2,
+        "stopped once while running, then run again: {done}"
+    );
+    h.stop().await;
+}

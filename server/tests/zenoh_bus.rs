@@ -68,7 +68,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     }
     assert_eq!(alive.len(), 1, "{alive:?}");
 
-    let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
     let progress = session
         .declare_subscriber("quill/jobs/*/progress")
         .await
@@ -142,10 +142,10 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
         .unwrap();
     let model = reply.result().expect("a model");
     let skill = lfd::Skill::from_json(&model.payload().try_to_string().unwrap()).unwrap();
-    assert_eq!(skill.strokes.len(), 2);
+    assert_eq!(skill.strokes.len(), 5);
 
     // Uploading a demonstration through the demos queryable.
-    let set: serde_json::Value = serde_json::from_str(&common::data("u4eba_n3.json")).unwrap();
+    let set: serde_json::Value = serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
     let one = set["demos"][0].to_string();
     let replies = session
         .get(format!("quill/skills/{id}/demos"))
