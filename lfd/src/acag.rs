@@ -135,12 +135,18 @@ impl Frame {
     /// Local coordinates `Q(ξ − T)`.
     #[inline]
     pub fn local(&self, p: &[f64; 2]) -> (f64, f64) {
-        let (dt, dx) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        (
-            self.axes[0][0] * dt + self.axes[0][1] * dx,
-            self.axes[1][0] * dt + self.axes[1][1] * dx,
-        )
+        local_coordinates(&self.origin, &self.axes, p)
     }
+}
+
+/// `Q(ξ − T)` for a frame with origin T and rows Q.
+#[inline]
+fn local_coordinates(origin: &[f64; 2], axes: &[[f64; 2]; 2], p: &[f64; 2]) -> (f64, f64) {
+    let (dt, dx) = (p[0] - origin[0], p[1] - origin[1]);
+    (
+        axes[0][0] * dt + axes[0][1] * dx,
+        axes[1][0] * dt + axes[1][1] * dx,
+    )
 }
 
 /// Weighted least squares of `v = a u² + b` in a frame (acag-spec §3.2); `None` when the
@@ -231,11 +237,7 @@ impl AcaG {
 
     #[inline]
     fn frame_local(&self, p: &[f64; 2]) -> (f64, f64) {
-        let (dt, dx) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        (
-            self.axes[0][0] * dt + self.axes[0][1] * dx,
-            self.axes[1][0] * dt + self.axes[1][1] * dx,
-        )
+        local_coordinates(&self.origin, &self.axes, p)
     }
 
     /// An upper bound of the log-density at `p`, without projecting it onto the axis: with

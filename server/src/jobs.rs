@@ -146,11 +146,16 @@ impl JobRunner {
 
     /// Subscribes to a job's events.
     pub fn subscribe(&self, job: &str) -> broadcast::Receiver<JobEvent> {
+        self.channel(job).subscribe()
+    }
+
+    /// The broadcast channel of a job's events, made on first use.
+    fn channel(&self, job: &str) -> broadcast::Sender<JobEvent> {
         let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
         channels
             .entry(job.to_string())
             .or_insert_with(|| broadcast::channel(256).0)
-            .subscribe()
+            .clone()
     }
 
     /// Sends every job event to `sink` as well.
@@ -317,13 +322,7 @@ impl JobRunner {
             mixtures_done: AtomicU64::new(0),
             latest: Mutex::new(JobEvent::state(&job.id, "running", None)),
             sink: self.sink(),
-            sender: self
-                .channels
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .entry(job.id.clone())
-                .or_insert_with(|| broadcast::channel(256).0)
-                .clone(),
+            sender: self.channel(&job.id),
         });
         let started = Instant::now();
         let worker_observer = Arc::clone(&observer);

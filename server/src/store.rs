@@ -280,12 +280,11 @@ impl Store {
     /// Deletes a skill with its demonstrations, jobs and models; false if there was none.
     pub async fn delete_skill(&self, id: &str) -> Result<bool, StoreError> {
         let mut tx = self.pool.begin().await?;
-        for table in ["demos", "models", "jobs"] {
-            let sql = match table {
-                "demos" => "DELETE FROM demos WHERE skill_id = $1",
-                "models" => "DELETE FROM models WHERE skill_id = $1",
-                _ => "DELETE FROM jobs WHERE skill_id = $1",
-            };
+        for sql in [
+            "DELETE FROM demos WHERE skill_id = $1",
+            "DELETE FROM models WHERE skill_id = $1",
+            "DELETE FROM jobs WHERE skill_id = $1",
+        ] {
             sqlx::query(sql).bind(id).execute(&mut *tx).await?;
         }
         let deleted = sqlx::query("DELETE FROM skills WHERE id = $1")
