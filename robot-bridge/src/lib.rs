@@ -1,0 +1,15 @@
+//! Quill's robot bridge: robot models read from URDF, kinematics and inverse kinematics, the
+//! writing plane, the checks a trajectory passes before anything moves, joint-command
+//! streaming over Zenoh (JSON and ROS1 `baxter_core_msgs/JointCommand`), a simulated Baxter,
+//! and teaching by demonstration. It knows trajectories and joints, nothing of learning.
+
+pub mod error;
+pub mod ik;
+pub mod kinematics;
+pub mod model;
+pub mod plane;
+
+pub use error::{IkError, ModelError, PlaneError};
+pub use ik::{IkSettings, IkSolution, IkSolver, Orientation};
+pub use model::{Arm, Chain, JointLimits};
+pub use plane::{PenTool, PlaneFrame, WritingPlane};
