@@ -73,3 +73,85 @@ pub enum IkError {
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("writing plane: {0}")]
 pub struct PlaneError(pub String);
+
+/// A payload (trajectory, joint trajectory, joint state) that cannot be used.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("{0}")]
+pub struct PayloadError(pub String);
+
+/// Why a trajectory was rejected before anything moved; the text goes out on the bridge's
+/// status key.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum Rejection {
+    /// The payload or the robot state is unusable.
+    #[error("bad input: {0}")]
+    Payload(String),
+    /// Planner settings that cannot work.
+    #[error("settings: {0}")]
+    Settings(String),
+    /// Some points cannot be reached.
+    #[error(
+        "{count} of {points} points unreachable; the first is point {first_index} at paper ({:.4}, {:.4}) m, {:.4} m above the paper: {detail}",
+        first_point_m[0], first_point_m[1], first_point_m[2]
+    )]
+    Unreachable {
+        /// Unreachable points.
+        count: usize,
+        /// All points (approach and retreat included).
+        points: usize,
+        /// Index of the first unreachable point.
+        first_index: usize,
+        /// Paper x, y and height of the first unreachable point, m.
+        first_point_m: [f64; 3],
+        /// The IK error.
+        detail: String,
+    },
+    /// Two consecutive solutions are too far apart.
+    #[error("joint {joint} jumps {step_rad:.3} rad between points {from_index} and {} (limit {limit_rad} rad)", from_index + 1)]
+    Jump {
+        /// The joint.
+        joint: String,
+        /// Index of the first of the two points.
+        from_index: usize,
+        /// The jump, rad.
+        step_rad: f64,
+        /// The limit, rad.
+        limit_rad: f64,
+    },
+    /// Too fast for the velocity or acceleration limits.
+    #[error(
+        "too fast: needs {required_slowdown:.2}× more time (at most {max_slowdown}× allowed); peak velocity {velocity_fraction:.2}× and acceleration {acceleration_fraction:.2}× the allowed"
+    )]
+    TooFast {
+        /// Factor by which the time would have to stretch.
+        required_slowdown: f64,
+        /// The largest factor allowed.
+        max_slowdown: f64,
+        /// Peak velocity over the allowed velocity.
+        velocity_fraction: f64,
+        /// Peak acceleration over the allowed acceleration.
+        acceleration_fraction: f64,
+    },
+    /// A planned position outside a joint limit.
+    #[error(
+        "joint {joint} at command {index} would be {value_rad:.4} rad, outside [{lower_rad}, {upper_rad}]"
+    )]
+    JointLimit {
+        /// The joint.
+        joint: String,
+        /// Command index.
+        index: usize,
+        /// The value.
+        value_rad: f64,
+        /// Lower limit.
+        lower_rad: f64,
+        /// Upper limit.
+        upper_rad: f64,
+    },
+    /// The bridge is busy with another trajectory.
+    #[error("busy: trajectory {0} is executing")]
+    Busy(String),
+    /// No joint state from the robot yet, or a stale one.
+    #[error("robot state: {0}")]
+    NoState(String),
+}

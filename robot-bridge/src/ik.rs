@@ -287,9 +287,14 @@ impl IkSolver {
         let mut step = [0.0; MAX_MOVING_JOINTS];
         let mut trial = [0.0; MAX_MOVING_JOINTS];
         let mut free = [true; MAX_MOVING_JOINTS];
-        for _ in 0..self.settings.iterations_per_attempt {
+        // With a nullspace pull, every solve takes at least one step, so that the pull acts
+        // at the same rate at every point of a trajectory; steps taken only when the task
+        // error crosses the tolerance would move the redundant joints in irregular jerks.
+        let pulling = self.settings.nullspace_gain > 0.0;
+        let within = |(p, r): (f64, f64)| p <= tolerance.0 && r <= tolerance.1;
+        for iteration in 0..self.settings.iterations_per_attempt {
             let (position, rotation) = split_norms(&error);
-            if position <= tolerance.0 && rotation <= tolerance.1 {
+            if within((position, rotation)) && !(pulling && iteration == 0) {
                 return (position, rotation);
             }
             let out_of_time = started.is_some_and(|s| s.elapsed() >= self.settings.time_budget);
@@ -338,7 +343,7 @@ impl IkSolver {
             let trial_pose = self.chain.tool_pose(&trial[..dof]);
             let trial_error = pose_error(&trial_pose, target, orientation);
             let trial_energy = 0.5 * trial_error.norm_squared();
-            if trial_energy < energy {
+            if trial_energy < energy || (pulling && within(split_norms(&trial_error))) {
                 q.copy_from_slice(&trial[..dof]);
                 pose = self.chain.tool_pose_and_jacobian(q, &mut self.jacobian);
                 error = pose_error(&pose, target, orientation);
