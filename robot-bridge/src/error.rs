@@ -155,3 +155,24 @@ pub enum Rejection {
     #[error("robot state: {0}")]
     NoState(String),
 }
+
+/// The bridge (or simulator, or teacher) could not run.
+#[derive(Debug, Error)]
+pub enum BridgeError {
+    /// A configuration that cannot work.
+    #[error("configuration: {0}")]
+    Config(String),
+    /// Zenoh failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// Teaching failed.
+    #[error("teach: {0}")]
+    Teach(String),
+}
+
+impl BridgeError {
+    /// Wraps any Zenoh error.
+    pub fn zenoh(error: impl std::fmt::Display) -> Self {
+        Self::Zenoh(error.to_string())
+    }
+}

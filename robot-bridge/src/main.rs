@@ -1,1 +1,363 @@
-fn main() {}
+//! `quill-bridge`: runs beside a robot. `run` subscribes to trajectories on Zenoh, plans and
+//! checks them, and streams joint commands (with `--sim`, to a simulated Baxter in the same
+//! process); `ik` plans a trajectory file offline; `teach` records a dragged demonstration
+//! and uploads it to the server.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
+use quill_bridge::trajectory::JOINTS_FORMAT;
+use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, PaperTrajectory, Simulator, plan};
+
+/// Quill's robot bridge.
+#[derive(Debug, Parser)]
+#[command(name = "quill-bridge", version, about)]
+struct Cli {
+    /// Log format on standard error.
+    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
+    log_format: String,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Execute trajectories from Zenoh until SIGINT or SIGTERM.
+    Run(RunArgs),
+    /// Plan a trajectory file offline: joint trajectory out, or (`--check`) the report only.
+    Ik(IkArgs),
+    /// Record a dragged demonstration from the robot's joint states and upload it.
+    Teach(TeachArgs),
+}
+
+/// Options shared by every subcommand.
+#[derive(Debug, Args)]
+struct Common {
+    /// Bridge configuration (TOML); every field optional.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Robot name in the key space (default `baxter-{arm}`).
+    #[arg(long)]
+    robot: Option<String>,
+    /// Baxter arm.
+    #[arg(long)]
+    arm: Option<Arm>,
+    /// A URDF file instead of the shipped Baxter model (with --base and --tip).
+    #[arg(long)]
+    urdf: Option<PathBuf>,
+    /// Base link of the chain.
+    #[arg(long)]
+    base: Option<String>,
+    /// Tip link of the chain.
+    #[arg(long)]
+    tip: Option<String>,
+    /// The paper's origin in the base frame, m: `x,y,z`.
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    plane_origin: Option<Vec<f64>>,
+    /// Zenoh configuration file (JSON5); loopback peer to 127.0.0.1:7447 by default.
+    #[arg(long)]
+    zenoh: Option<PathBuf>,
+    /// Key prefix.
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+impl Common {
+    fn config(&self) -> Result<BridgeConfig> {
+        let mut config = match &self.config {
+            Some(path) => BridgeConfig::from_file(path).map_err(anyhow::Error::msg)?,
+            None => BridgeConfig::default(),
+        };
+        if let Some(arm) = self.arm {
+            config.model.arm = arm;
+            if self.robot.is_none() && self.config.is_none() {
+                config.robot = format!("baxter-{}", arm.name());
+            }
+        }
+        if let Some(robot) = &self.robot {
+            config.robot.clone_from(robot);
+        }
+        if let Some(urdf) = &self.urdf {
+            config.model.urdf = Some(urdf.clone());
+        }
+        if let Some(base) = &self.base {
+            config.model.base_link = Some(base.clone());
+        }
+        if let Some(tip) = &self.tip {
+            config.model.tip_link = Some(tip.clone());
+        }
+        if let Some(origin) = &self.plane_origin {
+            config.plane.origin_m = [origin[0], origin[1], origin[2]];
+        }
+        if let Some(zenoh) = &self.zenoh {
+            config.zenoh = Some(zenoh.clone());
+        }
+        if let Some(prefix) = &self.prefix {
+            config.prefix.clone_from(prefix);
+        }
+        Ok(config)
+    }
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Run a simulated Baxter in the same process.
+    #[arg(long)]
+    sim: bool,
+    /// Control rate, Hz.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Also publish `baxter_core_msgs/JointCommand` ROS1 bytes for zenoh-bridge-ros1.
+    #[arg(long)]
+    ros1: bool,
+    /// Queue trajectories that arrive while busy (default: reject them).
+    #[arg(long)]
+    queue: bool,
+}
+
+#[derive(Debug, Args)]
+struct IkArgs {
+    /// A trajectory (`quill.trajectory/1`, frame `paper`).
+    trajectory: PathBuf,
+    #[command(flatten)]
+    common: Common,
+    /// Where to write the joint trajectory (`quill.joints/1`); standard output if absent.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Only check: print the reachability and limit report.
+    #[arg(long)]
+    check: bool,
+    /// The robot's posture to start from, rad (comma-separated); Baxter's neutral by default.
+    #[arg(long, value_delimiter = ',')]
+    from: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Args)]
+struct TeachArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The skill that receives the demonstration.
+    #[arg(long)]
+    skill: String,
+    /// Stop recording after this many seconds.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Stop when no joint state arrived for this many seconds.
+    #[arg(long, default_value_t = 2.0)]
+    idle: f64,
+    /// The pen counts as on the paper up to this height, m.
+    #[arg(long, default_value_t = 1e-3)]
+    contact_height: f64,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let logs = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(filter);
+    if cli.log_format == "json" {
+        logs.json().init();
+    } else {
+        logs.init();
+    }
+    let result = match cli.command {
+        Command::Run(args) => run(args),
+        Command::Ik(args) => ik(args),
+        Command::Teach(args) => teach_command(args),
+    };
+    if let Err(error) = result {
+        eprintln!("quill-bridge: {}", format!("{error:#}").replace('\n', " "));
+        std::process::exit(1);
+    }
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("tokio runtime")
+}
+
+async fn wait_for_signal() {
+    let interrupt = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut terminate =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(signal) => signal,
+                Err(_) => {
+                    let _ = interrupt.await;
+                    return;
+                }
+            };
+        tokio::select! {
+            _ = interrupt => {}
+            _ = terminate.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = interrupt.await;
+    }
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    let mut config = args.common.config()?;
+    if let Some(rate) = args.rate {
+        config.plan.control_rate_hz = rate;
+    }
+    if args.ros1 {
+        config.ros1.enabled = true;
+    }
+    if args.queue {
+        config.busy = quill_bridge::BusyPolicy::Queue;
+    }
+    let zenoh_config = config.zenoh_config().map_err(anyhow::Error::msg)?;
+    runtime()?.block_on(async move {
+        let simulator = if args.sim {
+            Some(Simulator::start(&config, zenoh_config.clone(), None).await?)
+        } else {
+            None
+        };
+        let bridge = Bridge::start(config.clone(), zenoh_config).await?;
+        let keys = config.keys();
+        tracing::info!(
+            trajectory = %keys.trajectory(),
+            commands = %keys.joint_command(),
+            status = %keys.status(),
+            sim = args.sim,
+            "quill-bridge ready"
+        );
+        let handle = bridge.shutdown_handle();
+        let bridge_task = tokio::spawn(bridge.join());
+        tokio::select! {
+            _ = wait_for_signal() => {
+                let _ = handle.send(true);
+            }
+            _ = handle.closed() => {}
+        }
+        let outcome = bridge_task.await.context("bridge task")?;
+        if let Some(simulator) = simulator {
+            simulator.shutdown().await?;
+        }
+        outcome?;
+        Ok(())
+    })
+}
+
+fn ik(args: IkArgs) -> Result<()> {
+    let config = args.common.config()?;
+    let chain = config.pen_chain()?;
+    let plane = config.plane.frame()?;
+    let bytes = std::fs::read(&args.trajectory)
+        .with_context(|| format!("reading {}", args.trajectory.display()))?;
+    let trajectory = PaperTrajectory::from_json(&bytes)
+        .with_context(|| args.trajectory.display().to_string())?;
+    let from = match args.from {
+        Some(q) => q,
+        None if chain.dof() == 7 => quill_bridge::sim::BAXTER_NEUTRAL.to_vec(),
+        None => chain.mid_range(),
+    };
+    chain.check_positions(&from).context("--from")?;
+    let plan = match plan(&chain, &plane, &trajectory, &from, &config.plan) {
+        Ok(plan) => plan,
+        Err(rejection) => {
+            if args.check {
+                println!(
+                    "{}",
+                    serde_json::json!({ "accepted": false, "reason": rejection.to_string() })
+                );
+            }
+            bail!("rejected: {rejection}");
+        }
+    };
+    if args.check {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "accepted": true, "report": plan.report })
+            )?
+        );
+        return Ok(());
+    }
+    eprintln!(
+        "planned {} commands at {} Hz ({:.2} s, slow-down {:.2}×, max IK error {:.1e} m)",
+        plan.positions.len(),
+        config.plan.control_rate_hz,
+        plan.report.duration_s,
+        plan.report.slowdown,
+        plan.report.max_ik_error_m
+    );
+    let joints = JointTrajectory {
+        format: JOINTS_FORMAT.into(),
+        robot: config.model.name.clone(),
+        arm: config.model.arm.name().into(),
+        names: plan.names.clone(),
+        t: (0..plan.positions.len())
+            .map(|k| k as f64 * plan.period_s)
+            .collect(),
+        positions: plan.positions,
+        pen_down: plan.pen_down,
+    };
+    let text = serde_json::to_string(&joints)?;
+    match args.out {
+        Some(path) => {
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?
+        }
+        None => println!("{text}"),
+    }
+    Ok(())
+}
+
+fn teach_command(args: TeachArgs) -> Result<()> {
+    let config = args.common.config()?;
+    let zenoh_config = config.zenoh_config().map_err(anyhow::Error::msg)?;
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(anyhow::anyhow!("--{name} must be positive, got {v}"))
+        }
+    };
+    let limits = RecordingLimits {
+        duration: args
+            .duration
+            .map(|d| positive("duration", d))
+            .transpose()?
+            .map(Duration::from_secs_f64),
+        idle: Duration::from_secs_f64(positive("idle", args.idle)?),
+    };
+    let settings = TeachSettings {
+        contact_height_m: positive("contact-height", args.contact_height)?,
+        ..TeachSettings::default()
+    };
+    runtime()?.block_on(async move {
+        let (stop, stop_rx) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            wait_for_signal().await;
+            let _ = stop.send(true);
+        });
+        let outcome = teach(
+            &config,
+            zenoh_config,
+            &args.skill,
+            limits,
+            &settings,
+            stop_rx,
+        )
+        .await?;
+        eprintln!(
+            "recorded {} joint states, {} strokes",
+            outcome.samples, outcome.strokes
+        );
+        println!("{}", outcome.reply);
+        Ok(())
+    })
+}

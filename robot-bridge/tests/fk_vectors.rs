@@ -1,6 +1,6 @@
 //! Forward kinematics of the shipped Baxter model against the reference vectors computed
 //! from Rethink Robotics' URDF with three independent tools (tests/data/baxter_fk_vectors.json).
-#![allow(clippy::expect_used, clippy::unwrap_used)]
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::needless_range_loop)]
 
 use quill_bridge::{Arm, Chain};
 

@@ -1,0 +1,239 @@
+//! The bridge's configuration (`bridge.toml`, every field optional) and its Zenoh keys.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ModelError;
+use crate::model::{Arm, BAXTER_URDF, Chain};
+use crate::plan::PlanSettings;
+use crate::plane::{PenTool, WritingPlane};
+
+/// Zenoh configuration for loopback tests and a single machine: a peer that connects to a
+/// router or server on 127.0.0.1:7447, no scouting.
+pub const DEFAULT_ZENOH_CONFIG: &str = r#"{
+  mode: "peer",
+  connect: { endpoints: ["tcp/127.0.0.1:7447"] },
+  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
+}"#;
+
+/// What to do with a trajectory that arrives while another one executes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BusyPolicy {
+    /// Reject it with `busy`.
+    #[default]
+    Reject,
+    /// Run it when the current one is done (planned then, from where the robot is).
+    Queue,
+}
+
+/// The robot model: the shipped Baxter, or any URDF with named base and tip links.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotModel {
+    /// A URDF file; the shipped Baxter model when absent.
+    pub urdf: Option<PathBuf>,
+    /// Base link; `base` for Baxter.
+    pub base_link: Option<String>,
+    /// Tip link; `{arm}_hand` for Baxter.
+    pub tip_link: Option<String>,
+    /// The arm (names Baxter's links and the ROS1 topic).
+    pub arm: Arm,
+    /// Model name reported in joint trajectories.
+    pub name: String,
+}
+
+impl Default for RobotModel {
+    fn default() -> Self {
+        Self {
+            urdf: None,
+            base_link: None,
+            tip_link: None,
+            arm: Arm::Left,
+            name: "baxter".into(),
+        }
+    }
+}
+
+impl RobotModel {
+    /// The arm's chain, without the pen.
+    pub fn chain(&self) -> Result<Chain, ModelError> {
+        let base = self.base_link.clone().unwrap_or_else(|| "base".into());
+        let tip = self
+            .tip_link
+            .clone()
+            .unwrap_or_else(|| format!("{}_hand", self.arm.name()));
+        match &self.urdf {
+            Some(path) => Chain::from_urdf_file(path, &base, &tip),
+            None => Chain::from_urdf_str(BAXTER_URDF, &base, &tip),
+        }
+    }
+}
+
+/// Output of `baxter_core_msgs/JointCommand` for `zenoh-bridge-ros1`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ros1Output {
+    /// Publish the ROS1 bytes as well as the JSON command.
+    pub enabled: bool,
+    /// The `zenoh-bridge-ros1` bridge namespace in the key (`*` matches any bridge).
+    pub namespace: String,
+}
+
+impl Default for Ros1Output {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            namespace: "*".into(),
+        }
+    }
+}
+
+/// Everything the bridge needs; `bridge.toml` holds any subset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BridgeConfig {
+    /// The robot's name in the key space (`{prefix}/robots/{robot}/...`).
+    pub robot: String,
+    /// Key prefix.
+    pub prefix: String,
+    /// The robot model.
+    pub model: RobotModel,
+    /// Where the paper is.
+    pub plane: WritingPlane,
+    /// The pen on the hand.
+    pub pen: PenTool,
+    /// Planner limits, including the control rate.
+    pub plan: PlanSettings,
+    /// Trajectories arriving while busy.
+    pub busy: BusyPolicy,
+    /// ROS1 output for a real Baxter.
+    pub ros1: Ros1Output,
+    /// While executing, stop when the robot's joint state is older than this, s.
+    pub state_timeout_s: f64,
+    /// A Zenoh configuration file (JSON5); the loopback default when absent.
+    pub zenoh: Option<PathBuf>,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        Self {
+            robot: "baxter-left".into(),
+            prefix: "quill".into(),
+            model: RobotModel::default(),
+            plane: WritingPlane::default(),
+            pen: PenTool::default(),
+            plan: PlanSettings::default(),
+            busy: BusyPolicy::Reject,
+            ros1: Ros1Output::default(),
+            state_timeout_s: 0.5,
+            zenoh: None,
+        }
+    }
+}
+
+impl BridgeConfig {
+    /// Reads a TOML file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// The arm's chain with the pen as its tool.
+    pub fn pen_chain(&self) -> Result<Chain, ModelError> {
+        Ok(self.model.chain()?.with_tool(self.pen.tool_frame()))
+    }
+
+    /// The Zenoh configuration: the file if given, else the loopback default.
+    pub fn zenoh_config(&self) -> Result<zenoh::Config, String> {
+        match &self.zenoh {
+            Some(path) => {
+                zenoh::Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))
+            }
+            None => zenoh::Config::from_json5(DEFAULT_ZENOH_CONFIG).map_err(|e| e.to_string()),
+        }
+    }
+
+    /// The keys of this robot.
+    pub fn keys(&self) -> Keys {
+        Keys {
+            prefix: self.prefix.clone(),
+            robot: self.robot.clone(),
+        }
+    }
+}
+
+/// The robot's keys (architecture.md §5).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    /// Prefix.
+    pub prefix: String,
+    /// Robot name.
+    pub robot: String,
+}
+
+impl Keys {
+    fn robot_key(&self, leaf: &str) -> String {
+        format!("{}/robots/{}/{leaf}", self.prefix, self.robot)
+    }
+    /// Incoming trajectories.
+    pub fn trajectory(&self) -> String {
+        self.robot_key("trajectory")
+    }
+    /// Outgoing joint commands.
+    pub fn joint_command(&self) -> String {
+        self.robot_key("joint_command")
+    }
+    /// The robot's (or simulator's) joint states.
+    pub fn joint_states(&self) -> String {
+        self.robot_key("joint_states")
+    }
+    /// Bridge status events.
+    pub fn status(&self) -> String {
+        self.robot_key("status")
+    }
+    /// Stop requests.
+    pub fn stop(&self) -> String {
+        self.robot_key("stop")
+    }
+    /// The simulator's pen-tip trace.
+    pub fn pen(&self) -> String {
+        self.robot_key("pen")
+    }
+    /// The bridge's liveliness token.
+    pub fn alive(&self) -> String {
+        format!("{}/alive/bridge/{}", self.prefix, self.robot)
+    }
+    /// A skill's demo-upload queryable on the server.
+    pub fn skill_demos(&self, skill: &str) -> String {
+        format!("{}/skills/{skill}/demos", self.prefix)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_file_is_the_default_and_unknown_fields_are_errors() {
+        let config: BridgeConfig = toml::from_str("").unwrap();
+        assert_eq!(config, BridgeConfig::default());
+        let config: BridgeConfig = toml::from_str(
+            "robot = \"baxter-right\"\n[model]\narm = \"right\"\n[plan]\ncontrol_rate_hz = 50.0\n",
+        )
+        .unwrap();
+        assert_eq!(config.model.chain().unwrap().joint_names()[0], "right_s0");
+        assert_eq!(config.plan.control_rate_hz, 50.0);
+        assert!(toml::from_str::<BridgeConfig>("robt = 1").is_err());
+        assert!(config.zenoh_config().is_ok());
+    }
+
+    #[test]
+    fn keys_follow_the_architecture() {
+        let keys = BridgeConfig::default().keys();
+        assert_eq!(keys.trajectory(), "quill/robots/baxter-left/trajectory");
+        assert_eq!(keys.alive(), "quill/alive/bridge/baxter-left");
+        assert_eq!(keys.skill_demos("s1"), "quill/skills/s1/demos");
+    }
+}

@@ -1,0 +1,191 @@
+//! A kinematic Baxter for `--sim`: it follows joint commands within each joint's velocity and
+//! position limits, publishes `joint_states` at the control rate, and publishes the pen tip's
+//! place on the paper on `{prefix}/robots/{robot}/pen`, so that what the robot "wrote" can be
+//! compared with what was asked.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::watch;
+use zenoh::bytes::Encoding;
+
+use crate::command::{JointCommand, JointState, now_s};
+use crate::config::BridgeConfig;
+use crate::error::BridgeError;
+use crate::model::Chain;
+use crate::plane::PlaneFrame;
+
+/// Baxter's neutral posture (the arm raised in front of the body), rad: where the simulated
+/// arm starts.
+pub const BAXTER_NEUTRAL: [f64; 7] = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0];
+
+/// Pen tips closer to the paper than this count as writing, m.
+pub const CONTACT_HEIGHT_M: f64 = 5e-4;
+
+/// Where the pen tip is, relative to the paper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PenSample {
+    /// Time, s since the Unix epoch.
+    pub stamp: f64,
+    /// Position on the paper, m.
+    pub xy: [f64; 2],
+    /// Height above the paper, m.
+    pub height_m: f64,
+    /// Whether the pen touches the paper (within [`CONTACT_HEIGHT_M`]).
+    pub down: bool,
+}
+
+/// One step of the simulated arm: each joint moves toward its target by at most its velocity
+/// limit × `period_s`, and stays inside its limits.
+pub fn follow(chain: &Chain, q: &mut [f64], target: &[f64], period_s: f64) {
+    for ((value, goal), limit) in q.iter_mut().zip(target).zip(chain.limits()) {
+        if !goal.is_finite() {
+            continue;
+        }
+        let reach = limit.velocity * period_s;
+        *value = (*value + (goal - *value).clamp(-reach, reach)).clamp(limit.lower, limit.upper);
+    }
+}
+
+/// A running simulator.
+pub struct Simulator {
+    shutdown: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<Result<(), BridgeError>>,
+}
+
+impl Simulator {
+    /// Starts a simulated arm for the robot of `config`, at `initial` (or the neutral posture).
+    pub async fn start(
+        config: &BridgeConfig,
+        zenoh_config: zenoh::Config,
+        initial: Option<Vec<f64>>,
+    ) -> Result<Self, BridgeError> {
+        let chain = config
+            .pen_chain()
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let plane = config
+            .plane
+            .frame()
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let initial = match initial {
+            Some(q) => q,
+            None if chain.dof() == BAXTER_NEUTRAL.len() => BAXTER_NEUTRAL.to_vec(),
+            None => chain.mid_range(),
+        };
+        chain
+            .check_positions(&initial)
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let session = zenoh::open(zenoh_config)
+            .await
+            .map_err(BridgeError::zenoh)?;
+        let keys = config.keys();
+        let target = Arc::new(Mutex::new(initial.clone()));
+        let names = chain.joint_names().to_vec();
+        let sink = Arc::clone(&target);
+        let wanted = names.clone();
+        let commands = session
+            .declare_subscriber(keys.joint_command())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                let Ok(command) = serde_json::from_slice::<JointCommand>(&bytes) else {
+                    return;
+                };
+                if command.names.len() != command.positions.len() {
+                    return;
+                }
+                if let Ok(mut target) = sink.lock() {
+                    for (j, name) in wanted.iter().enumerate() {
+                        if let Some(k) = command.names.iter().position(|n| n == name) {
+                            target[j] = command.positions[k];
+                        }
+                    }
+                }
+            })
+            .await
+            .map_err(BridgeError::zenoh)?;
+        let period = Duration::from_secs_f64(1.0 / config.plan.control_rate_hz);
+        let (shutdown, mut stop) = watch::channel(false);
+        let task = tokio::spawn(async move {
+            let mut q = initial;
+            let mut ticker = tokio::time::interval(period);
+            ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+            loop {
+                tokio::select! {
+                    _ = stop.changed() => break,
+                    _ = ticker.tick() => {
+                        let goal = target.lock().map(|t| t.clone()).unwrap_or_else(|_| q.clone());
+                        let before = q.clone();
+                        follow(&chain, &mut q, &goal, period.as_secs_f64());
+                        let stamp = now_s();
+                        let velocities = q.iter().zip(&before).map(|(a, b)| (a - b) / period.as_secs_f64()).collect();
+                        let state = JointState { stamp, names: names.clone(), positions: q.clone(), velocities };
+                        let body = serde_json::to_string(&state).unwrap_or_default();
+                        let _ = session.put(keys.joint_states(), body).encoding(Encoding::APPLICATION_JSON).await;
+                        let pen = pen_sample(&chain, &plane, &q, stamp);
+                        let body = serde_json::to_string(&pen).unwrap_or_default();
+                        let _ = session.put(keys.pen(), body).encoding(Encoding::APPLICATION_JSON).await;
+                    }
+                }
+            }
+            drop(commands);
+            session.close().await.map_err(BridgeError::zenoh)
+        });
+        Ok(Self { shutdown, task })
+    }
+
+    /// Stops the simulator.
+    pub async fn shutdown(self) -> Result<(), BridgeError> {
+        let _ = self.shutdown.send(true);
+        self.task
+            .await
+            .map_err(|e| BridgeError::Zenoh(e.to_string()))?
+    }
+
+    /// A sender that shuts the simulator down.
+    pub fn shutdown_handle(&self) -> watch::Sender<bool> {
+        self.shutdown.clone()
+    }
+}
+
+/// The pen tip of the arm at `q`, on the paper.
+pub fn pen_sample(chain: &Chain, plane: &PlaneFrame, q: &[f64], stamp: f64) -> PenSample {
+    let tip = chain.tool_pose(q);
+    let (xy, height_m) = plane.to_paper(&nalgebra::Point3::from(tip.translation.vector));
+    PenSample {
+        stamp,
+        xy,
+        height_m,
+        down: height_m.abs() <= CONTACT_HEIGHT_M,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Arm;
+
+    #[test]
+    fn the_simulated_arm_moves_at_most_its_velocity_limit() {
+        let chain = Chain::baxter(Arm::Left).unwrap();
+        let mut q = BAXTER_NEUTRAL.to_vec();
+        follow(
+            &chain,
+            &mut q,
+            &[1.0, -0.55, 0.0, 0.75, 0.0, 1.26, 5.0],
+            0.01,
+        );
+        assert!((q[0] - 0.015).abs() < 1e-12);
+        assert!((q[6] - 0.04).abs() < 1e-12);
+        for _ in 0..1000 {
+            follow(
+                &chain,
+                &mut q,
+                &[1.0, -0.55, 0.0, 0.75, 0.0, 1.26, 5.0],
+                0.01,
+            );
+        }
+        assert!((q[0] - 1.0).abs() < 1e-12);
+        assert_eq!(q[6], 3.059, "stays inside the limit");
+    }
+}
