@@ -114,6 +114,9 @@ pub struct BridgeConfig {
     pub state_timeout_s: f64,
     /// A Zenoh configuration file (JSON5); the loopback default when absent.
     pub zenoh: Option<PathBuf>,
+    /// A Zenoh configuration as JSON5 text, before `zenoh` (for tests and embedding).
+    #[serde(skip)]
+    pub zenoh_json5: Option<String>,
 }
 
 impl Default for BridgeConfig {
@@ -129,6 +132,7 @@ impl Default for BridgeConfig {
             ros1: Ros1Output::default(),
             state_timeout_s: 0.5,
             zenoh: None,
+            zenoh_json5: None,
         }
     }
 }
@@ -147,6 +151,9 @@ impl BridgeConfig {
 
     /// The Zenoh configuration: the file if given, else the loopback default.
     pub fn zenoh_config(&self) -> Result<zenoh::Config, String> {
+        if let Some(text) = &self.zenoh_json5 {
+            return zenoh::Config::from_json5(text).map_err(|e| e.to_string());
+        }
         match &self.zenoh {
             Some(path) => {
                 zenoh::Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))

@@ -221,12 +221,16 @@ fn run(args: RunArgs) -> Result<()> {
     }
     let zenoh_config = config.zenoh_config().map_err(anyhow::Error::msg)?;
     runtime()?.block_on(async move {
+        let session = zenoh::open(zenoh_config)
+            .await
+            .map_err(anyhow::Error::msg)?;
+        // The simulator shares the bridge's session, so commands reach it in any topology.
         let simulator = if args.sim {
-            Some(Simulator::start(&config, zenoh_config.clone(), None).await?)
+            Some(Simulator::start(&config, session.clone(), None).await?)
         } else {
             None
         };
-        let bridge = Bridge::start(config.clone(), zenoh_config).await?;
+        let bridge = Bridge::start(config.clone(), session.clone()).await?;
         let keys = config.keys();
         tracing::info!(
             trajectory = %keys.trajectory(),
@@ -247,6 +251,7 @@ fn run(args: RunArgs) -> Result<()> {
         if let Some(simulator) = simulator {
             simulator.shutdown().await?;
         }
+        session.close().await.map_err(anyhow::Error::msg)?;
         outcome?;
         Ok(())
     })

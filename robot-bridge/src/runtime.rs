@@ -34,11 +34,10 @@ pub struct Bridge {
 }
 
 impl Bridge {
-    /// Opens the sessions, declares everything and starts the control loop.
-    pub async fn start(
-        config: BridgeConfig,
-        zenoh_config: zenoh::Config,
-    ) -> Result<Self, BridgeError> {
+    /// Declares everything on `session` and starts the control loop. The session stays the
+    /// caller's to close (a simulator may share it). With ROS1 output enabled, the bridge
+    /// opens a second session from `config.zenoh_config()` for those bytes.
+    pub async fn start(config: BridgeConfig, session: zenoh::Session) -> Result<Self, BridgeError> {
         config
             .plan
             .validate()
@@ -55,14 +54,12 @@ impl Bridge {
                 "state_timeout_s must be positive".into(),
             ));
         }
-        let ros1_config = config.ros1.enabled.then(|| zenoh_config.clone());
-        let session = zenoh::open(zenoh_config)
-            .await
-            .map_err(BridgeError::zenoh)?;
         // The ROS1 bytes go out from a session of their own, as zenoh-bridge-ros1 expects.
-        let ros1_session = match ros1_config {
-            Some(c) => Some(zenoh::open(c).await.map_err(BridgeError::zenoh)?),
-            None => None,
+        let ros1_session = if config.ros1.enabled {
+            let ros1_config = config.zenoh_config().map_err(BridgeError::Config)?;
+            Some(zenoh::open(ros1_config).await.map_err(BridgeError::zenoh)?)
+        } else {
+            None
         };
         let (shutdown, stop_rx) = watch::channel(false);
         let wiring = Wiring::declare(&session, &config, &chain).await?;
@@ -323,7 +320,7 @@ async fn run(
     if let Some(ros1) = ros1_session {
         let _ = ros1.close().await;
     }
-    session.close().await.map_err(BridgeError::zenoh)
+    Ok(())
 }
 
 /// The planning task's result; pending forever when none runs (that branch is disabled then).

@@ -55,10 +55,11 @@ pub struct Simulator {
 }
 
 impl Simulator {
-    /// Starts a simulated arm for the robot of `config`, at `initial` (or the neutral posture).
+    /// Starts a simulated arm for the robot of `config` on `session` (the caller closes it),
+    /// at `initial` (or the neutral posture).
     pub async fn start(
         config: &BridgeConfig,
-        zenoh_config: zenoh::Config,
+        session: zenoh::Session,
         initial: Option<Vec<f64>>,
     ) -> Result<Self, BridgeError> {
         let chain = config
@@ -76,9 +77,6 @@ impl Simulator {
         chain
             .check_positions(&initial)
             .map_err(|e| BridgeError::Config(e.to_string()))?;
-        let session = zenoh::open(zenoh_config)
-            .await
-            .map_err(BridgeError::zenoh)?;
         let keys = config.keys();
         let target = Arc::new(Mutex::new(initial.clone()));
         let names = chain.joint_names().to_vec();
@@ -129,7 +127,7 @@ impl Simulator {
                 }
             }
             drop(commands);
-            session.close().await.map_err(BridgeError::zenoh)
+            Ok(())
         });
         Ok(Self { shutdown, task })
     }
