@@ -184,10 +184,22 @@ impl Skill {
             let duration = dmp.tau * factor;
             let (t, p) = dmp.rollout(&start, &goal, duration, dt);
             if k > 0 {
-                let from = out.p.last().cloned().unwrap_or_default();
                 let to = similarity.apply(&p[0]);
                 let pause = (self.transitions[k - 1].duration * factor).max(dt);
-                pen_up_move(&mut out, &from, &to, clock, pause, dt);
+                // The move leaves the last stroke and joins the next one at their own
+                // velocities, so the pen never changes speed abruptly (a robot would have to
+                // slow the whole trajectory down for such a jump).
+                let (from, leaving) = end_velocity(&out);
+                let arriving = match (p.first(), p.get(1), t.get(1)) {
+                    (Some(a), Some(b), Some(&h)) if h > 0.0 => similarity
+                        .apply(a)
+                        .iter()
+                        .zip(similarity.apply(b))
+                        .map(|(a, b)| (b - a) / h)
+                        .collect(),
+                    _ => vec![0.0; to.len()],
+                };
+                pen_up_move(&mut out, &from, &leaving, &to, &arriving, clock, pause, dt);
                 clock += pause;
             }
             for (ti, pi) in t.iter().zip(&p) {
@@ -201,16 +213,52 @@ impl Skill {
     }
 }
 
-/// Minimum-jerk move from `from` to `to` over `duration` seconds starting at `t0`, sampled
-/// every `dt` strictly between the end points.
-fn pen_up_move(out: &mut Trajectory, from: &[f64], to: &[f64], t0: f64, duration: f64, dt: f64) {
+/// The last position of `out` and the velocity into it (zero when there is only one sample).
+fn end_velocity(out: &Trajectory) -> (Vec<f64>, Vec<f64>) {
+    let n = out.p.len();
+    let last = out.p.last().cloned().unwrap_or_default();
+    if n >= 2 && out.t[n - 1] > out.t[n - 2] {
+        let h = out.t[n - 1] - out.t[n - 2];
+        let velocity = last
+            .iter()
+            .zip(&out.p[n - 2])
+            .map(|(a, b)| (a - b) / h)
+            .collect();
+        (last, velocity)
+    } else {
+        let zeros = vec![0.0; last.len()];
+        (last, zeros)
+    }
+}
+
+/// Quintic Hermite move from `from` (leaving at velocity `v0`) to `to` (arriving at `v1`),
+/// zero acceleration at both ends, over `duration` seconds from `t0`, sampled every `dt`
+/// strictly between the end points. With zero velocities it is the minimum-jerk move.
+#[allow(clippy::too_many_arguments)]
+fn pen_up_move(
+    out: &mut Trajectory,
+    from: &[f64],
+    v0: &[f64],
+    to: &[f64],
+    v1: &[f64],
+    t0: f64,
+    duration: f64,
+    dt: f64,
+) {
     let steps = (duration / dt).round().max(1.0) as usize;
     for i in 1..steps {
         let u = i as f64 / steps as f64;
-        let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        let (u2, u3) = (u * u, u * u * u);
+        let h0 = 1.0 - 10.0 * u3 + 15.0 * u3 * u - 6.0 * u3 * u2;
+        let h1 = u - 6.0 * u3 + 8.0 * u3 * u - 3.0 * u3 * u2;
+        let h4 = -4.0 * u3 + 7.0 * u3 * u - 3.0 * u3 * u2;
+        let h5 = 10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2;
         out.t.push(t0 + duration * u);
-        out.p
-            .push(from.iter().zip(to).map(|(a, b)| a + (b - a) * s).collect());
+        out.p.push(
+            (0..from.len())
+                .map(|d| h0 * from[d] + h1 * v0[d] * duration + h4 * v1[d] * duration + h5 * to[d])
+                .collect(),
+        );
         out.pen_down.push(false);
     }
 }

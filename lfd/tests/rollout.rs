@@ -187,3 +187,31 @@ fn a_skill_read_from_json_rolls_out_identically_and_bad_skills_are_refused() {
     assert!(Skill::from_json(&broken.to_string()).is_err());
     assert!(Skill::from_json("{").is_err());
 }
+
+#[test]
+fn pen_up_moves_join_the_strokes_at_their_own_velocity() {
+    let skill = skill();
+    let trajectory = skill.rollout(&RolloutRequest::default()).unwrap();
+    let velocity = |i: usize| -> Vec<f64> {
+        let h = trajectory.t[i + 1] - trajectory.t[i];
+        (0..2)
+            .map(|d| (trajectory.p[i + 1][d] - trajectory.p[i][d]) / h)
+            .collect()
+    };
+    let mut junctions = 0;
+    for i in 1..trajectory.t.len() - 2 {
+        if trajectory.pen_down[i] != trajectory.pen_down[i + 1] {
+            junctions += 1;
+            // The velocity on either side of a pen-state change differs by no more than it
+            // does between neighbouring samples inside a stroke (no jump to rest).
+            let (before, after) = (velocity(i - 1), velocity(i + 1));
+            let jump = ((before[0] - after[0]).powi(2) + (before[1] - after[1]).powi(2)).sqrt();
+            let speed = (before[0].powi(2) + before[1].powi(2)).sqrt().max(1e-3);
+            assert!(
+                jump < 0.25 * speed + 0.01,
+                "velocity jumps {jump} m/s at sample {i} (speed {speed})"
+            );
+        }
+    }
+    assert_eq!(junctions, 2 * (skill.strokes.len() - 1));
+}

@@ -22,6 +22,9 @@ pub mod sim;
 pub mod teach;
 pub mod trajectory;
 
+/// The linear-algebra crate of the public API (poses are `nalgebra` isometries).
+pub use nalgebra;
+
 pub use config::{BridgeConfig, BusyPolicy, Keys};
 pub use error::{BridgeError, IkError, ModelError, PayloadError, PlaneError, Rejection};
 pub use executor::{Executor, State, StatusEvent};

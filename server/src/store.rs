@@ -361,6 +361,16 @@ impl Store {
             .collect::<Result<_, sqlx::Error>>()?)
     }
 
+    /// One stored demonstration body (`{"strokes": [...]}`), if the skill has it.
+    pub async fn demo_body(&self, skill: &str, demo: &str) -> Result<Option<String>, StoreError> {
+        let row = sqlx::query("SELECT body FROM demos WHERE id = $1 AND skill_id = $2")
+            .bind(demo)
+            .bind(skill)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.map(|r| r.try_get("body")).transpose()?)
+    }
+
     /// Deletes one demonstration; false if the skill has no such demo.
     pub async fn delete_demo(&self, skill: &str, demo: &str) -> Result<bool, StoreError> {
         let n = sqlx::query("DELETE FROM demos WHERE id = $1 AND skill_id = $2")

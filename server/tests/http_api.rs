@@ -19,6 +19,17 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(status, 200);
     assert_eq!(demos.as_array().unwrap().len(), 3);
     assert_eq!(demos[0]["strokes"], 5);
+    // One stored demo comes back as uploaded: the first demo of the file, stroke by stroke.
+    let first = demos[0]["id"].as_str().unwrap();
+    let (status, stored) = get(c, &h.url(&format!("/v1/skills/{id}/demos/{first}"))).await;
+    assert_eq!(status, 200, "{stored}");
+    let file: serde_json::Value = serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
+    let uploaded = &file["demos"][0]["strokes"];
+    assert_eq!(stored["strokes"].as_array().unwrap().len(), 5);
+    assert_eq!(stored["strokes"][2]["t"], uploaded[2]["t"]);
+    assert_eq!(stored["strokes"][2]["p"], uploaded[2]["xy"]);
+    let (status, _) = get(c, &h.url(&format!("/v1/skills/{id}/demos/nope"))).await;
+    assert_eq!(status, 404);
 
     let response = c
         .post(h.url(&format!("/v1/skills/{id}/jobs")))

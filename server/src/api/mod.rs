@@ -14,7 +14,7 @@ use axum::extract::{DefaultBodyLimit, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{delete, get, post};
+use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::stream::{self, Stream};
 use lfd::{Demo, DemoSet, LearnConfig, Limits, RolloutRequest, Skill};
@@ -89,7 +89,10 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/skills", post(create_skill).get(list_skills))
         .route("/v1/skills/{id}", get(get_skill).delete(delete_skill))
         .route("/v1/skills/{id}/demos", post(add_demos).get(list_demos))
-        .route("/v1/skills/{id}/demos/{demo}", delete(delete_demo))
+        .route(
+            "/v1/skills/{id}/demos/{demo}",
+            get(get_demo).delete(delete_demo),
+        )
         .route("/v1/skills/{id}/jobs", post(start_job))
         .route("/v1/skills/{id}/model", get(get_model))
         .route("/v1/skills/{id}/rollouts", post(rollout))
@@ -386,6 +389,24 @@ async fn list_demos(State(state): Shared, Path(id): Path<String>) -> Result<Resp
     Ok(Json(state.store.list_demos(&id).await?).into_response())
 }
 
+#[utoipa::path(get, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
+    params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
+    responses((status = 200, description = "The stored demonstration, `{\"strokes\": [...]}`", body = Object), (status = 404, description = "Not found", body = problem::Problem)))]
+async fn get_demo(
+    State(state): Shared,
+    Path((id, demo)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    match state.store.demo_body(&id, &demo).await? {
+        Some(body) => Ok((
+            [(axum::http::header::CONTENT_TYPE, "application/json")],
+            body,
+        )
+            .into_response()),
+        None => Err(ApiError::not_found("demo of this skill", &demo)),
+    }
+}
+
 #[utoipa::path(delete, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
     params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
     responses((status = 204, description = "Deleted"), (status = 404, description = "Not found", body = problem::Problem)))]
@@ -559,6 +580,7 @@ async fn health() -> &'static str {
         delete_skill,
         add_demos,
         list_demos,
+        get_demo,
         delete_demo,
         start_job,
         get_job,

@@ -1,0 +1,295 @@
+//! Harness of Quill's end-to-end tests: a Zenoh router on a free loopback port, the skill
+//! server and the robot bridge (with its simulated Baxter) as clients of it, HTTP helpers,
+//! and collectors for Zenoh keys.
+#![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use quill_bridge::{Bridge, BridgeConfig, Simulator};
+use quill_server::RunningServer;
+use quill_server::config::ServerConfig;
+use tokio::sync::mpsc;
+
+/// A free loopback port (bound and released).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A router listening on `port` of 127.0.0.1, no scouting.
+pub fn router_config(port: u16) -> String {
+    format!(
+        r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    )
+}
+
+/// A client of the router on `port`.
+pub fn client_config(port: u16) -> String {
+    format!(
+        r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    )
+}
+
+pub async fn open(json5: &str) -> zenoh::Session {
+    zenoh::open(zenoh::Config::from_json5(json5).unwrap())
+        .await
+        .unwrap()
+}
+
+/// The shipped data file `name`.
+pub fn data(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("data file")
+}
+
+/// A temporary directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let dir =
+            std::env::temp_dir().join(format!("quill-e2e-{tag}-{}", uuid::Uuid::new_v4().simple()));
+        std::fs::create_dir_all(&dir).unwrap();
+        TempDir(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Router, server, optional bridge + simulator, and a test client session.
+pub struct World {
+    pub port: u16,
+    pub router: zenoh::Session,
+    pub client: zenoh::Session,
+    pub server: Option<RunningServer>,
+    pub base: String,
+    pub http: reqwest::Client,
+    pub robot_session: Option<zenoh::Session>,
+    pub bridge: Option<Bridge>,
+    pub simulator: Option<Simulator>,
+    pub bridge_config: BridgeConfig,
+    _dir: TempDir,
+}
+
+impl World {
+    pub async fn start(with_robot: bool) -> World {
+        let port = free_port();
+        let router = open(&router_config(port)).await;
+        let dir = TempDir::new("world");
+        let server = quill_server::start(ServerConfig {
+            listen: "127.0.0.1:0".parse().unwrap(),
+            data_dir: dir.0.clone(),
+            zenoh_json5: Some(client_config(port)),
+            ..ServerConfig::default()
+        })
+        .await
+        .expect("server starts");
+        let base = format!("http://{}", server.addr);
+        let bridge_config = BridgeConfig {
+            zenoh_json5: Some(client_config(port)),
+            ..BridgeConfig::default()
+        };
+        let (robot_session, bridge, simulator) = if with_robot {
+            let session = open(&client_config(port)).await;
+            let simulator = Simulator::start(&bridge_config, session.clone(), None)
+                .await
+                .unwrap();
+            let bridge = Bridge::start(bridge_config.clone(), session.clone())
+                .await
+                .unwrap();
+            (Some(session), Some(bridge), Some(simulator))
+        } else {
+            (None, None, None)
+        };
+        let client = open(&client_config(port)).await;
+        World {
+            port,
+            router,
+            client,
+            server: Some(server),
+            base,
+            http: reqwest::Client::new(),
+            robot_session,
+            bridge,
+            simulator,
+            bridge_config,
+            _dir: dir,
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    pub async fn post(&self, path: &str, body: &str) -> (u16, serde_json::Value) {
+        let response = self
+            .http
+            .post(self.url(path))
+            .header("content-type", "application/json")
+            .body(body.to_string())
+            .send()
+            .await
+            .unwrap();
+        let status = response.status().as_u16();
+        let text = response.text().await.unwrap();
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+        )
+    }
+
+    pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
+        let response = self.http.get(self.url(path)).send().await.unwrap();
+        let status = response.status().as_u16();
+        let text = response.text().await.unwrap();
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+        )
+    }
+
+    /// Creates a skill; returns its id.
+    pub async fn skill(&self, name: &str) -> String {
+        let (status, skill) = self
+            .post(
+                "/v1/skills",
+                &serde_json::json!({ "name": name }).to_string(),
+            )
+            .await;
+        assert_eq!(status, 201, "{skill}");
+        skill["id"].as_str().unwrap().to_string()
+    }
+
+    /// Runs a learning job to the end; returns the job.
+    pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
+        let (status, job) = self
+            .post(&format!("/v1/skills/{skill}/jobs"), settings)
+            .await;
+        assert_eq!(status, 202, "{job}");
+        let id = job["id"].as_str().unwrap().to_string();
+        let started = Instant::now();
+        loop {
+            let (_, job) = self.get(&format!("/v1/jobs/{id}")).await;
+            if matches!(
+                job["state"].as_str(),
+                Some("succeeded" | "failed" | "cancelled")
+            ) {
+                assert_eq!(job["state"], "succeeded", "{job}");
+                return job;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(120),
+                "job still {}",
+                job["state"]
+            );
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Collects JSON payloads on `key`.
+    pub async fn collect(&self, key: &str) -> Collector {
+        let (tx, rx) = mpsc::unbounded_channel();
+        let subscriber = self
+            .client
+            .declare_subscriber(key)
+            .callback(move |sample| {
+                let value = serde_json::from_slice(&sample.payload().to_bytes())
+                    .unwrap_or(serde_json::Value::Null);
+                let _ = tx.send(value);
+            })
+            .await
+            .unwrap();
+        Collector {
+            rx,
+            _subscriber: subscriber,
+        }
+    }
+
+    pub async fn stop(mut self) {
+        if let Some(bridge) = self.bridge.take() {
+            bridge.shutdown().await.unwrap();
+        }
+        if let Some(simulator) = self.simulator.take() {
+            simulator.shutdown().await.unwrap();
+        }
+        if let Some(session) = self.robot_session.take() {
+            session.close().await.unwrap();
+        }
+        if let Some(server) = self.server.take() {
+            server.shutdown().await;
+        }
+        self.client.close().await.unwrap();
+        self.router.close().await.unwrap();
+    }
+}
+
+/// JSON payloads received on one key.
+pub struct Collector {
+    pub rx: mpsc::UnboundedReceiver<serde_json::Value>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl Collector {
+    pub fn drain(&mut self) -> Vec<serde_json::Value> {
+        let mut out = Vec::new();
+        while let Ok(value) = self.rx.try_recv() {
+            out.push(value);
+        }
+        out
+    }
+
+    /// Waits for a payload whose `state` is one of `states`; returns all seen.
+    pub async fn until_state(
+        &mut self,
+        states: &[&str],
+        timeout: Duration,
+    ) -> Vec<serde_json::Value> {
+        let deadline = Instant::now() + timeout;
+        let mut seen = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match tokio::time::timeout(left, self.rx.recv()).await {
+                Ok(Some(value)) => {
+                    let done = states.iter().any(|s| value["state"] == *s);
+                    seen.push(value);
+                    if done {
+                        return seen;
+                    }
+                }
+                _ => panic!("no state in {states:?} within {timeout:?}; saw {seen:?}"),
+            }
+        }
+    }
+}
+
+/// Distance from `point` to the polyline through consecutive points of `path` for which
+/// `keep` holds at both ends, m.
+pub fn distance_to_polyline(point: [f64; 2], path: &[[f64; 2]], keep: &[bool]) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 1..path.len() {
+        if !(keep[i] && keep[i - 1]) {
+            continue;
+        }
+        let (a, b) = (path[i - 1], path[i]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let length2 = dx * dx + dy * dy;
+        let u = if length2 > 0.0 {
+            (((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (x, y) = (a[0] + u * dx, a[1] + u * dy);
+        best = best.min(((point[0] - x).powi(2) + (point[1] - y).powi(2)).sqrt());
+    }
+    best
+}
