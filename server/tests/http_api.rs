@@ -500,6 +500,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("delete", "/v1/skills/{id}"),
         ("post", "/v1/skills/{id}/demos"),
         ("get", "/v1/skills/{id}/demos"),
+        ("get", "/v1/skills/{id}/demos/{demo}"),
         ("delete", "/v1/skills/{id}/demos/{demo}"),
         ("post", "/v1/skills/{id}/jobs"),
         ("get", "/v1/jobs/{job}"),
