@@ -9,11 +9,12 @@ use crate::model::{Arm, BAXTER_URDF, Chain};
 use crate::plan::PlanSettings;
 use crate::plane::{PenTool, WritingPlane};
 
-/// Zenoh configuration for loopback tests and a single machine: a peer that connects to a
-/// router or server on 127.0.0.1:7447, no scouting.
+/// Zenoh configuration for a single machine: a peer that connects to the server (or a
+/// router) on 127.0.0.1:7447, listens on loopback only, no scouting.
 pub const DEFAULT_ZENOH_CONFIG: &str = r#"{
   mode: "peer",
   connect: { endpoints: ["tcp/127.0.0.1:7447"] },
+  listen: { endpoints: ["tcp/127.0.0.1:0"] },
   scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
 }"#;
 
