@@ -22,13 +22,15 @@ enum Command {
     Learn(cmd::learn::LearnArgs),
     /// Serve the HTTP API, storage and learning jobs until SIGINT or SIGTERM.
     Serve(cmd::serve::ServeArgs),
+    /// Roll a skill file out to a trajectory file (what the server publishes on Zenoh).
+    Rollout(cmd::rollout::RolloutArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let default_level = match cli.command {
         Command::Serve(_) => "info",
-        Command::Learn(_) => "warn",
+        Command::Learn(_) | Command::Rollout(_) => "warn",
     };
     let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level));
@@ -43,6 +45,7 @@ fn main() {
     let result = match cli.command {
         Command::Learn(args) => cmd::learn::run(args),
         Command::Serve(args) => cmd::serve::run(args),
+        Command::Rollout(args) => cmd::rollout::run(args),
     };
     if let Err(error) = result {
         // One line, as architecture.md §3 promises.

@@ -71,6 +71,22 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(done["state"], "succeeded", "{done}");
     assert_eq!(done["attempts"], 1);
 
+    // The finished job's rerun recording: an .rrd stream (rerun's magic bytes) big enough to
+    // hold the demos and the mixtures (the viewer's tests read such files with rerun itself).
+    let recording = c
+        .get(h.url(&format!(
+            "/v1/jobs/{}/recording",
+            job["id"].as_str().unwrap()
+        )))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(recording.status().as_u16(), 200);
+    assert_eq!(recording.headers()["content-type"], "application/x-rerun");
+    let bytes = recording.bytes().await.unwrap();
+    assert_eq!(&bytes[..4], b"RRF2", "starts with {:?}", &bytes[..8]);
+    assert!(bytes.len() > 100_000, "{} bytes", bytes.len());
+
     let (status, model) = get(c, &h.url(&format!("/v1/skills/{id}/model"))).await;
     assert_eq!(status, 200);
     let skill = lfd::Skill::from_json(&model.to_string()).expect("a skill");
@@ -359,6 +375,12 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
         done["error"].as_str().unwrap().contains("time limit"),
         "{done}"
     );
+    // A failed job has no recording, and says why.
+    let (status, problem) = get(c, &h.url(&format!("/v1/jobs/{job_id}/recording"))).await;
+    assert_eq!(status, 409, "{problem}");
+    assert!(problem["detail"].as_str().unwrap().contains("failed"));
+    let (status, _) = get(c, &h.url("/v1/jobs/nope/recording")).await;
+    assert_eq!(status, 404);
     h.stop().await;
 
     let h = Harness::start("cancel2").await;
@@ -506,6 +528,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("get", "/v1/jobs/{job}"),
         ("delete", "/v1/jobs/{job}"),
         ("get", "/v1/jobs/{job}/events"),
+        ("get", "/v1/jobs/{job}/recording"),
         ("get", "/v1/skills/{id}/model"),
         ("post", "/v1/skills/{id}/rollouts"),
         ("get", "/healthz"),

@@ -98,6 +98,7 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/skills/{id}/rollouts", post(rollout))
         .route("/v1/jobs/{job}", get(get_job).delete(cancel_job))
         .route("/v1/jobs/{job}/events", get(job_events))
+        .route("/v1/jobs/{job}/recording", get(job_recording))
         .route("/healthz", get(health))
         .route("/openapi.json", get(openapi_json))
         .merge(utoipa_scalar::Scalar::with_url("/docs", ApiDoc::openapi()))
@@ -482,6 +483,62 @@ async fn get_job(State(state): Shared, Path(job): Path<String>) -> Result<Respon
     Ok(Json(job_or_404(&state, &job).await?).into_response())
 }
 
+#[utoipa::path(get, path = "/v1/jobs/{job}/recording", tag = "jobs", params(("job" = String, Path, description = "job id")),
+    responses((status = 200, description = "A rerun recording (`.rrd`) of the job's skill and the skill's demos", content_type = "application/x-rerun"),
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "The job has not succeeded", body = problem::Problem)))]
+async fn job_recording(
+    State(state): Shared,
+    Path(job): Path<String>,
+) -> Result<Response, ApiError> {
+    let record = job_or_404(&state, &job).await?;
+    let model = match (record.state.as_str(), &record.model) {
+        ("succeeded", Some(model)) => model.clone(),
+        _ => {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!(
+                    "job `{job}` is {}; only a succeeded job has a recording",
+                    record.state
+                ),
+            ));
+        }
+    };
+    let body = state
+        .store
+        .model_body(&model)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", &model))?;
+    let demos = state.store.demo_bodies(&record.skill).await?;
+    let bytes = tokio::task::spawn_blocking(move || -> Result<Vec<u8>, String> {
+        let skill = Skill::from_json(&body).map_err(|e| e.to_string())?;
+        let demos: Vec<Demo> = demos
+            .iter()
+            .filter_map(|d| Demo::from_json_with_limits(d, &Limits::unbounded()).ok())
+            .collect();
+        let set = DemoSet::new(skill.name.clone(), demos).ok();
+        quill_viewer::render_bytes(Some(&skill), set.as_ref(), None)
+            .map(|(bytes, _)| bytes)
+            .map_err(|e| e.to_string())
+    })
+    .await
+    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, format!("recording: {e}")))?;
+    Ok((
+        [
+            (
+                axum::http::header::CONTENT_TYPE,
+                "application/x-rerun".to_string(),
+            ),
+            (
+                axum::http::header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"quill-job-{job}.rrd\""),
+            ),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
 #[utoipa::path(delete, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "Ended (cancelled, or already over)", body = crate::store::JobRecord),
               (status = 202, description = "Asked to stop", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
@@ -586,6 +643,7 @@ async fn health() -> &'static str {
         get_job,
         cancel_job,
         job_events,
+        job_recording,
         get_model,
         rollout,
         health,

@@ -1,4 +1,5 @@
 //! One module per subcommand.
 
 pub mod learn;
+pub mod rollout;
 pub mod serve;

@@ -1,0 +1,184 @@
+//! `quill-viewer`: `render` turns a skill (with its demos and a robot's joint trajectory) into
+//! a rerun recording and PNG figures; `record` records the live Zenoh key space.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use lfd::{DemoSet, Skill};
+use quill_bridge::{BridgeConfig, JointTrajectory};
+use quill_viewer::figures::write_figures;
+use quill_viewer::record::{log_all, pen_runs, requested_runs};
+
+/// Quill's viewer.
+#[derive(Debug, Parser)]
+#[command(name = "quill-viewer", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Write a recording (and figures) of a skill, its demos and a robot's motion.
+    Render {
+        /// The skill JSON (`quill.skill/1`).
+        skill: PathBuf,
+        /// The demonstrations it was learned from.
+        #[arg(long)]
+        demos: Option<PathBuf>,
+        /// A joint trajectory (`quill.joints/1`, from `quill-bridge ik`).
+        #[arg(long)]
+        joints: Option<PathBuf>,
+        /// The `.rrd` to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// A directory for the PNG figures.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// Record the live Zenoh key space into an `.rrd` until stopped.
+    Record {
+        /// Zenoh configuration (JSON5); a loopback peer to 127.0.0.1:7447 by default.
+        #[arg(long)]
+        zenoh: Option<PathBuf>,
+        /// Key prefix.
+        #[arg(long, default_value = "quill")]
+        prefix: String,
+        /// The `.rrd` to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Stop after this many seconds (else at SIGINT or SIGTERM).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+}
+
+fn read(path: &PathBuf) -> Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+}
+
+fn main() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(filter)
+        .init();
+    let result = match Cli::parse().command {
+        Command::Render {
+            skill,
+            demos,
+            joints,
+            out,
+            png,
+        } => render(skill, demos, joints, out, png),
+        Command::Record {
+            zenoh,
+            prefix,
+            out,
+            duration,
+        } => record(zenoh, prefix, out, duration),
+    };
+    if let Err(error) = result {
+        eprintln!("quill-viewer: {}", format!("{error:#}").replace('\n', " "));
+        std::process::exit(1);
+    }
+}
+
+fn render(
+    skill: PathBuf,
+    demos: Option<PathBuf>,
+    joints: Option<PathBuf>,
+    out: PathBuf,
+    png: Option<PathBuf>,
+) -> Result<()> {
+    let skill_value =
+        Skill::from_json(&read(&skill)?).with_context(|| skill.display().to_string())?;
+    let demos = match demos {
+        Some(path) => {
+            Some(DemoSet::from_json(&read(&path)?).with_context(|| path.display().to_string())?)
+        }
+        None => None,
+    };
+    let robot = match joints {
+        Some(path) => {
+            let joints = JointTrajectory::from_json(read(&path)?.as_bytes())
+                .with_context(|| path.display().to_string())?;
+            let mut config = BridgeConfig::default();
+            config.model.arm = joints.arm.parse()?;
+            let chain = config.pen_chain()?;
+            let plane = config.plane.frame()?;
+            Some((joints, chain, plane))
+        }
+        None => None,
+    };
+    let started = std::time::Instant::now();
+    let rec = rerun::RecordingStreamBuilder::new("quill")
+        .save(&out)
+        .with_context(|| format!("creating {}", out.display()))?;
+    let summary = log_all(
+        &rec,
+        Some(&skill_value),
+        demos.as_ref(),
+        robot.as_ref().map(|(j, c, p)| (j, c, p)),
+    )?;
+    rec.flush_blocking()?;
+    drop(rec);
+    let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "wrote {} ({} bytes, {:.0} ms): {} demo strokes, {} components, {} skill strokes, {} joint samples",
+        out.display(),
+        size,
+        started.elapsed().as_secs_f64() * 1e3,
+        summary.demo_strokes,
+        summary.components,
+        summary.skill_strokes,
+        summary.joint_samples
+    );
+    if let Some(dir) = png {
+        let trace = robot.as_ref().map(|(joints, chain, plane)| {
+            (requested_runs(&skill_value), pen_runs(joints, chain, plane))
+        });
+        let trace_refs = trace.as_ref().map(|(r, w)| (r.as_slice(), w.as_slice()));
+        let files = write_figures(&dir, &skill_value, demos.as_ref(), trace_refs)?;
+        for file in files {
+            eprintln!("wrote {}", file.display());
+        }
+    }
+    println!("open it with: rerun {}", out.display());
+    Ok(())
+}
+
+fn record(
+    zenoh: Option<PathBuf>,
+    prefix: String,
+    out: PathBuf,
+    duration: Option<f64>,
+) -> Result<()> {
+    let config = match zenoh {
+        Some(path) => zenoh::Config::from_file(&path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+        None => zenoh::Config::from_json5(quill_bridge::config::DEFAULT_ZENOH_CONFIG)
+            .map_err(|e| anyhow::anyhow!("{e}"))?,
+    };
+    let duration = match duration {
+        Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
+        Some(d) => anyhow::bail!("--duration must be positive, got {d}"),
+        None => None,
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async move {
+        let (stop, stop_rx) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            let _ = tokio::signal::ctrl_c().await;
+            let _ = stop.send(true);
+        });
+        let counts = quill_viewer::live::record(config, &prefix, &out, duration, stop_rx).await?;
+        eprintln!("recorded {counts:?} into {}", out.display());
+        Ok(())
+    })
+}

@@ -1,0 +1,327 @@
+//! Recordings read back with rerun's own tools (`rerun rrd verify` and
+//! `rerun.experimental.RrdReader` through `scripts/rrd-summary.py`, rerun-sdk 0.36.3 in the
+//! virtualenv named by `QUILL_RERUN_PYTHON`, which `.ci/run` installs), figures checked pixel
+//! by pixel, and the live recorder on real Zenoh sessions.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use lfd::{DemoSet, LearnConfig, RolloutRequest, Skill, learn};
+use quill_bridge::trajectory::JOINTS_FORMAT;
+use quill_bridge::{BridgeConfig, JointTrajectory, PaperTrajectory};
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("quill-viewer-test-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The Python of a virtualenv with rerun-sdk 0.36.3. Under CI its absence fails the test.
+fn rerun_python() -> Option<PathBuf> {
+    match std::env::var("QUILL_RERUN_PYTHON") {
+        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            assert!(
+                std::env::var("CI").is_err(),
+                "QUILL_RERUN_PYTHON must name rerun-sdk's Python under CI"
+            );
+            eprintln!(
+                "QUILL_RERUN_PYTHON is not set: the rerun read-back is not checked here (.ci/run sets it)"
+            );
+            None
+        }
+    }
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Entity {
+    rows: usize,
+    #[serde(rename = "static")]
+    is_static: bool,
+    timelines: Vec<String>,
+}
+
+/// `rerun rrd verify`, then the entity summary from rerun's reader.
+fn read_back(python: &Path, file: &Path) -> BTreeMap<String, Entity> {
+    let rerun = python.with_file_name("rerun");
+    let verify = std::process::Command::new(&rerun)
+        .args(["rrd", "verify"])
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify: {}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/rrd-summary.py");
+    let out = std::process::Command::new(python)
+        .arg(script)
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "rrd-summary: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn yong() -> (DemoSet, Skill) {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../data/u6c38_n3.json"
+    ))
+    .unwrap();
+    let demos = DemoSet::from_json(&text).unwrap();
+    let skill = learn(&demos, &LearnConfig::default()).unwrap();
+    (demos, skill)
+}
+
+/// The skill's rollout planned for Baxter's left arm, as `quill-bridge ik` would write it.
+fn joints_for(skill: &Skill) -> JointTrajectory {
+    let trajectory = skill.rollout(&RolloutRequest::default()).unwrap();
+    let paper =
+        PaperTrajectory::from_json(serde_json::to_string(&trajectory).unwrap().as_bytes()).unwrap();
+    let config = BridgeConfig::default();
+    let chain = config.pen_chain().unwrap();
+    let plane = config.plane.frame().unwrap();
+    let plan = quill_bridge::plan(
+        &chain,
+        &plane,
+        &paper,
+        &quill_bridge::sim::BAXTER_NEUTRAL,
+        &config.plan,
+    )
+    .unwrap();
+    JointTrajectory {
+        format: JOINTS_FORMAT.into(),
+        robot: "baxter".into(),
+        arm: "left".into(),
+        names: plan.names.clone(),
+        t: (0..plan.positions.len())
+            .map(|k| k as f64 * plan.period_s)
+            .collect(),
+        positions: plan.positions,
+        pen_down: plan.pen_down,
+    }
+}
+
+#[test]
+fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
+    let (demos, skill) = yong();
+    let joints = joints_for(&skill);
+    let config = BridgeConfig::default();
+    let (chain, plane) = (config.pen_chain().unwrap(), config.plane.frame().unwrap());
+    let dir = temp("render");
+    let file = dir.join("yong.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("quill")
+        .save(&file)
+        .unwrap();
+    let summary = quill_viewer::log_all(
+        &rec,
+        Some(&skill),
+        Some(&demos),
+        Some((&joints, &chain, &plane)),
+    )
+    .unwrap();
+    rec.flush_blocking().unwrap();
+    drop(rec);
+    let components: usize = skill
+        .strokes
+        .iter()
+        .flat_map(|s| &s.mixtures)
+        .map(|m| m.components.len())
+        .sum();
+    assert_eq!(summary.components, components);
+    assert_eq!(summary.demo_strokes, 15);
+    let Some(python) = rerun_python() else { return };
+    let entities = read_back(&python, &file);
+    let matching = |prefix: &str, suffix: &str| -> Vec<(&String, &Entity)> {
+        entities
+            .iter()
+            .filter(|(k, _)| k.starts_with(prefix) && k.contains(suffix))
+            .collect()
+    };
+    // One line strip per demo stroke.
+    let strokes = matching("/paper/demos/demo_", "/stroke_");
+    assert_eq!(
+        strokes.len(),
+        15,
+        "{:?}",
+        entities.keys().collect::<Vec<_>>()
+    );
+    assert!(strokes.iter().all(|(_, e)| e.rows == 1 && e.is_static));
+    // One entity per fitted component.
+    assert_eq!(matching("/mixtures/", "/component_").len(), components);
+    // EM history on `step`, one row per iteration.
+    let history = &entities["/mixtures/stroke_0/x/log_likelihood"];
+    assert_eq!(history.rows, skill.strokes[0].mixtures[0].history.len());
+    assert_eq!(history.timelines, vec!["step".to_string()]);
+    // GMR band and rollout on `time`.
+    let gmr = &entities["/series/gmr/stroke_2/y/upper"];
+    assert_eq!(gmr.rows, skill.strokes[2].gmr.t.len());
+    assert!(gmr.timelines.contains(&"time".to_string()));
+    let rollout = skill.rollout(&RolloutRequest::default()).unwrap();
+    assert_eq!(entities["/series/rollout/x"].rows, rollout.t.len());
+    assert_eq!(matching("/paper/rollout/stroke_", "").len(), 5);
+    // The robot: seven joints, one row per sample; the skeleton at 20 Hz; the trace.
+    let joint_entities = matching("/robot/joints/left_", "");
+    assert_eq!(joint_entities.len(), 7);
+    assert!(joint_entities.iter().all(|(_, e)| e.rows == joints.t.len()));
+    let arm = &entities["/robot/arm"];
+    assert!(
+        arm.rows >= joints.t.len() / 6 && arm.rows <= joints.t.len() / 4,
+        "{} skeleton rows",
+        arm.rows
+    );
+    assert!(entities["/robot/pen_trace"].is_static && entities["/paper/pen_trace"].rows == 1);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+fn pixel_stats(file: &Path) -> (u32, u32, f64, usize) {
+    let image = image::open(file).unwrap().to_rgb8();
+    let (w, h) = image.dimensions();
+    let mut inked = 0usize;
+    let mut colours = std::collections::HashSet::new();
+    for pixel in image.pixels() {
+        if pixel.0 != [255, 255, 255] {
+            inked += 1;
+        }
+        colours.insert(pixel.0);
+    }
+    (w, h, inked as f64 / (w as f64 * h as f64), colours.len())
+}
+
+#[test]
+fn figures_have_the_expected_sizes_and_are_not_blank() {
+    let (demos, skill) = yong();
+    let joints = joints_for(&skill);
+    let config = BridgeConfig::default();
+    let (chain, plane) = (config.pen_chain().unwrap(), config.plane.frame().unwrap());
+    let requested = quill_viewer::record::requested_runs(&skill);
+    let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
+    assert_eq!(requested.len(), 5);
+    assert_eq!(written.len(), 5, "the robot wrote five strokes");
+    let dir = temp("figures");
+    let files = quill_viewer::figures::write_figures(
+        &dir,
+        &skill,
+        Some(&demos),
+        Some((&requested, &written)),
+    )
+    .unwrap();
+    let expected = [
+        ("demos.png", 800, 800),
+        ("mixtures.png", 1600, 440),
+        ("components.png", 1000, 1500),
+        ("gmr_dmp.png", 800, 800),
+        ("pen_trace.png", 800, 800),
+    ];
+    assert_eq!(files.len(), expected.len());
+    for (name, width, height) in expected {
+        let (w, h, inked, colours) = pixel_stats(&dir.join(name));
+        assert_eq!((w, h), (width, height), "{name}");
+        assert!(
+            inked > 0.01 && inked < 0.6,
+            "{name}: {:.3} of the pixels inked",
+            inked
+        );
+        assert!(colours > 8, "{name}: only {colours} colours");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_live_recorder_captures_the_key_space() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let router = zenoh::open(zenoh::Config::from_json5(&format!(
+        r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    )).unwrap()).await.unwrap();
+    let client = format!(
+        r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    );
+    let dir = temp("live");
+    let file = dir.join("live.rrd");
+    let (_stop, stop_rx) = tokio::sync::watch::channel(false);
+    let recorder = {
+        let config = zenoh::Config::from_json5(&client).unwrap();
+        let file = file.clone();
+        tokio::spawn(async move {
+            quill_viewer::live::record(
+                config,
+                "quill",
+                &file,
+                Some(Duration::from_secs(4)),
+                stop_rx,
+            )
+            .await
+        })
+    };
+    let publisher = zenoh::open(zenoh::Config::from_json5(&client).unwrap())
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let rollout = serde_json::json!({"format": "quill.trajectory/1", "skill": "s1", "rollout": "r1", "frame": "paper",
+        "t": [0.0, 0.01, 0.02, 0.03], "p": [[0.0, 0.0], [0.001, 0.0], [0.002, 0.0], [0.003, 0.001]], "pen_down": [true, true, false, true]});
+    publisher
+        .put("quill/skills/s1/rollouts", rollout.to_string())
+        .await
+        .unwrap();
+    publisher
+        .put(
+            "quill/jobs/j1/progress",
+            r#"{"state": "running", "iteration": 3, "log_likelihood": -12.5}"#,
+        )
+        .await
+        .unwrap();
+    for k in 0..10 {
+        let state = serde_json::json!({"stamp": k as f64 * 0.01, "names": ["left_s0", "left_s1"], "positions": [0.1 * k as f64, -0.5]});
+        publisher
+            .put("quill/robots/baxter-left/joint_states", state.to_string())
+            .await
+            .unwrap();
+        publisher
+            .put(
+                "quill/robots/baxter-left/pen",
+                r#"{"stamp": 1.0, "xy": [0.01, 0.02], "height_m": 0.0, "down": true}"#,
+            )
+            .await
+            .unwrap();
+    }
+    publisher
+        .put(
+            "quill/robots/baxter-left/status",
+            r#"{"state": "done", "trajectory": "r1", "progress": 1.0}"#,
+        )
+        .await
+        .unwrap();
+    let counts = recorder.await.unwrap().unwrap();
+    assert_eq!(counts.get("rollouts"), Some(&1), "{counts:?}");
+    assert_eq!(counts.get("progress"), Some(&1));
+    assert_eq!(counts.get("joint_states"), Some(&10));
+    assert_eq!(counts.get("pen"), Some(&10));
+    assert_eq!(counts.get("status"), Some(&1));
+    publisher.close().await.unwrap();
+    router.close().await.unwrap();
+    if let Some(python) = rerun_python() {
+        let entities = read_back(&python, &file);
+        assert_eq!(entities["/live/robots/baxter-left/joints/left_s0"].rows, 10);
+        assert!(
+            entities["/live/robots/baxter-left/joints/left_s0"]
+                .timelines
+                .contains(&"time".to_string())
+        );
+        assert_eq!(entities["/live/skills/s1/rollout"].rows, 1);
+        assert_eq!(entities["/live/robots/baxter-left/status"].rows, 1);
+        assert_eq!(entities["/live/jobs/j1/log_likelihood"].rows, 1);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
