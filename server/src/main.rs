@@ -18,6 +18,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole loop on embedded defaults: server, simulated Baxter, recording and figures.
+    Demo(cmd::demo::DemoArgs),
     /// Learn a skill from a demonstration set (JSON or CSV) and write the skill JSON.
     Learn(cmd::learn::LearnArgs),
     /// Serve the HTTP API, storage and learning jobs until SIGINT or SIGTERM.
@@ -30,6 +32,8 @@ fn main() {
     let cli = Cli::parse();
     let default_level = match cli.command {
         Command::Serve(_) => "info",
+        // Zenoh warns about gossip being off, which is on purpose on loopback.
+        Command::Demo(_) => "warn,zenoh=error",
         Command::Learn(_) | Command::Rollout(_) => "warn",
     };
     let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
@@ -44,6 +48,7 @@ fn main() {
     }
     let result = match cli.command {
         Command::Learn(args) => cmd::learn::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
         Command::Serve(args) => cmd::serve::run(args),
         Command::Rollout(args) => cmd::rollout::run(args),
     };

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod demo;
 pub mod learn;
 pub mod rollout;
 pub mod serve;

@@ -1,0 +1,450 @@
+//! `quill-server demo`: the whole loop on embedded defaults, no setup. A SQLite store in
+//! `./quill-demo/`, the HTTP server on 127.0.0.1, a loopback Zenoh peer, the bridge with the
+//! simulated Baxter: the shipped demonstrations go up through the real HTTP API, a learning
+//! job runs (followed with a progress bar), a rollout goes to `baxter-left`, the bridge writes
+//! it in simulation, and the recording and figures land in `quill-demo/`.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use quill_bridge::trajectory::JOINTS_FORMAT;
+use quill_bridge::{Bridge, BridgeConfig, JointTrajectory, Simulator};
+use quill_server::config::ServerConfig;
+
+/// Arguments of `demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// The shipped character: `u6c38` (永), `u53e3` (口) or `u4eba` (人).
+    #[arg(long, default_value = "u6c38", value_parser = ["u6c38", "u53e3", "u4eba"])]
+    pub character: String,
+    /// Demonstrations per set: 3 or 7.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(3..=7))]
+    pub demos: u8,
+    /// Where the store, recording and figures go.
+    #[arg(long, default_value = "quill-demo")]
+    pub dir: PathBuf,
+    /// HTTP listen address (port 0 picks a free one).
+    #[arg(long, default_value = "127.0.0.1:0")]
+    pub listen: std::net::SocketAddr,
+    /// Keep the server (and the simulated robot) running afterwards, until Ctrl-C.
+    #[arg(long)]
+    pub keep_serving: bool,
+}
+
+fn shipped(character: &str, demos: u8) -> Result<&'static str> {
+    Ok(match (character, demos) {
+        ("u6c38", 3) => include_str!("../../../data/u6c38_n3.json"),
+        ("u6c38", 7) => include_str!("../../../data/u6c38_n7.json"),
+        ("u53e3", 3) => include_str!("../../../data/u53e3_n3.json"),
+        ("u53e3", 7) => include_str!("../../../data/u53e3_n7.json"),
+        ("u4eba", 3) => include_str!("../../../data/u4eba_n3.json"),
+        ("u4eba", 7) => include_str!("../../../data/u4eba_n7.json"),
+        _ => bail!("the shipped sets have 3 or 7 demonstrations"),
+    })
+}
+
+fn free_port() -> Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port())
+}
+
+/// Distance from a point to a set of polylines, m.
+fn distance_to(point: [f64; 2], paths: &[Vec<[f64; 2]>]) -> f64 {
+    let mut best = f64::INFINITY;
+    for path in paths {
+        for pair in path.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let length2 = dx * dx + dy * dy;
+            let u = if length2 > 0.0 {
+                (((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            best = best.min(
+                ((point[0] - a[0] - u * dx).powi(2) + (point[1] - a[1] - u * dy).powi(2)).sqrt(),
+            );
+        }
+    }
+    best
+}
+
+fn mean_distance(points: &[[f64; 2]], paths: &[Vec<[f64; 2]>]) -> f64 {
+    points.iter().map(|p| distance_to(*p, paths)).sum::<f64>() / points.len().max(1) as f64
+}
+
+async fn post(http: &reqwest::Client, url: &str, body: String) -> Result<serde_json::Value> {
+    let response = http
+        .post(url)
+        .header("content-type", "application/json")
+        .body(body)
+        .send()
+        .await?;
+    let status = response.status();
+    let value: serde_json::Value = response.json().await?;
+    if !status.is_success() {
+        bail!("POST {url}: {status}: {}", value["detail"]);
+    }
+    Ok(value)
+}
+
+/// Runs `demo`.
+pub fn run(args: DemoArgs) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(demo(args))
+}
+
+async fn demo(args: DemoArgs) -> Result<()> {
+    let started = Instant::now();
+    let data = shipped(&args.character, args.demos)?;
+    std::fs::create_dir_all(&args.dir)
+        .with_context(|| format!("creating {}", args.dir.display()))?;
+    let port = free_port()?;
+    let server_zenoh = format!(
+        r#"{{ mode: "peer", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    );
+    let robot_zenoh = format!(
+        r#"{{ mode: "peer", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, listen: {{ endpoints: ["tcp/127.0.0.1:0"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+    );
+    let server = quill_server::start(ServerConfig {
+        listen: args.listen,
+        data_dir: args.dir.clone(),
+        zenoh_json5: Some(server_zenoh),
+        ..ServerConfig::default()
+    })
+    .await
+    .context("starting the server")?;
+    let base = format!("http://{}", server.addr);
+    eprintln!(
+        "server on {base} (store in {}), Zenoh on tcp/127.0.0.1:{port}",
+        args.dir.display()
+    );
+
+    // The robot side: the bridge and the simulated Baxter on one session.
+    let bridge_config = BridgeConfig {
+        zenoh_json5: Some(robot_zenoh.clone()),
+        ..BridgeConfig::default()
+    };
+    let robot_session = zenoh::open(bridge_config.zenoh_config().map_err(|e| anyhow!(e))?)
+        .await
+        .map_err(|e| anyhow!("zenoh: {e}"))?;
+    let simulator = Simulator::start(&bridge_config, robot_session.clone(), None).await?;
+    let bridge = Bridge::start(bridge_config.clone(), robot_session.clone()).await?;
+    let keys = bridge_config.keys();
+
+    // Watch the robot: status events, joint states and the pen.
+    let statuses: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let states: Arc<Mutex<Vec<(f64, Vec<f64>)>>> = Arc::default();
+    let pen: Arc<Mutex<Vec<(f64, bool)>>> = Arc::default();
+    // Peers do not route for each other: the watcher shares the robot's session.
+    let watcher = robot_session.clone();
+    let sink = Arc::clone(&statuses);
+    let status_sub = watcher
+        .declare_subscriber(keys.status())
+        .callback(move |s| {
+            if let (Ok(v), Ok(mut all)) =
+                (serde_json::from_slice(&s.payload().to_bytes()), sink.lock())
+            {
+                all.push(v);
+            }
+        })
+        .await
+        .map_err(|e| anyhow!("zenoh: {e}"))?;
+    let sink = Arc::clone(&states);
+    let state_sub = watcher
+        .declare_subscriber(keys.joint_states())
+        .callback(move |s| {
+            if let (Ok(v), Ok(mut all)) = (
+                serde_json::from_slice::<serde_json::Value>(&s.payload().to_bytes()),
+                sink.lock(),
+            ) && let (Some(stamp), Ok(q)) = (
+                v["stamp"].as_f64(),
+                serde_json::from_value::<Vec<f64>>(v["positions"].clone()),
+            ) {
+                all.push((stamp, q));
+            }
+        })
+        .await
+        .map_err(|e| anyhow!("zenoh: {e}"))?;
+    let sink = Arc::clone(&pen);
+    let pen_sub = watcher
+        .declare_subscriber(keys.pen())
+        .callback(move |s| {
+            if let (Ok(v), Ok(mut all)) = (
+                serde_json::from_slice::<serde_json::Value>(&s.payload().to_bytes()),
+                sink.lock(),
+            ) && let Some(stamp) = v["stamp"].as_f64()
+            {
+                all.push((stamp, v["down"] == true));
+            }
+        })
+        .await
+        .map_err(|e| anyhow!("zenoh: {e}"))?;
+
+    // Upload and learn through the real HTTP API.
+    let http = reqwest::Client::new();
+    let set: serde_json::Value = serde_json::from_str(data)?;
+    let name = set["name"].as_str().unwrap_or("skill").to_string();
+    let skill = post(
+        &http,
+        &format!("{base}/v1/skills"),
+        serde_json::json!({ "name": name }).to_string(),
+    )
+    .await?;
+    let skill_id = skill["id"]
+        .as_str()
+        .ok_or_else(|| anyhow!("no skill id"))?
+        .to_string();
+    let uploaded = post(
+        &http,
+        &format!("{base}/v1/skills/{skill_id}/demos"),
+        data.to_string(),
+    )
+    .await?;
+    eprintln!(
+        "uploaded {} demonstrations of {name} to skill {skill_id}",
+        uploaded["demos"].as_array().map_or(0, Vec::len)
+    );
+    let demo_set = lfd::DemoSet::from_json(data)?;
+    let mixtures = (demo_set.stroke_count() * demo_set.dims()).max(1) as f64;
+    let learn_started = Instant::now();
+    let job = post(
+        &http,
+        &format!("{base}/v1/skills/{skill_id}/jobs"),
+        "{}".into(),
+    )
+    .await?;
+    let job_id = job["id"]
+        .as_str()
+        .ok_or_else(|| anyhow!("no job id"))?
+        .to_string();
+    let bar = ProgressBar::new(100);
+    bar.set_style(
+        ProgressStyle::with_template("learning {bar:40} {percent:>3}% {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let job = loop {
+        let job: serde_json::Value = http
+            .get(format!("{base}/v1/jobs/{job_id}"))
+            .send()
+            .await?
+            .json()
+            .await?;
+        let progress = &job["progress"];
+        if let Some(done) = progress["mixtures_done"].as_f64() {
+            bar.set_position((100.0 * done / mixtures).min(100.0) as u64);
+        }
+        bar.set_message(progress["stage"].as_str().unwrap_or("").to_string());
+        match job["state"].as_str() {
+            Some("succeeded") => break job,
+            Some("failed" | "cancelled") => {
+                bail!("the learning job {}: {}", job["state"], job["error"])
+            }
+            _ => tokio::time::sleep(Duration::from_millis(50)).await,
+        }
+    };
+    bar.finish_and_clear();
+    let learn_s = learn_started.elapsed().as_secs_f64();
+    let model: serde_json::Value = http
+        .get(format!("{base}/v1/skills/{skill_id}/model"))
+        .send()
+        .await?
+        .json()
+        .await?;
+    let learned = lfd::Skill::from_json(&model.to_string())?;
+    eprintln!(
+        "learned in {learn_s:.2} s (job {job_id}, {} strokes)",
+        learned.strokes.len()
+    );
+    let _ = job;
+
+    // Roll out to the robot; the server publishes on quill/robots/baxter-left/trajectory.
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let rollout = post(
+        &http,
+        &format!("{base}/v1/skills/{skill_id}/rollouts"),
+        r#"{"robot": "baxter-left"}"#.into(),
+    )
+    .await?;
+    let rollout_id = rollout["rollout"].as_str().unwrap_or("").to_string();
+    let bar = ProgressBar::new(100);
+    bar.set_style(
+        ProgressStyle::with_template("writing  {bar:40} {percent:>3}% {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let execute_started = Instant::now();
+    let report = loop {
+        let last = statuses.lock().ok().and_then(|s| {
+            s.iter()
+                .rev()
+                .find(|e| e["trajectory"] == rollout_id.as_str())
+                .cloned()
+        });
+        if let Some(event) = last {
+            bar.set_position((100.0 * event["progress"].as_f64().unwrap_or(0.0)) as u64);
+            bar.set_message(event["state"].as_str().unwrap_or("").to_string());
+            match event["state"].as_str() {
+                Some("done") => {
+                    break statuses
+                        .lock()
+                        .ok()
+                        .and_then(|s| s.iter().find(|e| e["state"] == "accepted").cloned());
+                }
+                Some("rejected" | "stopped") => {
+                    bail!("the bridge {}: {}", event["state"], event["reason"])
+                }
+                _ => {}
+            }
+        }
+        let heard = statuses.lock().map(|s| !s.is_empty()).unwrap_or(false);
+        if !heard && execute_started.elapsed() > Duration::from_secs(10) {
+            bail!(
+                "the bridge never answered the rollout on {}",
+                keys.trajectory()
+            );
+        }
+        if execute_started.elapsed() > Duration::from_secs(180) {
+            bail!("the robot did not finish within 3 minutes");
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    bar.finish_and_clear();
+    let execute_s = execute_started.elapsed().as_secs_f64();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+
+    // What the robot did, as a joint trajectory with the pen's contact.
+    let recorded = states.lock().map(|s| s.clone()).unwrap_or_default();
+    let contacts = pen.lock().map(|s| s.clone()).unwrap_or_default();
+    let t0 = recorded.first().map_or(0.0, |s| s.0);
+    let mut joints = JointTrajectory {
+        format: JOINTS_FORMAT.into(),
+        robot: "baxter".into(),
+        arm: "left".into(),
+        names: bridge_config.pen_chain()?.joint_names().to_vec(),
+        t: Vec::new(),
+        positions: Vec::new(),
+        pen_down: Vec::new(),
+    };
+    let mut last_t = f64::NEG_INFINITY;
+    for (stamp, q) in &recorded {
+        let t = stamp - t0;
+        if t > last_t && q.len() == joints.names.len() {
+            let down = contacts
+                .iter()
+                .min_by(|a, b| (a.0 - stamp).abs().total_cmp(&(b.0 - stamp).abs()))
+                .is_some_and(|c| c.1);
+            joints.t.push(t);
+            joints.positions.push(q.clone());
+            joints.pen_down.push(down);
+            last_t = t;
+        }
+    }
+    let chain = bridge_config.pen_chain()?;
+    let plane = bridge_config.plane.frame()?;
+    let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
+    let requested = quill_viewer::record::requested_runs(&learned);
+    let trace: Vec<[f64; 2]> = written.iter().flatten().copied().collect();
+    let requested_all: Vec<Vec<[f64; 2]>> = {
+        let p: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap_or_default();
+        vec![p]
+    };
+    let trace_error_max = trace
+        .iter()
+        .map(|p| distance_to(*p, &requested_all))
+        .fold(0.0, f64::max);
+    let trace_error_mean = mean_distance(&trace, &requested_all);
+
+    // Quality against the clean reference path of the data set.
+    let reference: Vec<Vec<[f64; 2]>> = set["reference"]["strokes"]
+        .as_array()
+        .map(|strokes| {
+            strokes
+                .iter()
+                .filter_map(|s| serde_json::from_value(s["xy"].clone()).ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    let learned_points: Vec<[f64; 2]> = requested.iter().flatten().copied().collect();
+    let demo_points: Vec<[f64; 2]> = demo_set
+        .demos
+        .iter()
+        .flat_map(|d| d.strokes.iter())
+        .flat_map(|s| (0..s.len()).map(move |i| [s.point(i)[0], s.point(i)[1]]))
+        .collect();
+
+    // The recording and the figures.
+    let rrd = args.dir.join("quill-demo.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("quill").save(&rrd)?;
+    quill_viewer::log_all(
+        &rec,
+        Some(&learned),
+        Some(&demo_set),
+        Some((&joints, &chain, &plane)),
+    )?;
+    rec.flush_blocking()?;
+    drop(rec);
+    let figures = quill_viewer::figures::write_figures(
+        &args.dir.join("figures"),
+        &learned,
+        Some(&demo_set),
+        Some((&requested, &written)),
+    )?;
+
+    println!(
+        "\nQuill demo: {name} ({} demonstrations)",
+        demo_set.demos.len()
+    );
+    if !reference.is_empty() {
+        println!(
+            "  fit quality: the learned path lies {:.2} mm from the clean reference on average (the demonstrations: {:.2} mm)",
+            1e3 * mean_distance(&learned_points, &reference),
+            1e3 * mean_distance(&demo_points, &reference)
+        );
+    }
+    println!(
+        "  learning: {learn_s:.2} s through the job queue ({:.0} ms of learning)",
+        learned.stats.learn_ms
+    );
+    if let Some(report) = report {
+        println!(
+            "  robot: plan of {:.1} s (slowed {:.2}× for Baxter's limits), executed in {execute_s:.1} s on the simulated left arm",
+            report["report"]["duration_s"].as_f64().unwrap_or(0.0),
+            report["report"]["slowdown"].as_f64().unwrap_or(1.0)
+        );
+    }
+    println!(
+        "  pen trace: {} strokes written, {:.3} mm from the requested path on average, {:.3} mm at most",
+        written.len(),
+        1e3 * trace_error_mean,
+        1e3 * trace_error_max
+    );
+    println!(
+        "  recording: {}  (open it with: rerun {})",
+        rrd.display(),
+        rrd.display()
+    );
+    for file in &figures {
+        println!("  figure: {}", file.display());
+    }
+    println!("  total: {:.1} s", started.elapsed().as_secs_f64());
+
+    if args.keep_serving {
+        println!(
+            "\nserving on {base} (Zenoh tcp/127.0.0.1:{port}, robot baxter-left simulated); Ctrl-C stops"
+        );
+        tokio::signal::ctrl_c().await?;
+    }
+    drop((status_sub, state_sub, pen_sub));
+    bridge.shutdown().await?;
+    simulator.shutdown().await?;
+    let _ = robot_session.close().await;
+    server.shutdown().await;
+    Ok(())
+}
