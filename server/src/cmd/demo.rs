@@ -47,6 +47,9 @@ fn shipped(character: &str, demos: u8) -> Result<&'static str> {
     })
 }
 
+/// What a subscriber callback collects for the main task.
+type Shared<T> = Arc<Mutex<Vec<T>>>;
+
 fn free_port() -> Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
@@ -140,9 +143,9 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let keys = bridge_config.keys();
 
     // Watch the robot: status events, joint states and the pen.
-    let statuses: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
-    let states: Arc<Mutex<Vec<(f64, Vec<f64>)>>> = Arc::default();
-    let pen: Arc<Mutex<Vec<(f64, bool)>>> = Arc::default();
+    let statuses: Shared<serde_json::Value> = Arc::default();
+    let states: Shared<(f64, Vec<f64>)> = Arc::default();
+    let pen: Shared<(f64, bool)> = Arc::default();
     // Peers do not route for each other: the watcher shares the robot's session.
     let watcher = robot_session.clone();
     let sink = Arc::clone(&statuses);
