@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
 
-use crate::command::{JointState, ros1_joint_command_key};
+use crate::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::config::{BridgeConfig, BusyPolicy, Keys};
 use crate::error::{BridgeError, Rejection};
 use crate::executor::{Executor, State, StatusEvent};
@@ -118,24 +118,30 @@ impl Wiring {
 
         let names = chain.joint_names().to_vec();
         let state_sink = Arc::clone(&latest);
+        let json_names = names.clone();
         let states = session
             .declare_subscriber(keys.joint_states())
             .callback(move |sample| {
                 let bytes = sample.payload().to_bytes();
-                match JointState::positions_of(&bytes, &names) {
-                    Ok((_, positions)) => {
-                        if let Ok(mut latest) = state_sink.lock() {
-                            *latest = Some(Latest {
-                                received: Instant::now(),
-                                positions,
-                            });
-                        }
-                    }
-                    Err(e) => tracing::debug!(error = %e, "ignored a joint state"),
-                }
+                record_state(&state_sink, JointState::positions_of(&bytes, &json_names));
             })
             .await
             .map_err(BridgeError::zenoh)?;
+        let mut subscribers = vec![states];
+        // A real Baxter's `/robot/joint_states`, as zenoh-bridge-ros1 carries it.
+        if config.ros1.enabled {
+            let ros1_sink = Arc::clone(&latest);
+            let ros1_states = session
+                .declare_subscriber(ros1_joint_states_key(&config.ros1.namespace))
+                .callback(move |sample| {
+                    let bytes = sample.payload().to_bytes();
+                    let picked = JointState::from_ros1(&bytes).and_then(|s| s.pick(&names));
+                    record_state(&ros1_sink, picked);
+                })
+                .await
+                .map_err(BridgeError::zenoh)?;
+            subscribers.push(ros1_states);
+        }
         let stop_flag = Arc::clone(&stop);
         let stops = session
             .declare_subscriber(keys.stop())
@@ -158,9 +164,29 @@ impl Wiring {
             latest,
             stop,
             trajectories,
-            _subscribers: vec![states, stops, incoming],
+            _subscribers: {
+                subscribers.extend([stops, incoming]);
+                subscribers
+            },
             _token: token,
         })
+    }
+}
+
+fn record_state(
+    sink: &Mutex<Option<Latest>>,
+    picked: Result<(f64, Vec<f64>), crate::error::PayloadError>,
+) {
+    match picked {
+        Ok((_, positions)) => {
+            if let Ok(mut latest) = sink.lock() {
+                *latest = Some(Latest {
+                    received: Instant::now(),
+                    positions,
+                });
+            }
+        }
+        Err(e) => tracing::debug!(error = %e, "ignored a joint state"),
     }
 }
 

@@ -1,16 +1,20 @@
 //! The Zenoh side of the server (architecture.md §5): one session; rollouts published on
 //! `{prefix}/skills/{skill}/rollouts` and, for a named robot, `{prefix}/robots/{robot}/
 //! trajectory`; job progress on `{prefix}/jobs/{job}/progress`; queryables for a skill's model
-//! and for uploading a demonstration; a liveliness token `{prefix}/alive/server/{id}`.
+//! and for uploading a demonstration; a liveliness token `{prefix}/alive/server/{id}`; and
+//! watchers of the bridges' liveliness tokens and status events, which feed
+//! [`crate::robots::RobotRegistry`].
 
 use std::sync::Arc;
 
 use thiserror::Error;
 use tokio::sync::mpsc;
 use zenoh::bytes::Encoding;
+use zenoh::sample::SampleKind;
 
 use crate::api::{AppState, parse_upload, store_demos};
 use crate::jobs::JobEvent;
+use crate::robots::robot_of;
 
 /// The built-in session configuration: a peer listening on loopback only, no scouting.
 pub const DEFAULT_CONFIG: &str = r#"{
@@ -146,6 +150,58 @@ impl Bus {
                     .await
                 {
                     tracing::debug!(error = %e, "progress not published");
+                }
+            }
+        }));
+
+        // Bridges: `history` reports the tokens already there when the server starts, so a
+        // bridge started first is seen too.
+        let bridges = session
+            .liveliness()
+            .declare_subscriber(format!("{prefix}/alive/bridge/*"))
+            .history(true)
+            .await
+            .map_err(err)?;
+        let alive_state = Arc::clone(&state);
+        let alive_prefix = prefix.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(sample) = bridges.recv_async().await {
+                let Some(robot) = robot_of(sample.key_expr().as_str(), &alive_prefix) else {
+                    continue;
+                };
+                let now = crate::store::now_ms();
+                match sample.kind() {
+                    SampleKind::Put => {
+                        tracing::info!(%robot, "robot bridge connected");
+                        alive_state.robots.arrived(&robot, now);
+                    }
+                    SampleKind::Delete => {
+                        tracing::warn!(%robot, "robot bridge gone");
+                        alive_state.robots.left(&robot, now);
+                    }
+                }
+            }
+        }));
+        let statuses = session
+            .declare_subscriber(format!("{prefix}/robots/*/status"))
+            .await
+            .map_err(err)?;
+        let status_state = Arc::clone(&state);
+        let status_prefix = prefix.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(sample) = statuses.recv_async().await {
+                let Some(robot) = robot_of(sample.key_expr().as_str(), &status_prefix) else {
+                    continue;
+                };
+                // Status events are small; anything large or not JSON is not a bridge's.
+                let bytes = sample.payload().to_bytes();
+                if bytes.len() > 64 * 1024 {
+                    continue;
+                }
+                if let Ok(status) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+                    status_state
+                        .robots
+                        .status(&robot, status, crate::store::now_ms());
                 }
             }
         }));

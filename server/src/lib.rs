@@ -6,6 +6,7 @@ pub mod auth;
 pub mod bus;
 pub mod config;
 pub mod jobs;
+pub mod robots;
 pub mod store;
 
 use std::net::SocketAddr;
@@ -110,6 +111,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         rollouts: AtomicU64::new(0),
         bus: std::sync::OnceLock::new(),
         models: std::sync::Mutex::new(std::collections::HashMap::new()),
+        robots: robots::RobotRegistry::default(),
     });
     if let Some(json5) = zenoh {
         let (sink, events) = tokio::sync::mpsc::unbounded_channel();

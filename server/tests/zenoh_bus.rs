@@ -200,3 +200,97 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     session.close().await.unwrap();
     h.stop().await;
 }
+
+/// Polls `GET /v1/robots/{robot}` until `check` holds, for up to 10 s.
+async fn robot_until(
+    c: &reqwest::Client,
+    h: &Harness,
+    robot: &str,
+    check: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let mut last = serde_json::Value::Null;
+    for _ in 0..100 {
+        let (status, presence) = get(c, &h.url(&format!("/v1/robots/{robot}"))).await;
+        if status == 200 && check(&presence) {
+            return presence;
+        }
+        last = presence;
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    panic!("{robot} never matched; last seen {last}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_server_tracks_bridges_by_liveliness_and_status() {
+    let port = common::free_port();
+    // A bridge that was there before the server: it listens, the server connects to it.
+    let early = zenoh::open(zenoh::Config::from_json5(&peer_config(Some(port), None)).unwrap())
+        .await
+        .unwrap();
+    let early_token = early
+        .liveliness()
+        .declare_token("quill/alive/bridge/baxter-right")
+        .await
+        .unwrap();
+    let dir = TempDir::new("robots");
+    let config = quill_server::config::ServerConfig {
+        zenoh_json5: Some(peer_config(None, Some(port))),
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let right = robot_until(c, &h, "baxter-right", |p| p["alive"] == true).await;
+    assert!(right["since_ms"].as_i64().is_some(), "{right}");
+
+    // One that comes later, reports, and goes away.
+    let late = zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(port))).unwrap())
+        .await
+        .unwrap();
+    let token = late
+        .liveliness()
+        .declare_token("quill/alive/bridge/baxter-left")
+        .await
+        .unwrap();
+    robot_until(c, &h, "baxter-left", |p| p["alive"] == true).await;
+    late.put(
+        "quill/robots/baxter-left/status",
+        r#"{"state": "executing", "trajectory": "r1", "progress": 0.5}"#,
+    )
+    .await
+    .unwrap();
+    // Not JSON: ignored, the last good status stays.
+    late.put("quill/robots/baxter-left/status", "garbage")
+        .await
+        .unwrap();
+    let presence = robot_until(c, &h, "baxter-left", |p| {
+        p["status"]["state"] == "executing"
+    })
+    .await;
+    assert_eq!(presence["status"]["progress"], 0.5);
+    drop(token);
+    let gone = robot_until(c, &h, "baxter-left", |p| p["alive"] == false).await;
+    assert!(gone["gone_ms"].as_i64().unwrap() >= gone["since_ms"].as_i64().unwrap());
+    assert_eq!(gone["status"]["state"], "executing");
+
+    let (_, list) = get(c, &h.url("/v1/robots")).await;
+    let names: Vec<&str> = list["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["robot"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, vec!["baxter-left", "baxter-right"]);
+    let (status, missing) = get(c, &h.url("/v1/robots/baxter-middle")).await;
+    assert_eq!(status, 404, "{missing}");
+    assert!(
+        missing["detail"]
+            .as_str()
+            .unwrap()
+            .contains("baxter-middle")
+    );
+
+    drop(early_token);
+    late.close().await.unwrap();
+    h.stop().await;
+    early.close().await.unwrap();
+}

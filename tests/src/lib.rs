@@ -3,6 +3,8 @@
 //! and collectors for Zenoh keys.
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
 
+pub mod process;
+
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -198,21 +200,7 @@ impl World {
 
     /// Collects JSON payloads on `key`.
     pub async fn collect(&self, key: &str) -> Collector {
-        let (tx, rx) = mpsc::unbounded_channel();
-        let subscriber = self
-            .client
-            .declare_subscriber(key)
-            .callback(move |sample| {
-                let value = serde_json::from_slice(&sample.payload().to_bytes())
-                    .unwrap_or(serde_json::Value::Null);
-                let _ = tx.send(value);
-            })
-            .await
-            .unwrap();
-        Collector {
-            rx,
-            _subscriber: subscriber,
-        }
+        Collector::subscribe(&self.client, key).await
     }
 
     pub async fn stop(mut self) {
@@ -240,6 +228,24 @@ pub struct Collector {
 }
 
 impl Collector {
+    /// Subscribes `session` to `key`; payloads that are not JSON arrive as `null`.
+    pub async fn subscribe(session: &zenoh::Session, key: &str) -> Collector {
+        let (tx, rx) = mpsc::unbounded_channel();
+        let subscriber = session
+            .declare_subscriber(key)
+            .callback(move |sample| {
+                let value = serde_json::from_slice(&sample.payload().to_bytes())
+                    .unwrap_or(serde_json::Value::Null);
+                let _ = tx.send(value);
+            })
+            .await
+            .unwrap();
+        Collector {
+            rx,
+            _subscriber: subscriber,
+        }
+    }
+
     pub fn drain(&mut self) -> Vec<serde_json::Value> {
         let mut out = Vec::new();
         while let Ok(value) = self.rx.try_recv() {
@@ -292,4 +298,45 @@ pub fn distance_to_polyline(point: [f64; 2], path: &[[f64; 2]], keep: &[bool]) -
         best = best.min(((point[0] - x).powi(2) + (point[1] - y).powi(2)).sqrt());
     }
     best
+}
+
+/// `rerun rrd verify` on `file`, then its entity summary (`{path: {rows, static,
+/// timelines}}`) from rerun's own reader, with the rerun-sdk Python that `QUILL_RERUN_PYTHON`
+/// names (`.ci/run` installs it). `None` outside CI when it is not set.
+pub fn rerun_read_back(file: &std::path::Path) -> Option<serde_json::Value> {
+    let python = match std::env::var("QUILL_RERUN_PYTHON") {
+        Ok(p) if !p.is_empty() => PathBuf::from(p),
+        _ => {
+            assert!(
+                std::env::var("CI").is_err(),
+                "QUILL_RERUN_PYTHON must name rerun-sdk's Python under CI"
+            );
+            eprintln!("QUILL_RERUN_PYTHON is not set: the recording is not read back");
+            return None;
+        }
+    };
+    let verify = std::process::Command::new(python.with_file_name("rerun"))
+        .args(["rrd", "verify"])
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify: {}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let out = std::process::Command::new(&python)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scripts/rrd-summary.py"
+        ))
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "rrd-summary: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).unwrap())
 }

@@ -174,11 +174,34 @@ fn record(
     runtime.block_on(async move {
         let (stop, stop_rx) = tokio::sync::watch::channel(false);
         tokio::spawn(async move {
-            let _ = tokio::signal::ctrl_c().await;
+            stop_signal().await;
             let _ = stop.send(true);
         });
         let counts = quill_viewer::live::record(config, &prefix, &out, duration, stop_rx).await?;
         eprintln!("recorded {counts:?} into {}", out.display());
         Ok(())
     })
+}
+
+/// SIGINT, or SIGTERM (what systemd and `docker stop` send).
+async fn stop_signal() {
+    let interrupt = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut terminate) => {
+                tokio::select! {
+                    _ = interrupt => {}
+                    _ = terminate.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = interrupt.await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = interrupt.await;
+    }
 }

@@ -18,7 +18,7 @@ use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::stream::{self, Stream};
 use lfd::{Demo, DemoSet, LearnConfig, Limits, RolloutRequest, Skill};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::jobs::{JobEvent, JobRunner};
 use crate::store::Store;
@@ -46,6 +46,8 @@ pub struct AppState {
     /// Parsed models by skill, keyed by model id: a rollout then costs one small query
     /// instead of reading and parsing the whole skill document.
     pub models: std::sync::Mutex<std::collections::HashMap<String, (String, Arc<Skill>)>>,
+    /// The robots seen on Zenoh (empty when Zenoh is off).
+    pub robots: crate::robots::RobotRegistry,
 }
 
 impl AppState {
@@ -99,6 +101,8 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/jobs/{job}", get(get_job).delete(cancel_job))
         .route("/v1/jobs/{job}/events", get(job_events))
         .route("/v1/jobs/{job}/recording", get(job_recording))
+        .route("/v1/robots", get(list_robots))
+        .route("/v1/robots/{robot}", get(get_robot))
         .route("/healthz", get(health))
         .route("/openapi.json", get(openapi_json))
         .merge(utoipa_scalar::Scalar::with_url("/docs", ApiDoc::openapi()))
@@ -618,6 +622,36 @@ async fn job_events(
     Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(10))))
 }
 
+/// The robots list.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+struct RobotList {
+    /// Every robot whose bridge has been seen, by name.
+    robots: Vec<crate::robots::RobotPresence>,
+}
+
+#[utoipa::path(get, path = "/v1/robots", tag = "robots",
+    responses((status = 200, description = "Robots whose bridges have been seen on Zenoh, alive or gone", body = RobotList)))]
+async fn list_robots(State(state): Shared) -> Json<RobotList> {
+    Json(RobotList {
+        robots: state.robots.list(),
+    })
+}
+
+#[utoipa::path(get, path = "/v1/robots/{robot}", tag = "robots", params(("robot" = String, Path, description = "robot name")),
+    responses((status = 200, description = "What the server knows of the robot", body = crate::robots::RobotPresence),
+              (status = 404, description = "Not found", body = problem::Problem)))]
+async fn get_robot(
+    State(state): Shared,
+    Path(robot): Path<String>,
+) -> Result<Json<crate::robots::RobotPresence>, ApiError> {
+    state.robots.get(&robot).map(Json).ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            format!("no bridge for robot `{robot}` has been seen"),
+        )
+    })
+}
+
 #[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, description = "OK", body = String)))]
 async fn health() -> &'static str {
     "ok\n"
@@ -646,6 +680,8 @@ async fn health() -> &'static str {
         job_recording,
         get_model,
         rollout,
+        list_robots,
+        get_robot,
         health,
         ready,
         metrics,
@@ -658,7 +694,9 @@ async fn health() -> &'static str {
         RolloutBody,
         crate::store::SkillRecord,
         crate::store::DemoRecord,
-        crate::store::JobRecord
+        crate::store::JobRecord,
+        RobotList,
+        crate::robots::RobotPresence
     ))
 )]
 pub struct ApiDoc;
