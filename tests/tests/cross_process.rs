@@ -334,11 +334,26 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
 
     // The router goes away and comes back on the same port: the server reports the robot
     // gone, then back once the clients have reconnected.
+    let (_, before) = api.get("/v1/robots/baxter-left").await;
+    let since_before = before["since_ms"].as_i64().unwrap();
     site.restart_router().await;
-    let back_after = api
-        .wait_robot("baxter-left", true, Duration::from_secs(60))
-        .await;
-    eprintln!("robot back {back_after:?} after the router restart");
+    let restarted = Instant::now();
+    // Back means a new token seen after the restart, not the old one never noticed gone.
+    loop {
+        let (_, presence) = api.get("/v1/robots/baxter-left").await;
+        if presence["alive"] == true && presence["since_ms"].as_i64().unwrap() > since_before {
+            break;
+        }
+        assert!(
+            restarted.elapsed() < Duration::from_secs(60),
+            "the robot never came back after the router restart: {presence}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    eprintln!(
+        "robot back {:?} after the router restart",
+        restarted.elapsed()
+    );
     server.assert_running();
     bridge.assert_running();
 

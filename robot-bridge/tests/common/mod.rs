@@ -74,26 +74,7 @@ impl Rig {
 
     /// Collects JSON payloads on `key` with their arrival times.
     pub async fn collect(&self, key: &str) -> Collector {
-        let (tx, rx) = mpsc::unbounded_channel();
-        let subscriber = self
-            .client
-            .declare_subscriber(key)
-            .callback(move |sample| {
-                let value: serde_json::Value = serde_json::from_slice(&sample.payload().to_bytes())
-                    .unwrap_or(serde_json::Value::Null);
-                let _ = tx.send((
-                    Instant::now(),
-                    sample.key_expr().as_str().to_string(),
-                    value,
-                    sample.payload().to_bytes().into_owned(),
-                ));
-            })
-            .await
-            .unwrap();
-        Collector {
-            rx,
-            _subscriber: subscriber,
-        }
+        Collector::subscribe(&self.client, key).await
     }
 
     /// Waits until the bridge has seen joint states and subscriptions have propagated.
@@ -124,6 +105,29 @@ pub struct Collector {
 }
 
 impl Collector {
+    /// Subscribes `session` to `key`.
+    pub async fn subscribe(session: &zenoh::Session, key: &str) -> Collector {
+        let (tx, rx) = mpsc::unbounded_channel();
+        let subscriber = session
+            .declare_subscriber(key)
+            .callback(move |sample| {
+                let value: serde_json::Value = serde_json::from_slice(&sample.payload().to_bytes())
+                    .unwrap_or(serde_json::Value::Null);
+                let _ = tx.send((
+                    Instant::now(),
+                    sample.key_expr().as_str().to_string(),
+                    value,
+                    sample.payload().to_bytes().into_owned(),
+                ));
+            })
+            .await
+            .unwrap();
+        Collector {
+            rx,
+            _subscriber: subscriber,
+        }
+    }
+
     /// Everything received so far.
     pub fn drain(&mut self) -> Vec<(Instant, String, serde_json::Value, Vec<u8>)> {
         let mut out = Vec::new();
