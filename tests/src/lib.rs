@@ -278,6 +278,26 @@ impl Collector {
     }
 }
 
+/// The pen-down samples of the simulator's pen trace collected so far, m on the paper.
+pub fn pen_trace(pen: &mut Collector) -> Vec<[f64; 2]> {
+    pen.drain()
+        .into_iter()
+        .filter(|p| p["down"] == true)
+        .map(|p| serde_json::from_value(p["xy"].clone()).unwrap())
+        .collect()
+}
+
+/// The farthest `trace` strays from the whole requested path of `rollout` (pen-up moves
+/// included: where a stroke ends moving, the pen lifts off along them), m.
+pub fn worst_distance(trace: &[[f64; 2]], rollout: &serde_json::Value) -> f64 {
+    let path: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap();
+    let everywhere = vec![true; path.len()];
+    trace
+        .iter()
+        .map(|p| distance_to_polyline(*p, &path, &everywhere))
+        .fold(0.0, f64::max)
+}
+
 /// Distance from `point` to the polyline through consecutive points of `path` for which
 /// `keep` holds at both ends, m.
 pub fn distance_to_polyline(point: [f64; 2], path: &[[f64; 2]], keep: &[bool]) -> f64 {

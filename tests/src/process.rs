@@ -1,6 +1,6 @@
 //! Quill's programs as separate processes for the cross-process tests: where the binaries
-//! are (built once per test run, so a test never runs a stale one), children that are killed
-//! when dropped and keep their logs, and signals.
+//! are (rebuilt first when older than their sources, so a test never runs a stale one),
+//! children that are killed when dropped and keep their logs, and signals.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -17,27 +17,86 @@ fn profile_dir() -> PathBuf {
         .to_path_buf()
 }
 
-/// The path of Quill's program `name`, built with this test's profile the first time any
-/// program is asked for: `cargo test -p quill-e2e` alone does not build other packages'
-/// binaries, and an old binary left in `target/` would test old code. The build is the
-/// workspace's test build (`cargo test --workspace --no-run`), which builds the programs for
-/// their own packages' tests: under the README's `cargo test --workspace` it is a no-op with
-/// the same features, where a plain `cargo build --bins` would resolve features differently
-/// and build everything a second time.
+/// Quill's programs, by file name.
+const PROGRAMS: [&str; 3] = ["quill-server", "quill-bridge", "quill-viewer"];
+
+/// What the programs are built from, relative to the workspace root.
+const SOURCES: [&str; 9] = [
+    "Cargo.lock",
+    "Cargo.toml",
+    "lfd",
+    "server",
+    "robot-bridge/src",
+    "robot-bridge/robots",
+    "robot-bridge/Cargo.toml",
+    "viewer/src",
+    "viewer/Cargo.toml",
+];
+
+fn newest(path: &Path) -> Option<std::time::SystemTime> {
+    let meta = std::fs::metadata(path).ok()?;
+    if !meta.is_dir() {
+        return meta.modified().ok();
+    }
+    std::fs::read_dir(path)
+        .ok()?
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name() != "tests" && e.file_name() != "benches")
+        .filter_map(|e| newest(&e.path()))
+        .max()
+}
+
+/// Whether every program exists and is newer than every source it is built from.
+fn programs_are_fresh(dir: &Path, root: &Path) -> bool {
+    let Some(sources) = SOURCES.iter().filter_map(|s| newest(&root.join(s))).max() else {
+        return false;
+    };
+    PROGRAMS.iter().all(|program| {
+        std::fs::metadata(dir.join(program))
+            .and_then(|m| m.modified())
+            .is_ok_and(|built| built >= sources)
+    })
+}
+
+/// The path of Quill's program `name`. Under the README's `cargo test --workspace` the
+/// programs were built by the same command (their own packages' tests need them), so they
+/// are used as they are. Under `cargo test -p quill-e2e`, or after an edit, they are missing
+/// or older than their sources, and the workspace's test build is run first, so that a test
+/// never runs an old program.
 pub fn binary(name: &str) -> PathBuf {
-    static BUILT: OnceLock<()> = OnceLock::new();
+    static CHECKED: OnceLock<()> = OnceLock::new();
     let dir = profile_dir();
-    BUILT.get_or_init(|| {
+    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    CHECKED.get_or_init(|| {
+        if programs_are_fresh(&dir, &root) {
+            return;
+        }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut build = Command::new(cargo);
         build
             .args(["test", "--workspace", "--no-run"])
-            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+            .current_dir(&root);
         if dir.file_name().is_some_and(|n| n == "release") {
             build.arg("--release");
         }
+        // What cargo set for this test process only: build scripts that watch these would
+        // otherwise rerun and rebuild half the tree.
+        for (key, _) in std::env::vars_os() {
+            let key = key.to_string_lossy().into_owned();
+            let from_cargo = key == "OUT_DIR"
+                || key == "CARGO_MANIFEST_DIR"
+                || key == "CARGO_MANIFEST_PATH"
+                || key == "CARGO_CRATE_NAME"
+                || key == "CARGO_PRIMARY_PACKAGE"
+                || key == "CARGO_TARGET_TMPDIR"
+                || key.starts_with("CARGO_PKG_")
+                || key.starts_with("CARGO_BIN_");
+            if from_cargo {
+                build.env_remove(&key);
+            }
+        }
         let status = build.status().expect("cargo runs");
-        assert!(status.success(), "building Quill's binaries failed");
+        assert!(status.success(), "building Quill's programs failed");
     });
     let path = dir.join(name);
     assert!(path.exists(), "{} was not built", path.display());

@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use quill_e2e::process::Child;
 use quill_e2e::{
-    Collector, TempDir, client_config, data, distance_to_polyline, free_port, open,
-    rerun_read_back, router_config,
+    Collector, TempDir, client_config, data, free_port, open, pen_trace, rerun_read_back,
+    router_config, worst_distance,
 };
 
 /// The HTTP side of the server process.
@@ -204,25 +204,6 @@ impl Site {
             router.close().await.unwrap();
         }
     }
-}
-
-/// The pen-down trace on the paper, m.
-fn pen_trace(pen: &mut Collector) -> Vec<[f64; 2]> {
-    pen.drain()
-        .into_iter()
-        .filter(|p| p["down"] == true)
-        .map(|p| serde_json::from_value(p["xy"].clone()).unwrap())
-        .collect()
-}
-
-/// The farthest the trace strays from the requested path, m.
-fn worst_distance(trace: &[[f64; 2]], rollout: &serde_json::Value) -> f64 {
-    let path: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap();
-    let everywhere = vec![true; path.len()];
-    trace
-        .iter()
-        .map(|p| distance_to_polyline(*p, &path, &everywhere))
-        .fold(0.0, f64::max)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use quill_e2e::{World, data, distance_to_polyline};
+use quill_e2e::{World, data, pen_trace, worst_distance};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_millimetre() {
@@ -43,20 +43,9 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
 
     let path: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap();
     let down: Vec<bool> = serde_json::from_value(rollout["pen_down"].clone()).unwrap();
-    let trace: Vec<[f64; 2]> = pen
-        .drain()
-        .into_iter()
-        .filter(|p| p["down"] == true)
-        .map(|p| serde_json::from_value(p["xy"].clone()).unwrap())
-        .collect();
+    let trace = pen_trace(&mut pen);
     assert!(trace.len() > 100, "{} pen-down samples", trace.len());
-    // The pen follows the requested path everywhere; where a stroke ends moving, the pen
-    // lifts off along the requested pen-up path, so the trace is compared with all of it.
-    let everywhere = vec![true; path.len()];
-    let worst = trace
-        .iter()
-        .map(|p| distance_to_polyline(*p, &path, &everywhere))
-        .fold(0.0, f64::max);
+    let worst = worst_distance(&trace, &rollout);
     assert!(worst < 1e-3, "the pen strays {worst} m from the rollout");
     for (point, _) in path.iter().zip(&down).filter(|(_, d)| **d) {
         let nearest = trace
