@@ -531,6 +531,8 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("get", "/v1/jobs/{job}/recording"),
         ("get", "/v1/skills/{id}/model"),
         ("post", "/v1/skills/{id}/rollouts"),
+        ("get", "/v1/robots"),
+        ("get", "/v1/robots/{robot}"),
         ("get", "/healthz"),
         ("get", "/readyz"),
         ("get", "/metrics"),
@@ -553,7 +555,8 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
                     &path
                         .replace("{id}", "x")
                         .replace("{job}", "x")
-                        .replace("{demo}", "x"),
+                        .replace("{demo}", "x")
+                        .replace("{robot}", "x"),
                 ),
             )
             .header("content-type", "application/json")
