@@ -233,8 +233,11 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
         .await
         .unwrap();
     let dir = TempDir::new("robots");
+    // Peers do not forward for each other, so the later bridge connects to the server's own
+    // listener.
+    let server_port = common::free_port();
     let config = quill_server::config::ServerConfig {
-        zenoh_json5: Some(peer_config(None, Some(port))),
+        zenoh_json5: Some(peer_config(Some(server_port), Some(port))),
         ..common::config(&dir)
     };
     let h = Harness::with_config(Some(dir), config).await;
@@ -243,9 +246,10 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
     assert!(right["since_ms"].as_i64().is_some(), "{right}");
 
     // One that comes later, reports, and goes away.
-    let late = zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(port))).unwrap())
-        .await
-        .unwrap();
+    let late =
+        zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(server_port))).unwrap())
+            .await
+            .unwrap();
     let token = late
         .liveliness()
         .declare_token("quill/alive/bridge/baxter-left")
