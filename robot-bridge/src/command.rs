@@ -57,11 +57,13 @@ fn push_length(bytes: &mut Vec<u8>, length: usize) {
 /// The `zenoh-bridge-ros1` key of an arm's joint command topic:
 /// `{hex(type)}/{md5}/{namespace}/robot/limb/{arm}/joint_command`.
 pub fn ros1_joint_command_key(namespace: &str, arm: &str) -> String {
-    let hex: String = JOINT_COMMAND_TYPE
-        .bytes()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    let hex = ros1_type_hex(JOINT_COMMAND_TYPE);
     format!("{hex}/{JOINT_COMMAND_MD5}/{namespace}/robot/limb/{arm}/joint_command")
+}
+
+/// A ROS1 type name as `zenoh-bridge-ros1` writes it in keys: its bytes in lowercase hex.
+fn ros1_type_hex(type_name: &str) -> String {
+    type_name.bytes().map(|b| format!("{b:02x}")).collect()
 }
 
 /// One joint state (architecture.md §5), from the robot or the simulator.
@@ -148,10 +150,7 @@ pub const JOINT_STATE_TYPE: &str = "sensor_msgs/JointState";
 /// in hex, then any MD5 (`*`, so a differing message definition still matches), the bridge
 /// namespace and the topic.
 pub fn ros1_joint_states_key(namespace: &str) -> String {
-    let hex: String = JOINT_STATE_TYPE
-        .bytes()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    let hex = ros1_type_hex(JOINT_STATE_TYPE);
     format!("{hex}/*/{namespace}/robot/joint_states")
 }
 

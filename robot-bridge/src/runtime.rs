@@ -155,6 +155,7 @@ impl Wiring {
             })
             .await
             .map_err(BridgeError::zenoh)?;
+        subscribers.extend([stops, incoming]);
         let token = session
             .liveliness()
             .declare_token(keys.alive())
@@ -164,10 +165,7 @@ impl Wiring {
             latest,
             stop,
             trajectories,
-            _subscribers: {
-                subscribers.extend([stops, incoming]);
-                subscribers
-            },
+            _subscribers: subscribers,
             _token: token,
         })
     }

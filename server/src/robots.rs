@@ -122,12 +122,17 @@ pub fn robot_of(key: &str, prefix: &str) -> Option<String> {
     } else {
         rest.strip_prefix("/robots/")?.strip_suffix("/status")?
     };
-    let valid = !name.is_empty()
+    is_robot_name(name).then(|| name.to_string())
+}
+
+/// Whether `name` can be a robot's name in the key space: 1 to 64 ASCII letters, digits, `-`
+/// or `_` (no `/` or wildcard, so it names exactly one robot's keys).
+pub fn is_robot_name(name: &str) -> bool {
+    !name.is_empty()
         && name.len() <= 64
         && name
             .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    valid.then(|| name.to_string())
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
 
 #[cfg(test)]

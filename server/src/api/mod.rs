@@ -767,11 +767,7 @@ async fn rollout(
     require_json(&headers)?;
     let request: RolloutBody = parse_json(&body(raw)?, "the rollout request")?;
     if let Some(robot) = &request.robot
-        && (robot.is_empty()
-            || robot.len() > 64
-            || !robot
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'))
+        && !crate::robots::is_robot_name(robot)
     {
         return Err(ApiError::invalid(
             "`robot` must be 1 to 64 letters, digits, `-` or `_`",
