@@ -188,6 +188,18 @@ impl Store {
         Ok(store)
     }
 
+    /// A transaction that will write. SQLite's default (deferred) transaction starts as a
+    /// reader and fails at once with "database is locked" when it later needs the write lock
+    /// another connection holds, without waiting (waiting could deadlock). `BEGIN IMMEDIATE`
+    /// takes the write lock first, so concurrent writers queue behind the busy timeout
+    /// instead; the soak found this (docs/reliability.md).
+    async fn begin_write(&self) -> Result<sqlx::Transaction<'static, sqlx::Any>, StoreError> {
+        Ok(match self.backend {
+            Backend::Sqlite => self.pool.begin_with("BEGIN IMMEDIATE").await?,
+            Backend::Postgres => self.pool.begin().await?,
+        })
+    }
+
     /// The engine.
     pub fn backend(&self) -> Backend {
         self.backend
@@ -197,7 +209,7 @@ impl Store {
         sqlx::query("CREATE TABLE IF NOT EXISTS quill_schema (version BIGINT NOT NULL)")
             .execute(&self.pool)
             .await?;
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.begin_write().await?;
         if self.backend == Backend::Postgres {
             // Two servers starting at once must not both migrate.
             sqlx::query("LOCK TABLE quill_schema IN EXCLUSIVE MODE")
@@ -279,7 +291,7 @@ impl Store {
 
     /// Deletes a skill with its demonstrations, jobs and models; false if there was none.
     pub async fn delete_skill(&self, id: &str) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.begin_write().await?;
         for sql in [
             "DELETE FROM demos WHERE skill_id = $1",
             "DELETE FROM models WHERE skill_id = $1",
@@ -303,7 +315,7 @@ impl Store {
         skill: &str,
         demos: &[(String, usize, usize)],
     ) -> Result<Vec<String>, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.begin_write().await?;
         let next: Option<i64> =
             sqlx::query("SELECT MAX(position) AS p FROM demos WHERE skill_id = $1")
                 .bind(skill)
@@ -470,7 +482,7 @@ impl Store {
         progress: &serde_json::Value,
         model: Option<&str>,
     ) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.begin_write().await?;
         let skill: Option<String> = sqlx::query(
             "SELECT skill_id FROM jobs WHERE id = $1 AND owner = $2 AND state = 'running'",
         )
@@ -510,6 +522,18 @@ impl Store {
             .await?;
         tx.commit().await?;
         Ok(true)
+    }
+
+    /// Jobs that have more than one model: none, unless a job was run to the end twice
+    /// (the reliability runs check this after killing the server).
+    pub async fn jobs_with_several_models(&self) -> Result<Vec<String>, StoreError> {
+        let rows = sqlx::query("SELECT job_id FROM models GROUP BY job_id HAVING COUNT(*) > 1")
+            .fetch_all(&self.pool)
+            .await?;
+        Ok(rows
+            .iter()
+            .filter_map(|r| r.try_get::<String, _>("job_id").ok())
+            .collect())
     }
 
     /// Puts a running job of `owner` back in the queue (graceful shutdown).

@@ -169,6 +169,15 @@ async fn errors_are_problem_details_with_the_right_status() {
         body["detail"].as_str().unwrap().contains("components"),
         "{body}"
     );
+    // Only JSON objects: serde would read an array into a struct field by field.
+    for body in [r#"["a"]"#, r#"{"name": "a", "config": []}"#, "null", "3"] {
+        let (status, problem) = post(c, &h.url("/v1/skills"), body).await;
+        assert_eq!(status, 422, "{body}: {problem}");
+        assert!(
+            problem["detail"].as_str().unwrap().contains("object"),
+            "{problem}"
+        );
+    }
     let r = c
         .post(h.url("/v1/skills"))
         .header("content-type", "text/plain")
@@ -270,8 +279,19 @@ async fn errors_are_problem_details_with_the_right_status() {
         422
     );
     assert_eq!(
+        post(
+            c,
+            &h.url(&format!("/v1/skills/{id}/rollouts")),
+            "[null, null]"
+        )
+        .await
+        .0,
+        422
+    );
+    // The skill exists but has nothing learned yet: a conflict with its state, as a rollout.
+    assert_eq!(
         get(c, &h.url(&format!("/v1/skills/{id}/model"))).await.0,
-        404
+        409
     );
     let r = c
         .delete(h.url(&format!("/v1/skills/{id}/demos/nope")))
@@ -398,13 +418,13 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     let r = c
-        .delete(h.url(&format!("/v1/jobs/{queued}")))
+        .post(h.url(&format!("/v1/jobs/{queued}/cancel")))
         .send()
         .await
         .unwrap();
     assert_eq!(r.status().as_u16(), 200);
     let r = c
-        .delete(h.url(&format!("/v1/jobs/{running}")))
+        .post(h.url(&format!("/v1/jobs/{running}/cancel")))
         .send()
         .await
         .unwrap();
@@ -526,7 +546,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("delete", "/v1/skills/{id}/demos/{demo}"),
         ("post", "/v1/skills/{id}/jobs"),
         ("get", "/v1/jobs/{job}"),
-        ("delete", "/v1/jobs/{job}"),
+        ("post", "/v1/jobs/{job}/cancel"),
         ("get", "/v1/jobs/{job}/events"),
         ("get", "/v1/jobs/{job}/recording"),
         ("get", "/v1/skills/{id}/model"),

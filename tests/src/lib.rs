@@ -4,6 +4,7 @@
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
 
 pub mod process;
+pub mod site;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};

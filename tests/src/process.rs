@@ -10,11 +10,13 @@ use std::time::{Duration, Instant};
 /// The directory of this test binary's profile (`target/release` or `target/debug`).
 fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("the test binary's path");
-    // target/{profile}/deps/{test}-{hash}
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("the test binary lives in target/{profile}/deps")
-        .to_path_buf()
+    // A test is target/{profile}/deps/{test}-{hash}; a program is target/{profile}/{name}.
+    let dir = exe.parent().expect("the binary lives in a directory");
+    if dir.file_name().is_some_and(|n| n == "deps") {
+        dir.parent().expect("target/{profile}/deps").to_path_buf()
+    } else {
+        dir.to_path_buf()
+    }
 }
 
 /// Quill's programs, by file name.
@@ -95,8 +97,13 @@ pub fn binary(name: &str) -> PathBuf {
                 build.env_remove(&key);
             }
         }
-        let status = build.status().expect("cargo runs");
-        assert!(status.success(), "building Quill's programs failed");
+        // Its list of test executables is noise here; the errors of a failed build are not.
+        let output = build.output().expect("cargo runs");
+        assert!(
+            output.status.success(),
+            "building Quill's programs failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
     });
     let path = dir.join(name);
     assert!(path.exists(), "{} was not built", path.display());
@@ -113,10 +120,16 @@ pub struct Child {
 impl Child {
     /// Starts Quill's program `program` with `args`, logging to `{dir}/{name}.log`.
     pub fn spawn(program: &str, name: &str, args: &[&str], dir: &Path) -> Child {
+        Self::spawn_path(&binary(program), name, args, dir)
+    }
+
+    /// Starts the program at `path` with `args`, logging to `{dir}/{name}.log`.
+    pub fn spawn_path(path: &Path, name: &str, args: &[&str], dir: &Path) -> Child {
+        let program = path.display();
         let log = dir.join(format!("{name}.log"));
         let out = std::fs::File::create(&log).unwrap();
         let err = out.try_clone().unwrap();
-        let child = Command::new(binary(program))
+        let child = Command::new(path)
             .args(args)
             .current_dir(dir)
             .env("RUST_LOG", "info,zenoh=warn")

@@ -2,6 +2,7 @@
 //! progress, the latest model, rollouts, and the operational routes.
 
 pub mod problem;
+pub mod upload_schema;
 
 use std::convert::Infallible;
 use std::sync::Arc;
@@ -22,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::jobs::{JobEvent, JobRunner};
 use crate::store::Store;
-use problem::ApiError;
+use problem::{ApiError, SharedResponses};
 use utoipa::OpenApi;
 use utoipa_scalar::Servable;
 
@@ -98,7 +99,9 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/skills/{id}/jobs", post(start_job))
         .route("/v1/skills/{id}/model", get(get_model))
         .route("/v1/skills/{id}/rollouts", post(rollout))
-        .route("/v1/jobs/{job}", get(get_job).delete(cancel_job))
+        .route("/v1/jobs/{job}", get(get_job))
+        // A custom method, not DELETE: a cancelled job stays readable with its final state.
+        .route("/v1/jobs/{job}/cancel", post(cancel_job))
         .route("/v1/jobs/{job}/events", get(job_events))
         .route("/v1/jobs/{job}/recording", get(job_recording))
         .route("/v1/robots", get(list_robots))
@@ -149,18 +152,19 @@ fn body(result: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
     })
 }
 
+/// Reads a JSON object body (an empty body is `{}`). Anything but an object is refused before
+/// serde sees it: serde would otherwise read an array into a struct field by field.
 fn parse_json<T: serde::de::DeserializeOwned>(bytes: &Bytes, what: &str) -> Result<T, ApiError> {
-    if bytes.is_empty() {
-        return serde_json::from_slice(b"{}")
-            .map_err(|e| ApiError::bad_request(format!("{what}: {e}")));
+    let value: serde_json::Value = if bytes.is_empty() {
+        serde_json::Value::Object(Default::default())
+    } else {
+        serde_json::from_slice(bytes)
+            .map_err(|e| ApiError::bad_request(format!("{what} is not valid JSON: {e}")))?
+    };
+    if !value.is_object() {
+        return Err(ApiError::invalid(format!("{what} must be a JSON object")));
     }
-    serde_json::from_slice(bytes).map_err(|e| {
-        if e.is_syntax() || e.is_eof() {
-            ApiError::bad_request(format!("{what} is not valid JSON: {e}"))
-        } else {
-            ApiError::invalid(format!("{what}: {e}"))
-        }
-    })
+    serde_json::from_value(value).map_err(|e| ApiError::invalid(format!("{what}: {e}")))
 }
 
 fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
@@ -181,7 +185,8 @@ fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
 #[derive(Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateSkill {
-    /// Human name, 1 to 200 characters.
+    /// Human name, 1 to 200 characters (not all white space).
+    #[schema(min_length = 1, max_length = 200, pattern = r"\S")]
     name: String,
     /// Learning settings over the defaults (any field of `LearnConfig`).
     #[serde(default)]
@@ -206,6 +211,15 @@ async fn create_skill(
 ) -> Result<Response, ApiError> {
     require_json(&headers)?;
     let request: CreateSkill = parse_json(&body(raw)?, "the skill")?;
+    if request
+        .config
+        .as_ref()
+        .is_some_and(|c| !c.is_object() && !c.is_null())
+    {
+        return Err(ApiError::invalid(
+            "`config` must be a JSON object of learning settings",
+        ));
+    }
     let name = request.name.trim();
     if name.is_empty() || name.chars().count() > 200 {
         return Err(ApiError::invalid("`name` must have 1 to 200 characters"));
@@ -308,7 +322,8 @@ fn demo_error(e: &lfd::DemoError) -> ApiError {
 }
 
 #[utoipa::path(post, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
-    request_body(content = Object, description = "A demonstration set {demos: [...]}, one demonstration {strokes: [...]} (application/json), or CSV demo,stroke,t,x,y (text/csv)", content_type = "application/json"),
+    request_body(description = "A demonstration set {demos: [...]}, one demonstration {strokes: [...]} (application/json), or CSV demo,stroke,t,x,y (text/csv)",
+        content((upload_schema::Upload = "application/json"), (String = "text/csv"))),
     responses((status = 201, description = "Created", body = DemoIds), (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 404, description = "Not found", body = problem::Problem),
               (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 413, description = "Too large", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 async fn add_demos(
@@ -440,11 +455,6 @@ async fn start_job(
     require_json(&headers)?;
     let skill = skill_or_404(&state, &id).await?;
     let overrides: serde_json::Value = parse_json(&body(raw)?, "the job's config overrides")?;
-    if !overrides.is_object() {
-        return Err(ApiError::invalid(
-            "the body must be a JSON object of config overrides",
-        ));
-    }
     let base: LearnConfig = serde_json::from_value(skill.config.clone()).map_err(|e| {
         ApiError::new(
             StatusCode::INTERNAL_SERVER_ERROR,
@@ -543,7 +553,7 @@ async fn job_recording(
         .into_response())
 }
 
-#[utoipa::path(delete, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
+#[utoipa::path(post, path = "/v1/jobs/{job}/cancel", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "Ended (cancelled, or already over)", body = crate::store::JobRecord),
               (status = 202, description = "Asked to stop", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 async fn cancel_job(State(state): Shared, Path(job): Path<String>) -> Result<Response, ApiError> {
@@ -687,6 +697,7 @@ async fn health() -> &'static str {
         metrics,
         openapi_json
     ),
+    modifiers(&SharedResponses),
     components(schemas(
         problem::Problem,
         CreateSkill,
@@ -720,12 +731,14 @@ fn sse(event: &JobEvent) -> SseEvent {
 }
 
 #[utoipa::path(get, path = "/v1/skills/{id}/model", tag = "skills", params(("id" = String, Path, description = "skill id")),
-    responses((status = 200, description = "The latest learned skill (quill.skill/1)", body = Object), (status = 404, description = "Not found", body = problem::Problem)))]
+    responses((status = 200, description = "The latest learned skill (quill.skill/1)", body = Object), (status = 404, description = "Not found", body = problem::Problem),
+              (status = 409, description = "The skill has no learned model yet", body = problem::Problem)))]
 async fn get_model(State(state): Shared, Path(id): Path<String>) -> Result<Response, ApiError> {
     skill_or_404(&state, &id).await?;
+    // 409 like a rollout of such a skill: the skill exists, its state does not allow this yet.
     let model = state.store.latest_model(&id).await?.ok_or_else(|| {
         ApiError::new(
-            StatusCode::NOT_FOUND,
+            StatusCode::CONFLICT,
             "the skill has no learned model yet; start a job",
         )
     })?;
@@ -751,6 +764,7 @@ pub struct RolloutBody {
     /// Sample step (s).
     dt: Option<f64>,
     /// Robot whose bridge should execute the trajectory.
+    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
     pub robot: Option<String>,
 }
 

@@ -1,0 +1,314 @@
+//! A Quill site on loopback for the cross-process tests and the reliability runs: a Zenoh
+//! router (in this process, or a process of its own that can be killed), the client
+//! configuration the programs read, Quill's programs as child processes, and the HTTP side of
+//! a server process.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::process::Child;
+use crate::{Collector, TempDir, client_config, data, free_port, open, router_config};
+
+/// The HTTP side of a server process.
+pub struct Api {
+    pub base: String,
+    pub http: reqwest::Client,
+}
+
+impl Api {
+    /// Sends a request; the body, when present, as JSON. The response body is parsed as JSON
+    /// when it is JSON, otherwise kept as a string.
+    pub async fn request(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        body: Option<&str>,
+    ) -> (u16, serde_json::Value) {
+        self.try_request(method, path, body)
+            .await
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+    }
+
+    /// Like [`Api::request`], with transport errors (a server that is down) as `Err`.
+    pub async fn try_request(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        body: Option<&str>,
+    ) -> Result<(u16, serde_json::Value), reqwest::Error> {
+        let mut request = self.http.request(method, format!("{}{path}", self.base));
+        if let Some(body) = body {
+            request = request
+                .header("content-type", "application/json")
+                .body(body.to_string());
+        }
+        let response = request.send().await?;
+        let status = response.status().as_u16();
+        let text = response.text().await?;
+        Ok((
+            status,
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+        ))
+    }
+
+    pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
+        self.request(reqwest::Method::GET, path, None).await
+    }
+
+    pub async fn post(&self, path: &str, body: &str) -> (u16, serde_json::Value) {
+        self.request(reqwest::Method::POST, path, Some(body)).await
+    }
+
+    /// Waits for `/healthz` to answer.
+    pub async fn wait_up(&self, server: &mut Child) {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            server.assert_running();
+            if let Ok(r) = self.http.get(format!("{}/healthz", self.base)).send().await
+                && r.status().is_success()
+            {
+                return;
+            }
+            assert!(Instant::now() < deadline, "the server never answered");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+
+    /// Waits until job `job` ends; returns its record.
+    pub async fn wait_job(&self, job: &str, timeout: Duration) -> serde_json::Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let (_, record) = self.get(&format!("/v1/jobs/{job}")).await;
+            if matches!(
+                record["state"].as_str(),
+                Some("succeeded" | "failed" | "cancelled")
+            ) {
+                return record;
+            }
+            assert!(Instant::now() < deadline, "job {job} still {record}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+
+    /// Uploads the shipped demos `file` to a new skill `name` and learns it with `settings`;
+    /// returns the skill id.
+    pub async fn learned(&self, name: &str, file: &str, settings: &str) -> String {
+        let (status, skill) = self
+            .post(
+                "/v1/skills",
+                &serde_json::json!({ "name": name }).to_string(),
+            )
+            .await;
+        assert_eq!(status, 201, "{skill}");
+        let skill = skill["id"].as_str().unwrap().to_string();
+        let (status, body) = self
+            .post(&format!("/v1/skills/{skill}/demos"), &data(file))
+            .await;
+        assert_eq!(status, 201, "{body}");
+        let (status, job) = self
+            .post(&format!("/v1/skills/{skill}/jobs"), settings)
+            .await;
+        assert_eq!(status, 202, "{job}");
+        let record = self
+            .wait_job(job["id"].as_str().unwrap(), Duration::from_secs(120))
+            .await;
+        assert_eq!(record["state"], "succeeded", "{record}");
+        skill
+    }
+
+    /// Uploads the shipped 永 demos to a new skill and learns it; returns the skill id.
+    pub async fn learned_yong(&self) -> String {
+        self.learned("永", "u6c38_n3.json", "{}").await
+    }
+
+    /// Waits until the server reports `robot` alive (`true`) or gone (`false`); returns the
+    /// time that took.
+    pub async fn wait_robot(&self, robot: &str, alive: bool, timeout: Duration) -> Duration {
+        let started = Instant::now();
+        loop {
+            let (status, presence) = self.get(&format!("/v1/robots/{robot}")).await;
+            if status == 200 && presence["alive"] == alive {
+                return started.elapsed();
+            }
+            assert!(
+                started.elapsed() < timeout,
+                "the server does not report {robot} alive={alive} within {timeout:?}: {status} {presence}"
+            );
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+}
+
+/// Where the site's router runs.
+enum Router {
+    /// A session of this process, closed and reopened to restart it.
+    InProcess(Option<zenoh::Session>),
+    /// A process of its own (`program router --port P`), killed with SIGKILL to restart it.
+    Process { program: PathBuf, child: Child },
+}
+
+/// A site on loopback: the router, this process's own client session, and a directory with
+/// the client configuration the programs read.
+pub struct Site {
+    pub port: u16,
+    router: Router,
+    pub client: zenoh::Session,
+    dir: TempDir,
+    pub zenoh_file: String,
+}
+
+impl Site {
+    /// A site whose router is a session of this process.
+    pub async fn start(tag: &str) -> Site {
+        let port = free_port();
+        let router = Router::InProcess(Some(open(&router_config(port)).await));
+        Self::around(TempDir::new(tag), port, router).await
+    }
+
+    /// A site whose router is the process `program router --port P` (the reliability runs
+    /// re-execute themselves), so that it can be killed outright.
+    pub async fn with_router_process(tag: &str, program: PathBuf) -> Site {
+        let port = free_port();
+        let dir = TempDir::new(tag);
+        let mut child = Self::spawn_router(&program, port, &dir.0);
+        wait_listening(&mut child, port).await;
+        Self::around(dir, port, Router::Process { program, child }).await
+    }
+
+    fn spawn_router(program: &Path, port: u16, dir: &Path) -> Child {
+        Child::spawn_path(
+            program,
+            "router",
+            &["router", "--port", &port.to_string()],
+            dir,
+        )
+    }
+
+    async fn around(dir: TempDir, port: u16, router: Router) -> Site {
+        let zenoh_file = dir.0.join("zenoh-client.json5");
+        std::fs::write(&zenoh_file, client_config(port)).unwrap();
+        let client = open(&client_config(port)).await;
+        Site {
+            port,
+            router,
+            client,
+            zenoh_file: zenoh_file.display().to_string(),
+            dir,
+        }
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir.0
+    }
+
+    /// `quill-server serve` on a free port with its data under the site's directory, as a
+    /// client of the router (or with Zenoh off).
+    pub fn server(&self) -> (Child, Api) {
+        self.server_on(free_port(), true)
+    }
+
+    /// `quill-server serve` on `http_port`, with the site's data directory, so that a
+    /// restarted server finds what the last one stored.
+    pub fn server_on(&self, http_port: u16, zenoh: bool) -> (Child, Api) {
+        let listen = format!("127.0.0.1:{http_port}");
+        let data_dir = self.dir().join("server-data");
+        let zenoh = if zenoh {
+            self.zenoh_file.as_str()
+        } else {
+            "off"
+        };
+        let child = Child::spawn(
+            "quill-server",
+            "server",
+            &[
+                "serve",
+                "--listen",
+                &listen,
+                "--data-dir",
+                data_dir.to_str().unwrap(),
+                "--zenoh",
+                zenoh,
+            ],
+            self.dir(),
+        );
+        let api = Api {
+            base: format!("http://{listen}"),
+            http: reqwest::Client::builder()
+                .timeout(Duration::from_secs(60))
+                .build()
+                .unwrap(),
+        };
+        (child, api)
+    }
+
+    /// `quill-bridge run --sim` for Baxter's left arm.
+    pub fn bridge(&self) -> Child {
+        self.bridge_with(&["--sim"])
+    }
+
+    /// `quill-bridge run` with `args` added.
+    pub fn bridge_with(&self, args: &[&str]) -> Child {
+        let mut all = vec!["run", "--zenoh", &self.zenoh_file];
+        all.extend_from_slice(args);
+        Child::spawn("quill-bridge", "bridge", &all, self.dir())
+    }
+
+    /// Collects JSON payloads on `key` through this process's own session.
+    pub async fn collect(&self, key: &str) -> Collector {
+        Collector::subscribe(&self.client, key).await
+    }
+
+    /// Stops the router (closes it, or kills its process) and starts a new one on the same
+    /// port after `down`.
+    pub async fn restart_router(&mut self, down: Duration) {
+        match &mut self.router {
+            Router::InProcess(router) => {
+                if let Some(router) = router.take() {
+                    router.close().await.unwrap();
+                }
+                tokio::time::sleep(down).await;
+                let deadline = Instant::now() + Duration::from_secs(10);
+                loop {
+                    match zenoh::open(zenoh::Config::from_json5(&router_config(self.port)).unwrap())
+                        .await
+                    {
+                        Ok(session) => {
+                            *router = Some(session);
+                            return;
+                        }
+                        Err(e) => {
+                            assert!(Instant::now() < deadline, "the router cannot restart: {e}");
+                            tokio::time::sleep(Duration::from_millis(200)).await;
+                        }
+                    }
+                }
+            }
+            Router::Process { program, child } => {
+                child.signal("KILL");
+                child.wait(Duration::from_secs(10));
+                tokio::time::sleep(down).await;
+                *child = Self::spawn_router(program, self.port, &self.dir.0);
+                wait_listening(child, self.port).await;
+            }
+        }
+    }
+
+    pub async fn stop(mut self) {
+        self.client.close().await.unwrap();
+        if let Router::InProcess(router) = &mut self.router
+            && let Some(router) = router.take()
+        {
+            router.close().await.unwrap();
+        }
+    }
+}
+
+/// Waits until `router` accepts connections on `port`.
+async fn wait_listening(router: &mut Child, port: u16) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        router.assert_running();
+        assert!(Instant::now() < deadline, "the router does not listen");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
