@@ -10,8 +10,9 @@ use crate::skill::Skill;
 /// The trajectory document's format tag.
 pub const TRAJECTORY_FORMAT: &str = "quill.trajectory/1";
 
-/// The most samples a rollout may produce.
-pub const MAX_ROLLOUT_SAMPLES: usize = 1_000_000;
+/// The most samples a rollout may produce: over 16 minutes at 100 Hz, and what the robot
+/// bridge accepts in one trajectory.
+pub const MAX_ROLLOUT_SAMPLES: usize = 100_000;
 
 /// How to roll a skill out. Every field is optional.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]

@@ -6,9 +6,9 @@ use quill_bridge::{Arm, Chain};
 
 #[test]
 fn forward_kinematics_matches_the_reference_vectors_to_1e6() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/baxter_fk_vectors.json"
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/data/baxter_fk_vectors.json",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
     ))
     .unwrap();
     let reference: serde_json::Value = serde_json::from_str(&text).unwrap();

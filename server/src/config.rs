@@ -89,6 +89,11 @@ pub struct ServerConfig {
     pub max_samples_per_upload: usize,
     /// Most demonstrations a skill may hold.
     pub max_demos_per_skill: usize,
+    /// Most samples all of a skill's demonstrations may hold together (what one learning
+    /// job reads).
+    pub max_samples_per_skill: usize,
+    /// Most jobs waiting in the queue; a job beyond it is refused with 503.
+    pub max_queued_jobs: usize,
     /// Listen on a non-loopback address without tokens.
     pub insecure: bool,
     /// Zenoh: a JSON5 session configuration file, or `off`; absent = the built-in default
@@ -113,6 +118,8 @@ impl Default for ServerConfig {
             max_body_bytes: 16 << 20,
             max_samples_per_upload: 200_000,
             max_demos_per_skill: 200,
+            max_samples_per_skill: 1_000_000,
+            max_queued_jobs: 1000,
             insecure: false,
             zenoh: None,
             zenoh_prefix: "quill".into(),
@@ -184,6 +191,25 @@ impl ServerConfig {
         }
         if self.max_body_bytes < 1024 {
             return bad("max_body_bytes", "must be at least 1024");
+        }
+        let min_samples = lfd::demo::MIN_SAMPLES_PER_STROKE;
+        if self.max_samples_per_upload < min_samples {
+            return bad(
+                "max_samples_per_upload",
+                "must hold at least one stroke (8 samples)",
+            );
+        }
+        if self.max_samples_per_skill < self.max_samples_per_upload {
+            return bad(
+                "max_samples_per_skill",
+                "must be at least max_samples_per_upload",
+            );
+        }
+        if self.max_demos_per_skill == 0 {
+            return bad("max_demos_per_skill", "must be at least 1");
+        }
+        if self.max_queued_jobs == 0 {
+            return bad("max_queued_jobs", "must be at least 1");
         }
         let tokens = self
             .tokens

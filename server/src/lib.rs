@@ -107,6 +107,8 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         runner: Arc::clone(&runner),
         limits,
         max_demos_per_skill: config.max_demos_per_skill,
+        max_samples_per_skill: config.max_samples_per_skill,
+        max_queued_jobs: config.max_queued_jobs,
         requests: AtomicU64::new(0),
         rollouts: AtomicU64::new(0),
         bus: std::sync::OnceLock::new(),

@@ -10,7 +10,10 @@ fn bin() -> Command {
 }
 
 fn data(name: &str) -> String {
-    format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/../data/{name}",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    )
 }
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {

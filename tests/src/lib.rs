@@ -47,8 +47,11 @@ pub async fn open(json5: &str) -> zenoh::Session {
 
 /// The shipped data file `name`.
 pub fn data(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR")))
-        .expect("data file")
+    std::fs::read_to_string(format!(
+        "{}/../data/{name}",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    ))
+    .expect("data file")
 }
 
 /// A temporary directory removed on drop.
@@ -347,9 +350,10 @@ pub fn rerun_read_back(file: &std::path::Path) -> Option<serde_json::Value> {
         String::from_utf8_lossy(&verify.stderr)
     );
     let out = std::process::Command::new(&python)
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../scripts/rrd-summary.py"
+        .arg(format!(
+            "{}/../scripts/rrd-summary.py",
+            std::env::var("CARGO_MANIFEST_DIR")
+                .unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
         ))
         .arg(file)
         .output()

@@ -68,7 +68,10 @@ fn programs_are_fresh(dir: &Path, root: &Path) -> bool {
 pub fn binary(name: &str) -> PathBuf {
     static CHECKED: OnceLock<()> = OnceLock::new();
     let dir = profile_dir();
-    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    let root = PathBuf::from(format!(
+        "{}/..",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    ));
     CHECKED.get_or_init(|| {
         if programs_are_fresh(&dir, &root) {
             return;

@@ -10,7 +10,11 @@ use std::time::Duration;
 use quill_e2e::free_port;
 
 fn deploy(path: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy")).join(path)
+    PathBuf::from(format!(
+        "{}/../deploy",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    ))
+    .join(path)
 }
 
 #[test]

@@ -56,7 +56,10 @@ fn read_back(python: &Path, file: &Path) -> BTreeMap<String, Entity> {
         "rerun rrd verify: {}",
         String::from_utf8_lossy(&verify.stderr)
     );
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/rrd-summary.py");
+    let script = format!(
+        "{}/../scripts/rrd-summary.py",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    );
     let out = std::process::Command::new(python)
         .arg(script)
         .arg(file)
@@ -71,9 +74,9 @@ fn read_back(python: &Path, file: &Path) -> BTreeMap<String, Entity> {
 }
 
 fn yong() -> (DemoSet, Skill) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../data/u6c38_n3.json"
+    let text = std::fs::read_to_string(format!(
+        "{}/../data/u6c38_n3.json",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
     ))
     .unwrap();
     let demos = DemoSet::from_json(&text).unwrap();

@@ -7,7 +7,10 @@ use lfd::{DemoSet, Skill};
 
 /// The text of a file in `data/`.
 pub fn data(name: &str) -> String {
-    let path = format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../data/{name}",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    );
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 

@@ -38,6 +38,10 @@ pub struct AppState {
     pub limits: Limits,
     /// Most demonstrations a skill may hold.
     pub max_demos_per_skill: usize,
+    /// Most samples a skill's demonstrations may hold together.
+    pub max_samples_per_skill: usize,
+    /// Most jobs waiting in the queue.
+    pub max_queued_jobs: usize,
     /// HTTP requests served.
     pub requests: AtomicU64,
     /// Rollouts served.
@@ -358,9 +362,33 @@ pub async fn store_demos(
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             format!(
-                "the skill would hold {} demos; the limit is {}",
+                "the skill would hold {} demos; the limit is {} (max_demos_per_skill)",
                 existing.len() + demos.len(),
                 state.max_demos_per_skill
+            ),
+        ));
+    }
+    let stored: i64 = state
+        .store
+        .list_demos(skill)
+        .await?
+        .iter()
+        .map(|d| d.samples)
+        .sum();
+    let adding: usize = demos
+        .iter()
+        .flat_map(|d| &d.strokes)
+        .map(lfd::Stroke::len)
+        .sum();
+    let total = usize::try_from(stored)
+        .unwrap_or(usize::MAX)
+        .saturating_add(adding);
+    if total > state.max_samples_per_skill {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!(
+                "the skill's demos would hold {total} samples; the limit is {} (max_samples_per_skill)",
+                state.max_samples_per_skill
             ),
         ));
     }
@@ -464,6 +492,27 @@ async fn start_job(
     let config = base
         .with_overrides(&overrides)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let queued = state
+        .store
+        .job_counts()
+        .await?
+        .into_iter()
+        .find(|(s, _)| s == "queued")
+        .map_or(0, |(_, n)| n);
+    if usize::try_from(queued).unwrap_or(usize::MAX) >= state.max_queued_jobs {
+        let mut response = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
+                "{queued} jobs are waiting, the most this server queues (max_queued_jobs); retry later"
+            ),
+        )
+        .into_response();
+        response.headers_mut().insert(
+            header::RETRY_AFTER,
+            axum::http::HeaderValue::from_static("10"),
+        );
+        return Ok(response);
+    }
     let demos = state.store.list_demos(&id).await?;
     if demos.is_empty() {
         return Err(ApiError::new(

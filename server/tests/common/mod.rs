@@ -79,8 +79,11 @@ impl Harness {
 }
 
 pub fn data(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR")))
-        .expect("data file")
+    std::fs::read_to_string(format!(
+        "{}/../data/{name}",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    ))
+    .expect("data file")
 }
 
 /// POSTs JSON, returning status and body.
