@@ -78,8 +78,8 @@ pub struct World {
     pub router: zenoh::Session,
     pub client: zenoh::Session,
     pub server: Option<RunningServer>,
-    pub base: String,
-    pub http: reqwest::Client,
+    /// The server's HTTP side.
+    pub api: site::Api,
     pub robot_session: Option<zenoh::Session>,
     pub bridge: Option<Bridge>,
     pub simulator: Option<Simulator>,
@@ -123,8 +123,10 @@ impl World {
             router,
             client,
             server: Some(server),
-            base,
-            http: reqwest::Client::new(),
+            api: site::Api {
+                base,
+                http: reqwest::Client::new(),
+            },
             robot_session,
             bridge,
             simulator,
@@ -134,72 +136,34 @@ impl World {
     }
 
     pub fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
+        format!("{}{path}", self.api.base)
     }
 
     pub async fn post(&self, path: &str, body: &str) -> (u16, serde_json::Value) {
-        let response = self
-            .http
-            .post(self.url(path))
-            .header("content-type", "application/json")
-            .body(body.to_string())
-            .send()
-            .await
-            .unwrap();
-        let status = response.status().as_u16();
-        let text = response.text().await.unwrap();
-        (
-            status,
-            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-        )
+        self.api.post(path, body).await
     }
 
     pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
-        let response = self.http.get(self.url(path)).send().await.unwrap();
-        let status = response.status().as_u16();
-        let text = response.text().await.unwrap();
-        (
-            status,
-            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-        )
+        self.api.get(path).await
     }
 
     /// Creates a skill; returns its id.
     pub async fn skill(&self, name: &str) -> String {
-        let (status, skill) = self
-            .post(
-                "/v1/skills",
-                &serde_json::json!({ "name": name }).to_string(),
-            )
-            .await;
-        assert_eq!(status, 201, "{skill}");
-        skill["id"].as_str().unwrap().to_string()
+        self.api.skill(name).await
     }
 
-    /// Runs a learning job to the end; returns the job.
+    /// Runs a learning job to the end; returns the job, which must have succeeded.
     pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
         let (status, job) = self
             .post(&format!("/v1/skills/{skill}/jobs"), settings)
             .await;
         assert_eq!(status, 202, "{job}");
-        let id = job["id"].as_str().unwrap().to_string();
-        let started = Instant::now();
-        loop {
-            let (_, job) = self.get(&format!("/v1/jobs/{id}")).await;
-            if matches!(
-                job["state"].as_str(),
-                Some("succeeded" | "failed" | "cancelled")
-            ) {
-                assert_eq!(job["state"], "succeeded", "{job}");
-                return job;
-            }
-            assert!(
-                started.elapsed() < Duration::from_secs(120),
-                "job still {}",
-                job["state"]
-            );
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
+        let job = self
+            .api
+            .wait_job(job["id"].as_str().unwrap(), Duration::from_secs(120))
+            .await;
+        assert_eq!(job["state"], "succeeded", "{job}");
+        job
     }
 
     /// Collects JSON payloads on `key`.

@@ -59,6 +59,18 @@ impl Api {
         self.request(reqwest::Method::POST, path, Some(body)).await
     }
 
+    /// Creates a skill; returns its id.
+    pub async fn skill(&self, name: &str) -> String {
+        let (status, skill) = self
+            .post(
+                "/v1/skills",
+                &serde_json::json!({ "name": name }).to_string(),
+            )
+            .await;
+        assert_eq!(status, 201, "{skill}");
+        skill["id"].as_str().unwrap().to_string()
+    }
+
     /// Waits for `/healthz` to answer.
     pub async fn wait_up(&self, server: &mut Child) {
         let deadline = Instant::now() + Duration::from_secs(30);
@@ -119,6 +131,17 @@ impl Api {
     /// Uploads the shipped 永 demos to a new skill and learns it; returns the skill id.
     pub async fn learned_yong(&self) -> String {
         self.learned("永", "u6c38_n3.json", "{}").await
+    }
+
+    /// The shipped 人 demos (3) learned quickly (a Gaussian mixture of 3): a skill for runs
+    /// that need one, not its quality.
+    pub async fn learned_ren(&self) -> String {
+        self.learned(
+            "人",
+            "u4eba_n3.json",
+            r#"{"model": "gmm", "components": 3}"#,
+        )
+        .await
     }
 
     /// Waits until the server reports `robot` alive (`true`) or gone (`false`); returns the

@@ -333,13 +333,7 @@ async fn restart_router(cycles: usize, seed: u64) -> Result<()> {
     let (mut server, api) = site.server();
     let mut bridge = site.bridge();
     api.wait_up(&mut server).await;
-    let skill = api
-        .learned(
-            "人",
-            "u4eba_n3.json",
-            r#"{"model": "gmm", "components": 3}"#,
-        )
-        .await;
+    let skill = api.learned_ren().await;
     api.wait_robot("baxter-left", true, Duration::from_secs(30))
         .await;
     let mut random = Random::new(seed);

@@ -38,6 +38,7 @@ const MIX: [(&str, u64); 5] = [
     ("skill", 10),
     ("upload", 12),
     ("job", 3),
+    // "job" is a submission, or a poll of the client's job while it runs.
 ];
 
 /// Resident memory of process `pid`, KiB.
@@ -65,13 +66,7 @@ pub async fn run(args: SoakArgs) -> Result<()> {
     let site = Site::start("soak").await;
     let (mut server, api) = site.server();
     api.wait_up(&mut server).await;
-    let skill = api
-        .learned(
-            "人",
-            "u4eba_n3.json",
-            r#"{"model": "gmm", "components": 3}"#,
-        )
-        .await;
+    let skill = api.learned_ren().await;
     let bodies = Arc::new(single_demos("u4eba_n7.json")?);
     let api = Arc::new(api);
     let pid = server.pid();
@@ -95,6 +90,8 @@ pub async fn run(args: SoakArgs) -> Result<()> {
             // Each client uploads into scratch skills of its own, a new one every 50 demos,
             // so that the per-skill limit is never the thing measured.
             let mut scratch: Option<(String, usize)> = None;
+            let mut pending_job: Option<String> = None;
+            let mut jobs_done = 0usize;
             let mut latencies: Vec<(usize, f64)> = Vec::new();
             let mut errors: Vec<String> = Vec::new();
             while !stop.load(Ordering::Relaxed) && issued.fetch_add(1, Ordering::Relaxed) < max {
@@ -161,6 +158,11 @@ pub async fn run(args: SoakArgs) -> Result<()> {
                                     format!("/v1/skills/{id}/demos"),
                                     Some(bodies[index].clone()),
                                 )
+                            } else if let Some(job) = &pending_job {
+                                // A client as a script would be: one job at a time, polled
+                                // until it ends, so that the offered load is one the server
+                                // can sustain rather than an ever-growing queue.
+                                ("job", reqwest::Method::GET, format!("/v1/jobs/{job}"), None)
                             } else {
                                 (
                                     "job",
@@ -180,12 +182,29 @@ pub async fn run(args: SoakArgs) -> Result<()> {
                 let outcome = api.try_request(method, &path, body.as_deref()).await;
                 let ms = sent.elapsed().as_secs_f64() * 1e3;
                 match outcome {
-                    Ok((status, _)) if status < 300 => latencies.push((kind, ms)),
+                    Ok((status, body)) if status < 300 => {
+                        latencies.push((kind, ms));
+                        if MIX[kind].0 == "job" {
+                            let ended = matches!(
+                                body["state"].as_str(),
+                                Some("succeeded" | "failed" | "cancelled")
+                            );
+                            if pending_job.is_none() {
+                                pending_job = body["id"].as_str().map(String::from);
+                            } else if ended {
+                                jobs_done += 1;
+                                if body["state"] != "succeeded" {
+                                    errors.push(format!("job ended {body}"));
+                                }
+                                pending_job = None;
+                            }
+                        }
+                    }
                     Ok((status, body)) => errors.push(format!("{path}: {status} {body}")),
                     Err(e) => errors.push(format!("{path}: {e}")),
                 }
             }
-            (latencies, errors)
+            (latencies, errors, jobs_done)
         }));
     }
 
@@ -201,10 +220,12 @@ pub async fn run(args: SoakArgs) -> Result<()> {
     stop.store(true, Ordering::Relaxed);
     let mut latencies = Vec::new();
     let mut errors = Vec::new();
+    let mut jobs_done = 0;
     for client in clients {
-        let (l, e) = client.await?;
+        let (l, e, j) = client.await?;
         latencies.extend(l);
         errors.extend(e);
+        jobs_done += j;
     }
     let elapsed = started.elapsed().as_secs_f64();
     let rss_end = rss_kib(pid)?;
@@ -215,7 +236,7 @@ pub async fn run(args: SoakArgs) -> Result<()> {
 
     let total = latencies.len() + errors.len();
     println!(
-        "soak: {} s, {} clients, {total} requests ({:.0}/s), {} errors",
+        "soak: {} s, {} clients, {total} requests ({:.0}/s), {} errors, {jobs_done} learning jobs run to the end",
         args.seconds,
         args.clients,
         total as f64 / elapsed,
