@@ -394,24 +394,35 @@ impl Store {
         Ok(n > 0)
     }
 
-    /// Queues a learning job.
+    /// Queues a learning job unless `max_queued` jobs already wait; `None` then. The count
+    /// and the insert are one statement, so on SQLite (one writer at a time) the bound is
+    /// exact; servers sharing PostgreSQL can pass it by the few submissions that race.
     pub async fn create_job(
         &self,
         skill: &str,
         config: &serde_json::Value,
-    ) -> Result<JobRecord, StoreError> {
+        max_queued: usize,
+    ) -> Result<Option<JobRecord>, StoreError> {
         let id = new_id();
         let now = now_ms();
-        sqlx::query("INSERT INTO jobs (id, skill_id, state, config, progress, error, attempts, owner, locked_until, cancel_requested, created_at, started_at, finished_at, model_id) VALUES ($1, $2, 'queued', $3, '{}', NULL, 0, NULL, NULL, 0, $4, NULL, NULL, NULL)")
+        // The columns left out start NULL: untyped NULLs in a SELECT list would be text to
+        // PostgreSQL, and not assignable to its BIGINT columns.
+        let inserted = sqlx::query("INSERT INTO jobs (id, skill_id, state, config, progress, attempts, cancel_requested, created_at) SELECT $1, $2, 'queued', $3, '{}', 0, 0, $4 WHERE (SELECT COUNT(*) FROM jobs WHERE state = 'queued') < $5")
             .bind(&id)
             .bind(skill)
             .bind(config.to_string())
             .bind(now)
+            .bind(i64::try_from(max_queued).unwrap_or(i64::MAX))
             .execute(&self.pool)
-            .await?;
+            .await?
+            .rows_affected();
+        if inserted == 0 {
+            return Ok(None);
+        }
         self.get_job(&id)
             .await?
             .ok_or(StoreError::Database(sqlx::Error::RowNotFound))
+            .map(Some)
     }
 
     /// One job.

@@ -492,27 +492,6 @@ async fn start_job(
     let config = base
         .with_overrides(&overrides)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
-    let queued = state
-        .store
-        .job_counts()
-        .await?
-        .into_iter()
-        .find(|(s, _)| s == "queued")
-        .map_or(0, |(_, n)| n);
-    if usize::try_from(queued).unwrap_or(usize::MAX) >= state.max_queued_jobs {
-        let mut response = ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
-            format!(
-                "{queued} jobs are waiting, the most this server queues (max_queued_jobs); retry later"
-            ),
-        )
-        .into_response();
-        response.headers_mut().insert(
-            header::RETRY_AFTER,
-            axum::http::HeaderValue::from_static("10"),
-        );
-        return Ok(response);
-    }
     let demos = state.store.list_demos(&id).await?;
     if demos.is_empty() {
         return Err(ApiError::new(
@@ -521,7 +500,25 @@ async fn start_job(
         ));
     }
     let config = serde_json::to_value(&config).map_err(|e| ApiError::invalid(e.to_string()))?;
-    let job = state.store.create_job(&id, &config).await?;
+    let Some(job) = state
+        .store
+        .create_job(&id, &config, state.max_queued_jobs)
+        .await?
+    else {
+        let mut response = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
+                "{} jobs are waiting, the most this server queues (max_queued_jobs); retry later",
+                state.max_queued_jobs
+            ),
+        )
+        .into_response();
+        response.headers_mut().insert(
+            header::RETRY_AFTER,
+            axum::http::HeaderValue::from_static("10"),
+        );
+        return Ok(response);
+    };
     state.runner.notify();
     let location = format!("/v1/jobs/{}", job.id);
     Ok((
