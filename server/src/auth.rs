@@ -12,7 +12,7 @@ use crate::api::problem::ApiError;
 use crate::config::Token;
 
 /// Routes anyone may call (probes and scrapers carry no tokens).
-const OPEN: &[&str] = &["/healthz", "/readyz", "/metrics"];
+pub(crate) const OPEN: &[&str] = &["/healthz", "/readyz", "/metrics"];
 
 /// Compares in time that depends only on the lengths, not on where they differ.
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {

@@ -154,16 +154,7 @@ impl World {
 
     /// Runs a learning job to the end; returns the job, which must have succeeded.
     pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
-        let (status, job) = self
-            .post(&format!("/v1/skills/{skill}/jobs"), settings)
-            .await;
-        assert_eq!(status, 202, "{job}");
-        let job = self
-            .api
-            .wait_job(job["id"].as_str().unwrap(), Duration::from_secs(120))
-            .await;
-        assert_eq!(job["state"], "succeeded", "{job}");
-        job
+        self.api.learn(skill, settings).await
     }
 
     /// Collects JSON payloads on `key`.

@@ -105,18 +105,18 @@ impl Api {
     /// Uploads the shipped demos `file` to a new skill `name` and learns it with `settings`;
     /// returns the skill id.
     pub async fn learned(&self, name: &str, file: &str, settings: &str) -> String {
-        let (status, skill) = self
-            .post(
-                "/v1/skills",
-                &serde_json::json!({ "name": name }).to_string(),
-            )
-            .await;
-        assert_eq!(status, 201, "{skill}");
-        let skill = skill["id"].as_str().unwrap().to_string();
+        let skill = self.skill(name).await;
         let (status, body) = self
             .post(&format!("/v1/skills/{skill}/demos"), &data(file))
             .await;
         assert_eq!(status, 201, "{body}");
+        self.learn(&skill, settings).await;
+        skill
+    }
+
+    /// Runs a learning job of `skill` with `settings` to the end; returns the job, which
+    /// must have succeeded.
+    pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
         let (status, job) = self
             .post(&format!("/v1/skills/{skill}/jobs"), settings)
             .await;
@@ -125,7 +125,7 @@ impl Api {
             .wait_job(job["id"].as_str().unwrap(), Duration::from_secs(120))
             .await;
         assert_eq!(record["state"], "succeeded", "{record}");
-        skill
+        record
     }
 
     /// Uploads the shipped 永 demos to a new skill and learns it; returns the skill id.

@@ -215,11 +215,7 @@ async fn create_skill(
 ) -> Result<Response, ApiError> {
     require_json(&headers)?;
     let request: CreateSkill = parse_json(&body(raw)?, "the skill")?;
-    if request
-        .config
-        .as_ref()
-        .is_some_and(|c| !c.is_object() && !c.is_null())
-    {
+    if request.config.as_ref().is_some_and(|c| !c.is_object()) {
         return Err(ApiError::invalid(
             "`config` must be a JSON object of learning settings",
         ));
@@ -357,7 +353,9 @@ pub async fn store_demos(
     skill: &str,
     demos: Vec<Demo>,
 ) -> Result<Vec<String>, ApiError> {
-    let existing = state.store.demo_bodies(skill).await?;
+    // The listing gives the counts; only the first stored body is read, as the reference
+    // the new demos must agree with.
+    let existing = state.store.list_demos(skill).await?;
     if existing.len() + demos.len() > state.max_demos_per_skill {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
@@ -368,13 +366,7 @@ pub async fn store_demos(
             ),
         ));
     }
-    let stored: i64 = state
-        .store
-        .list_demos(skill)
-        .await?
-        .iter()
-        .map(|d| d.samples)
-        .sum();
+    let stored: i64 = existing.iter().map(|d| d.samples).sum();
     let adding: usize = demos
         .iter()
         .flat_map(|d| &d.strokes)
@@ -392,9 +384,13 @@ pub async fn store_demos(
             ),
         ));
     }
-    let reference = match existing.first() {
+    let first_body = match existing.first() {
+        Some(first) => state.store.demo_body(skill, &first.id).await?,
+        None => None,
+    };
+    let reference = match first_body {
         Some(body) => Some(
-            Demo::from_json_with_limits(body, &Limits::unbounded()).map_err(|e| {
+            Demo::from_json_with_limits(&body, &Limits::unbounded()).map_err(|e| {
                 ApiError::new(
                     StatusCode::INTERNAL_SERVER_ERROR,
                     format!("a stored demo is unreadable: {e}"),

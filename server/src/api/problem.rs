@@ -210,7 +210,7 @@ impl utoipa::Modify for SharedResponses {
             SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
         );
         for (path, item) in openapi.paths.paths.iter_mut() {
-            let guarded = path.starts_with("/v1/") || path == "/openapi.json";
+            let guarded = !crate::auth::OPEN.contains(&path.as_str());
             for operation in [
                 item.get.as_mut(),
                 item.post.as_mut(),

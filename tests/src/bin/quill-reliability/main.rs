@@ -86,28 +86,10 @@ fn main() -> Result<()> {
     })
 }
 
-/// A small deterministic generator (SplitMix64): the same seed, the same run.
-pub struct Random(u64);
-
-impl Random {
-    /// A generator started from `seed`.
-    pub fn new(seed: u64) -> Random {
-        Random(seed ^ 0x9e37_79b9_7f4a_7c15)
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `lo..hi`.
-    pub fn range(&mut self, lo: u64, hi: u64) -> u64 {
-        lo + self.next_u64() % (hi - lo).max(1)
-    }
+/// Uniform in `lo..hi` from the learning core's seeded generator: the same seed, the same
+/// run.
+pub fn between(random: &mut lfd::random::Rng, lo: u64, hi: u64) -> u64 {
+    lo + random.below((hi - lo).max(1) as usize) as u64
 }
 
 /// The single demonstrations of a shipped set, each as its own upload body.
@@ -141,7 +123,7 @@ async fn kill_server(cycles: usize, seed: u64) -> Result<()> {
     let site = Site::start("kill-server").await;
     let port = free_port();
     let bodies = Arc::new(single_demos("u4eba_n7.json")?);
-    let mut random = Random::new(seed);
+    let mut random = lfd::random::Rng::new(seed);
     let mut acked = Acknowledged::default();
     let mut failed_requests = 0usize;
     let started = Instant::now();
@@ -173,14 +155,14 @@ async fn kill_server(cycles: usize, seed: u64) -> Result<()> {
                 Arc::clone(&bodies),
                 skill.clone(),
             );
-            let mut random = Random::new(seed * 1000 + cycle as u64 * 10 + worker);
+            let mut random = lfd::random::Rng::new(seed * 1000 + cycle as u64 * 10 + worker);
             clients.push(tokio::spawn(async move {
                 let mut mine = Acknowledged::default();
                 let mut failures = 0usize;
                 let mut jobs = 0;
                 while !stop.load(Ordering::SeqCst) {
-                    let outcome = if jobs < 2 && random.range(0, 3) == 0 {
-                        let settings = JOB_SETTINGS[random.range(0, 3) as usize];
+                    let outcome = if jobs < 2 && between(&mut random, 0, 3) == 0 {
+                        let settings = JOB_SETTINGS[between(&mut random, 0, 3) as usize];
                         let path = format!("/v1/skills/{skill}/jobs");
                         let r = api
                             .try_request(reqwest::Method::POST, &path, Some(settings))
@@ -193,7 +175,7 @@ async fn kill_server(cycles: usize, seed: u64) -> Result<()> {
                         }
                         r.map(|(s, _)| s)
                     } else {
-                        let index = random.range(0, bodies.len() as u64) as usize;
+                        let index = between(&mut random, 0, bodies.len() as u64) as usize;
                         let path = format!("/v1/skills/{skill}/demos");
                         let r = api
                             .try_request(reqwest::Method::POST, &path, Some(&bodies[index]))
@@ -209,12 +191,12 @@ async fn kill_server(cycles: usize, seed: u64) -> Result<()> {
                         Ok(s) if s < 300 => {}
                         Ok(_) | Err(_) => failures += 1,
                     }
-                    tokio::time::sleep(Duration::from_millis(random.range(10, 60))).await;
+                    tokio::time::sleep(Duration::from_millis(between(&mut random, 10, 60))).await;
                 }
                 (mine, failures)
             }));
         }
-        tokio::time::sleep(Duration::from_millis(random.range(200, 2500))).await;
+        tokio::time::sleep(Duration::from_millis(between(&mut random, 200, 2500))).await;
         server.signal("KILL");
         server.wait(Duration::from_secs(10));
         stop.store(true, Ordering::SeqCst);
@@ -336,14 +318,14 @@ async fn restart_router(cycles: usize, seed: u64) -> Result<()> {
     let skill = api.learned_ren().await;
     api.wait_robot("baxter-left", true, Duration::from_secs(30))
         .await;
-    let mut random = Random::new(seed);
+    let mut random = lfd::random::Rng::new(seed);
     let mut back_after = Vec::new();
     let mut written_after = Vec::new();
     let mut posted_total = 0;
     for cycle in 0..cycles {
         let (_, before) = api.get("/v1/robots/baxter-left").await;
         let since_before = before["since_ms"].as_i64().unwrap_or(0);
-        let down = Duration::from_millis(random.range(100, 1500));
+        let down = Duration::from_millis(between(&mut random, 100, 1500));
         site.restart_router(down).await;
         let restarted = Instant::now();
         loop {
@@ -486,7 +468,7 @@ async fn stale_robot(cycles: usize, seed: u64) -> Result<()> {
     let mut bridge = site.bridge_with(&[]);
     let mut status = site.collect(&keys.status()).await;
     tokio::time::sleep(Duration::from_millis(2000)).await;
-    let mut random = Random::new(seed);
+    let mut random = lfd::random::Rng::new(seed);
     let mut stop_latency = Vec::new();
     let mut worst_motion_after_stop: f64 = 0.0;
     let mut commands_after_stop = 0;
@@ -519,7 +501,7 @@ async fn stale_robot(cycles: usize, seed: u64) -> Result<()> {
             last["state"] == "executing" && last["trajectory"] == id.as_str(),
             "cycle {cycle}: {seen:?}"
         );
-        tokio::time::sleep(Duration::from_millis(random.range(300, 1500))).await;
+        tokio::time::sleep(Duration::from_millis(between(&mut random, 300, 1500))).await;
         publishing.store(false, Ordering::SeqCst);
         tokio::time::sleep(Duration::from_millis(20)).await;
         let went_stale = *last_state.lock().map_err(|_| anyhow::anyhow!("lock"))?;

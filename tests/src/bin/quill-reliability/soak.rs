@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, ensure};
 use quill_e2e::site::Site;
 
-use crate::{JOB_SETTINGS, Random, single_demos};
+use crate::{JOB_SETTINGS, between, single_demos};
 
 /// Settings of the soak.
 #[derive(clap::Args)]
@@ -85,7 +85,7 @@ pub async fn run(args: SoakArgs) -> Result<()> {
             skill.clone(),
         );
         let max = args.max_requests;
-        let mut random = Random::new(args.seed * 1000 + worker as u64);
+        let mut random = lfd::random::Rng::new(args.seed * 1000 + worker as u64);
         clients.push(tokio::spawn(async move {
             // Each client uploads into scratch skills of its own, a new one every 50 demos,
             // so that the per-skill limit is never the thing measured.
@@ -95,7 +95,7 @@ pub async fn run(args: SoakArgs) -> Result<()> {
             let mut latencies: Vec<(usize, f64)> = Vec::new();
             let mut errors: Vec<String> = Vec::new();
             while !stop.load(Ordering::Relaxed) && issued.fetch_add(1, Ordering::Relaxed) < max {
-                let mut pick = random.range(0, 100);
+                let mut pick = between(&mut random, 0, 100);
                 let kind = MIX
                     .iter()
                     .position(|(_, share)| {
@@ -107,8 +107,8 @@ pub async fn run(args: SoakArgs) -> Result<()> {
                 let (label, method, path, body): (&str, reqwest::Method, String, Option<String>) =
                     match MIX[kind].0 {
                         "rollout" => {
-                            let scale = 0.5 + random.range(0, 100) as f64 / 100.0;
-                            let x = random.range(0, 100) as f64 / 1000.0;
+                            let scale = 0.5 + between(&mut random, 0, 100) as f64 / 100.0;
+                            let x = between(&mut random, 0, 100) as f64 / 1000.0;
                             (
                                 "rollout",
                                 reqwest::Method::POST,
@@ -151,7 +151,7 @@ pub async fn run(args: SoakArgs) -> Result<()> {
                             };
                             if MIX[kind].0 == "upload" || *count == 0 {
                                 *count += 1;
-                                let index = random.range(0, bodies.len() as u64) as usize;
+                                let index = between(&mut random, 0, bodies.len() as u64) as usize;
                                 (
                                     "upload",
                                     reqwest::Method::POST,
