@@ -189,6 +189,14 @@ impl AcaG {
         })
     }
 
+    /// Whether `other` has exactly this axis (frame, `a`, `b`), whatever its variances.
+    pub fn same_axis(&self, other: &AcaG) -> bool {
+        self.origin == other.origin
+            && self.axes == other.axes
+            && self.a == other.a
+            && self.b == other.b
+    }
+
     /// The frame of this AcaG.
     pub fn frame(&self) -> Frame {
         Frame {

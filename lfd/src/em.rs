@@ -7,7 +7,7 @@ use crate::config::ModelKind;
 use crate::error::LearnError;
 use crate::gaussian::Gaussian;
 use crate::kmeans::kmeans;
-use crate::mixture::{Component, Mixture};
+use crate::mixture::{Component, Mixture, TubeCache};
 
 /// Settings of one mixture fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -204,17 +204,19 @@ fn fit_component(
 /// The new parameters of one component (acag-spec §8.3–8.4). With the safeguard, the fresh
 /// fit competes with the old geometry under re-estimated variances and with the unchanged
 /// old parameters; the one with the largest weighted log-likelihood wins, so no component's
-/// term of the EM lower bound decreases.
+/// term of the EM lower bound decreases. Returns the winner and, for an AcaG, the tube
+/// coordinates of its axis, for the next E-step.
 fn update_component(
     points: &[[f64; 2]],
     weights: &[f64],
     current: &Component,
-    current_tube: &[(f64, f64)],
+    current_tube: TubeCache,
     floor: f64,
     settings: &EmSettings,
-) -> Option<Component> {
+) -> Option<(Component, TubeCache)> {
     if settings.model == ModelKind::Gmm {
-        return Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian);
+        return Gaussian::fit_weighted(points, weights, floor)
+            .map(|g| (Component::Gaussian(g), TubeCache::default()));
     }
     let density = settings.acag.density;
     let test = settings.acag.curvature_test;
@@ -227,24 +229,29 @@ fn update_component(
             } else {
                 Component::AcaG(acag).weighted_log_likelihood(points, weights, density)
             };
-            Some((ll, Component::AcaG(acag)))
+            let tube = TubeCache::new(&acag, fresh_tube);
+            Some((ll, Component::AcaG(acag), tube))
         }
         _ => Gaussian::fit_weighted(points, weights, floor).map(|g| {
             let c = Component::Gaussian(g);
-            (c.weighted_log_likelihood(points, weights, density), c)
+            (
+                c.weighted_log_likelihood(points, weights, density),
+                c,
+                TubeCache::default(),
+            )
         }),
     };
     if !settings.acag.safeguard {
-        return fresh.map(|(_, c)| c);
+        return fresh.map(|(_, c, tube)| (c, tube));
     }
     // The old geometry with re-estimated variances, and the unchanged old parameters; for
     // an AcaG both are scored from the E-step's tube coordinates.
-    let cached = density == DensityMode::Nearest && current_tube.len() == points.len();
+    let cached = density == DensityMode::Nearest
+        && matches!(current, Component::AcaG(g) if current_tube.holds(g, points.len()));
+    let old_tube = &current_tube.coords;
     let score = |c: Component| -> (f64, Component) {
         let ll = match (&c, cached) {
-            (Component::AcaG(g), true) => {
-                g.weighted_log_likelihood_from(points, current_tube, weights)
-            }
+            (Component::AcaG(g), true) => g.weighted_log_likelihood_from(points, old_tube, weights),
             _ => c.weighted_log_likelihood(points, weights, density),
         };
         (ll, c)
@@ -252,25 +259,31 @@ fn update_component(
     let kept = match current {
         Component::Gaussian(_) => fresh
             .as_ref()
-            .filter(|(_, c)| matches!(c, Component::Gaussian(_)))
-            .cloned()
+            .filter(|(_, c, _)| matches!(c, Component::Gaussian(_)))
+            .map(|(ll, c, _)| (*ll, c.clone()))
             .or_else(|| {
                 Gaussian::fit_weighted(points, weights, floor)
                     .map(|g| score(Component::Gaussian(g)))
             }),
         Component::AcaG(g) => if cached {
-            g.with_variances_from(points, current_tube, weights, floor)
+            g.with_variances_from(points, old_tube, weights, floor)
         } else {
             g.with_variances(points, weights, floor)
         }
         .map(|g| score(Component::AcaG(g))),
     };
-    [fresh, kept, Some(score(current.clone()))]
+    let old = [kept, Some(score(current.clone()))]
         .into_iter()
         .flatten()
         .filter(|(ll, _)| !ll.is_nan())
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, c)| c)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    match (fresh.filter(|f| !f.0.is_nan()), old) {
+        // Ties go to the old parameters (as `max_by` over fresh, kept, current did).
+        (Some((fresh_ll, c, tube)), Some((old_ll, _))) if fresh_ll > old_ll => Some((c, tube)),
+        (Some((_, c, tube)), None) => Some((c, tube)),
+        (_, Some((_, c))) => Some((c, current_tube)),
+        (None, None) => None,
+    }
 }
 
 /// Iterations every restart runs before the best one is chosen to run to convergence.
@@ -281,8 +294,9 @@ struct EmRun {
     mixture: Mixture,
     removed: usize,
     responsibilities: Vec<f64>,
-    /// Tube coordinates of every point for each AcaG, from the last E-step.
-    tubes: Vec<Vec<(f64, f64)>>,
+    /// Tube coordinates of every point for each AcaG, from the last E-step (or, before
+    /// it, from the M-step that chose the axis).
+    tubes: Vec<TubeCache>,
     history: Vec<f64>,
     previous: Option<(Mixture, f64)>,
     iterations: usize,
@@ -377,7 +391,7 @@ impl EmRun {
             let (next, dropped) = m_step(
                 points,
                 &self.responsibilities,
-                &self.tubes,
+                &mut self.tubes,
                 &self.mixture,
                 floor,
                 dead_mass,
@@ -410,7 +424,7 @@ impl EmRun {
 fn m_step(
     points: &[[f64; 2]],
     responsibilities: &[f64],
-    tubes: &[Vec<(f64, f64)>],
+    tubes: &mut Vec<TubeCache>,
     current: &Mixture,
     floor: f64,
     dead_mass: f64,
@@ -420,21 +434,24 @@ fn m_step(
     let mut weights = Vec::with_capacity(current.len());
     let mut components = Vec::with_capacity(current.len());
     let mut dropped = 0;
-    for (j, component) in current.components.iter().enumerate() {
+    let mut old_tubes = std::mem::take(tubes);
+    old_tubes.resize_with(current.len(), TubeCache::default);
+    for (j, (component, tube)) in current.components.iter().zip(old_tubes).enumerate() {
         let r = &responsibilities[j * n..(j + 1) * n];
         let mass: f64 = r.iter().sum();
         let fitted = if mass < dead_mass {
             None
         } else if mass < 5.0 && matches!(component, Component::AcaG(_)) {
-            Gaussian::fit_weighted(points, r, floor).map(Component::Gaussian)
+            Gaussian::fit_weighted(points, r, floor)
+                .map(|g| (Component::Gaussian(g), TubeCache::default()))
         } else {
-            let tube = tubes.get(j).map_or(&[][..], Vec::as_slice);
             update_component(points, r, component, tube, floor, settings)
         };
         match fitted {
-            Some(c) => {
+            Some((c, tube)) => {
                 weights.push(mass / n as f64);
                 components.push(c);
+                tubes.push(tube);
             }
             None => dropped += 1,
         }

@@ -87,6 +87,38 @@ impl Component {
     }
 }
 
+/// Tube coordinates `(s, d)` of every point under one AcaG's axis (`NaN` where a point was
+/// not projected). Only the axis (frame, `a`, `b`) matters, not the variances, so the
+/// coordinates stay valid while an EM run re-estimates Σ1 and Σ2.
+#[derive(Debug, Clone, Default)]
+pub struct TubeCache {
+    /// The AcaG whose axis the coordinates belong to.
+    axis: Option<AcaG>,
+    /// Per point `(s, d)`, or `(NaN, NaN)`.
+    pub coords: Vec<(f64, f64)>,
+}
+
+impl TubeCache {
+    /// A cache of `coords` computed under `acag`'s axis.
+    pub fn new(acag: &AcaG, coords: Vec<(f64, f64)>) -> Self {
+        TubeCache {
+            axis: Some(*acag),
+            coords,
+        }
+    }
+
+    /// Whether this cache holds the coordinates of `n` points under `acag`'s axis.
+    pub fn holds(&self, acag: &AcaG, n: usize) -> bool {
+        self.coords.len() == n && self.axis.is_some_and(|g| g.same_axis(acag))
+    }
+
+    fn reset(&mut self, acag: &AcaG, n: usize) {
+        self.axis = Some(*acag);
+        self.coords.clear();
+        self.coords.resize(n, (f64::NAN, f64::NAN));
+    }
+}
+
 /// Weighted components; the weights sum to one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mixture {
@@ -138,32 +170,48 @@ impl Mixture {
     /// E-step that also keeps, for every AcaG component (nearest-foot-point density), the
     /// tube coordinates `(s, d)` of every point, so that the M-step can score the current
     /// geometry without projecting the points again. `tubes[j]` is empty for the others.
+    ///
+    /// On entry `tubes[j]` may already hold coordinates for component `j`'s axis (the
+    /// M-step leaves those of the axis it chose): they are used instead of projecting the
+    /// points again, which halves the foot-point work of an EM iteration.
     pub fn e_step_with_tubes(
         &self,
         points: &[[f64; 2]],
         responsibilities: &mut Vec<f64>,
-        tubes: &mut Vec<Vec<(f64, f64)>>,
+        tubes: &mut Vec<TubeCache>,
     ) -> f64 {
         let n = points.len();
         let k = self.len();
         responsibilities.clear();
         responsibilities.resize(n * k, 0.0);
-        tubes.resize_with(k, Vec::new);
+        tubes.resize_with(k, TubeCache::default);
+        let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
         let mut acags: Vec<(usize, &AcaG)> = Vec::new();
-        for (j, (component, &w)) in self.components.iter().zip(&self.weights).enumerate() {
+        for (j, component) in self.components.iter().enumerate() {
             let row = &mut responsibilities[j * n..(j + 1) * n];
-            tubes[j].clear();
+            let offset = log_weights[j];
             match component {
                 Component::AcaG(g) if self.density == DensityMode::Nearest => {
-                    // Bounds now, exact values below where they can matter.
-                    let offset = w.ln();
-                    for (o, p) in row.iter_mut().zip(points) {
-                        *o = offset + g.log_density_bound(p);
+                    let cache = &mut tubes[j];
+                    if !cache.holds(g, n) {
+                        cache.reset(g, n);
                     }
-                    tubes[j].resize(n, (f64::NAN, f64::NAN));
+                    // Exact values where the cache has them, bounds elsewhere (made exact
+                    // below where they can matter).
+                    for ((o, p), &(s, d)) in row.iter_mut().zip(points).zip(&cache.coords) {
+                        *o = offset
+                            + if s.is_nan() {
+                                g.log_density_bound(p)
+                            } else {
+                                g.log_density_at(s, d)
+                            };
+                    }
                     acags.push((j, g));
                 }
-                _ => component.log_density_into(points, w.ln(), self.density, row),
+                _ => {
+                    tubes[j] = TubeCache::default();
+                    component.log_density_into(points, offset, self.density, row);
+                }
             }
         }
         if !acags.is_empty() {
@@ -172,32 +220,30 @@ impl Mixture {
             // component keeps its bound, and its responsibility (below e^−40) changes
             // nothing the EM reports.
             const PRUNE: f64 = 40.0;
-            let exact_rows: Vec<usize> = (0..k)
-                .filter(|j| !acags.iter().any(|(a, _)| a == j))
-                .collect();
             let mut order: Vec<(f64, usize)> = Vec::with_capacity(acags.len());
             for (i, p) in points.iter().enumerate() {
-                let mut best = exact_rows
-                    .iter()
-                    .map(|&j| responsibilities[j * n + i])
-                    .fold(f64::NEG_INFINITY, f64::max);
+                // The best exact value: Gaussians' and cached AcaG values are exact.
+                let mut best = f64::NEG_INFINITY;
                 order.clear();
-                order.extend(
-                    acags
-                        .iter()
-                        .enumerate()
-                        .map(|(a, (j, _))| (responsibilities[j * n + i], a)),
-                );
-                order.sort_by(|x, y| y.0.total_cmp(&x.0));
+                for j in 0..k {
+                    let value = responsibilities[j * n + i];
+                    match acags.iter().position(|(a, _)| *a == j) {
+                        Some(a) if tubes[j].coords[i].0.is_nan() => order.push((value, a)),
+                        _ => best = best.max(value),
+                    }
+                }
+                if order.len() > 1 {
+                    order.sort_by(|x, y| y.0.total_cmp(&x.0));
+                }
                 for &(bound, a) in &order {
                     if bound <= best - PRUNE {
                         break;
                     }
                     let (j, g) = acags[a];
                     let (s, d) = g.tube_coordinates(p);
-                    let value = self.weights[j].ln() + g.log_density_at(s, d);
+                    let value = log_weights[j] + g.log_density_at(s, d);
                     responsibilities[j * n + i] = value;
-                    tubes[j][i] = (s, d);
+                    tubes[j].coords[i] = (s, d);
                     best = best.max(value);
                 }
             }
