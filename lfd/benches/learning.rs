@@ -73,6 +73,38 @@ fn gmr_acag_1000(c: &mut Criterion) {
     });
 }
 
+fn projection_7000(c: &mut Criterion) {
+    let points = em_points::stretched();
+    let settings = EmSettings {
+        components: 4,
+        model: ModelKind::Ggmm,
+        ..EmSettings::default()
+    };
+    let fit = em::fit(&points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"));
+    let acags: Vec<lfd::acag::AcaG> = fit
+        .mixture
+        .components
+        .iter()
+        .filter_map(|c| match c {
+            lfd::mixture::Component::AcaG(g) => Some(*g),
+            lfd::mixture::Component::Gaussian(_) => None,
+        })
+        .collect();
+    assert!(!acags.is_empty(), "the benchmark mixture should hold AcaGs");
+    c.bench_function("acag/tube_coordinates_7000_points_per_acag", |b| {
+        b.iter(|| {
+            let g = &acags[0];
+            points
+                .iter()
+                .map(|p| {
+                    let (s, d) = g.tube_coordinates(black_box(p));
+                    s + d
+                })
+                .sum::<f64>()
+        })
+    });
+}
+
 fn demo_set(name: &str) -> DemoSet {
     let path = format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -133,6 +165,7 @@ criterion_group!(
     ggmm_k4_7000,
     gmr_1000,
     gmr_acag_1000,
+    projection_7000,
     dmp_fit_rollout,
     learn_yong
 );

@@ -143,11 +143,12 @@ fn initialise(
     settings: &EmSettings,
     seed: u64,
     floor: f64,
-) -> Option<(Mixture, usize)> {
+) -> Option<(Mixture, usize, Vec<TubeCache>)> {
     let clustering = kmeans(points, settings.components, seed, 100);
     let n = points.len() as f64;
     let mut weights = Vec::new();
     let mut components = Vec::new();
+    let mut tubes = Vec::new();
     let mut removed = 0;
     let mut mask = vec![0.0; points.len()];
     for j in 0..clustering.centres.len() {
@@ -162,9 +163,10 @@ fn initialise(
             None
         };
         match component {
-            Some(c) => {
+            Some((c, tube)) => {
                 weights.push(count as f64 / n);
                 components.push(c);
+                tubes.push(tube);
             }
             None => removed += 1,
         }
@@ -181,24 +183,29 @@ fn initialise(
             density: settings.acag.density,
         },
         removed,
+        tubes,
     ))
 }
 
 /// A fresh component fitted with weights: a Gaussian for `Gmm`; for `Ggmm` an AcaG when
 /// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian.
+/// An AcaG comes with the tube coordinates of its axis, for the first E-step.
 fn fit_component(
     points: &[[f64; 2]],
     weights: &[f64],
     floor: f64,
     settings: &EmSettings,
-) -> Option<Component> {
-    if settings.model == ModelKind::Ggmm
-        && let Some((acag, frame)) = AcaG::fit(points, weights, floor)
-        && acag.passes(settings.acag.curvature_test, &frame, points.len())
-    {
-        return Some(Component::AcaG(acag));
+) -> Option<(Component, TubeCache)> {
+    if settings.model == ModelKind::Ggmm {
+        let mut tube = Vec::new();
+        if let Some((acag, frame)) = AcaG::fit_with_tube(points, weights, floor, &mut tube)
+            && acag.passes(settings.acag.curvature_test, &frame, points.len())
+        {
+            return Some((Component::AcaG(acag), TubeCache::new(&acag, tube)));
+        }
     }
-    Gaussian::fit_weighted(points, weights, floor).map(Component::Gaussian)
+    Gaussian::fit_weighted(points, weights, floor)
+        .map(|g| (Component::Gaussian(g), TubeCache::default()))
 }
 
 /// The new parameters of one component (acag-spec §8.3–8.4). With the safeguard, the fresh
@@ -309,12 +316,12 @@ struct EmRun {
 }
 
 impl EmRun {
-    fn new((mixture, removed): (Mixture, usize), restart: usize) -> Self {
+    fn new((mixture, removed, tubes): (Mixture, usize, Vec<TubeCache>), restart: usize) -> Self {
         EmRun {
             mixture,
             removed,
             responsibilities: Vec::new(),
-            tubes: Vec::new(),
+            tubes,
             history: Vec::new(),
             previous: None,
             iterations: 0,

@@ -215,36 +215,35 @@ impl Mixture {
             }
         }
         if !acags.is_empty() {
-            // Per point, project onto the AcaGs in order of their bound, and only while a
-            // bound is within PRUNE nats of the best exact value so far: a skipped
-            // component keeps its bound, and its responsibility (below e^−40) changes
-            // nothing the EM reports.
+            // Project a point onto an AcaG only where its bound comes within PRUNE nats of
+            // the best exact value of the point so far (the Gaussians', the cached ones,
+            // those of the AcaGs projected before): a skipped component keeps its bound,
+            // and its responsibility (below e^−40) changes nothing the EM reports. Each
+            // AcaG projects its points in one vectorised batch.
             const PRUNE: f64 = 40.0;
-            let mut order: Vec<(f64, usize)> = Vec::with_capacity(acags.len());
-            for (i, p) in points.iter().enumerate() {
-                // The best exact value: Gaussians' and cached AcaG values are exact.
-                let mut best = f64::NEG_INFINITY;
-                order.clear();
-                for j in 0..k {
-                    let value = responsibilities[j * n + i];
-                    match acags.iter().position(|(a, _)| *a == j) {
-                        Some(a) if tubes[j].coords[i].0.is_nan() => order.push((value, a)),
-                        _ => best = best.max(value),
+            let mut best = vec![f64::NEG_INFINITY; n];
+            for (j, row) in responsibilities.chunks_exact(n).enumerate() {
+                let cached = &tubes[j].coords;
+                let is_acag = acags.iter().any(|(a, _)| *a == j);
+                for (i, (b, &value)) in best.iter_mut().zip(row).enumerate() {
+                    if !is_acag || !cached[i].0.is_nan() {
+                        *b = b.max(value);
                     }
                 }
-                if order.len() > 1 {
-                    order.sort_by(|x, y| y.0.total_cmp(&x.0));
-                }
-                for &(bound, a) in &order {
-                    if bound <= best - PRUNE {
-                        break;
-                    }
-                    let (j, g) = acags[a];
-                    let (s, d) = g.tube_coordinates(p);
+            }
+            let mut wanted = Vec::new();
+            let mut found = Vec::new();
+            for &(j, g) in &acags {
+                let row = &mut responsibilities[j * n..(j + 1) * n];
+                let cache = &mut tubes[j].coords;
+                wanted.clear();
+                wanted.extend((0..n).filter(|&i| cache[i].0.is_nan() && row[i] > best[i] - PRUNE));
+                g.tube_coordinates_of(points, &wanted, &mut found);
+                for (&i, &(s, d)) in wanted.iter().zip(&found) {
                     let value = log_weights[j] + g.log_density_at(s, d);
-                    responsibilities[j * n + i] = value;
-                    tubes[j].coords[i] = (s, d);
-                    best = best.max(value);
+                    row[i] = value;
+                    cache[i] = (s, d);
+                    best[i] = best[i].max(value);
                 }
             }
         }

@@ -87,36 +87,87 @@ pub fn foot_points(a: f64, b: f64, u0: f64, v0: f64) -> FootRoots {
 }
 
 /// The single foot point when `c1 = 1 − 2a(v0 − b) > 0` (the cubic is then increasing, so
-/// there is exactly one root), by Newton's method from the smaller of the two bounds
-/// `|u| ≤ |u0|/c1` and `|u| ≤ cbrt(|u0|/(2a²))`. On the root's side of 0 the cubic is convex
-/// (u0 > 0) or concave (u0 < 0), so from either bound Newton descends monotonically onto
-/// the root, never crossing it: a few multiplications instead of the closed form's
-/// `asinh` and `sinh`.
-#[inline]
-fn single_foot_point(a: f64, c1: f64, u0: f64) -> f64 {
-    let a2x2 = 2.0 * a * a;
-    let linear = u0.abs() / c1;
-    // The cube root only when it is the smaller bound.
-    let bound = if a2x2 * linear * linear * linear <= u0.abs() {
-        linear
-    } else {
-        (u0.abs() / a2x2).cbrt()
-    };
-    let mut u = bound.copysign(u0);
-    for _ in 0..60 {
-        let f = a2x2 * u * u * u + c1 * u - u0;
-        let df = 3.0 * a2x2 * u * u + c1;
-        let step = f / df;
-        // Monotone convergence: a step that does not shrink |u| means we have arrived.
-        if !(step * u > 0.0) || step.abs() <= 1e-16 * u.abs() {
-            if step * u > 0.0 {
-                u -= step;
-            }
-            break;
-        }
-        u -= step;
+/// there is exactly one root): three Halley steps on `|f|`'s mirror `2a²u³ + c1 u − |u0|`
+/// from the smaller of the two bounds `|u| ≤ |u0|/c1` and `|u| ≤ cbrt(|u0|/(2a²))` (the cube
+/// root roughly, from its bits). Without branches, so that a loop over points vectorises:
+/// the start is within a factor 1.5 of the root, from where Halley's cubic convergence
+/// reaches rounding level in three steps (a unit test sweeps 40 decades of the problem's one
+/// shape parameter against bisection). With `A = 2a²`, `v = |u0|` and `u ≥ 0` the Halley
+/// denominator `2f'² − f f''` is `12A²u⁴ + 6A c1 u² + 2c1² + 6Auv > 0`: no step divides by
+/// zero.
+#[inline(always)]
+fn single_foot_point(a2x2: f64, c1: f64, u0: f64) -> f64 {
+    let v = u0.abs();
+    let mut u = (v / c1).min(rough_cbrt(v / a2x2));
+    for _ in 0..3 {
+        let a2u2 = a2x2 * u * u;
+        let f = (a2u2 + c1) * u - v;
+        let df = 3.0 * a2u2 + c1;
+        let ddf = 6.0 * a2x2 * u;
+        u -= 2.0 * f * df / (2.0 * df * df - f * ddf);
     }
-    u
+    u.copysign(u0)
+}
+
+/// A cube root of `x ≥ 0` to within about 6 % (a third of the exponent and mantissa bits),
+/// exact at 1; only a starting point.
+#[inline(always)]
+fn rough_cbrt(x: f64) -> f64 {
+    f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000)
+}
+
+/// `ln x` for finite `x ≥ 1`, to a few ulp, without branches or library calls (so that
+/// loops over points vectorise): `x = 2^e m` with `m ∈ [√½, √2)`, then
+/// `ln m = 2 atanh((m − 1)/(m + 1))` by its series, `|s| ≤ 0.172`, to `s^21`.
+#[inline(always)]
+pub(crate) fn ln_at_least_one(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let bits = x.to_bits();
+    // The biased exponent as a float, from the bits (no integer conversion).
+    let biased = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - TWO_52;
+    let m = f64::from_bits((bits & 0x000F_FFFF_FFFF_FFFF) | 0x3FF0_0000_0000_0000);
+    let high = m > std::f64::consts::SQRT_2;
+    let m = if high { 0.5 * m } else { m };
+    let e = biased - 1023.0 + if high { 1.0 } else { 0.0 };
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let mut p = 1.0 / 21.0;
+    p = p * s2 + 1.0 / 19.0;
+    p = p * s2 + 1.0 / 17.0;
+    p = p * s2 + 1.0 / 15.0;
+    p = p * s2 + 1.0 / 13.0;
+    p = p * s2 + 1.0 / 11.0;
+    p = p * s2 + 1.0 / 9.0;
+    p = p * s2 + 1.0 / 7.0;
+    p = p * s2 + 1.0 / 5.0;
+    p = p * s2 + 1.0 / 3.0;
+    let ln_m = 2.0 * s + 2.0 * s * s2 * p;
+    e * LN2_HI + (ln_m + e * LN2_LO)
+}
+
+/// Tube coordinates `(s, d)` of the nearest foot point of every local point `(u0, v0)`:
+/// the values [`nearest_foot_point`] and [`tube_coordinates`] give point by point (the same
+/// arithmetic), in one pass over the common single-root case that the compiler vectorises
+/// and a second, scalar pass over the points with several foot points.
+pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64, f64)]) {
+    if a.abs() < STRAIGHT_A {
+        for (o, &[u0, v0]) in out.iter_mut().zip(local) {
+            *o = tube_coordinates(a, b, nearest_foot_point(a, b, u0, v0), u0, v0);
+        }
+        return;
+    }
+    let a2x2 = 2.0 * a * a;
+    for (o, &[u0, v0]) in out.iter_mut().zip(local) {
+        let c1 = 1.0 - 2.0 * a * (v0 - b);
+        *o = tube_coordinates(a, b, single_foot_point(a2x2, c1, u0), u0, v0);
+    }
+    for (o, &[u0, v0]) in out.iter_mut().zip(local) {
+        if !(1.0 - 2.0 * a * (v0 - b) > 0.0) {
+            *o = tube_coordinates(a, b, nearest_foot_point(a, b, u0, v0), u0, v0);
+        }
+    }
 }
 
 /// The foot point nearest to `(u0, v0)` (ties, on the medial axis, go to the smaller u).
@@ -126,7 +177,7 @@ pub fn nearest_foot_point(a: f64, b: f64, u0: f64, v0: f64) -> f64 {
         return u0 / c1;
     }
     if c1 > 0.0 {
-        return single_foot_point(a, c1, u0);
+        return single_foot_point(2.0 * a * a, c1, u0);
     }
     let roots = foot_points(a, b, u0, v0);
     let mut best = roots.as_slice()[0];
@@ -145,17 +196,21 @@ pub fn nearest_foot_point(a: f64, b: f64, u0: f64, v0: f64) -> f64 {
 /// `(u/2)(sqrt(1 + Z²) + asinh(Z)/Z)`, `Z = 2|a|u`, with no division by |a|.
 #[inline]
 pub fn arc_length(a: f64, u: f64) -> f64 {
-    let z = 2.0 * a.abs() * u;
+    let z = (2.0 * a * u).abs();
+    arc_length_from(u, z, (1.0 + z * z).sqrt())
+}
+
+/// [`arc_length`] from `z = |2au|` and `w = sqrt(1 + z²)`.
+#[inline(always)]
+fn arc_length_from(u: f64, z: f64, w: f64) -> f64 {
     let z2 = z * z;
-    // Beyond |Z| = 1e-3, ln(|Z| + sqrt(1 + Z²)) loses at most ~1e-13 relative (the
-    // argument is at least 1.001), far inside what arc lengths need, and `ln` is cheaper
-    // than `ln_1p`; below it the series is exact to rounding.
-    let g = if z.abs() < 1e-3 {
-        1.0 - z2 / 6.0 + 3.0 * z2 * z2 / 40.0
-    } else {
-        (z.abs() + (1.0 + z2).sqrt()).ln() / z.abs()
-    };
-    0.5 * u * ((1.0 + z2).sqrt() + g)
+    // Beyond |Z| = 1e-3, ln(|Z| + sqrt(1 + Z²)) loses at most ~1e-13 relative (the argument
+    // is at least 1.001), far inside what arc lengths need; below it the series is exact to
+    // rounding. Both are computed and one is selected, so that loops over points vectorise.
+    let series = 1.0 - z2 / 6.0 + 3.0 * z2 * z2 / 40.0;
+    let log_form = ln_at_least_one(z + w) / z;
+    let g = if z < 1e-3 { series } else { log_form };
+    0.5 * u * (w + g)
 }
 
 /// The `u` whose arc length from the vertex is `s`: Newton on `s(u) − s` from `u = s`
@@ -174,11 +229,12 @@ pub fn inverse_arc_length(a: f64, s: f64) -> f64 {
 
 /// Arc length `s` and signed normal distance `d` of the local point `(u0, v0)` from its
 /// foot point `u` (acag-spec §5; `d > 0` on the side the normal at the vertex points to).
-#[inline]
+#[inline(always)]
 pub fn tube_coordinates(a: f64, b: f64, u: f64, u0: f64, v0: f64) -> (f64, f64) {
-    let w = (1.0 + 4.0 * a * a * u * u).sqrt();
+    let z = (2.0 * a * u).abs();
+    let w = (1.0 + z * z).sqrt();
     let d = (-2.0 * a * u * (u0 - u) + (v0 - a * u * u - b)) / w;
-    (arc_length(a, u), d)
+    (arc_length_from(u, z, w), d)
 }
 
 #[cfg(test)]
@@ -238,6 +294,80 @@ mod tests {
                 dist(nearest) <= dist(u_best) * (1.0 + 1e-9) + 1e-18,
                 "case {case}: nearest {nearest} vs grid {u_best}"
             );
+        }
+    }
+
+    /// The root of `A u³ + c u − v` (v > 0) by bisection to adjacent floats.
+    fn bisected_root(a2x2: f64, c1: f64, v: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0f64, (v / c1).min((v / a2x2).cbrt()) * 1.01);
+        loop {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                return if (a2x2 * hi * hi * hi + c1 * hi - v).abs()
+                    < (a2x2 * lo * lo * lo + c1 * lo - v).abs()
+                {
+                    hi
+                } else {
+                    lo
+                };
+            }
+            if a2x2 * mid * mid * mid + c1 * mid - v > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+    }
+
+    #[test]
+    fn three_halley_steps_reach_the_single_root() {
+        // The root depends on one shape parameter k = 2a²u0²/c1³ (u = (u0/c1)·y with
+        // y + k y³ = 1): sweep 40 decades of it, at several scales of u0 and c1.
+        let mut worst: f64 = 0.0;
+        for i in 0..=4000 {
+            let k = 10f64.powf(-20.0 + 40.0 * i as f64 / 4000.0);
+            for (c1, u0) in [(1.0, 1.0), (1e-3, -2.5), (7.0, 1e-6), (0.3, -40.0)] {
+                let a2x2 = k * c1 * c1 * c1 / (u0 * u0);
+                let u = single_foot_point(a2x2, c1, u0);
+                let reference = bisected_root(a2x2, c1, u0.abs()).copysign(u0);
+                worst = worst.max(((u - reference) / reference).abs());
+            }
+        }
+        assert!(worst <= 1e-15, "worst relative error {worst:e}");
+        assert_eq!(single_foot_point(2.0, 1.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn the_branch_free_logarithm_matches_the_library() {
+        let mut worst: f64 = 0.0;
+        for i in 0..100_000 {
+            let x = 10f64.powf(300.0 * i as f64 / 100_000.0);
+            let (a, b) = (ln_at_least_one(x), x.ln());
+            worst = worst.max((a - b).abs() / b.max(1e-300));
+            let y = 1.0 + i as f64 * 1e-5;
+            let (a, b) = (ln_at_least_one(y), y.ln());
+            if b > 0.0 {
+                worst = worst.max((a - b).abs() / b);
+            }
+        }
+        assert!(worst <= 4e-16, "worst relative error {worst:e}");
+        assert_eq!(ln_at_least_one(1.0), 0.0);
+    }
+
+    #[test]
+    fn many_points_at_once_match_one_at_a_time() {
+        let mut rng = Rng::new(17);
+        for a in [0.0, 1e-13, 0.02, -0.7, 3.0] {
+            let b = 0.3;
+            let local: Vec<[f64; 2]> = (0..997)
+                .map(|_| [3.0 * rng.normal(), 3.0 * rng.normal()])
+                .collect();
+            let mut many = vec![(0.0, 0.0); local.len()];
+            tube_coordinates_many(a, b, &local, &mut many);
+            for (&[u0, v0], &got) in local.iter().zip(&many) {
+                let one = tube_coordinates(a, b, nearest_foot_point(a, b, u0, v0), u0, v0);
+                assert_eq!(got, one, "a = {a}, point ({u0}, {v0})");
+            }
         }
     }
 
