@@ -91,16 +91,12 @@ fn projection_7000(c: &mut Criterion) {
         })
         .collect();
     assert!(!acags.is_empty(), "the benchmark mixture should hold AcaGs");
-    c.bench_function("acag/tube_coordinates_7000_points_per_acag", |b| {
+    let weights = vec![1.0; points.len()];
+    let mut tube = Vec::new();
+    c.bench_function("acag/tube_coordinates_7000_points", |b| {
         b.iter(|| {
-            let g = &acags[0];
-            points
-                .iter()
-                .map(|p| {
-                    let (s, d) = g.tube_coordinates(black_box(p));
-                    s + d
-                })
-                .sum::<f64>()
+            acags[0].tube_coordinates_where(black_box(&points), &weights, &mut tube);
+            tube.len()
         })
     });
 }

@@ -91,6 +91,18 @@ pub struct AcaG {
     log_normaliser: f64,
 }
 
+/// Weighted sums over points of their tube coordinates under one axis: all that the
+/// nearest-foot-point log-likelihood and the variance update need (acag-spec §6.1, §8.3).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TubeMoments {
+    /// `W = Σ w` over the points of weight above [`NEGLIGIBLE_WEIGHT`].
+    pub weight: f64,
+    /// `Σ w s²`.
+    pub arc: f64,
+    /// `Σ w d²`.
+    pub normal: f64,
+}
+
 /// Weighted PCA frame (acag-spec §3.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
@@ -345,92 +357,88 @@ impl AcaG {
     /// the geometry is degenerate.
     pub fn fit(points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<(AcaG, Frame)> {
         let mut tube = Vec::new();
-        Self::fit_with_tube(points, weights, floor, &mut tube)
+        Self::fit_with_tube(points, weights, floor, &mut tube).map(|(g, frame, _)| (g, frame))
     }
 
     /// Like [`AcaG::fit`], leaving every point's tube coordinates under the new geometry
-    /// in `tube` ((0, 0) for points of weight 0, which are not projected).
+    /// in `tube` (`(NaN, NaN)` for points of negligible weight, which are not projected),
+    /// and their moments.
     pub fn fit_with_tube(
         points: &[[f64; 2]],
         weights: &[f64],
         floor: f64,
         tube: &mut Vec<(f64, f64)>,
-    ) -> Option<(AcaG, Frame)> {
+    ) -> Option<(AcaG, Frame, TubeMoments)> {
         let frame = Frame::fit(points, weights)?;
         let (a, b) = fit_parabola(&frame, points, weights)?;
         let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
         shape.tube_coordinates_where(points, weights, tube);
-        Some((
-            shape.with_variances_from(points, tube, weights, floor)?,
-            frame,
-        ))
+        let moments = shape.tube_moments(points, tube, weights);
+        Some((shape.with_moments(&moments, floor)?, frame, moments))
     }
 
     /// The same geometry with Σ1, Σ2 re-estimated from weighted squared arc lengths and
     /// distances (the exact maximiser for fixed geometry, acag-spec §8.3 step 5).
     pub fn with_variances(&self, points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<AcaG> {
-        let tube = vec![(f64::NAN, f64::NAN); points.len()];
-        self.with_variances_from(points, &tube, weights, floor)
+        let mut tube = vec![(f64::NAN, f64::NAN); points.len()];
+        self.with_moments(&self.tube_moments(points, &mut tube, weights), floor)
     }
 
-    /// The tube coordinates of point `i` from `tube`, projecting it now if the cache left
-    /// it out (a far point) but its weight matters.
-    #[inline]
-    fn cached_tube(&self, points: &[[f64; 2]], tube: &[(f64, f64)], i: usize) -> (f64, f64) {
-        let (s, d) = tube[i];
-        if s.is_nan() {
-            self.tube_coordinates(&points[i])
-        } else {
-            (s, d)
-        }
-    }
-
-    /// [`AcaG::with_variances`] from tube coordinates already computed for this geometry
-    /// (entries left out as far are projected when their weight is not negligible).
-    pub fn with_variances_from(
+    /// The moments of the points' tube coordinates under this axis. `tube` holds
+    /// coordinates already computed for this axis, `(NaN, NaN)` where a point was not
+    /// projected; those whose weight is not negligible are projected now (in one batch)
+    /// and written into it. A `tube` of another length is taken as empty.
+    pub fn tube_moments(
         &self,
         points: &[[f64; 2]],
-        tube: &[(f64, f64)],
+        tube: &mut Vec<(f64, f64)>,
         weights: &[f64],
-        floor: f64,
-    ) -> Option<AcaG> {
-        let (mut ss, mut dd, mut total) = (0.0, 0.0, 0.0);
-        for (i, &w) in weights.iter().enumerate() {
-            if w <= NEGLIGIBLE_WEIGHT {
-                continue;
-            }
-            let (s, d) = self.cached_tube(points, tube, i);
-            ss += w * s * s;
-            dd += w * d * d;
-            total += w;
+    ) -> TubeMoments {
+        if tube.len() != points.len() {
+            tube.clear();
+            tube.resize(points.len(), (f64::NAN, f64::NAN));
         }
-        if !(total > 0.0) {
+        let missing: Vec<usize> = (0..points.len().min(weights.len()))
+            .filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT && tube[i].0.is_nan())
+            .collect();
+        if !missing.is_empty() {
+            let mut found = Vec::new();
+            self.tube_coordinates_of(points, &missing, &mut found);
+            for (&i, c) in missing.iter().zip(found) {
+                tube[i] = c;
+            }
+        }
+        let mut moments = TubeMoments::default();
+        for (&w, &(s, d)) in weights.iter().zip(tube.iter()) {
+            if w > NEGLIGIBLE_WEIGHT {
+                moments.weight += w;
+                moments.arc += w * s * s;
+                moments.normal += w * d * d;
+            }
+        }
+        moments
+    }
+
+    /// This axis with the variances that maximise the weighted likelihood of points with
+    /// `moments` (acag-spec §8.3 step 5), plus the variance floor.
+    pub fn with_moments(&self, moments: &TubeMoments, floor: f64) -> Option<AcaG> {
+        if !(moments.weight > 0.0) {
             return None;
         }
         AcaG::new(
             &self.frame(),
             self.a,
             self.b,
-            ss / total + floor,
-            dd / total + floor,
+            moments.arc / moments.weight + floor,
+            moments.normal / moments.weight + floor,
         )
     }
 
-    /// `Σ_n w_n log p(ξ_n)` from tube coordinates computed for this geometry.
-    pub fn weighted_log_likelihood_from(
-        &self,
-        points: &[[f64; 2]],
-        tube: &[(f64, f64)],
-        weights: &[f64],
-    ) -> f64 {
-        let mut total = 0.0;
-        for (i, &w) in weights.iter().enumerate() {
-            if w > NEGLIGIBLE_WEIGHT {
-                let (s, d) = self.cached_tube(points, tube, i);
-                total += w * self.log_density_at(s, d);
-            }
-        }
-        total
+    /// `Σ_n w_n log p(ξ_n)` (nearest-foot-point density) of points with `moments` under this
+    /// axis: `W ln c − ½(Σ w s²/Σ1 + Σ w d²/Σ2)`, no pass over the points.
+    pub fn weighted_log_likelihood_of(&self, moments: &TubeMoments) -> f64 {
+        moments.weight * self.log_normaliser
+            - 0.5 * (moments.arc / self.var_arc + moments.normal / self.var_normal)
     }
 
     /// Whether the curvature test of acag-spec §3.3 keeps this fit as an AcaG.

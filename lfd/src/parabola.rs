@@ -86,34 +86,75 @@ pub fn foot_points(a: f64, b: f64, u0: f64, v0: f64) -> FootRoots {
     out
 }
 
-/// The single foot point when `c1 = 1 − 2a(v0 − b) > 0` (the cubic is then increasing, so
-/// there is exactly one root): three Halley steps on `|f|`'s mirror `2a²u³ + c1 u − |u0|`
-/// from the smaller of the two bounds `|u| ≤ |u0|/c1` and `|u| ≤ cbrt(|u0|/(2a²))` (the cube
-/// root roughly, from its bits). Without branches, so that a loop over points vectorises:
-/// the start is within a factor 1.5 of the root, from where Halley's cubic convergence
-/// reaches rounding level in three steps (a unit test sweeps 40 decades of the problem's one
-/// shape parameter against bisection). With `A = 2a²`, `v = |u0|` and `u ≥ 0` the Halley
-/// denominator `2f'² − f f''` is `12A²u⁴ + 6A c1 u² + 2c1² + 6Auv > 0`: no step divides by
-/// zero.
+/// The nearest foot point as the outermost root of the foot-point cubic on `u0`'s side,
+/// without branches, so that a loop over points vectorises.
+///
+/// Mirrored to `u0 ≥ 0` (`v = |u0|`, `A = 2a²`), `f(u) = A u³ + c1 u − v`. Any point of the
+/// parabola with `u < 0` is farther from the point than its mirror image, so the nearest
+/// foot point is the one positive root, which lies on `[S, ∞)` with `S = sqrt(max(−c1, 0)/A)`
+/// (`f(S) = −v ≤ 0`; for `c1 < 0` the cubic's local minimum at `S/√3` is negative too).
+/// There `f` is convex and rises with slope at least `f'(S) = c1 + 3AS² = |c1|`·(1 or 2),
+/// so the root is simple and bounded by `S + v/f'(S)` (the tangent at S) and by
+/// `S + cbrt(v/A)`. Three Halley steps (four for `c1 < 0`) from the smaller bound (the cube root taken roughly,
+/// from its bits) reach rounding level: the start is within a factor 2 of the root's
+/// offset from S and Halley converges cubically (unit tests sweep 40 decades of the problem's
+/// shape parameter on both signs of `c1` against bisection). The Halley denominator
+/// `2f'² − f f''` is `12A²u⁴ + 6A c1 u² + 2c1² + 6Auv`, positive for `u, v ≥ 0` whatever the
+/// sign of `c1` (as a quadratic in `Au²` its discriminant is negative): no step divides by
+/// zero (but when all underflows). Ties (`u0 = 0` with two nearest points, acag-spec §4)
+/// go to the negative root.
 #[inline(always)]
-fn single_foot_point(a2x2: f64, c1: f64, u0: f64) -> f64 {
+fn outer_foot_point(a2x2: f64, c1: f64, u0: f64) -> f64 {
     let v = u0.abs();
-    let mut u = (v / c1).min(rough_cbrt(v / a2x2));
-    for _ in 0..3 {
-        let a2u2 = a2x2 * u * u;
-        let f = (a2u2 + c1) * u - v;
-        let df = 3.0 * a2u2 + c1;
-        let ddf = 6.0 * a2x2 * u;
-        u -= 2.0 * f * df / (2.0 * df * df - f * ddf);
+    let mut u = outer_root_three_steps(a2x2, c1, v);
+    if c1 < 0.0 {
+        u = halley_step(a2x2, c1, v, u);
     }
-    u.copysign(u0)
+    signed_foot_point(u, u0)
+}
+
+/// The mirrored root `u ≥ 0` after three Halley steps: at rounding level for `c1 ≥ 0`;
+/// `c1 < 0` (points beyond the centre of curvature, a few per cent of them) needs a fourth.
+#[inline(always)]
+fn outer_root_three_steps(a2x2: f64, c1: f64, v: f64) -> f64 {
+    let base = ((-c1).max(0.0) / a2x2).sqrt();
+    let slope = c1 + 3.0 * a2x2 * base * base;
+    // v/slope is NaN for v = slope = 0 (c1 = 0 at u0 = 0); `min` then takes the other.
+    let mut u = base + (v / slope).min(rough_cbrt(v / a2x2));
+    for _ in 0..3 {
+        u = halley_step(a2x2, c1, v, u);
+    }
+    u
+}
+
+/// One Halley step on `A u³ + c1 u − v`.
+#[inline(always)]
+fn halley_step(a2x2: f64, c1: f64, v: f64, u: f64) -> f64 {
+    let a2u2 = a2x2 * u * u;
+    let f = (a2u2 + c1) * u - v;
+    let df = 3.0 * a2u2 + c1;
+    let ddf = 6.0 * a2x2 * u;
+    // Zero only when everything underflows (u0 and c1 both ~0): then u is the root.
+    let denominator = 2.0 * df * df - f * ddf;
+    u - if denominator > 0.0 {
+        2.0 * f * df / denominator
+    } else {
+        0.0
+    }
+}
+
+/// The mirrored root back on `u0`'s side (ties at `u0 = 0` to the negative side).
+#[inline(always)]
+fn signed_foot_point(u: f64, u0: f64) -> f64 {
+    if u0 > 0.0 { u } else { -u }
 }
 
 /// A cube root of `x ≥ 0` to within about 6 % (a third of the exponent and mantissa bits),
-/// exact at 1; only a starting point.
+/// exact at 0 and 1; only a starting point.
 #[inline(always)]
 fn rough_cbrt(x: f64) -> f64 {
-    f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000)
+    let root = f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000);
+    if x > 0.0 { root } else { 0.0 }
 }
 
 /// `ln x` for finite `x ≥ 1`, to a few ulp, without branches or library calls (so that
@@ -149,8 +190,7 @@ pub(crate) fn ln_at_least_one(x: f64) -> f64 {
 
 /// Tube coordinates `(s, d)` of the nearest foot point of every local point `(u0, v0)`:
 /// the values [`nearest_foot_point`] and [`tube_coordinates`] give point by point (the same
-/// arithmetic), in one pass over the common single-root case that the compiler vectorises
-/// and a second, scalar pass over the points with several foot points.
+/// arithmetic), in one pass that the compiler vectorises.
 pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64, f64)]) {
     if a.abs() < STRAIGHT_A {
         for (o, &[u0, v0]) in out.iter_mut().zip(local) {
@@ -159,37 +199,31 @@ pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64
         return;
     }
     let a2x2 = 2.0 * a * a;
-    for (o, &[u0, v0]) in out.iter_mut().zip(local) {
-        let c1 = 1.0 - 2.0 * a * (v0 - b);
-        *o = tube_coordinates(a, b, single_foot_point(a2x2, c1, u0), u0, v0);
-    }
-    for (o, &[u0, v0]) in out.iter_mut().zip(local) {
-        if !(1.0 - 2.0 * a * (v0 - b) > 0.0) {
-            *o = tube_coordinates(a, b, nearest_foot_point(a, b, u0, v0), u0, v0);
+    let c1 = |v0: f64| 1.0 - 2.0 * a * (v0 - b);
+    // Three passes, so that the rare fourth Halley step does not slow the common case.
+    let mut roots: Vec<f64> = local
+        .iter()
+        .map(|&[u0, v0]| outer_root_three_steps(a2x2, c1(v0), u0.abs()))
+        .collect();
+    for (u, &[u0, v0]) in roots.iter_mut().zip(local) {
+        let c1 = c1(v0);
+        if c1 < 0.0 {
+            *u = halley_step(a2x2, c1, u0.abs(), *u);
         }
+    }
+    for ((o, &[u0, v0]), u) in out.iter_mut().zip(local).zip(roots) {
+        *o = tube_coordinates(a, b, signed_foot_point(u, u0), u0, v0);
     }
 }
 
-/// The foot point nearest to `(u0, v0)` (ties, on the medial axis, go to the smaller u).
+/// The foot point nearest to `(u0, v0)` (acag-spec §4; ties, on the medial axis, go to the
+/// smaller u). [`foot_points`] gives all of them.
 pub fn nearest_foot_point(a: f64, b: f64, u0: f64, v0: f64) -> f64 {
     let c1 = 1.0 - 2.0 * a * (v0 - b);
     if a.abs() < STRAIGHT_A {
         return u0 / c1;
     }
-    if c1 > 0.0 {
-        return single_foot_point(2.0 * a * a, c1, u0);
-    }
-    let roots = foot_points(a, b, u0, v0);
-    let mut best = roots.as_slice()[0];
-    let mut best_d = f64::INFINITY;
-    for &u in roots.as_slice() {
-        let d = (u - u0).powi(2) + (a * u * u + b - v0).powi(2);
-        if d < best_d || (d == best_d && u < best) {
-            best = u;
-            best_d = d;
-        }
-    }
-    best
+    outer_foot_point(2.0 * a * a, c1, u0)
 }
 
 /// Signed arc length from the vertex to `u` along `v = a u² + b` (acag-spec §5):
@@ -297,21 +331,17 @@ mod tests {
         }
     }
 
-    /// The root of `A u³ + c u − v` (v > 0) by bisection to adjacent floats.
+    /// The positive root of `A u³ + c u − v` (v > 0) by bisection to adjacent floats.
     fn bisected_root(a2x2: f64, c1: f64, v: f64) -> f64 {
-        let (mut lo, mut hi) = (0.0f64, (v / c1).min((v / a2x2).cbrt()) * 1.01);
+        let base = ((-c1).max(0.0) / a2x2).sqrt();
+        let f = |u: f64| a2x2 * u * u * u + c1 * u - v;
+        let (mut lo, mut hi) = (base, base + (v / a2x2).cbrt() * 1.01);
         loop {
             let mid = 0.5 * (lo + hi);
             if mid <= lo || mid >= hi {
-                return if (a2x2 * hi * hi * hi + c1 * hi - v).abs()
-                    < (a2x2 * lo * lo * lo + c1 * lo - v).abs()
-                {
-                    hi
-                } else {
-                    lo
-                };
+                return if f(hi).abs() < f(lo).abs() { hi } else { lo };
             }
-            if a2x2 * mid * mid * mid + c1 * mid - v > 0.0 {
+            if f(mid) > 0.0 {
                 hi = mid;
             } else {
                 lo = mid;
@@ -320,21 +350,34 @@ mod tests {
     }
 
     #[test]
-    fn three_halley_steps_reach_the_single_root() {
-        // The root depends on one shape parameter k = 2a²u0²/c1³ (u = (u0/c1)·y with
-        // y + k y³ = 1): sweep 40 decades of it, at several scales of u0 and c1.
+    fn halley_steps_reach_the_outer_root() {
+        // With c1 > 0 the root depends on one shape parameter k = 2a²u0²/c1³ (u = (u0/c1)·y
+        // with y + k y³ = 1), with c1 < 0 on k = 2a²u0²/|c1|³ likewise: sweep 40 decades of
+        // it on both signs, at several scales of u0 and |c1|.
         let mut worst: f64 = 0.0;
         for i in 0..=4000 {
             let k = 10f64.powf(-20.0 + 40.0 * i as f64 / 4000.0);
-            for (c1, u0) in [(1.0, 1.0), (1e-3, -2.5), (7.0, 1e-6), (0.3, -40.0)] {
-                let a2x2 = k * c1 * c1 * c1 / (u0 * u0);
-                let u = single_foot_point(a2x2, c1, u0);
+            for (c1, u0) in [
+                (1.0f64, 1.0f64),
+                (1e-3, -2.5),
+                (7.0, 1e-6),
+                (0.3, -40.0),
+                (-1.0, 1.0),
+                (-1e-3, -2.5),
+                (-7.0, 1e-6),
+                (-0.3, -40.0),
+            ] {
+                let a2x2 = k * c1.abs().powi(3) / (u0 * u0);
+                let u = outer_foot_point(a2x2, c1, u0);
                 let reference = bisected_root(a2x2, c1, u0.abs()).copysign(u0);
                 worst = worst.max(((u - reference) / reference).abs());
             }
         }
         assert!(worst <= 1e-15, "worst relative error {worst:e}");
-        assert_eq!(single_foot_point(2.0, 1.0, 0.0), 0.0);
+        assert_eq!(outer_foot_point(2.0, 1.0, 0.0), 0.0);
+        assert_eq!(outer_foot_point(2.0, 0.0, 0.0), 0.0);
+        // On the medial axis the tie goes to the negative root.
+        assert!((outer_foot_point(2.0, -8.0, 0.0) + 2.0).abs() < 1e-15);
     }
 
     #[test]
