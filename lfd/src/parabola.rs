@@ -113,6 +113,15 @@ fn outer_foot_point(a2x2: f64, c1: f64, u0: f64) -> f64 {
     signed_foot_point(u, u0)
 }
 
+/// [`outer_root_three_steps`] of every local point (kept out of line so that its loop is
+/// compiled, and vectorised, on its own).
+#[inline(never)]
+fn outer_roots(a2x2: f64, a: f64, b: f64, local: &[[f64; 2]], roots: &mut [f64]) {
+    for (r, &[u0, v0]) in roots.iter_mut().zip(local) {
+        *r = outer_root_three_steps(a2x2, 1.0 - 2.0 * a * (v0 - b), u0.abs());
+    }
+}
+
 /// The mirrored root `u ≥ 0` after three Halley steps: at rounding level for `c1 ≥ 0`;
 /// `c1 < 0` (points beyond the centre of curvature, a few per cent of them) needs a fourth.
 #[inline(always)]
@@ -149,12 +158,25 @@ fn signed_foot_point(u: f64, u0: f64) -> f64 {
     if u0 > 0.0 { u } else { -u }
 }
 
-/// A cube root of `x ≥ 0` to within about 6 % (a third of the exponent and mantissa bits),
-/// exact at 0 and 1; only a starting point.
+/// A cube root of `x ≥ 0` to within about 3 %, exactly 0 at 0; only a starting point.
+/// `2^(log2(x)/3)` with `log2` read off the bits (exponent plus mantissa − 1) and `2^f` by a
+/// quadratic, in floating-point and 64-bit shift/add operations only, so that a loop over
+/// points vectorises (SSE2 has no 64-bit integer division or multiply-high).
 #[inline(always)]
 fn rough_cbrt(x: f64) -> f64 {
-    let root = f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000);
-    if x > 0.0 { root } else { 0.0 }
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    /// 1.5·2^52: adding it rounds to an integer held in the low mantissa bits.
+    const ROUNDER: f64 = 6_755_399_441_055_744.0;
+    let bits = x.to_bits();
+    let biased = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - TWO_52;
+    let mantissa = f64::from_bits((bits & 0x000F_FFFF_FFFF_FFFF) | 0x3FF0_0000_0000_0000);
+    let third = (biased - 1023.0 + (mantissa - 1.0)) / 3.0;
+    let shifted = third + ROUNDER;
+    let whole = shifted - ROUNDER;
+    let f = third - whole;
+    let fraction = 1.0 + f * (0.693_147_180_559_945_3 + f * 0.240_226_506_959_100_7);
+    let power = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
+    if x > 0.0 { fraction * power } else { 0.0 }
 }
 
 /// `ln x` for finite `x ≥ 1`, to a few ulp, without branches or library calls (so that
@@ -201,17 +223,22 @@ pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64
     let a2x2 = 2.0 * a * a;
     let c1 = |v0: f64| 1.0 - 2.0 * a * (v0 - b);
     // Three passes, so that the rare fourth Halley step does not slow the common case.
-    let mut roots: Vec<f64> = local
-        .iter()
-        .map(|&[u0, v0]| outer_root_three_steps(a2x2, c1(v0), u0.abs()))
-        .collect();
+    let mut roots = vec![0.0; local.len()];
+    outer_roots(a2x2, a, b, local, &mut roots);
     for (u, &[u0, v0]) in roots.iter_mut().zip(local) {
         let c1 = c1(v0);
         if c1 < 0.0 {
             *u = halley_step(a2x2, c1, u0.abs(), *u);
         }
     }
-    for ((o, &[u0, v0]), u) in out.iter_mut().zip(local).zip(roots) {
+    tube_coordinates_at(a, b, local, &roots, out);
+}
+
+/// [`tube_coordinates`] of every local point from its mirrored root (out of line, so that
+/// its loop is vectorised on its own).
+#[inline(never)]
+fn tube_coordinates_at(a: f64, b: f64, local: &[[f64; 2]], roots: &[f64], out: &mut [(f64, f64)]) {
+    for ((o, &[u0, v0]), &u) in out.iter_mut().zip(local).zip(roots) {
         *o = tube_coordinates(a, b, signed_foot_point(u, u0), u0, v0);
     }
 }
