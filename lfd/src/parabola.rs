@@ -174,7 +174,7 @@ fn rough_cbrt(x: f64) -> f64 {
     let shifted = third + ROUNDER;
     let whole = shifted - ROUNDER;
     let f = third - whole;
-    let fraction = 1.0 + f * (0.693_147_180_559_945_3 + f * 0.240_226_506_959_100_7);
+    let fraction = 1.0 + f * (std::f64::consts::LN_2 + f * 0.240_226_506_959_100_7);
     let power = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
     if x > 0.0 { fraction * power } else { 0.0 }
 }
