@@ -50,64 +50,43 @@ pub fn learn_with_threads(
     let dims = set.dims();
     let strokes = set.stroke_count();
 
-    let aligned: Vec<AlignedStroke> = (0..strokes)
-        .map(|k| {
-            observer.event(&Event::Stage {
-                stroke: k,
-                stage: Stage::Align,
-            });
-            let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
-            align(&parts, config.align, config.dtw_band)
-        })
-        .collect();
+    // Strokes align independently, (stroke, coordinate) mixtures fit independently, and
+    // strokes turn into DMPs independently: each phase runs on all cores.
+    let stroke_indices: Vec<usize> = (0..strokes).collect();
+    let aligned = parallel_map(&stroke_indices, threads, |&k| {
+        observer.event(&Event::Stage {
+            stroke: k,
+            stage: Stage::Align,
+        });
+        let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
+        align(&parts, config.align, config.dtw_band)
+    });
+    let aligned: Vec<AlignedStroke> = aligned
+        .into_iter()
+        .enumerate()
+        .map(|(k, a)| a.ok_or_else(|| stopped(k, 0)))
+        .collect::<Result<_, _>>()?;
     if observer.cancelled() {
         return Err(LearnError::Cancelled);
     }
 
-    // Every (stroke, coordinate) mixture is independent: fit them on all cores.
     let mut tasks: Vec<(usize, usize)> = (0..strokes)
         .flat_map(|k| (0..dims).map(move |d| (k, d)))
         .collect();
     // Largest first, so that the last task to start is a small one (balanced cores).
     let size = |k: usize| aligned[k].demos.iter().map(|d| d.t.len()).sum::<usize>();
     tasks.sort_by_key(|&(k, _)| std::cmp::Reverse(size(k)));
-    let results: Vec<Mutex<Option<Result<FittedMixture, LearnError>>>> =
-        tasks.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
-    let threads = threads.min(tasks.len()).max(1);
-    let work = || {
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(&(k, d)) = tasks.get(i) else { break };
-            let result = fit_coordinate(&aligned[k], k, d, config, observer);
-            if let Ok(mut slot) = results[i].lock() {
-                *slot = Some(result);
-            }
-        }
-    };
-    std::thread::scope(|scope| {
-        for _ in 1..threads {
-            scope.spawn(work);
-        }
-        work();
+    let results = parallel_map(&tasks, threads, |&(k, d)| {
+        fit_coordinate(&aligned[k], k, d, config, observer)
     });
     let mut fitted: Vec<Option<FittedMixture>> = (0..tasks.len()).map(|_| None).collect();
-    for (slot, &(k, d)) in results.into_iter().zip(&tasks) {
-        let result = slot
-            .into_inner()
-            .ok()
-            .flatten()
-            .ok_or_else(|| LearnError::Mixture {
-                stroke: k,
-                dim: d,
-                reason: "a worker thread stopped unexpectedly".into(),
-            })?;
-        fitted[k * dims + d] = Some(result?);
+    for (result, &(k, d)) in results.into_iter().zip(&tasks) {
+        fitted[k * dims + d] = Some(result.ok_or_else(|| stopped(k, d))??);
     }
     let fitted: Vec<FittedMixture> = fitted.into_iter().flatten().collect();
 
-    let mut skill_strokes = Vec::with_capacity(strokes);
-    for (k, stroke) in aligned.iter().enumerate() {
+    let strokes_done = parallel_map(&stroke_indices, threads, |&k| {
+        let stroke = &aligned[k];
         let mixtures = &fitted[k * dims..(k + 1) * dims];
         observer.event(&Event::Stage {
             stroke: k,
@@ -120,7 +99,7 @@ pub fn learn_with_threads(
         });
         let dmp = Dmp::fit(&gmr.t, &gmr.mean, &config.dmp)?;
         let (t, p) = dmp.reproduce(config.rollout_dt);
-        skill_strokes.push(SkillStroke {
+        Ok::<_, LearnError>(SkillStroke {
             duration: stroke.duration,
             alignment: AlignmentReport {
                 method: config.align,
@@ -130,10 +109,14 @@ pub fn learn_with_threads(
             gmr,
             dmp,
             rollout: Path { t, p },
-        });
-        if observer.cancelled() {
-            return Err(LearnError::Cancelled);
-        }
+        })
+    });
+    let mut skill_strokes = Vec::with_capacity(strokes);
+    for (k, stroke) in strokes_done.into_iter().enumerate() {
+        skill_strokes.push(stroke.ok_or_else(|| stopped(k, 0))??);
+    }
+    if observer.cancelled() {
+        return Err(LearnError::Cancelled);
     }
 
     Ok(Skill {
@@ -150,6 +133,47 @@ pub fn learn_with_threads(
             samples: set.total_samples(),
         },
     })
+}
+
+/// `f` of every item on up to `threads` threads (scoped, taking items in order from a
+/// shared counter), results in the items' order; `None` where a worker stopped before
+/// storing its result.
+fn parallel_map<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<Option<R>> {
+    let results: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(item) = items.get(i) else { break };
+            let result = f(item);
+            if let Ok(mut slot) = results[i].lock() {
+                *slot = Some(result);
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 1..threads.min(items.len()).max(1) {
+            scope.spawn(work);
+        }
+        work();
+    });
+    results
+        .into_iter()
+        .map(|slot| slot.into_inner().ok().flatten())
+        .collect()
+}
+
+/// The error for a result a worker thread never stored.
+fn stopped(stroke: usize, dim: usize) -> LearnError {
+    LearnError::Mixture {
+        stroke,
+        dim,
+        reason: "a worker thread stopped unexpectedly".into(),
+    }
 }
 
 /// A fitted mixture's report and regression.
