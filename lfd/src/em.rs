@@ -301,12 +301,13 @@ fn update_component(
     }
 }
 
-/// Iterations every restart runs before the best one is chosen to run to convergence. A
-/// deviation from acag-spec §7 (every restart to convergence), for speed: on the six
+/// EM iterations every restart runs before the best one is chosen to run to convergence
+/// (0: restarts are compared by the log-likelihood of their initial mixture, one E-step).
+/// A deviation from acag-spec §7 (every restart to convergence), for speed: on the six
 /// shipped demonstration sets, screening by 0, 1, 2, 3 or 5 iterations keeps skills whose
 /// score.py ratios differ by at most 0.003, while each screening iteration of a discarded
 /// restart costs as much as one of the kept run (at 5, screening was 30 % of `learn`).
-pub const SCREENING_ITERATIONS: usize = 1;
+pub const SCREENING_ITERATIONS: usize = 0;
 
 /// One EM run in progress (one restart).
 struct EmRun {
