@@ -19,7 +19,7 @@ import json,sys
 for r in json.load(open(sys.argv[1]))['results']:
     print(f\"quill process median {r['median']*1e3:.1f} ms: {r['command'].split('learn ')[1]}\")" "$json"
 # Numpy runs slower with these set; the peers are measured at their best.
-env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY bench/peers/peer_baseline.py data/u6c38_n3.json --components 5 --repeats 5 --out /dev/null | sed 's/^/peer K=5 stages (ms): /'
+env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY bench/peers/peer_baseline.py data/u6c38_n3.json --components 5 --repeats 10 --out /dev/null | sed 's/^/peer K=5 stages (ms): /'
 env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 5 | sed 's/^/sklearn EM K=5, 100 iterations: /'
 env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --tol 1e-3 --iterations 200 | sed 's/^/sklearn EM K=4 (stretched, default tol): /'
 env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --iterations 10 | sed 's/^/sklearn EM K=4 (stretched), 10 iterations: /'
