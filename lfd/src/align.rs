@@ -261,9 +261,25 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         }
         s.sqrt()
     };
-    let mut cost = vec![f64::INFINITY; n * m];
+    // Only the band is stored: row i holds columns lo(i)..=hi(i) from offsets[i] on (the
+    // full n×m matrix was mostly never touched, but filled and paged in all the same).
+    let windows: Vec<(usize, usize)> = (0..n).map(window).collect();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    for &(lo, hi) in &windows {
+        offsets.push(offsets[offsets.len() - 1] + hi + 1 - lo);
+    }
+    let mut band_cost = vec![f64::INFINITY; offsets[n]];
+    let cost = |band_cost: &[f64], i: usize, j: usize| {
+        let (lo, hi) = windows[i];
+        if (lo..=hi).contains(&j) {
+            band_cost[offsets[i] + j - lo]
+        } else {
+            f64::INFINITY
+        }
+    };
     for i in 0..n {
-        let (lo, hi) = window(i);
+        let (lo, hi) = windows[i];
         for j in lo..=hi {
             let d = local(i, j);
             let c = if i == 0 && j == 0 {
@@ -271,17 +287,17 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
             } else {
                 let mut best = f64::INFINITY;
                 if i > 0 && j > 0 {
-                    best = best.min(cost[(i - 1) * m + j - 1] + 2.0 * d);
+                    best = best.min(cost(&band_cost, i - 1, j - 1) + 2.0 * d);
                 }
                 if i > 0 {
-                    best = best.min(cost[(i - 1) * m + j] + d);
+                    best = best.min(cost(&band_cost, i - 1, j) + d);
                 }
                 if j > 0 {
-                    best = best.min(cost[i * m + j - 1] + d);
+                    best = best.min(cost(&band_cost, i, j - 1) + d);
                 }
                 best
             };
-            cost[i * m + j] = c;
+            band_cost[offsets[i] + j - lo] = c;
         }
     }
     let mut path = Vec::with_capacity(n + m);
@@ -291,17 +307,17 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         // Follow the predecessor that produced cost[i][j] (diagonal steps count d twice).
         let d = local(i, j);
         let diag = if i > 0 && j > 0 {
-            cost[(i - 1) * m + j - 1] + d
+            cost(&band_cost, i - 1, j - 1) + d
         } else {
             f64::INFINITY
         };
         let up = if i > 0 {
-            cost[(i - 1) * m + j]
+            cost(&band_cost, i - 1, j)
         } else {
             f64::INFINITY
         };
         let left = if j > 0 {
-            cost[i * m + j - 1]
+            cost(&band_cost, i, j - 1)
         } else {
             f64::INFINITY
         };
@@ -316,7 +332,7 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         path.push((i, j));
     }
     path.reverse();
-    (cost[n * m - 1] / (n + m) as f64, path)
+    (cost(&band_cost, n - 1, m - 1) / (n + m) as f64, path)
 }
 
 #[cfg(test)]
