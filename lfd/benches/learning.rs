@@ -95,8 +95,8 @@ fn projection_7000(c: &mut Criterion) {
     let mut tube = Vec::new();
     c.bench_function("acag/tube_coordinates_7000_points", |b| {
         b.iter(|| {
-            acags[0].tube_coordinates_where(black_box(&points), &weights, &mut tube);
-            tube.len()
+            tube.clear();
+            acags[0].tube_moments(black_box(&points), &mut tube, &weights)
         })
     });
 }

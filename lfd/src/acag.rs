@@ -256,35 +256,10 @@ impl AcaG {
         tube_coordinates(self.a, self.b, u, u0, v0)
     }
 
-    /// `(s, d)` of every point whose weight is above [`NEGLIGIBLE_WEIGHT`], into `tube`
-    /// (`(NaN, NaN)` for the others).
-    pub fn tube_coordinates_where(
-        &self,
-        points: &[[f64; 2]],
-        weights: &[f64],
-        tube: &mut Vec<(f64, f64)>,
-    ) {
-        let index: Vec<usize> = (0..points.len().min(weights.len()))
-            .filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT)
-            .collect();
-        let mut found = Vec::new();
-        self.tube_coordinates_of(points, &index, &mut found);
-        tube.clear();
-        tube.resize(points.len(), (f64::NAN, f64::NAN));
-        for (i, c) in index.into_iter().zip(found) {
-            tube[i] = c;
-        }
-    }
-
-    /// `(s, d)` of the points `points[i]` for `i` in `index`, in that order, into `out`, all
-    /// at once: the same values as [`AcaG::tube_coordinates`], computed by the vectorised
-    /// [`crate::parabola::tube_coordinates_many`].
-    pub fn tube_coordinates_of(
-        &self,
-        points: &[[f64; 2]],
-        index: &[usize],
-        out: &mut Vec<(f64, f64)>,
-    ) {
+    /// Projects `points[i]` for every `i` in `index` and writes its `(s, d)` into `tube[i]`,
+    /// all at once: the same values as [`AcaG::tube_coordinates`], computed by the
+    /// vectorised [`crate::parabola::tube_coordinates_many`].
+    pub fn project_into(&self, points: &[[f64; 2]], index: &[usize], tube: &mut [(f64, f64)]) {
         let local: Vec<[f64; 2]> = index
             .iter()
             .map(|&i| {
@@ -292,9 +267,11 @@ impl AcaG {
                 [u0, v0]
             })
             .collect();
-        out.clear();
-        out.resize(local.len(), (0.0, 0.0));
-        tube_coordinates_many(self.a, self.b, &local, out);
+        let mut found = vec![(0.0, 0.0); local.len()];
+        tube_coordinates_many(self.a, self.b, &local, &mut found);
+        for (&i, c) in index.iter().zip(found) {
+            tube[i] = c;
+        }
     }
 
     #[inline]
@@ -372,7 +349,7 @@ impl AcaG {
         let frame = Frame::fit(points, weights)?;
         let (a, b) = fit_parabola(&frame, points, weights)?;
         let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
-        shape.tube_coordinates_where(points, weights, tube);
+        tube.clear();
         let moments = shape.tube_moments(points, tube, weights);
         Some((shape.with_moments(&moments, floor)?, frame, moments))
     }
@@ -401,13 +378,7 @@ impl AcaG {
         let missing: Vec<usize> = (0..points.len().min(weights.len()))
             .filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT && tube[i].0.is_nan())
             .collect();
-        if !missing.is_empty() {
-            let mut found = Vec::new();
-            self.tube_coordinates_of(points, &missing, &mut found);
-            for (&i, c) in missing.iter().zip(found) {
-                tube[i] = c;
-            }
-        }
+        self.project_into(points, &missing, tube);
         let mut moments = TubeMoments::default();
         for (&w, &(s, d)) in weights.iter().zip(tube.iter()) {
             if w > NEGLIGIBLE_WEIGHT {

@@ -188,8 +188,8 @@ fn initialise(
 }
 
 /// A fresh component fitted with weights: a Gaussian for `Gmm`; for `Ggmm` an AcaG when
-/// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian.
-/// An AcaG comes with the tube coordinates of its axis, for the first E-step.
+/// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian. An AcaG comes with
+/// the tube coordinates of its axis, for the first E-step.
 fn fit_component(
     points: &[[f64; 2]],
     weights: &[f64],
@@ -217,7 +217,7 @@ fn update_component(
     points: &[[f64; 2]],
     weights: &[f64],
     current: &Component,
-    current_tube: TubeCache,
+    mut current_tube: TubeCache,
     floor: f64,
     settings: &EmSettings,
 ) -> Option<(Component, TubeCache)> {
@@ -255,11 +255,10 @@ fn update_component(
     // The old geometry with re-estimated variances, and the unchanged old parameters; for
     // an AcaG both are scored from the moments of its tube coordinates (those of the
     // E-step, completed where it left points out).
-    let mut current_tube = current_tube;
     let old_moments = match current {
         Component::AcaG(g) if nearest => {
             if !current_tube.holds(g, points.len()) {
-                current_tube = TubeCache::new(g, Vec::new());
+                current_tube.reset(g, points.len());
             }
             Some(g.tube_moments(points, &mut current_tube.coords, weights))
         }

@@ -112,7 +112,8 @@ impl TubeCache {
         self.coords.len() == n && self.axis.is_some_and(|g| g.same_axis(acag))
     }
 
-    fn reset(&mut self, acag: &AcaG, n: usize) {
+    /// Empties the cache for `n` points under `acag`'s axis.
+    pub fn reset(&mut self, acag: &AcaG, n: usize) {
         self.axis = Some(*acag);
         self.coords.clear();
         self.coords.resize(n, (f64::NAN, f64::NAN));
@@ -232,17 +233,16 @@ impl Mixture {
                 }
             }
             let mut wanted = Vec::new();
-            let mut found = Vec::new();
             for &(j, g) in &acags {
                 let row = &mut responsibilities[j * n..(j + 1) * n];
                 let cache = &mut tubes[j].coords;
                 wanted.clear();
                 wanted.extend((0..n).filter(|&i| cache[i].0.is_nan() && row[i] > best[i] - PRUNE));
-                g.tube_coordinates_of(points, &wanted, &mut found);
-                for (&i, &(s, d)) in wanted.iter().zip(&found) {
+                g.project_into(points, &wanted, cache);
+                for &i in &wanted {
+                    let (s, d) = cache[i];
                     let value = log_weights[j] + g.log_density_at(s, d);
                     row[i] = value;
-                    cache[i] = (s, d);
                     best[i] = best[i].max(value);
                 }
             }
