@@ -3,6 +3,8 @@
 
 use std::f64::consts::PI;
 
+use crate::fastmath::{ln_at_least_one, rough_cbrt};
+
 /// Below this |a| (in units of the data scale, which is 1 after preprocessing) the axis is
 /// treated as a straight line (acag-spec §11.4).
 pub const STRAIGHT_A: f64 = 1e-12;
@@ -156,58 +158,6 @@ fn halley_step(a2x2: f64, c1: f64, v: f64, u: f64) -> f64 {
 #[inline(always)]
 fn signed_foot_point(u: f64, u0: f64) -> f64 {
     if u0 > 0.0 { u } else { -u }
-}
-
-/// A cube root of `x ≥ 0` to within about 3 %, exactly 0 at 0; only a starting point.
-/// `2^(log2(x)/3)` with `log2` read off the bits (exponent plus mantissa − 1) and `2^f` by a
-/// quadratic, in floating-point and 64-bit shift/add operations only, so that a loop over
-/// points vectorises (SSE2 has no 64-bit integer division or multiply-high).
-#[inline(always)]
-fn rough_cbrt(x: f64) -> f64 {
-    const TWO_52: f64 = 4_503_599_627_370_496.0;
-    /// 1.5·2^52: adding it rounds to an integer held in the low mantissa bits.
-    const ROUNDER: f64 = 6_755_399_441_055_744.0;
-    let bits = x.to_bits();
-    let biased = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - TWO_52;
-    let mantissa = f64::from_bits((bits & 0x000F_FFFF_FFFF_FFFF) | 0x3FF0_0000_0000_0000);
-    let third = (biased - 1023.0 + (mantissa - 1.0)) / 3.0;
-    let shifted = third + ROUNDER;
-    let whole = shifted - ROUNDER;
-    let f = third - whole;
-    let fraction = 1.0 + f * (std::f64::consts::LN_2 + f * 0.240_226_506_959_100_7);
-    let power = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
-    if x > 0.0 { fraction * power } else { 0.0 }
-}
-
-/// `ln x` for finite `x ≥ 1`, to a few ulp, without branches or library calls (so that
-/// loops over points vectorise): `x = 2^e m` with `m ∈ [√½, √2)`, then
-/// `ln m = 2 atanh((m − 1)/(m + 1))` by its series, `|s| ≤ 0.172`, to `s^21`.
-#[inline(always)]
-pub(crate) fn ln_at_least_one(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const TWO_52: f64 = 4_503_599_627_370_496.0;
-    let bits = x.to_bits();
-    // The biased exponent as a float, from the bits (no integer conversion).
-    let biased = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - TWO_52;
-    let m = f64::from_bits((bits & 0x000F_FFFF_FFFF_FFFF) | 0x3FF0_0000_0000_0000);
-    let high = m > std::f64::consts::SQRT_2;
-    let m = if high { 0.5 * m } else { m };
-    let e = biased - 1023.0 + if high { 1.0 } else { 0.0 };
-    let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    let mut p = 1.0 / 21.0;
-    p = p * s2 + 1.0 / 19.0;
-    p = p * s2 + 1.0 / 17.0;
-    p = p * s2 + 1.0 / 15.0;
-    p = p * s2 + 1.0 / 13.0;
-    p = p * s2 + 1.0 / 11.0;
-    p = p * s2 + 1.0 / 9.0;
-    p = p * s2 + 1.0 / 7.0;
-    p = p * s2 + 1.0 / 5.0;
-    p = p * s2 + 1.0 / 3.0;
-    let ln_m = 2.0 * s + 2.0 * s * s2 * p;
-    e * LN2_HI + (ln_m + e * LN2_LO)
 }
 
 /// Tube coordinates `(s, d)` of the nearest foot point of every local point `(u0, v0)`:
@@ -405,23 +355,6 @@ mod tests {
         assert_eq!(outer_foot_point(2.0, 0.0, 0.0), 0.0);
         // On the medial axis the tie goes to the negative root.
         assert!((outer_foot_point(2.0, -8.0, 0.0) + 2.0).abs() < 1e-15);
-    }
-
-    #[test]
-    fn the_branch_free_logarithm_matches_the_library() {
-        let mut worst: f64 = 0.0;
-        for i in 0..100_000 {
-            let x = 10f64.powf(300.0 * i as f64 / 100_000.0);
-            let (a, b) = (ln_at_least_one(x), x.ln());
-            worst = worst.max((a - b).abs() / b.max(1e-300));
-            let y = 1.0 + i as f64 * 1e-5;
-            let (a, b) = (ln_at_least_one(y), y.ln());
-            if b > 0.0 {
-                worst = worst.max((a - b).abs() / b);
-            }
-        }
-        assert!(worst <= 4e-16, "worst relative error {worst:e}");
-        assert_eq!(ln_at_least_one(1.0), 0.0);
     }
 
     #[test]
