@@ -47,14 +47,18 @@ fn ggmm_k4_7000(c: &mut Criterion) {
     group.finish();
 }
 
-fn gmr_acag_1000(c: &mut Criterion) {
-    let points = em_points::stretched();
+/// The generalized K = 4 mixture of the stretched benchmark points, fitted with defaults.
+fn ggmm_k4_fit(points: &[[f64; 2]]) -> lfd::em::MixtureFit {
     let settings = EmSettings {
         components: 4,
         model: ModelKind::Ggmm,
         ..EmSettings::default()
     };
-    let fit = em::fit(&points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"));
+    em::fit(points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn gmr_acag_1000(c: &mut Criterion) {
+    let fit = ggmm_k4_fit(&em_points::stretched());
     let acags = fit
         .mixture
         .components
@@ -75,12 +79,7 @@ fn gmr_acag_1000(c: &mut Criterion) {
 
 fn projection_7000(c: &mut Criterion) {
     let points = em_points::stretched();
-    let settings = EmSettings {
-        components: 4,
-        model: ModelKind::Ggmm,
-        ..EmSettings::default()
-    };
-    let fit = em::fit(&points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"));
+    let fit = ggmm_k4_fit(&points);
     let acags: Vec<lfd::acag::AcaG> = fit
         .mixture
         .components

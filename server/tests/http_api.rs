@@ -7,7 +7,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
 use futures_util::StreamExt;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -158,16 +158,15 @@ async fn errors_are_problem_details_with_the_right_status() {
             .0,
         422
     );
-    let (status, body) = post(
-        c,
-        &h.url("/v1/skills"),
-        r#"{"name": "a", "config": {"components": 0}}"#,
-    )
-    .await;
-    assert_eq!(status, 422);
-    assert!(
-        body["detail"].as_str().unwrap().contains("components"),
-        "{body}"
+    assert_problem(
+        &post(
+            c,
+            &h.url("/v1/skills"),
+            r#"{"name": "a", "config": {"components": 0}}"#,
+        )
+        .await,
+        422,
+        "components",
     );
     // Only JSON objects: serde would read an array into a struct field by field.
     for body in [r#"["a"]"#, r#"{"name": "a", "config": []}"#, "null", "3"] {
@@ -396,9 +395,11 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
         "{done}"
     );
     // A failed job has no recording, and says why.
-    let (status, problem) = get(c, &h.url(&format!("/v1/jobs/{job_id}/recording"))).await;
-    assert_eq!(status, 409, "{problem}");
-    assert!(problem["detail"].as_str().unwrap().contains("failed"));
+    assert_problem(
+        &get(c, &h.url(&format!("/v1/jobs/{job_id}/recording"))).await,
+        409,
+        "failed",
+    );
     let (status, _) = get(c, &h.url("/v1/jobs/nope/recording")).await;
     assert_eq!(status, 404);
     h.stop().await;

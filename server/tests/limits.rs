@@ -9,7 +9,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
 
 /// One demonstration of one stroke with `n` samples.
 fn demo(n: usize) -> String {
@@ -54,39 +54,24 @@ async fn uploads_are_bounded_in_bytes_samples_demos_and_samples_per_skill() {
     let c = &h.client;
 
     // Bytes: refused before it is parsed, whatever it holds.
-    let (status, body) = post(c, &demos, &" ".repeat(9 * 1024)).await;
-    assert_eq!(status, 413, "{body}");
-    assert!(
-        body["detail"].as_str().unwrap().contains("max_body_bytes"),
-        "{body}"
+    assert_problem(
+        &post(c, &demos, &" ".repeat(9 * 1024)).await,
+        413,
+        "max_body_bytes",
     );
     // Samples in one upload.
-    let (status, body) = post(c, &demos, &demo(101)).await;
-    assert_eq!(status, 413, "{body}");
-    assert!(body["detail"].as_str().unwrap().contains("100"), "{body}");
+    assert_problem(&post(c, &demos, &demo(101)).await, 413, "100");
     assert_eq!(post(c, &demos, &demo(100)).await.0, 201);
     assert_eq!(post(c, &demos, &demo(100)).await.0, 201);
     // Samples of the whole skill: 200 stored, 60 more would be 260 > 250.
-    let (status, body) = post(c, &demos, &demo(60)).await;
-    assert_eq!(status, 413, "{body}");
-    assert!(
-        body["detail"]
-            .as_str()
-            .unwrap()
-            .contains("max_samples_per_skill"),
-        "{body}"
+    assert_problem(
+        &post(c, &demos, &demo(60)).await,
+        413,
+        "max_samples_per_skill",
     );
     assert_eq!(post(c, &demos, &demo(50)).await.0, 201);
     // Demos of the skill: three stored.
-    let (status, body) = post(c, &demos, &demo(8)).await;
-    assert_eq!(status, 413, "{body}");
-    assert!(
-        body["detail"]
-            .as_str()
-            .unwrap()
-            .contains("max_demos_per_skill"),
-        "{body}"
-    );
+    assert_problem(&post(c, &demos, &demo(8)).await, 413, "max_demos_per_skill");
     // Nothing refused was stored, nothing stored was lost.
     let (_, listed) = get(c, &demos).await;
     let samples: Vec<i64> = listed
@@ -221,11 +206,10 @@ async fn rollouts_are_bounded_in_length() {
     .await;
     assert_eq!(record["state"], "succeeded", "{record}");
     let rollouts = h.url(&format!("/v1/skills/{id}/rollouts"));
-    let (status, body) = post(c, &rollouts, r#"{"duration": 100, "dt": 0.0001}"#).await;
-    assert_eq!(status, 422, "{body}");
-    assert!(
-        body["detail"].as_str().unwrap().contains("100000"),
-        "{body}"
+    assert_problem(
+        &post(c, &rollouts, r#"{"duration": 100, "dt": 0.0001}"#).await,
+        422,
+        "100000",
     );
     // Just inside the limit is served, and is what the bridge accepts.
     let (status, body) = post(c, &rollouts, r#"{"dt": 0.001, "duration": 10}"#).await;

@@ -9,7 +9,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
 
 fn peer_config(listen: Option<u16>, connect: Option<u16>) -> String {
     let listen = listen.map_or(String::new(), |p| {
@@ -284,13 +284,10 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
         .map(|r| r["robot"].as_str().unwrap())
         .collect();
     assert_eq!(names, vec!["baxter-left", "baxter-right"]);
-    let (status, missing) = get(c, &h.url("/v1/robots/baxter-middle")).await;
-    assert_eq!(status, 404, "{missing}");
-    assert!(
-        missing["detail"]
-            .as_str()
-            .unwrap()
-            .contains("baxter-middle")
+    assert_problem(
+        &get(c, &h.url("/v1/robots/baxter-middle")).await,
+        404,
+        "baxter-middle",
     );
 
     drop(early_token);

@@ -113,6 +113,14 @@ pub async fn get(client: &reqwest::Client, url: &str) -> (u16, serde_json::Value
     )
 }
 
+/// Asserts that a response is an RFC 9457 problem with `status` whose `detail` names `word`.
+pub fn assert_problem(response: &(u16, serde_json::Value), status: u16, word: &str) {
+    let (got, body) = response;
+    assert_eq!(*got, status, "{body}");
+    let detail = body["detail"].as_str().unwrap_or_default();
+    assert!(detail.contains(word), "detail should name {word:?}: {body}");
+}
+
 /// Creates a skill and uploads a shipped demonstration set; returns the skill id.
 pub async fn skill_with_demos(client: &reqwest::Client, base: &str, file: &str) -> String {
     let (status, skill) = post(client, &format!("{base}/v1/skills"), r#"{"name": "永"}"#).await;
