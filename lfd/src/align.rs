@@ -40,6 +40,30 @@ pub struct AlignedStroke {
     pub reference: Option<usize>,
 }
 
+impl AlignedStroke {
+    /// The mean of the aligned demonstrations' first positions and of their last ones.
+    pub fn mean_endpoints(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.demos.len().max(1) as f64;
+        let dims = self
+            .demos
+            .first()
+            .map_or(0, |d| d.p.len() / d.t.len().max(1));
+        let mut start = vec![0.0; dims];
+        let mut end = vec![0.0; dims];
+        for d in &self.demos {
+            let last = d.p.len() / dims.max(1);
+            if last == 0 {
+                continue;
+            }
+            for c in 0..dims {
+                start[c] += d.p[c] / n;
+                end[c] += d.p[(last - 1) * dims + c] / n;
+            }
+        }
+        (start, end)
+    }
+}
+
 /// Aligns the same stroke of several demonstrations. `band` is the Sakoe–Chiba band of
 /// DTW as a fraction of the normalised time (0 < band ≤ 1).
 pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke {

@@ -137,6 +137,10 @@ pub struct LearnConfig {
     pub variance: VarianceMode,
     /// AcaG settings of the generalized mixture.
     pub acag: AcagSettings,
+    /// Fraction of each stroke's duration over which the GMR mean's ends are moved onto the
+    /// aligned demonstrations' mean start and end before the DMP fit (`end_pin`); 0 fits the
+    /// DMP to the GMR mean as it is.
+    pub end_pin: f64,
     /// DMP settings.
     pub dmp: DmpSettings,
     /// Sample step of rollouts (s).
@@ -161,6 +165,7 @@ impl Default for LearnConfig {
             gmr_dt: 0.01,
             variance: VarianceMode::Total,
             acag: AcagSettings::default(),
+            end_pin: 0.2,
             dmp: DmpSettings::default(),
             rollout_dt: 0.01,
         }
@@ -209,6 +214,12 @@ impl LearnConfig {
         }
         if !(self.gmr_dt >= 1e-4 && self.gmr_dt <= 1.0) {
             return bad("gmr_dt", "must lie in [0.0001, 1] s");
+        }
+        if !(self.end_pin >= 0.0 && self.end_pin <= 0.5) {
+            return bad(
+                "end_pin",
+                "must lie in [0, 0.5] (a fraction of the stroke's duration)",
+            );
         }
         if !(self.rollout_dt >= 1e-4 && self.rollout_dt <= 1.0) {
             return bad("rollout_dt", "must lie in [0.0001, 1] s");

@@ -1,5 +1,6 @@
 //! The learning pipeline (`learn`): per stroke, align → per output coordinate a mixture on
-//! (t, x_d) → GMR on a uniform grid → DMP fit → reproduction; plus the pen-up transitions.
+//! (t, x_d) → GMR on a uniform grid → ends pinned onto the demonstrated start and end
+//! (`end_pin`) → DMP fit → reproduction; plus the pen-up transitions.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -10,6 +11,7 @@ use crate::config::{ComponentCount, LearnConfig};
 use crate::demo::{DemoSet, Limits};
 use crate::dmp::Dmp;
 use crate::em::{self, EmSettings, MixtureFit};
+use crate::end_pin::pin_ends;
 use crate::error::LearnError;
 use crate::gmr::regress_with;
 use crate::mixture::{Component, Mixture};
@@ -97,7 +99,16 @@ pub fn learn_with_threads(
             stroke: k,
             stage: Stage::Dmp,
         });
-        let dmp = Dmp::fit(&gmr.t, &gmr.mean, &config.dmp)?;
+        let (start, end) = stroke.mean_endpoints();
+        let target = pin_ends(
+            &gmr.t,
+            &gmr.mean,
+            &start,
+            &end,
+            stroke.duration,
+            config.end_pin,
+        );
+        let dmp = Dmp::fit(&gmr.t, &target, &config.dmp)?;
         let (t, p) = dmp.reproduce(config.rollout_dt);
         Ok::<_, LearnError>(SkillStroke {
             duration: stroke.duration,

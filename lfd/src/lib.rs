@@ -23,6 +23,7 @@ pub mod demo;
 mod demo_csv;
 pub mod dmp;
 pub mod em;
+pub mod end_pin;
 pub mod error;
 mod fastmath;
 pub mod gaussian;
