@@ -18,14 +18,89 @@ pub struct Clustering {
 pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -> Clustering {
     let n = points.len();
     let k = k.min(n).max(1);
-    let mut rng = Rng::new(seed);
-    let mut centres = Vec::with_capacity(k);
     if n == 0 {
         return Clustering {
-            centres,
+            centres: Vec::new(),
             labels: Vec::new(),
         };
     }
+    let mut centres = plus_plus_seeding(points, k, seed);
+    // Lloyd iterations with Hamerly's bounds: a point whose distance to its own centre is
+    // below both half the gap from that centre to the next one and a lower bound on its
+    // distance to every other centre cannot change cluster, so it is not searched. The
+    // labels and centres are exactly Lloyd's (ties and near-ties always get the full
+    // search); on the (t, x) points of a stroke most points lie far from any boundary and
+    // the assignment step shrinks to a fraction.
+    let mut labels = vec![usize::MAX; n];
+    // Upper bound on each point's distance to its centre; lower bound on its distance to
+    // the nearest other centre.
+    let mut upper = vec![f64::INFINITY; n];
+    let mut lower = vec![0.0; n];
+    let mut half_gap = vec![f64::INFINITY; k];
+    for _ in 0..max_iterations.max(1) {
+        for (j, gap) in half_gap.iter_mut().enumerate() {
+            *gap = centres
+                .iter()
+                .enumerate()
+                .filter(|&(o, _)| o != j)
+                .map(|(_, c)| 0.5 * dist2(c, &centres[j]).sqrt())
+                .fold(f64::INFINITY, f64::min);
+        }
+        let mut changed = false;
+        for (i, p) in points.iter().enumerate() {
+            let own = labels[i];
+            if own != usize::MAX {
+                let bound = half_gap[own].max(lower[i]) * (1.0 - BOUND_MARGIN);
+                if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                    continue;
+                }
+                upper[i] = dist2(p, &centres[own]).sqrt();
+                if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                    continue;
+                }
+            }
+            let (best, first, second) = two_nearest(p, &centres);
+            if best != own {
+                labels[i] = best;
+                changed = true;
+            }
+            upper[i] = first;
+            lower[i] = second;
+        }
+        if !changed {
+            break;
+        }
+        let mut sums = vec![[0.0; 3]; k];
+        for (&l, p) in labels.iter().zip(points) {
+            sums[l][0] += p[0];
+            sums[l][1] += p[1];
+            sums[l][2] += 1.0;
+        }
+        let mut moved = vec![0.0; k];
+        for ((c, s), m) in centres.iter_mut().zip(&sums).zip(&mut moved) {
+            // An emptied cluster keeps its centre; the EM drops it later if it stays empty.
+            if s[2] > 0.0 {
+                let next = [s[0] / s[2], s[1] / s[2]];
+                *m = dist2(c, &next).sqrt();
+                *c = next;
+            }
+        }
+        // The bounds follow the centres: the own centre moved by at most `moved`, every
+        // other one by at most the largest move.
+        let largest = moved.iter().copied().fold(0.0, f64::max);
+        for i in 0..n {
+            upper[i] += moved[labels[i]];
+            lower[i] = (lower[i] - largest).max(0.0);
+        }
+    }
+    Clustering { centres, labels }
+}
+
+/// k-means++ seeding of `k` centres among `points` (not empty, `k` ≤ their number).
+fn plus_plus_seeding(points: &[[f64; 2]], k: usize, seed: u64) -> Vec<[f64; 2]> {
+    let n = points.len();
+    let mut rng = Rng::new(seed);
+    let mut centres = Vec::with_capacity(k);
     centres.push(points[rng.below(n)]);
     let mut nearest: Vec<f64> = points.iter().map(|p| dist2(p, &centres[0])).collect();
     while centres.len() < k {
@@ -50,46 +125,30 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
             *d = d.min(dist2(p, &c));
         }
     }
-    let mut labels = vec![usize::MAX; n];
-    for _ in 0..max_iterations.max(1) {
-        let mut changed = false;
-        for (label, p) in labels.iter_mut().zip(points) {
-            let best = nearest_centre(p, &centres);
-            if *label != best {
-                *label = best;
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
-        let mut sums = vec![[0.0; 3]; k];
-        for (&l, p) in labels.iter().zip(points) {
-            sums[l][0] += p[0];
-            sums[l][1] += p[1];
-            sums[l][2] += 1.0;
-        }
-        for (c, s) in centres.iter_mut().zip(&sums) {
-            // An emptied cluster keeps its centre; the EM drops it later if it stays empty.
-            if s[2] > 0.0 {
-                *c = [s[0] / s[2], s[1] / s[2]];
-            }
-        }
-    }
-    Clustering { centres, labels }
+    centres
 }
 
-fn nearest_centre(p: &[f64; 2], centres: &[[f64; 2]]) -> usize {
+/// Relative slack on Hamerly's bounds, far above their rounding error: a point within it of
+/// a tie is searched in full, so the skipping never changes a label.
+const BOUND_MARGIN: f64 = 1e-9;
+
+/// The nearest centre (the first of equals, as Lloyd's search) and the distances to the
+/// nearest and second-nearest centres.
+fn two_nearest(p: &[f64; 2], centres: &[[f64; 2]]) -> (usize, f64, f64) {
     let mut best = 0;
     let mut best_d = f64::INFINITY;
+    let mut second_d = f64::INFINITY;
     for (j, c) in centres.iter().enumerate() {
         let d = dist2(p, c);
         if d < best_d {
+            second_d = best_d;
             best_d = d;
             best = j;
+        } else if d < second_d {
+            second_d = d;
         }
     }
-    best
+    (best, best_d.sqrt(), second_d.sqrt())
 }
 
 fn dist2(a: &[f64; 2], b: &[f64; 2]) -> f64 {
@@ -121,6 +180,80 @@ mod tests {
                 a.centres.iter().any(|c| dist2(c, &t) < 0.1),
                 "{t:?} not found"
             );
+        }
+    }
+
+    /// Plain Lloyd iterations from the same k-means++ seeding: what `kmeans` must equal.
+    fn lloyd(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -> Clustering {
+        let mut centres = plus_plus_seeding(points, k.min(points.len()).max(1), seed);
+        let mut labels = vec![usize::MAX; points.len()];
+        for _ in 0..max_iterations.max(1) {
+            let mut changed = false;
+            for (label, p) in labels.iter_mut().zip(points) {
+                let best = nearest_centre(p, &centres);
+                if *label != best {
+                    *label = best;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            let mut sums = vec![[0.0; 3]; centres.len()];
+            for (&l, p) in labels.iter().zip(points) {
+                sums[l][0] += p[0];
+                sums[l][1] += p[1];
+                sums[l][2] += 1.0;
+            }
+            for (c, s) in centres.iter_mut().zip(&sums) {
+                if s[2] > 0.0 {
+                    *c = [s[0] / s[2], s[1] / s[2]];
+                }
+            }
+        }
+        Clustering { centres, labels }
+    }
+
+    fn nearest_centre(p: &[f64; 2], centres: &[[f64; 2]]) -> usize {
+        let mut best = 0;
+        let mut best_d = f64::INFINITY;
+        for (j, c) in centres.iter().enumerate() {
+            let d = dist2(p, c);
+            if d < best_d {
+                best_d = d;
+                best = j;
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn hamerly_bounds_give_exactly_lloyds_clustering() {
+        let mut rng = Rng::new(7);
+        // Points strung along a curve, as a stroke's (t, x) points are, and shapeless blobs.
+        let curve: Vec<[f64; 2]> = (0..700)
+            .map(|i| {
+                let t = i as f64 / 70.0;
+                [t, (1.3 * t).sin() * 2.0 + 0.05 * rng.normal()]
+            })
+            .collect();
+        let blobs: Vec<[f64; 2]> = (0..500).map(|_| [rng.normal(), rng.normal()]).collect();
+        // A lattice: many exact ties between centres.
+        let lattice: Vec<[f64; 2]> = (0..400)
+            .map(|i| [(i % 20) as f64, (i / 20) as f64])
+            .collect();
+        for points in [&curve, &blobs, &lattice] {
+            for k in [1, 2, 5, 9] {
+                for seed in 0..4 {
+                    for cap in [1, 3, 100] {
+                        assert_eq!(
+                            kmeans(points, k, seed, cap),
+                            lloyd(points, k, seed, cap),
+                            "k {k}, seed {seed}, cap {cap}"
+                        );
+                    }
+                }
+            }
         }
     }
 
