@@ -183,7 +183,8 @@ impl Mixture {
     ) -> f64 {
         let n = points.len();
         let k = self.len();
-        responsibilities.clear();
+        // Every entry is written below, so the buffer is only sized, not cleared (clearing
+        // it cost a memset of n·k values per iteration).
         responsibilities.resize(n * k, 0.0);
         tubes.resize_with(k, TubeCache::default);
         let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
