@@ -4,8 +4,9 @@
 //! GMR's mean at either end of a stroke is the boundary component's regression line
 //! extrapolated to the edge of the data. Where a stroke has a feature shorter than one
 //! component (the Kai-style entry tick, the closing hook), that line misses the place where
-//! every demonstration starts by millimetres: on the shipped 永 set the 7-demo GMR started
-//! 3.9 mm from the reference where the demonstrations' own mean start was 1.0 mm from it.
+//! every demonstration starts by millimetres: on the shipped 7-demo 永 set the GMR of the
+//! second stroke (`gmm`) started 3.9 mm from the reference where the demonstrations' own
+//! mean start was 1.0 mm from it.
 //! The skill should start where the demonstrations start, so the ends are moved onto the
 //! aligned demonstrations' mean first and last positions, and the shift fades out over a
 //! fraction of the stroke with a quintic smoothstep (C² at both ends of the fade, so the
