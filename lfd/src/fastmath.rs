@@ -27,6 +27,18 @@ fn power_of_two(shifted: f64) -> f64 {
     f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52)
 }
 
+/// The polynomial with `coefficients` (highest degree first, at least one) at `x`, by
+/// Horner's rule. The array's length is known at compile time, so the loop unrolls into the
+/// same chain of multiply-adds as writing it out.
+#[inline(always)]
+fn horner<const N: usize>(x: f64, coefficients: &[f64; N]) -> f64 {
+    let mut p = coefficients[0];
+    for &c in &coefficients[1..] {
+        p = p * x + c;
+    }
+    p
+}
+
 /// Below this argument `exp_nonpositive` returns exactly 0.
 pub const EXP_CUTOFF: f64 = -600.0;
 
@@ -42,19 +54,24 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let n = shifted - ROUNDER;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     // Taylor series to degree 12 on |r| ≤ ln2/2: truncation error below 2e-16.
-    let mut p = 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    let p = horner(
+        r,
+        &[
+            1.0 / 479_001_600.0,
+            1.0 / 39_916_800.0,
+            1.0 / 3_628_800.0,
+            1.0 / 362_880.0,
+            1.0 / 40_320.0,
+            1.0 / 5_040.0,
+            1.0 / 720.0,
+            1.0 / 120.0,
+            1.0 / 24.0,
+            1.0 / 6.0,
+            0.5,
+            1.0,
+            1.0,
+        ],
+    );
     if keep { p * power_of_two(shifted) } else { 0.0 }
 }
 
@@ -86,16 +103,21 @@ pub fn ln_at_least_one(x: f64) -> f64 {
     let e = exponent + if high { 1.0 } else { 0.0 };
     let s = (m - 1.0) / (m + 1.0);
     let s2 = s * s;
-    let mut p = 1.0 / 21.0;
-    p = p * s2 + 1.0 / 19.0;
-    p = p * s2 + 1.0 / 17.0;
-    p = p * s2 + 1.0 / 15.0;
-    p = p * s2 + 1.0 / 13.0;
-    p = p * s2 + 1.0 / 11.0;
-    p = p * s2 + 1.0 / 9.0;
-    p = p * s2 + 1.0 / 7.0;
-    p = p * s2 + 1.0 / 5.0;
-    p = p * s2 + 1.0 / 3.0;
+    let p = horner(
+        s2,
+        &[
+            1.0 / 21.0,
+            1.0 / 19.0,
+            1.0 / 17.0,
+            1.0 / 15.0,
+            1.0 / 13.0,
+            1.0 / 11.0,
+            1.0 / 9.0,
+            1.0 / 7.0,
+            1.0 / 5.0,
+            1.0 / 3.0,
+        ],
+    );
     let ln_m = 2.0 * s + 2.0 * s * s2 * p;
     e * LN2_HI + (ln_m + e * LN2_LO)
 }
