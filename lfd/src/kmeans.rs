@@ -70,21 +70,7 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
         if !changed {
             break;
         }
-        let mut sums = vec![[0.0; 3]; k];
-        for (&l, p) in labels.iter().zip(points) {
-            sums[l][0] += p[0];
-            sums[l][1] += p[1];
-            sums[l][2] += 1.0;
-        }
-        let mut moved = vec![0.0; k];
-        for ((c, s), m) in centres.iter_mut().zip(&sums).zip(&mut moved) {
-            // An emptied cluster keeps its centre; the EM drops it later if it stays empty.
-            if s[2] > 0.0 {
-                let next = [s[0] / s[2], s[1] / s[2]];
-                *m = dist2(c, &next).sqrt();
-                *c = next;
-            }
-        }
+        let moved = update_centres(points, &labels, &mut centres);
         // The bounds follow the centres: the own centre moved by at most `moved`, every
         // other one by at most the largest move.
         let largest = moved.iter().copied().fold(0.0, f64::max);
@@ -94,6 +80,26 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
         }
     }
     Clustering { centres, labels }
+}
+
+/// Moves every centre to the mean of its points; returns how far each one moved. An
+/// emptied cluster keeps its centre (the EM drops it later if it stays empty).
+fn update_centres(points: &[[f64; 2]], labels: &[usize], centres: &mut [[f64; 2]]) -> Vec<f64> {
+    let mut sums = vec![[0.0; 3]; centres.len()];
+    for (&l, p) in labels.iter().zip(points) {
+        sums[l][0] += p[0];
+        sums[l][1] += p[1];
+        sums[l][2] += 1.0;
+    }
+    let mut moved = vec![0.0; centres.len()];
+    for ((c, s), m) in centres.iter_mut().zip(&sums).zip(&mut moved) {
+        if s[2] > 0.0 {
+            let next = [s[0] / s[2], s[1] / s[2]];
+            *m = dist2(c, &next).sqrt();
+            *c = next;
+        }
+    }
+    moved
 }
 
 /// k-means++ seeding of `k` centres among `points` (not empty, `k` ≤ their number).
@@ -183,7 +189,8 @@ mod tests {
         }
     }
 
-    /// Plain Lloyd iterations from the same k-means++ seeding: what `kmeans` must equal.
+    /// Plain Lloyd iterations from the same k-means++ seeding and centre update: what
+    /// `kmeans` must equal.
     fn lloyd(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -> Clustering {
         let mut centres = plus_plus_seeding(points, k.min(points.len()).max(1), seed);
         let mut labels = vec![usize::MAX; points.len()];
@@ -199,17 +206,7 @@ mod tests {
             if !changed {
                 break;
             }
-            let mut sums = vec![[0.0; 3]; centres.len()];
-            for (&l, p) in labels.iter().zip(points) {
-                sums[l][0] += p[0];
-                sums[l][1] += p[1];
-                sums[l][2] += 1.0;
-            }
-            for (c, s) in centres.iter_mut().zip(&sums) {
-                if s[2] > 0.0 {
-                    *c = [s[0] / s[2], s[1] / s[2]];
-                }
-            }
+            update_centres(points, &labels, &mut centres);
         }
         Clustering { centres, labels }
     }
