@@ -41,23 +41,24 @@ pub struct AlignedStroke {
 }
 
 impl AlignedStroke {
+    /// The number of position coordinates (1 when there is no demonstration to tell).
+    pub fn dims(&self) -> usize {
+        self.demos
+            .first()
+            .map_or(1, |a| a.p.len() / a.t.len().max(1))
+    }
+
     /// The mean of the aligned demonstrations' first positions and of their last ones.
     pub fn mean_endpoints(&self) -> (Vec<f64>, Vec<f64>) {
         let n = self.demos.len().max(1) as f64;
-        let dims = self
-            .demos
-            .first()
-            .map_or(0, |d| d.p.len() / d.t.len().max(1));
+        let dims = self.dims();
         let mut start = vec![0.0; dims];
         let mut end = vec![0.0; dims];
-        for d in &self.demos {
-            let last = d.p.len() / dims.max(1);
-            if last == 0 {
-                continue;
-            }
+        for d in self.demos.iter().filter(|d| !d.t.is_empty()) {
+            let last = d.t.len() - 1;
             for c in 0..dims {
                 start[c] += d.p[c] / n;
-                end[c] += d.p[(last - 1) * dims + c] / n;
+                end[c] += d.p[last * dims + c] / n;
             }
         }
         (start, end)

@@ -202,10 +202,7 @@ fn fit_coordinate(
     config: &LearnConfig,
     observer: &dyn Observer,
 ) -> Result<FittedMixture, LearnError> {
-    let dims = stroke
-        .demos
-        .first()
-        .map_or(1, |a| a.p.len() / a.t.len().max(1));
+    let dims = stroke.dims();
     let data: Vec<[f64; 2]> = stroke
         .demos
         .iter()
