@@ -9,11 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${*:-2000 3000 4000}
-venv=${PEERS_VENV:-$HOME/.cache/quill-peers-venv}
-[ -x "$venv/bin/python" ] || bash bench/peers/setup.sh >/dev/null
-PY=$venv/bin/python
-cargo build --release -q -p quill-server
-bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+source bench/common.sh
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 (cd "$work" && npm install -s --no-audit --no-fund hanzi-writer-data@2.0.1 >/dev/null)

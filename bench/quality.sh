@@ -4,11 +4,7 @@
 #   bash bench/quality.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-venv=${PEERS_VENV:-$HOME/.cache/quill-peers-venv}
-[ -x "$venv/bin/python" ] || bash bench/peers/setup.sh >/dev/null
-PY=$venv/bin/python
-cargo build --release -q -p quill-server
-bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+source bench/common.sh
 out=$(mktemp -d)
 score() { $PY bench/peers/score.py "$1" "$2" | $PY -c "import json,sys; s=json.load(sys.stdin)['summary']; print(f\"{s['ratio']:.3f} ({s['start_mm']:.1f}/{s['end_mm']:.1f})\")"; }
 echo "| set | peer K=3 | peer K=5 | peer K=10 | quill gmm | quill ggmm (default) |"

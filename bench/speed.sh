@@ -5,11 +5,7 @@
 #   bash bench/speed.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-venv=${PEERS_VENV:-$HOME/.cache/quill-peers-venv}
-[ -x "$venv/bin/python" ] || bash bench/peers/setup.sh >/dev/null
-PY=$venv/bin/python
-cargo build --release -q -p quill-server
-bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+source bench/common.sh
 json=$(mktemp)
 hyperfine -N -w 5 -r 50 --export-json "$json" \
   "$bin learn data/u6c38_n3.json -q --model gmm --components 5 --out /dev/null" \
