@@ -37,6 +37,12 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
     let mut upper = vec![f64::INFINITY; n];
     let mut lower = vec![0.0; n];
     let mut half_gap = vec![f64::INFINITY; k];
+    // One pass over the points per iteration: it first moves the point's bounds with the
+    // centres' last moves, then assigns it, then adds it to its cluster's sums. Each step
+    // is the same arithmetic, in the same point order, as three separate passes.
+    let mut sums = vec![[0.0; 3]; k];
+    let mut moved = vec![0.0; k];
+    let mut largest = 0.0_f64;
     for _ in 0..max_iterations.max(1) {
         for (j, gap) in half_gap.iter_mut().enumerate() {
             *gap = centres
@@ -46,53 +52,67 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
                 .map(|(_, c)| 0.5 * dist2(c, &centres[j]).sqrt())
                 .fold(f64::INFINITY, f64::min);
         }
+        sums.fill([0.0; 3]);
         let mut changed = false;
         for (i, p) in points.iter().enumerate() {
             let own = labels[i];
-            if own != usize::MAX {
-                let bound = half_gap[own].max(lower[i]) * (1.0 - BOUND_MARGIN);
-                if upper[i] * (1.0 + BOUND_MARGIN) < bound {
-                    continue;
+            'assign: {
+                if own != usize::MAX {
+                    // The own centre moved by at most `moved[own]`, every other one by at
+                    // most the largest move.
+                    upper[i] += moved[own];
+                    lower[i] = (lower[i] - largest).max(0.0);
+                    let bound = half_gap[own].max(lower[i]) * (1.0 - BOUND_MARGIN);
+                    if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                        break 'assign;
+                    }
+                    upper[i] = dist2(p, &centres[own]).sqrt();
+                    if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                        break 'assign;
+                    }
                 }
-                upper[i] = dist2(p, &centres[own]).sqrt();
-                if upper[i] * (1.0 + BOUND_MARGIN) < bound {
-                    continue;
+                let (best, first, second) = two_nearest(p, &centres);
+                if best != own {
+                    labels[i] = best;
+                    changed = true;
                 }
+                upper[i] = first;
+                lower[i] = second;
             }
-            let (best, first, second) = two_nearest(p, &centres);
-            if best != own {
-                labels[i] = best;
-                changed = true;
-            }
-            upper[i] = first;
-            lower[i] = second;
+            add_to_sums(&mut sums[labels[i]], p);
         }
         if !changed {
             break;
         }
-        let moved = update_centres(points, &labels, &mut centres);
-        // The bounds follow the centres: the own centre moved by at most `moved`, every
-        // other one by at most the largest move.
-        let largest = moved.iter().copied().fold(0.0, f64::max);
-        for i in 0..n {
-            upper[i] += moved[labels[i]];
-            lower[i] = (lower[i] - largest).max(0.0);
-        }
+        moved = centres_from_sums(&sums, &mut centres);
+        largest = moved.iter().copied().fold(0.0, f64::max);
     }
     Clustering { centres, labels }
 }
 
-/// Moves every centre to the mean of its points; returns how far each one moved. An
-/// emptied cluster keeps its centre (the EM drops it later if it stays empty).
+/// Moves every centre to the mean of its points (see [`centres_from_sums`]).
+#[cfg(test)]
 fn update_centres(points: &[[f64; 2]], labels: &[usize], centres: &mut [[f64; 2]]) -> Vec<f64> {
     let mut sums = vec![[0.0; 3]; centres.len()];
     for (&l, p) in labels.iter().zip(points) {
-        sums[l][0] += p[0];
-        sums[l][1] += p[1];
-        sums[l][2] += 1.0;
+        add_to_sums(&mut sums[l], p);
     }
+    centres_from_sums(&sums, centres)
+}
+
+/// Adds a point to its cluster's coordinate sums and count.
+#[inline(always)]
+fn add_to_sums(sums: &mut [f64; 3], p: &[f64; 2]) {
+    sums[0] += p[0];
+    sums[1] += p[1];
+    sums[2] += 1.0;
+}
+
+/// Moves every centre to the mean of its points, from their sums; returns how far each one
+/// moved. An emptied cluster keeps its centre (the EM drops it later if it stays empty).
+fn centres_from_sums(sums: &[[f64; 3]], centres: &mut [[f64; 2]]) -> Vec<f64> {
     let mut moved = vec![0.0; centres.len()];
-    for ((c, s), m) in centres.iter_mut().zip(&sums).zip(&mut moved) {
+    for ((c, s), m) in centres.iter_mut().zip(sums).zip(&mut moved) {
         if s[2] > 0.0 {
             let next = [s[0] / s[2], s[1] / s[2]];
             *m = dist2(c, &next).sqrt();

@@ -37,6 +37,7 @@ pub mod progress;
 pub mod random;
 pub mod rollout;
 pub mod skill;
+mod vectorised;
 
 pub use align::Alignment;
 pub use config::{ComponentCount, LearnConfig, ModelKind};

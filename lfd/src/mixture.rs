@@ -4,6 +4,7 @@
 use crate::acag::{AcaG, DensityMode, GmrMode};
 use crate::fastmath::exp_nonpositive;
 use crate::gaussian::{Conditional, Gaussian};
+use crate::vectorised::vectorised;
 
 /// One mixture component.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,7 +41,9 @@ impl Component {
     }
 
     /// Writes `offset + log p(ξ_n)` for every point into `out` (one dispatch per call, so
-    /// that the loop inside is specialised and vectorised).
+    /// that the loop inside is specialised and vectorised; inlined into the E-step's AVX2
+    /// copy).
+    #[inline]
     pub fn log_density_into(
         &self,
         points: &[[f64; 2]],
@@ -181,19 +184,32 @@ impl Mixture {
         responsibilities: &mut Vec<f64>,
         tubes: &mut Vec<TubeCache>,
     ) -> f64 {
+        e_step_kernel(self, points, responsibilities, tubes)
+    }
+}
+
+vectorised! {
+    /// [`Mixture::e_step_with_tubes`]'s work, in a function of its own so that its loops
+    /// get the AVX2 copy where the CPU has it.
+    fn e_step_kernel(
+        mixture: &Mixture,
+        points: &[[f64; 2]],
+        responsibilities: &mut Vec<f64>,
+        tubes: &mut Vec<TubeCache>,
+    ) -> f64 {
         let n = points.len();
-        let k = self.len();
+        let k = mixture.len();
         // Every entry is written below, so the buffer is only sized, not cleared (clearing
         // it cost a memset of n·k values per iteration).
         responsibilities.resize(n * k, 0.0);
         tubes.resize_with(k, TubeCache::default);
-        let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
+        let log_weights: Vec<f64> = mixture.weights.iter().map(|w| w.ln()).collect();
         let mut acags: Vec<(usize, &AcaG)> = Vec::new();
-        for (j, component) in self.components.iter().enumerate() {
+        for (j, component) in mixture.components.iter().enumerate() {
             let row = &mut responsibilities[j * n..(j + 1) * n];
             let offset = log_weights[j];
             match component {
-                Component::AcaG(g) if self.density == DensityMode::Nearest => {
+                Component::AcaG(g) if mixture.density == DensityMode::Nearest => {
                     let cache = &mut tubes[j];
                     if !cache.holds(g, n) {
                         cache.reset(g, n);
@@ -212,7 +228,7 @@ impl Mixture {
                 }
                 _ => {
                     tubes[j] = TubeCache::default();
-                    component.log_density_into(points, offset, self.density, row);
+                    component.log_density_into(points, offset, mixture.density, row);
                 }
             }
         }

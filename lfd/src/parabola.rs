@@ -4,6 +4,7 @@
 use std::f64::consts::PI;
 
 use crate::fastmath::{ln_at_least_one, rough_cbrt};
+use crate::vectorised::vectorised;
 
 /// Below this |a| (in units of the data scale, which is 1 after preprocessing) the axis is
 /// treated as a straight line (acag-spec §11.4).
@@ -115,12 +116,14 @@ fn outer_foot_point(a2x2: f64, c1: f64, u0: f64) -> f64 {
     signed_foot_point(u, u0)
 }
 
-/// [`outer_root_three_steps`] of every local point (kept out of line so that its loop is
-/// compiled, and vectorised, on its own).
-#[inline(never)]
-fn outer_roots(a2x2: f64, a: f64, b: f64, local: &[[f64; 2]], roots: &mut [f64]) {
-    for (r, &[u0, v0]) in roots.iter_mut().zip(local) {
-        *r = outer_root_three_steps(a2x2, 1.0 - 2.0 * a * (v0 - b), u0.abs());
+vectorised! {
+    /// [`outer_root_three_steps`] of every local point (a function of its own, so that its
+    /// loop is compiled, and vectorised, on its own).
+    #[inline(never)]
+    fn outer_roots(a2x2: f64, a: f64, b: f64, local: &[[f64; 2]], roots: &mut [f64]) {
+        for (r, &[u0, v0]) in roots.iter_mut().zip(local) {
+            *r = outer_root_three_steps(a2x2, 1.0 - 2.0 * a * (v0 - b), u0.abs());
+        }
     }
 }
 
@@ -184,12 +187,20 @@ pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64
     tube_coordinates_at(a, b, local, &roots, out);
 }
 
-/// [`tube_coordinates`] of every local point from its mirrored root (out of line, so that
-/// its loop is vectorised on its own).
-#[inline(never)]
-fn tube_coordinates_at(a: f64, b: f64, local: &[[f64; 2]], roots: &[f64], out: &mut [(f64, f64)]) {
-    for ((o, &[u0, v0]), &u) in out.iter_mut().zip(local).zip(roots) {
-        *o = tube_coordinates(a, b, signed_foot_point(u, u0), u0, v0);
+vectorised! {
+    /// [`tube_coordinates`] of every local point from its mirrored root (out of line, so
+    /// that its loop is vectorised on its own).
+    #[inline(never)]
+    fn tube_coordinates_at(
+        a: f64,
+        b: f64,
+        local: &[[f64; 2]],
+        roots: &[f64],
+        out: &mut [(f64, f64)],
+    ) {
+        for ((o, &[u0, v0]), &u) in out.iter_mut().zip(local).zip(roots) {
+            *o = tube_coordinates(a, b, signed_foot_point(u, u0), u0, v0);
+        }
     }
 }
 

@@ -1,0 +1,69 @@
+//! Runtime choice of wider vector code for the few loops that dominate a `learn`.
+//!
+//! A portable x86-64 build may only use SSE2, two `f64` per instruction. The foot-point
+//! loops and the E-step's log-sum-exp vectorise four-wide with AVX2, which cuts a default
+//! `learn` of 永 by about a fifth (measured: the whole crate built for x86-64-v3 against
+//! the portable build, criterion `learn/u6c38_n3_defaults` 15.6 → 12.4 ms). Building the
+//! whole workspace for x86-64-v3 would stop the binaries starting on CPUs without AVX2
+//! (Baxter's own 2012 PC among them), so only these loops get a second copy compiled for
+//! AVX2 and FMA, chosen when the running CPU has both.
+//!
+//! The results do not depend on the copy taken: Rust never contracts `a * b + c` into a
+//! fused multiply-add or reorders a floating-point sum on its own, so both copies perform
+//! the same IEEE operations in the same order, only more of them per instruction (checked:
+//! skills byte-identical on the shipped sets, and a unit test below).
+
+/// Defines `fn $name` whose body is compiled twice, for the baseline target and (on
+/// x86-64) for AVX2 + FMA, and runs the AVX2 copy when the CPU supports it. The body is
+/// inlined into both copies, with whatever `#[inline]` functions it calls.
+macro_rules! vectorised {
+    (
+        $(#[$meta:meta])*
+        $vis:vis fn $name:ident($($arg:ident: $type:ty),* $(,)?) $(-> $ret:ty)? $body:block
+    ) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $type),*) $(-> $ret)? {
+            #[inline(always)]
+            fn body($($arg: $type),*) $(-> $ret)? $body
+
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                fn wide($($arg: $type),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: `wide` differs from `body` only in being compiled for AVX2 and
+                    // FMA, and the running CPU has just been seen to support both.
+                    #[allow(unsafe_code)]
+                    return unsafe { wide($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
+}
+
+pub(crate) use vectorised;
+
+#[cfg(test)]
+mod tests {
+    vectorised! {
+        /// A loop of the kind the macro serves (elementwise, then an ordered sum).
+        fn sum_of_scaled_roots(values: &[f64], scale: f64) -> f64 {
+            let roots: Vec<f64> = values.iter().map(|v| (v * scale).sqrt() / 3.0).collect();
+            roots.iter().sum()
+        }
+    }
+
+    #[test]
+    fn both_copies_give_the_same_bits() {
+        let values: Vec<f64> = (0..1001).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
+        let expected: f64 = values.iter().map(|v| (v * 1.7).sqrt() / 3.0).sum();
+        assert_eq!(
+            sum_of_scaled_roots(&values, 1.7).to_bits(),
+            expected.to_bits()
+        );
+    }
+}
