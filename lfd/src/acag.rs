@@ -375,9 +375,11 @@ impl AcaG {
             tube.clear();
             tube.resize(points.len(), (f64::NAN, f64::NAN));
         }
-        let missing: Vec<usize> = (0..points.len().min(weights.len()))
-            .filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT && tube[i].0.is_nan())
-            .collect();
+        // Sized once: collecting a filter grows the vector by doubling, and the copies
+        // showed in profiles.
+        let n = points.len().min(weights.len());
+        let mut missing = Vec::with_capacity(n);
+        missing.extend((0..n).filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT && tube[i].0.is_nan()));
         self.project_into(points, &missing, tube);
         let mut moments = TubeMoments::default();
         for (&w, &(s, d)) in weights.iter().zip(tube.iter()) {
@@ -557,9 +559,12 @@ impl AcaG {
         }
         let x_ref = 0.5 * (merged[0].0 + merged[merged.len() - 1].1);
         // Log-domain trapezoid: first the maximum, then the moments.
-        let mut nodes: Vec<(f64, f64, f64)> = Vec::new(); // (x, log density, trapezoid weight)
-        for (lo, hi) in &merged {
-            let steps = ((hi - lo) / h).ceil().max(1.0) as usize;
+        let steps_of = |(lo, hi): &(f64, f64)| ((hi - lo) / h).ceil().max(1.0) as usize;
+        let count: usize = merged.iter().map(|w| steps_of(w) + 1).sum();
+        let mut nodes: Vec<(f64, f64, f64)> = Vec::with_capacity(count); // (x, log density, trapezoid weight)
+        for window in &merged {
+            let (lo, hi) = window;
+            let steps = steps_of(window);
             let step = (hi - lo) / steps as f64;
             for i in 0..=steps {
                 let x = lo + step * i as f64;

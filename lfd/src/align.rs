@@ -280,6 +280,11 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         (lo, hi)
     };
     let local = |i: usize, j: usize| {
+        if dims == 2 {
+            // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
+            let (p, q) = (&a[2 * i..2 * i + 2], &b[2 * j..2 * j + 2]);
+            return ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+        }
         let mut s = 0.0;
         for c in 0..dims {
             s += (a[i * dims + c] - b[j * dims + c]).powi(2);
@@ -305,24 +310,41 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
     };
     for i in 0..n {
         let (lo, hi) = windows[i];
-        for j in lo..=hi {
+        // Row i − 1 as a slice with its window, so that the recurrence reads neighbours by
+        // offset (the same values, in the same order, as `cost`).
+        let (done, rest) = band_cost.split_at_mut(offsets[i]);
+        let row = &mut rest[..hi + 1 - lo];
+        let (above, above_lo, above_hi) = match i.checked_sub(1) {
+            Some(p) => (&done[offsets[p]..], windows[p].0, windows[p].1),
+            None => (&done[..0], 1, 0),
+        };
+        let above_cost = |j: usize| {
+            if (above_lo..=above_hi).contains(&j) {
+                above[j - above_lo]
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut left = f64::INFINITY;
+        for (j, slot) in (lo..=hi).zip(row.iter_mut()) {
             let d = local(i, j);
             let c = if i == 0 && j == 0 {
                 d
             } else {
                 let mut best = f64::INFINITY;
                 if i > 0 && j > 0 {
-                    best = best.min(cost(&band_cost, i - 1, j - 1) + 2.0 * d);
+                    best = best.min(above_cost(j - 1) + 2.0 * d);
                 }
                 if i > 0 {
-                    best = best.min(cost(&band_cost, i - 1, j) + d);
+                    best = best.min(above_cost(j) + d);
                 }
                 if j > 0 {
-                    best = best.min(cost(&band_cost, i, j - 1) + d);
+                    best = best.min(left + d);
                 }
                 best
             };
-            band_cost[offsets[i] + j - lo] = c;
+            *slot = c;
+            left = c;
         }
     }
     let mut path = Vec::with_capacity(n + m);

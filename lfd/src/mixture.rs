@@ -249,7 +249,7 @@ vectorised! {
                     }
                 }
             }
-            let mut wanted = Vec::new();
+            let mut wanted = Vec::with_capacity(n);
             for &(j, g) in &acags {
                 let row = &mut responsibilities[j * n..(j + 1) * n];
                 let cache = &mut tubes[j].coords;
