@@ -54,32 +54,36 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
         }
         sums.fill([0.0; 3]);
         let mut changed = false;
-        for (i, p) in points.iter().enumerate() {
-            let own = labels[i];
+        let per_point = points
+            .iter()
+            .zip(labels.iter_mut())
+            .zip(upper.iter_mut().zip(lower.iter_mut()));
+        for ((p, label), (upper, lower)) in per_point {
+            let own = *label;
             'assign: {
                 if own != usize::MAX {
                     // The own centre moved by at most `moved[own]`, every other one by at
                     // most the largest move.
-                    upper[i] += moved[own];
-                    lower[i] = (lower[i] - largest).max(0.0);
-                    let bound = half_gap[own].max(lower[i]) * (1.0 - BOUND_MARGIN);
-                    if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                    *upper += moved[own];
+                    *lower = (*lower - largest).max(0.0);
+                    let bound = half_gap[own].max(*lower) * (1.0 - BOUND_MARGIN);
+                    if *upper * (1.0 + BOUND_MARGIN) < bound {
                         break 'assign;
                     }
-                    upper[i] = dist2(p, &centres[own]).sqrt();
-                    if upper[i] * (1.0 + BOUND_MARGIN) < bound {
+                    *upper = dist2(p, &centres[own]).sqrt();
+                    if *upper * (1.0 + BOUND_MARGIN) < bound {
                         break 'assign;
                     }
                 }
                 let (best, first, second) = two_nearest(p, &centres);
                 if best != own {
-                    labels[i] = best;
+                    *label = best;
                     changed = true;
                 }
-                upper[i] = first;
-                lower[i] = second;
+                *upper = first;
+                *lower = second;
             }
-            add_to_sums(&mut sums[labels[i]], p);
+            add_to_sums(&mut sums[*label], p);
         }
         if !changed {
             break;
