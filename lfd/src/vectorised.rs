@@ -1,12 +1,13 @@
 //! Runtime choice of wider vector code for the few loops that dominate a `learn`.
 //!
 //! A portable x86-64 build may only use SSE2, two `f64` per instruction. The foot-point
-//! loops and the E-step's log-sum-exp vectorise four-wide with AVX2, which cuts a default
-//! `learn` of 永 by about a fifth (measured: the whole crate built for x86-64-v3 against
-//! the portable build, criterion `learn/u6c38_n3_defaults` 15.6 → 12.4 ms). Building the
-//! whole workspace for x86-64-v3 would stop the binaries starting on CPUs without AVX2
-//! (Baxter's own 2012 PC among them), so only these loops get a second copy compiled for
-//! AVX2 and FMA, chosen when the running CPU has both.
+//! loops and the E-step's log-sum-exp vectorise four-wide with AVX2: the crate built whole
+//! for x86-64-v3 ran a default `learn` of 永 in 12.4 ms against 15.6 ms (criterion), and
+//! profiles put most of that gain in these three loops (with only them widened, a `learn`
+//! process took 19.2 ms of CPU against 22.0 ms). Building the whole workspace for x86-64-v3
+//! would stop the binaries starting on CPUs without AVX2 (Baxter's own 2012 PC among them),
+//! so only these loops get a second copy compiled for AVX2 and FMA, chosen when the running
+//! CPU has both.
 //!
 //! The results do not depend on the copy taken: Rust never contracts `a * b + c` into a
 //! fused multiply-add or reorders a floating-point sum on its own, so both copies perform
