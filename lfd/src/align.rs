@@ -68,6 +68,21 @@ impl AlignedStroke {
 /// Aligns the same stroke of several demonstrations. `band` is the Sakoe–Chiba band of
 /// DTW as a fraction of the normalised time (0 < band ≤ 1).
 pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke {
+    align_with(strokes, method, band, &mut |_, _| None)
+}
+
+/// The DTW result `(distance, path as (index in i, index in j))` of the pair `(i, j)` of
+/// the strokes being aligned, if the caller already has it (see [`align_with`]).
+pub type KnownPair<'a> = &'a mut dyn FnMut(usize, usize) -> Option<(f64, Vec<(usize, usize)>)>;
+
+/// [`align`], taking the DTW of a pair from `known` where it was already computed (the demo
+/// selection compares the same features with the same band).
+pub fn align_with(
+    strokes: &[&Stroke],
+    method: Alignment,
+    band: f64,
+    known: KnownPair<'_>,
+) -> AlignedStroke {
     let duration = strokes.iter().map(|s| s.duration()).sum::<f64>() / strokes.len().max(1) as f64;
     let shifted = |s: &Stroke, factor: f64| AlignedDemo {
         t: s.times()
@@ -90,7 +105,7 @@ pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke
                 .collect(),
             reference: None,
         },
-        Alignment::Dtw => dtw_align(strokes, duration, band),
+        Alignment::Dtw => dtw_align(strokes, duration, band, known),
     }
 }
 
@@ -98,7 +113,7 @@ pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke
 /// by the path length, so that a demonstration's offset and size do not pull the warping
 /// path. (A plain sample mean would depend on the speed profile: a demo that lingers
 /// somewhere shifts its mean there.)
-fn shape_features(s: &Stroke) -> Vec<f64> {
+pub(crate) fn shape_features(s: &Stroke) -> Vec<f64> {
     let d = s.dims();
     let mut centroid = vec![0.0; d];
     let mut length = 0.0;
@@ -128,10 +143,16 @@ fn shape_features(s: &Stroke) -> Vec<f64> {
         .collect()
 }
 
-fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
+fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64, known: KnownPair<'_>) -> AlignedStroke {
     let m = strokes.len();
-    let features: Vec<Vec<f64>> = strokes.iter().map(|s| shape_features(s)).collect();
-    let dims = strokes.first().map_or(1, |s| s.dims());
+    // Features only where a pair must still be warped here.
+    let features: Vec<std::cell::OnceCell<Vec<f64>>> =
+        (0..m).map(|_| std::cell::OnceCell::new()).collect();
+    let feature = |i: usize| features[i].get_or_init(|| shape_features(strokes[i]));
+    let mut warp = |a: usize, b: usize| {
+        known(a, b).unwrap_or_else(|| dtw(feature(a), feature(b), dims_of(strokes), band))
+    };
+    let dims = dims_of(strokes);
     // The medoid: least total DTW distance to the others. Beyond 16 demonstrations compare
     // against 16 evenly spread ones to keep this quadratic step bounded.
     let probes: Vec<usize> = if m <= 16 {
@@ -149,10 +170,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
             for &j in &probes {
                 if i != j {
                     let key = (i.min(j), i.max(j));
-                    total += paths
-                        .entry(key)
-                        .or_insert_with(|| dtw(&features[key.0], &features[key.1], dims, band))
-                        .0;
+                    total += paths.entry(key).or_insert_with(|| warp(key.0, key.1)).0;
                 }
             }
             if total < best {
@@ -178,7 +196,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
                 p.into_iter().map(|(a, b)| (b, a)).collect()
             }
         } else {
-            dtw(&features[reference], &features[i], dims, band).1
+            warp(reference, i).1
         };
         let mut sum = vec![0.0; n_ref * dims];
         let mut time = vec![0.0; n_ref];
@@ -229,6 +247,10 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64) -> AlignedStroke {
         demos,
         reference: Some(reference),
     }
+}
+
+fn dims_of(strokes: &[&Stroke]) -> usize {
+    strokes.first().map_or(1, |s| s.dims())
 }
 
 /// Linear interpolation of `dims`-dimensional samples at increasing times `t` onto `grid`

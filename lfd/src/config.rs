@@ -6,9 +6,11 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use crate::acag::AcagSettings;
 use crate::align::Alignment;
+use crate::capacity::CapacitySettings;
 use crate::dmp::DmpSettings;
 use crate::error::LearnError;
 use crate::gmr::VarianceMode;
+use crate::selection::SelectionMode;
 
 /// Which mixture model is fitted per output coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -31,30 +33,36 @@ impl ModelKind {
     }
 }
 
-/// The number of mixture components: fixed, or chosen by BIC over `1..=max_components`.
+/// The number of mixture components: from the data (the default), fixed, or chosen by BIC
+/// over `1..=max_components`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ComponentCount {
     /// Exactly this many (fewer if components die during EM).
     Fixed(usize),
     /// The K in `1..=max_components` with the lowest BIC, per mixture.
     Auto,
+    /// As many as the demonstrations resolve, per mixture (`capacity`, see
+    /// [`crate::capacity`]): the default.
+    Data,
 }
 
 impl Default for ComponentCount {
     fn default() -> Self {
-        ComponentCount::Fixed(5)
+        ComponentCount::Data
     }
 }
 
 impl std::str::FromStr for ComponentCount {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s == "auto" {
-            return Ok(ComponentCount::Auto);
+        match s {
+            "auto" => return Ok(ComponentCount::Auto),
+            "data" => return Ok(ComponentCount::Data),
+            _ => {}
         }
         s.parse()
             .map(ComponentCount::Fixed)
-            .map_err(|_| format!("`{s}` is neither a whole number nor `auto`"))
+            .map_err(|_| format!("`{s}` is neither a whole number nor `data` or `auto`"))
     }
 }
 
@@ -63,6 +71,7 @@ impl std::fmt::Display for ComponentCount {
         match self {
             ComponentCount::Fixed(k) => write!(f, "{k}"),
             ComponentCount::Auto => f.write_str("auto"),
+            ComponentCount::Data => f.write_str("data"),
         }
     }
 }
@@ -71,7 +80,7 @@ impl Serialize for ComponentCount {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
             ComponentCount::Fixed(k) => s.serialize_u64(*k as u64),
-            ComponentCount::Auto => s.serialize_str("auto"),
+            other => s.serialize_str(&other.to_string()),
         }
     }
 }
@@ -82,7 +91,7 @@ impl<'de> Deserialize<'de> for ComponentCount {
         impl Visitor<'_> for CountVisitor {
             type Value = ComponentCount;
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a positive whole number or \"auto\"")
+                f.write_str("a positive whole number, \"data\" or \"auto\"")
             }
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
                 Ok(ComponentCount::Fixed(
@@ -109,8 +118,13 @@ impl<'de> Deserialize<'de> for ComponentCount {
 pub struct LearnConfig {
     /// `gmm` or `ggmm`.
     pub model: ModelKind,
-    /// Components per mixture, or `auto`.
+    /// Components per mixture: `data` (from the demonstrations, see `capacity`), a number,
+    /// or `auto` (BIC).
     pub components: ComponentCount,
+    /// How the data-driven component and DMP basis counts are chosen.
+    pub capacity: CapacitySettings,
+    /// Which demonstrations are learned from when they are not all one motion.
+    pub selection: SelectionMode,
     /// Largest K tried by `auto`.
     pub max_components: usize,
     /// EM iteration cap (the paper used a fixed 10).
@@ -151,7 +165,9 @@ impl Default for LearnConfig {
     fn default() -> Self {
         LearnConfig {
             model: ModelKind::Ggmm,
-            components: ComponentCount::Fixed(5),
+            components: ComponentCount::Data,
+            capacity: CapacitySettings::default(),
+            selection: SelectionMode::Largest,
             max_components: 10,
             iterations: 200,
             tolerance_abs: 1e-4,
@@ -184,7 +200,10 @@ impl LearnConfig {
         let positive = |x: f64| x.is_finite() && x > 0.0;
         match self.components {
             ComponentCount::Fixed(k) if !(1..=64).contains(&k) => {
-                return bad("components", "must be between 1 and 64, or \"auto\"");
+                return bad(
+                    "components",
+                    "must be between 1 and 64, \"data\" or \"auto\"",
+                );
             }
             _ => {}
         }
@@ -236,6 +255,7 @@ impl LearnConfig {
             }
             _ => {}
         }
+        self.capacity.check()?;
         self.dmp.check()
     }
 
@@ -297,9 +317,14 @@ mod tests {
     fn components_accept_numbers_and_auto() {
         let c = LearnConfig::from_json(r#"{"components": "auto"}"#).expect("auto");
         assert_eq!(c.components, ComponentCount::Auto);
+        assert_eq!(LearnConfig::default().components, ComponentCount::Data);
+        let c = LearnConfig::from_json(r#"{"components": "data", "dmp": {"basis": "data"}}"#)
+            .expect("data");
+        assert_eq!(c.components, ComponentCount::Data);
+        assert_eq!(c.dmp.basis, crate::dmp::BasisCount::Data);
         let c = LearnConfig::from_json(r#"{"components": 7, "dmp": {"basis": 12}}"#).expect("7");
         assert_eq!(c.components, ComponentCount::Fixed(7));
-        assert_eq!(c.dmp.basis, 12);
+        assert_eq!(c.dmp.basis, crate::dmp::BasisCount::Fixed(12));
         assert!(LearnConfig::from_json(r#"{"components": 0}"#).is_err());
         assert!(LearnConfig::from_json(r#"{"components": "many"}"#).is_err());
     }

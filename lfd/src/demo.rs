@@ -107,6 +107,15 @@ impl Stroke {
         self.t[self.t.len() - 1] - self.t[0]
     }
 
+    /// Samples `start..end` (a valid stroke stays valid: time still increases).
+    pub(crate) fn slice(&self, start: usize, end: usize) -> Stroke {
+        Stroke {
+            t: self.t[start..end].to_vec(),
+            p: self.p[start * self.dims..end * self.dims].to_vec(),
+            dims: self.dims,
+        }
+    }
+
     fn to_raw(&self) -> RawStroke {
         RawStroke {
             t: self.t.clone(),
@@ -148,6 +157,7 @@ impl Demo {
 
     fn to_raw(&self) -> RawDemo {
         RawDemo {
+            rate_hz: None,
             strokes: self.strokes.iter().map(Stroke::to_raw).collect(),
         }
     }
@@ -228,6 +238,7 @@ impl DemoSet {
         let raw = RawSet {
             name: Some(self.name.clone()),
             units: Some(self.units.clone()),
+            rate_hz: None,
             demos: self.demos.iter().map(Demo::to_raw).collect(),
         };
         serde_json::to_string(&raw).unwrap_or_default()
@@ -269,6 +280,17 @@ impl DemoSet {
     }
 }
 
+/// A sample rate, if given, must be positive, finite and at most 1 MHz.
+fn check_rate(location: &str, rate: Option<f64>) -> Result<Option<f64>, DemoError> {
+    match rate {
+        Some(r) if !(r > 0.0 && r <= 1e6) => Err(DemoError::InvalidRate {
+            location: location.to_string(),
+            value: r,
+        }),
+        other => Ok(other),
+    }
+}
+
 fn check_limit(what: &str, found: usize, limit: usize) -> Result<(), DemoError> {
     if found > limit {
         return Err(DemoError::TooLarge {
@@ -288,16 +310,24 @@ struct RawSet {
     name: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     units: Option<String>,
+    /// The sample rate (Hz) of demos recorded without time stamps.
+    #[serde(default, skip_serializing)]
+    rate_hz: Option<f64>,
     demos: Vec<RawDemo>,
 }
 
 #[derive(Serialize, Deserialize)]
 struct RawDemo {
+    /// The sample rate (Hz) of this demo's untimed strokes (over the set's).
+    #[serde(default, skip_serializing)]
+    rate_hz: Option<f64>,
     strokes: Vec<RawStroke>,
 }
 
 #[derive(Serialize, Deserialize)]
 pub(crate) struct RawStroke {
+    /// Empty when the recording has no time stamps (the rate stands for them).
+    #[serde(default)]
     pub(crate) t: Vec<f64>,
     #[serde(alias = "xy")]
     pub(crate) p: Vec<Vec<f64>>,
@@ -311,9 +341,14 @@ impl RawSet {
         check_limit("demos in the set", self.demos.len(), limits.max_demos)?;
         let mut dims = None;
         let mut total = 0;
+        let rate = check_rate("rate_hz", self.rate_hz)?;
         let mut demos = Vec::with_capacity(self.demos.len());
-        for (i, raw) in self.demos.into_iter().enumerate() {
-            demos.push(raw.validate(&format!("demos[{i}]"), &mut dims, limits, &mut total)?);
+        for (i, mut raw) in self.demos.into_iter().enumerate() {
+            let location = format!("demos[{i}]");
+            if raw.rate_hz.is_none() {
+                raw.rate_hz = rate;
+            }
+            demos.push(raw.validate(&location, &mut dims, limits, &mut total)?);
         }
         let set = DemoSet {
             name: self.name.unwrap_or_else(|| "skill".into()),
@@ -343,11 +378,29 @@ impl RawDemo {
             self.strokes.len(),
             limits.max_strokes,
         )?;
-        let mut strokes = Vec::with_capacity(self.strokes.len());
-        for (k, raw) in self.strokes.into_iter().enumerate() {
+        let rate = check_rate(&format!("{location}.rate_hz"), self.rate_hz)?;
+        let mut strokes: Vec<Stroke> = Vec::with_capacity(self.strokes.len());
+        for (k, mut raw) in self.strokes.into_iter().enumerate() {
+            let here = format!("{location}.strokes[{k}]");
+            if raw.t.is_empty() && !raw.p.is_empty() {
+                // An untimed recording: one clock through the demo at the given rate, each
+                // stroke one sample period after the previous one ends.
+                let rate = rate.ok_or(DemoError::MissingTime {
+                    location: here.clone(),
+                })?;
+                check_limit(
+                    &format!("samples in {here}"),
+                    raw.p.len(),
+                    limits.max_samples_per_stroke,
+                )?;
+                let t0 = strokes
+                    .last()
+                    .map_or(0.0, |s: &Stroke| s.t[s.t.len() - 1] + 1.0 / rate);
+                raw.t = (0..raw.p.len()).map(|i| t0 + i as f64 / rate).collect();
+            }
             *total += raw.t.len();
             check_limit("samples in the set", *total, limits.max_total_samples)?;
-            strokes.push(raw.validate(&format!("{location}.strokes[{k}]"), dims, limits)?);
+            strokes.push(raw.validate(&here, dims, limits)?);
         }
         Ok(Demo { strokes })
     }
@@ -479,6 +532,41 @@ mod tests {
         assert_eq!(DemoSet::from_json(three).expect("3-D").dims(), 3);
         let one = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#;
         assert_eq!(DemoSet::from_json(one).expect("1-D").dims(), 1);
+    }
+
+    #[test]
+    fn untimed_strokes_take_their_times_from_the_rate() {
+        let p = "[[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,1]]";
+        let text = format!(
+            r#"{{"rate_hz": 50, "demos": [{{"strokes": [{{"p": {p}}}, {{"p": {p}}}]}},
+                {{"rate_hz": 10, "strokes": [{{"p": {p}}}, {{"t": [0,1,2,3,4,5,6,7], "p": {p}}}]}}]}}"#
+        );
+        let set = DemoSet::from_json(&text).expect("untimed set");
+        let a = &set.demos[0].strokes;
+        assert!((a[0].times()[7] - 7.0 / 50.0).abs() < 1e-12);
+        assert!(
+            (a[1].times()[0] - 8.0 / 50.0).abs() < 1e-12,
+            "one clock through the demo"
+        );
+        assert!(
+            (set.demos[1].strokes[0].times()[1] - 0.1).abs() < 1e-12,
+            "the demo's rate"
+        );
+        assert_eq!(set.demos[1].strokes[1].times()[7], 7.0, "given times win");
+        let e = error(&format!(r#"{{"demos": [{{"strokes": [{{"p": {p}}}]}}]}}"#));
+        assert_eq!(
+            e,
+            DemoError::MissingTime {
+                location: "demos[0].strokes[0]".into()
+            }
+        );
+        let e = error(&format!(
+            r#"{{"rate_hz": -3, "demos": [{{"strokes": [{{"p": {p}}}]}}]}}"#
+        ));
+        assert!(e.to_string().starts_with("rate_hz: -3 is not"), "{e}");
+        let one = Demo::from_json(&format!(r#"{{"rate_hz": 100, "strokes": [{{"p": {p}}}]}}"#))
+            .expect("one untimed demo");
+        assert!((one.strokes[0].duration() - 0.07).abs() < 1e-12);
     }
 
     #[test]

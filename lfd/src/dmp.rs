@@ -20,14 +20,66 @@ pub enum DmpForm {
     Ijspeert,
 }
 
+/// The number of DMP basis functions per dimension: fixed, or as many as the regression
+/// needs for the reproduction to follow it (`capacity.dmp_tolerance`): the default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BasisCount {
+    /// Exactly this many.
+    Fixed(usize),
+    /// The fewest of 15, 30, 60, ... (up to `capacity.max_basis`) whose reproduction follows
+    /// the target within `capacity.dmp_tolerance` of the demonstrations' spread.
+    Data,
+}
+
+impl Serialize for BasisCount {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            BasisCount::Fixed(n) => s.serialize_u64(*n as u64),
+            BasisCount::Data => s.serialize_str("data"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for BasisCount {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct CountVisitor;
+        impl serde::de::Visitor<'_> for CountVisitor {
+            type Value = BasisCount;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a positive whole number or \"data\"")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                usize::try_from(v).map(BasisCount::Fixed).map_err(E::custom)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                usize::try_from(v)
+                    .map(BasisCount::Fixed)
+                    .map_err(|_| E::custom("dmp.basis must be positive"))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                match v {
+                    "data" => Ok(BasisCount::Data),
+                    _ => Err(E::custom(format!(
+                        "`{v}` is neither a whole number nor `data`"
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(CountVisitor)
+    }
+}
+
+/// The basis count of a DMP fitted without a data-driven choice (the seed's 30).
+pub const DEFAULT_BASIS: usize = 30;
+
 /// DMP hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DmpSettings {
     /// Transformation system.
     pub form: DmpForm,
-    /// Number of basis functions per dimension.
-    pub basis: usize,
+    /// Number of basis functions per dimension, or `data`.
+    pub basis: BasisCount,
     /// Spring constant `k` (acag-spec §13.1 default 156.25).
     pub stiffness: f64,
     /// Damping `d`; critical at `2 sqrt(k)` (default 25).
@@ -42,7 +94,7 @@ impl Default for DmpSettings {
     fn default() -> Self {
         DmpSettings {
             form: DmpForm::Pastor,
-            basis: 30,
+            basis: BasisCount::Data,
             stiffness: 156.25,
             damping: 25.0,
             phase_end: 0.01,
@@ -60,8 +112,10 @@ impl DmpSettings {
                 reason: reason.to_string(),
             })
         };
-        if !(2..=1000).contains(&self.basis) {
-            return bad("dmp.basis", "must be between 2 and 1000");
+        if let BasisCount::Fixed(n) = self.basis
+            && !(2..=1000).contains(&n)
+        {
+            return bad("dmp.basis", "must be between 2 and 1000, or \"data\"");
         }
         if !(self.stiffness.is_finite() && self.stiffness > 0.0) {
             return bad("dmp.stiffness", "must be a positive number");
@@ -110,8 +164,30 @@ impl Dmp {
     /// Fits a DMP to a trajectory sampled at times `t` (uniformly spaced, increasing) with
     /// positions `y[i]` (one row per sample) by locally weighted regression (acag-spec
     /// §13.2–13.5). Derivatives come from central differences, one-sided at the ends.
+    /// A `data` basis count fits [`DEFAULT_BASIS`] functions here; `learn` chooses the count
+    /// itself and calls [`Dmp::fit_with_basis`].
     pub fn fit(t: &[f64], y: &[Vec<f64>], settings: &DmpSettings) -> Result<Dmp, LearnError> {
+        let basis = match settings.basis {
+            BasisCount::Fixed(n) => n,
+            BasisCount::Data => DEFAULT_BASIS,
+        };
+        Self::fit_with_basis(t, y, settings, basis)
+    }
+
+    /// [`Dmp::fit`] with `basis` functions per dimension (2 to 1000).
+    pub fn fit_with_basis(
+        t: &[f64],
+        y: &[Vec<f64>],
+        settings: &DmpSettings,
+        basis: usize,
+    ) -> Result<Dmp, LearnError> {
         settings.check()?;
+        if !(2..=1000).contains(&basis) {
+            return Err(LearnError::Config {
+                setting: "dmp.basis",
+                reason: "must be between 2 and 1000".into(),
+            });
+        }
         let p = t.len();
         if p < 3 || y.len() != p {
             return Err(LearnError::Dmp {
@@ -129,7 +205,7 @@ impl Dmp {
             });
         }
         let alpha = -settings.phase_end.ln();
-        let n = settings.basis;
+        let n = basis;
         let centres: Vec<f64> = (0..n)
             .map(|i| (-alpha * i as f64 / (n - 1) as f64).exp())
             .collect();
@@ -379,7 +455,7 @@ mod tests {
     fn settings(form: DmpForm, basis: usize) -> DmpSettings {
         DmpSettings {
             form,
-            basis,
+            basis: BasisCount::Fixed(basis),
             start_at_rest: true,
             ..DmpSettings::default()
         }

@@ -107,6 +107,24 @@ pub enum DemoError {
         /// Where, e.g. `demos[0].strokes[1].p[4]`.
         location: String,
     },
+    /// A stroke without time stamps in a set that gives no sample rate.
+    #[error(
+        "{location}: the stroke has no time stamps `t`; give them, or the sample rate of untimed recordings as `rate_hz` on the set or demo"
+    )]
+    MissingTime {
+        /// Where, e.g. `demos[0].strokes[1]`.
+        location: String,
+    },
+    /// A sample rate that is not a positive number of at most 1 MHz.
+    #[error(
+        "{location}: {value} is not a sample rate; give a positive number of samples per second (at most 1000000)"
+    )]
+    InvalidRate {
+        /// Where, e.g. `rate_hz` or `demos[2].rate_hz`.
+        location: String,
+        /// The rate given.
+        value: f64,
+    },
     /// The input exceeds a configured limit.
     #[error("{what}: {found} exceeds the limit of {limit}")]
     TooLarge {
@@ -154,6 +172,16 @@ pub enum LearnError {
     #[error("rollout: {reason}")]
     Rollout {
         /// What is wrong with the request.
+        reason: String,
+    },
+    /// The demonstrations are not one motion and the selection may not choose (`selection:
+    /// "refuse"`), or no two of them are alike (`"largest"`).
+    #[error("the demonstrations disagree: {reason}")]
+    Disagreement {
+        /// The groups of demonstrations that are one motion (indices in upload order),
+        /// largest first.
+        groups: Vec<Vec<usize>>,
+        /// What disagrees, and what to do.
         reason: String,
     },
     /// The caller asked to stop.

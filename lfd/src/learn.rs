@@ -6,10 +6,11 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::align::{AlignedStroke, align};
+use crate::align::{AlignedStroke, align_with};
+use crate::capacity::{components_for, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::demo::{DemoSet, Limits};
-use crate::dmp::Dmp;
+use crate::dmp::{BasisCount, Dmp};
 use crate::em::{self, EmSettings, MixtureFit};
 use crate::end_pin::pin_ends;
 use crate::error::LearnError;
@@ -17,6 +18,8 @@ use crate::gmr::regress_with;
 use crate::mixture::{Component, Mixture};
 use crate::preprocess::Scaling;
 use crate::progress::{Event, Observer, Silent, Stage};
+use crate::rest::trim_rests;
+use crate::selection::{DemoDistances, Selection, SelectionMode, StrokePairs, select, take_pair};
 use crate::skill::{
     AcagFrame, AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT,
     Skill, SkillStroke, Stats, Transition,
@@ -49,8 +52,46 @@ pub fn learn_with_threads(
     let started = Instant::now();
     config.check()?;
     set.check_consistency(&Limits::unbounded())?;
-    let dims = set.dims();
-    let strokes = set.stroke_count();
+    let trimmed = trim_rests(set);
+    let all = trimmed.as_ref();
+    let dims = all.dims();
+    let strokes = all.stroke_count();
+
+    // Which demonstrations are one motion: DTW of every pair (or of every demo with a few
+    // probes) on all cores; the warping paths are kept for the alignment.
+    let (selection, mut pairs) = if all.demos.len() > 1 {
+        let distances = DemoDistances::compute(all, config.dtw_band, &|pairs, f| {
+            parallel_map(pairs, threads, f)
+                .into_iter()
+                .map(Option::unwrap_or_default)
+                .collect()
+        });
+        let selection = select(&distances, config.selection);
+        (selection, distances.into_strokes())
+    } else {
+        (
+            Selection {
+                used: vec![0],
+                excluded: Vec::new(),
+                groups: vec![vec![0]],
+                threshold: 0.0,
+            },
+            Vec::new(),
+        )
+    };
+    check_selection(&selection, config.selection)?;
+    if observer.cancelled() {
+        return Err(LearnError::Cancelled);
+    }
+    let used = &selection.used;
+    let learned = DemoSet {
+        name: all.name.clone(),
+        units: all.units.clone(),
+        demos: used.iter().map(|&i| all.demos[i].clone()).collect(),
+    };
+    let set = &learned;
+    pairs.resize_with(strokes, Default::default);
+    let pairs: Vec<Mutex<StrokePairs>> = pairs.into_iter().map(Mutex::new).collect();
 
     // Strokes align independently, (stroke, coordinate) mixtures fit independently, and
     // strokes turn into DMPs independently: each phase runs on all cores.
@@ -61,8 +102,15 @@ pub fn learn_with_threads(
             stage: Stage::Align,
         });
         let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
-        align(&parts, config.align, config.dtw_band)
+        let mut known = |a: usize, b: usize| {
+            let mut cache = pairs[k].lock().ok()?;
+            take_pair(&mut cache, used[a], used[b])
+        };
+        let mut stroke = align_with(&parts, config.align, config.dtw_band, &mut known);
+        stroke.reference = stroke.reference.map(|r| used[r]);
+        stroke
     });
+    drop(pairs);
     let aligned: Vec<AlignedStroke> = aligned
         .into_iter()
         .enumerate()
@@ -108,8 +156,7 @@ pub fn learn_with_threads(
             stroke.duration,
             config.end_pin,
         );
-        let dmp = Dmp::fit(&gmr.t, &target, &config.dmp)?;
-        let (t, p) = dmp.reproduce(config.rollout_dt);
+        let (dmp, (t, p)) = fit_dmp(&gmr.t, &target, stroke, config)?;
         Ok::<_, LearnError>(SkillStroke {
             duration: stroke.duration,
             alignment: AlignmentReport {
@@ -143,7 +190,118 @@ pub fn learn_with_threads(
             demos: set.demos.len(),
             samples: set.total_samples(),
         },
+        selection,
     })
+}
+
+/// Fails where the selection leaves nothing to learn from, or where `refuse` was asked and
+/// the demonstrations are not one motion.
+fn check_selection(selection: &Selection, mode: SelectionMode) -> Result<(), LearnError> {
+    let groups = || {
+        selection
+            .groups
+            .iter()
+            .map(|g| format!("{g:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if selection.used.is_empty() {
+        return Err(LearnError::Disagreement {
+            groups: selection.groups.clone(),
+            reason: format!(
+                "no two of the {} demonstrations are the same motion (groups {}; one motion \
+                 below a shape distance of {:.3}); record the motion again, or learn them \
+                 anyway with `\"selection\": \"all\"`",
+                selection.groups.iter().map(Vec::len).sum::<usize>(),
+                groups(),
+                selection.threshold
+            ),
+        });
+    }
+    if mode == SelectionMode::Refuse && selection.groups.len() > 1 {
+        return Err(LearnError::Disagreement {
+            groups: selection.groups.clone(),
+            reason: format!(
+                "they form {} groups of one motion each ({}), and `selection` is \"refuse\"; \
+                 remove the demonstrations of the other motions, or use `\"largest\"`",
+                selection.groups.len(),
+                groups()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The DMP of a stroke and its reproduction: with `dmp.basis: "data"`, the fewest basis
+/// functions of a doubling ladder whose reproduction follows `target` within
+/// `capacity.dmp_tolerance` of the demonstrations' RMS spread.
+fn fit_dmp(
+    t: &[f64],
+    target: &[Vec<f64>],
+    stroke: &AlignedStroke,
+    config: &LearnConfig,
+) -> Result<(Dmp, (Vec<f64>, Vec<Vec<f64>>)), LearnError> {
+    let basis = match config.dmp.basis {
+        BasisCount::Fixed(n) => {
+            let dmp = Dmp::fit_with_basis(t, target, &config.dmp, n)?;
+            let path = dmp.reproduce(config.rollout_dt);
+            return Ok((dmp, path));
+        }
+        BasisCount::Data => config.capacity.min_basis,
+    };
+    let tolerance = config.capacity.dmp_tolerance * rms_spread(stroke);
+    let mut n = basis;
+    let mut previous: Option<(f64, Dmp, (Vec<f64>, Vec<Vec<f64>>))> = None;
+    loop {
+        let dmp = Dmp::fit_with_basis(t, target, &config.dmp, n)?;
+        let path = dmp.reproduce(config.rollout_dt);
+        let deviation = rms_deviation(&path, t, target);
+        // What doubling no longer improves by a fifth is not the basis's doing (the
+        // spring's lag at the goal): keep the smaller DMP.
+        if let Some((before, dmp, path)) = previous.take()
+            && deviation > 0.8 * before
+        {
+            return Ok((dmp, path));
+        }
+        if n >= config.capacity.max_basis || deviation <= tolerance {
+            return Ok((dmp, path));
+        }
+        previous = Some((deviation, dmp, path));
+        n = (2 * n).min(config.capacity.max_basis);
+    }
+}
+
+/// RMS distance between a reproduction `(t, p)` and `target` sampled at `target_t`
+/// (linear interpolation, clamped at the ends).
+pub(crate) fn rms_deviation(
+    path: &(Vec<f64>, Vec<Vec<f64>>),
+    target_t: &[f64],
+    target: &[Vec<f64>],
+) -> f64 {
+    let (t, p) = path;
+    if t.is_empty() || target.is_empty() {
+        return 0.0;
+    }
+    let mut j = 0;
+    let mut sum = 0.0;
+    for (ti, pi) in t.iter().zip(p) {
+        while j + 2 < target_t.len() && target_t[j + 1] < *ti {
+            j += 1;
+        }
+        let k = (j + 1).min(target_t.len() - 1);
+        let span = target_t[k] - target_t[j];
+        let u = if span > 0.0 {
+            ((ti - target_t[j]) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        sum += pi
+            .iter()
+            .enumerate()
+            .map(|(c, x)| (x - (target[j][c] * (1.0 - u) + target[k][c] * u)).powi(2))
+            .sum::<f64>();
+    }
+    (sum / t.len() as f64).sqrt()
 }
 
 /// `f` of every item on up to `threads` threads (scoped, taking items in order from a
@@ -248,6 +406,7 @@ fn fit_coordinate(
     };
     let fit = match config.components {
         ComponentCount::Fixed(c) => run(c)?,
+        ComponentCount::Data => run(components_for(stroke, d, &config.capacity))?,
         ComponentCount::Auto => {
             let mut best: Option<(f64, MixtureFit)> = None;
             for c in 1..=config.max_components.min(points.len() / 3).max(1) {

@@ -18,6 +18,7 @@
 
 pub mod acag;
 pub mod align;
+pub mod capacity;
 pub mod config;
 pub mod demo;
 mod demo_csv;
@@ -35,16 +36,19 @@ pub mod parabola;
 pub mod preprocess;
 pub mod progress;
 pub mod random;
+pub mod rest;
 pub mod rollout;
+pub mod selection;
 pub mod skill;
 mod vectorised;
 
 pub use align::Alignment;
 pub use config::{ComponentCount, LearnConfig, ModelKind};
 pub use demo::{Demo, DemoSet, Limits, Stroke};
-pub use dmp::{Dmp, DmpForm, DmpRunner, DmpSettings};
+pub use dmp::{BasisCount, Dmp, DmpForm, DmpRunner, DmpSettings};
 pub use error::{DemoError, LearnError, SkillError};
 pub use learn::{learn, learn_with, learn_with_threads};
 pub use progress::{Event, Observer, Stage};
 pub use rollout::{RolloutRequest, Trajectory};
+pub use selection::{Selection, SelectionMode};
 pub use skill::Skill;

@@ -7,6 +7,7 @@ use crate::config::LearnConfig;
 use crate::dmp::Dmp;
 use crate::error::SkillError;
 use crate::preprocess::Scaling;
+use crate::selection::Selection;
 
 /// The skill document's format tag.
 pub const SKILL_FORMAT: &str = "quill.skill/1";
@@ -29,6 +30,9 @@ pub struct Skill {
     pub strokes: Vec<SkillStroke>,
     /// Pen-up moves between consecutive strokes.
     pub transitions: Vec<Transition>,
+    /// Which demonstrations were learned from (absent in skills from before selection).
+    #[serde(default)]
+    pub selection: Selection,
     /// Measurements of the learning run.
     pub stats: Stats,
 }

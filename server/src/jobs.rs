@@ -46,6 +46,14 @@ pub struct JobEvent {
     /// Why it failed or was cancelled.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// On success: which demonstrations were learned from and which were set aside
+    /// (the skill's `selection`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub selection: Option<serde_json::Value>,
+    /// On a failure that the demonstrations cause (they disagree): an RFC 9457 problem with
+    /// status 422 and the `groups` of demonstrations that are one motion.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub problem: Option<serde_json::Value>,
 }
 
 impl JobEvent {
@@ -61,8 +69,30 @@ impl JobEvent {
             log_likelihood: None,
             mixtures_done: None,
             error,
+            selection: None,
+            problem: None,
         }
     }
+
+    /// The final event of an ended job, from its stored record (its progress keeps the
+    /// selection or the problem).
+    pub fn final_of(record: &crate::store::JobRecord) -> Self {
+        let mut event = JobEvent::state(&record.id, &record.state, record.error.clone());
+        event.selection = record.progress.get("selection").cloned();
+        event.problem = record.progress.get("problem").cloned();
+        event
+    }
+}
+
+/// The problem document of a job that failed because its demonstrations disagree.
+fn disagreement_problem(detail: &str, groups: &[Vec<usize>]) -> serde_json::Value {
+    serde_json::json!({
+        "type": "https://quill.invalid/problems/demonstrations-disagree",
+        "title": "The demonstrations disagree",
+        "status": 422,
+        "detail": detail,
+        "groups": groups,
+    })
 }
 
 /// Counters for `/metrics`.
@@ -225,8 +255,16 @@ impl JobRunner {
 
         let outcome = self.learn(&job, Arc::clone(&cancel)).await;
         let stopping = self.stopping.load(Ordering::Relaxed);
+        let mut progress = serde_json::json!({});
         let (state, error, model) = match outcome {
-            Ok((skill, _)) => ("succeeded", None, Some(skill)),
+            Ok((skill, selection)) => {
+                progress["selection"] = selection;
+                ("succeeded", None, Some(skill))
+            }
+            Err(LearnFailure::Disagreement { message, groups }) => {
+                progress["problem"] = disagreement_problem(&message, &groups);
+                ("failed", Some(message), None)
+            }
             Err(LearnFailure::Cancelled) if stopping => {
                 // Shutting down: the job goes back to the queue and runs again later.
                 if let Err(e) = self.store.requeue(&id, &self.owner).await {
@@ -257,7 +295,7 @@ impl JobRunner {
             _ => &self.metrics.failed,
         };
         counter.fetch_add(1, Ordering::Relaxed);
-        let progress = serde_json::json!({"state": state});
+        progress["state"] = state.into();
         match self
             .store
             .finish_job(
@@ -274,7 +312,10 @@ impl JobRunner {
             Ok(false) => tracing::warn!(job = %id, "job was taken from this server (lease lost)"),
             Err(e) => tracing::error!(job = %id, error = %e, "could not record the job's end"),
         }
-        self.publish(JobEvent::state(&id, state, error));
+        let mut last = JobEvent::state(&id, state, error);
+        last.selection = progress.get("selection").cloned();
+        last.problem = progress.get("problem").cloned();
+        self.publish(last);
         self.forget(&id);
     }
 
@@ -293,7 +334,7 @@ impl JobRunner {
         &self,
         job: &crate::store::JobRecord,
         cancel: Arc<AtomicBool>,
-    ) -> Result<(String, f64), LearnFailure> {
+    ) -> Result<(String, serde_json::Value), LearnFailure> {
         let config: LearnConfig = serde_json::from_value(job.config.clone())
             .map_err(|e| LearnFailure::Error(format!("stored config is invalid: {e}")))?;
         let bodies = self
@@ -348,7 +389,18 @@ impl JobRunner {
             .learn_ms
             .fetch_add(started.elapsed().as_millis() as u64, Ordering::Relaxed);
         match result {
-            Ok(Ok(skill)) => Ok((skill.to_json(), skill.stats.learn_ms)),
+            Ok(Ok(skill)) => Ok((
+                skill.to_json(),
+                serde_json::to_value(&skill.selection).unwrap_or_default(),
+            )),
+            Ok(Err(LearnError::Disagreement { groups, reason })) => {
+                let message = LearnError::Disagreement {
+                    groups: groups.clone(),
+                    reason,
+                }
+                .to_string();
+                Err(LearnFailure::Disagreement { message, groups })
+            }
             Ok(Err(LearnError::Cancelled)) if observer.timed_out.load(Ordering::Relaxed) => {
                 Err(LearnFailure::TimeLimit)
             }
@@ -364,6 +416,11 @@ impl JobRunner {
 enum LearnFailure {
     Cancelled,
     TimeLimit,
+    /// The demonstrations are not one motion (a 422-style failure: the input's fault).
+    Disagreement {
+        message: String,
+        groups: Vec<Vec<usize>>,
+    },
     Error(String),
 }
 

@@ -128,17 +128,21 @@ fn line(chart: &mut Chart, points: Vec<[f64; 2]>, style: ShapeStyle) -> Result<(
     Ok(())
 }
 
-/// The aligned (t, x_d) points of one stroke, as the mixtures were fitted on them.
-fn aligned_points(
-    demos: &DemoSet,
-    config: &LearnConfig,
-    stroke: usize,
-    dim: usize,
-) -> Vec<[f64; 2]> {
+/// Whether the skill learned from demo `d` (every demo of a skill from before selection).
+fn used(skill: &Skill, d: usize) -> bool {
+    skill.selection.used.is_empty() || skill.selection.used.contains(&d)
+}
+
+/// The aligned (t, x_d) points of one stroke, as the mixtures were fitted on them (the
+/// demos the skill learned from).
+fn aligned_points(demos: &DemoSet, skill: &Skill, stroke: usize, dim: usize) -> Vec<[f64; 2]> {
+    let config: &LearnConfig = &skill.config;
     let strokes: Vec<_> = demos
         .demos
         .iter()
-        .filter_map(|d| d.strokes.get(stroke))
+        .enumerate()
+        .filter(|(d, _)| used(skill, *d))
+        .filter_map(|(_, d)| d.strokes.get(stroke))
         .collect();
     if strokes.is_empty() {
         return Vec::new();
@@ -291,7 +295,7 @@ pub fn mixtures_figure(
 ) -> Result<(usize, usize), ViewerError> {
     register_font();
     let (stroke, dim) = most_curved(skill);
-    let points = aligned_points(demos, &skill.config, stroke, dim);
+    let points = aligned_points(demos, skill, stroke, dim);
     let variants = [
         (ModelKind::Gmm, 3),
         (ModelKind::Gmm, 5),
@@ -344,7 +348,7 @@ pub fn components_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<
             let Some(area) = panels.get(s * cols + mixture.dim) else {
                 continue;
             };
-            let points = aligned_points(demos, &skill.config, s, mixture.dim);
+            let points = aligned_points(demos, skill, s, mixture.dim);
             let name = ["x", "y"].get(mixture.dim).unwrap_or(&"p");
             let mut chart = chart(
                 area,
@@ -363,7 +367,8 @@ pub fn components_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<
     save(&root)
 }
 
-/// `gmr_dmp.png`: the demos (light), the GMR mean of every stroke, and the DMP rollout.
+/// `gmr_dmp.png`: the demos (light grey; those the selection set aside in light red), the
+/// GMR mean of every stroke, and the DMP rollout.
 pub fn gmr_dmp_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<(), ViewerError> {
     register_font();
     let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
@@ -376,21 +381,31 @@ pub fn gmr_dmp_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<(),
     let mut chart = chart(
         &root,
         &format!(
-            "{}: demos, GMR mean (green), DMP rollout (black)",
-            printable(&skill.name)
+            "{}: demos, GMR mean (green), DMP rollout (black){}",
+            printable(&skill.name),
+            if skill.selection.excluded.is_empty() {
+                ""
+            } else {
+                ", set aside (red)"
+            }
         ),
         square(bounds(all)),
         "x (m)",
         "y (m)",
     )?;
-    for demo in &demos.demos {
+    for (d, demo) in demos.demos.iter().enumerate() {
+        let color = if used(skill, d) {
+            RGBColor(170, 170, 170)
+        } else {
+            RGBColor(235, 150, 150)
+        };
         for stroke in &demo.strokes {
             line(
                 &mut chart,
                 (0..stroke.len())
                     .map(|i| [stroke.point(i)[0], stroke.point(i)[1]])
                     .collect(),
-                RGBColor(170, 170, 170).stroke_width(1),
+                color.stroke_width(1),
             )?;
         }
     }

@@ -4,6 +4,7 @@
 //! | path | archetype | timeline |
 //! |---|---|---|
 //! | `paper/demos/demo_{d}/stroke_{s}` | `LineStrips2D`, one strip | static |
+//! | `paper/excluded/demo_{d}/stroke_{s}` | `LineStrips2D` (grey): a demo the skill's selection set aside | static |
 //! | `paper/gmr/stroke_{s}` | `LineStrips2D`: the GMR mean path | static |
 //! | `paper/rollout/stroke_{s}` | `LineStrips2D`: the DMP reproduction | static |
 //! | `paper/pen_trace` | `LineStrips2D`: pen-down strokes the robot wrote | static |
@@ -71,22 +72,42 @@ fn series(
     Ok(())
 }
 
-/// Each demo's strokes on the paper and its coordinates over time.
-pub fn log_demos(rec: &RecordingStream, demos: &DemoSet) -> Result<usize, ViewerError> {
+/// Grey: the colour of demos that a skill's selection set aside.
+const EXCLUDED_COLOR: u32 = 0x9A9A9AFF;
+
+/// Each demo's strokes on the paper and its coordinates over time; the demos `selection`
+/// set aside are drawn apart (`paper/excluded/...`, grey, labelled with the reason).
+pub fn log_demos(
+    rec: &RecordingStream,
+    demos: &DemoSet,
+    selection: Option<&lfd::Selection>,
+) -> Result<usize, ViewerError> {
     let mut strokes = 0;
     for (d, demo) in demos.demos.iter().enumerate() {
-        let color = DEMO_COLORS[d % DEMO_COLORS.len()];
+        let exclusion = selection.and_then(|s| s.excluded.iter().find(|e| e.demo == d));
+        let (path, color, note) = match exclusion {
+            Some(e) => (
+                "paper/excluded",
+                EXCLUDED_COLOR,
+                format!(" (set aside: {})", reason_name(e.reason)),
+            ),
+            None => (
+                "paper/demos",
+                DEMO_COLORS[d % DEMO_COLORS.len()],
+                String::new(),
+            ),
+        };
         for (s, stroke) in demo.strokes.iter().enumerate() {
             let points = (0..stroke.len()).map(|i| {
                 let p = stroke.point(i);
                 [p[0], p.get(1).copied().unwrap_or(0.0)]
             });
             rec.log_static(
-                format!("paper/demos/demo_{d}/stroke_{s}"),
+                format!("{path}/demo_{d}/stroke_{s}"),
                 &LineStrips2D::new([strip2(points)])
                     .with_colors([color])
                     .with_radii([0.0004])
-                    .with_labels([format!("demo {d} stroke {s}")]),
+                    .with_labels([format!("demo {d} stroke {s}{note}")]),
             )?;
             for dim in 0..stroke.dims() {
                 let values: Vec<f64> = stroke.coordinate(dim).collect();
@@ -101,6 +122,14 @@ pub fn log_demos(rec: &RecordingStream, demos: &DemoSet) -> Result<usize, Viewer
         }
     }
     Ok(strokes)
+}
+
+/// The selection's word for why a demo was set aside.
+pub fn reason_name(reason: lfd::selection::ExclusionReason) -> &'static str {
+    match reason {
+        lfd::selection::ExclusionReason::OtherMotion => "other_motion",
+        lfd::selection::ExclusionReason::Outlier => "outlier",
+    }
 }
 
 /// The skill: every mixture's components and EM history, the GMR mean ± 2σ, the rollout.
@@ -385,7 +414,7 @@ pub fn log_all(
 ) -> Result<Summary, ViewerError> {
     let mut summary = Summary::default();
     if let Some(demos) = demos {
-        summary.demo_strokes = log_demos(rec, demos)?;
+        summary.demo_strokes = log_demos(rec, demos, skill.map(|s| &s.selection))?;
     }
     if let Some(skill) = skill {
         summary.components = log_skill(rec, skill)?;

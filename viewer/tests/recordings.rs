@@ -185,6 +185,42 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+#[test]
+fn demos_the_selection_set_aside_are_drawn_apart() {
+    let text = std::fs::read_to_string(format!(
+        "{}/../data/lasa_multi_models_2.json",
+        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
+    ))
+    .unwrap();
+    let demos = DemoSet::from_json(&text).unwrap();
+    let skill = learn(&demos, &LearnConfig::default()).unwrap();
+    assert_eq!(skill.selection.used, vec![0, 1, 2, 3]);
+    let dir = temp("excluded");
+    let file = dir.join("mixed.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("quill")
+        .save(&file)
+        .unwrap();
+    let summary = quill_viewer::log_all(&rec, Some(&skill), Some(&demos), None).unwrap();
+    rec.flush_blocking().unwrap();
+    drop(rec);
+    assert_eq!(summary.demo_strokes, 7);
+    let Some(python) = rerun_python() else { return };
+    let entities = read_back(&python, &file);
+    let under = |prefix: &str| -> Vec<&String> {
+        entities.keys().filter(|k| k.starts_with(prefix)).collect()
+    };
+    assert_eq!(
+        under("/paper/excluded/"),
+        vec![
+            "/paper/excluded/demo_4/stroke_0",
+            "/paper/excluded/demo_5/stroke_0",
+            "/paper/excluded/demo_6/stroke_0"
+        ]
+    );
+    assert_eq!(under("/paper/demos/").len(), 4);
+    std::fs::remove_dir_all(dir).ok();
+}
+
 fn pixel_stats(file: &Path) -> (u32, u32, f64, usize) {
     let image = image::open(file).unwrap().to_rgb8();
     let (w, h) = image.dimensions();

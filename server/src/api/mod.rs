@@ -625,7 +625,11 @@ async fn job_events(
 ) -> Result<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>, ApiError> {
     let receiver = state.runner.subscribe(&job);
     let record = job_or_404(&state, &job).await?;
-    let first = JobEvent::state(&job, &record.state, record.error.clone());
+    let first = if record.is_final() {
+        JobEvent::final_of(&record)
+    } else {
+        JobEvent::state(&job, &record.state, record.error.clone())
+    };
     struct Follow {
         state: Arc<AppState>,
         job: String,
@@ -666,7 +670,7 @@ async fn job_events(
                 && record.is_final()
             {
                 f.done = true;
-                let event = JobEvent::state(&f.job, &record.state, record.error.clone());
+                let event = JobEvent::final_of(&record);
                 return Some((Ok(sse(&event)), f));
             }
         }

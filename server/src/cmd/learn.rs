@@ -8,7 +8,9 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lfd::{Alignment, ComponentCount, DemoSet, Event, LearnConfig, ModelKind, Observer};
+use lfd::{
+    Alignment, ComponentCount, DemoSet, Event, LearnConfig, ModelKind, Observer, SelectionMode,
+};
 
 /// Arguments of `learn`.
 #[derive(Debug, Args)]
@@ -21,9 +23,14 @@ pub struct LearnArgs {
     /// Mixture model per output coordinate.
     #[arg(long, value_parser = parse_model)]
     pub model: Option<ModelKind>,
-    /// Components per mixture, or `auto` (BIC over 1..=10).
+    /// Components per mixture: `data` (the default: as many as the demonstrations
+    /// resolve), a number, or `auto` (BIC over 1..=10).
     #[arg(long)]
     pub components: Option<ComponentCount>,
+    /// Which demonstrations to learn from when they are not one motion: `largest` (the
+    /// default), `all`, or `refuse`.
+    #[arg(long, value_parser = parse_selection)]
+    pub selection: Option<SelectionMode>,
     /// EM iteration cap.
     #[arg(long)]
     pub iterations: Option<usize>,
@@ -46,6 +53,17 @@ fn parse_model(s: &str) -> Result<ModelKind, String> {
         "gmm" => Ok(ModelKind::Gmm),
         "ggmm" => Ok(ModelKind::Ggmm),
         _ => Err(format!("`{s}` is not a model; use `gmm` or `ggmm`")),
+    }
+}
+
+fn parse_selection(s: &str) -> Result<SelectionMode, String> {
+    match s {
+        "largest" => Ok(SelectionMode::Largest),
+        "all" => Ok(SelectionMode::All),
+        "refuse" => Ok(SelectionMode::Refuse),
+        _ => Err(format!(
+            "`{s}` is not a selection; use `largest`, `all` or `refuse`"
+        )),
     }
 }
 
@@ -131,6 +149,9 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     if let Some(c) = args.components {
         config.components = c;
     }
+    if let Some(s) = args.selection {
+        config.selection = s;
+    }
     if let Some(i) = args.iterations {
         config.iterations = i;
     }
@@ -151,6 +172,9 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     };
     if let Ok(Some(bar)) = progress.bar.lock().map(|mut b| b.take()) {
         bar.finish_and_clear();
+    }
+    for e in &skill.selection.excluded {
+        eprintln!("set aside demo {}: {}", e.demo, e.detail);
     }
     let json = if args.pretty {
         skill.to_json_pretty()

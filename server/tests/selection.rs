@@ -1,0 +1,119 @@
+//! Demo selection through the server: a mixed set (LASA's Multi_Models_2, two motions) is
+//! learned from its larger motion and the job, its events and the model say what was set
+//! aside; demonstrations that are all different fail the job with a 422 problem naming the
+//! groups.
+
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Harness, get, post, skill_with_demos, wait_for_job};
+use futures_util::StreamExt;
+
+/// Starts a job with `overrides` and returns its final state and the text of its events.
+async fn run_job(h: &Harness, skill: &str, overrides: &str) -> (serde_json::Value, String) {
+    let (status, job) = post(
+        &h.client,
+        &h.url(&format!("/v1/skills/{skill}/jobs")),
+        overrides,
+    )
+    .await;
+    assert_eq!(status, 202, "{job}");
+    let id = job["id"].as_str().unwrap().to_string();
+    let done = wait_for_job(&h.client, &h.base, &id, Duration::from_secs(60)).await;
+    // The events of an ended job: its final state, with what the job's record keeps.
+    let events = h
+        .client
+        .get(h.url(&format!("/v1/jobs/{id}/events")))
+        .send()
+        .await
+        .unwrap();
+    let mut stream = events.bytes_stream();
+    let mut text = String::new();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    while let Ok(Some(chunk)) = tokio::time::timeout_at(deadline, stream.next()).await {
+        text += &String::from_utf8_lossy(&chunk.unwrap());
+    }
+    (done, text)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mixed_set_is_learned_from_its_larger_motion() {
+    let h = Harness::start("selection").await;
+    let skill = skill_with_demos(&h.client, &h.base, "lasa_multi_models_2.json").await;
+    let (done, events) = run_job(&h, &skill, "{}").await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    let selection = &done["progress"]["selection"];
+    assert_eq!(selection["used"], serde_json::json!([0, 1, 2, 3]), "{done}");
+    assert_eq!(
+        selection["groups"],
+        serde_json::json!([[0, 1, 2, 3], [4, 5, 6]])
+    );
+    let excluded = selection["excluded"].as_array().unwrap();
+    assert_eq!(excluded.len(), 3);
+    assert!(excluded.iter().all(|e| e["reason"] == "other_motion"));
+    assert!(events.contains("\"selection\""), "events: {events}");
+    assert!(events.contains("\"other_motion\""), "events: {events}");
+
+    let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{skill}/model"))).await;
+    assert_eq!(status, 200);
+    assert_eq!(model["selection"], *selection);
+    assert_eq!(model["stats"]["demos"], 4);
+
+    // `all` learns every demonstration, as the paper does.
+    let (done, _) = run_job(&h, &skill, r#"{"selection": "all"}"#).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(
+        done["progress"]["selection"]["used"],
+        serde_json::json!([0, 1, 2, 3, 4, 5, 6])
+    );
+    // `refuse` fails, naming the groups.
+    let (done, _) = run_job(&h, &skill, r#"{"selection": "refuse"}"#).await;
+    assert_eq!(done["state"], "failed", "{done}");
+    assert_eq!(done["progress"]["problem"]["status"], 422);
+    assert_eq!(
+        done["progress"]["problem"]["groups"],
+        serde_json::json!([[0, 1, 2, 3], [4, 5, 6]])
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn demonstrations_that_all_differ_fail_with_a_422_problem() {
+    let h = Harness::start("disagree").await;
+    let file: serde_json::Value =
+        serde_json::from_str(&common::data("lasa_multi_models_2.json")).unwrap();
+    // One drawing of each motion.
+    let two = serde_json::json!({"demos": [file["demos"][0], file["demos"][5]]});
+    let (status, skill) = post(
+        &h.client,
+        &h.url("/v1/skills"),
+        r#"{"name": "two motions"}"#,
+    )
+    .await;
+    assert_eq!(status, 201);
+    let id = skill["id"].as_str().unwrap();
+    let (status, body) = post(
+        &h.client,
+        &h.url(&format!("/v1/skills/{id}/demos")),
+        &two.to_string(),
+    )
+    .await;
+    assert_eq!(status, 201, "{body}");
+    let (done, events) = run_job(&h, id, "{}").await;
+    assert_eq!(done["state"], "failed", "{done}");
+    let problem = &done["progress"]["problem"];
+    assert_eq!(problem["status"], 422, "{done}");
+    assert_eq!(problem["title"], "The demonstrations disagree");
+    assert_eq!(problem["groups"], serde_json::json!([[0], [1]]));
+    let error = done["error"].as_str().unwrap();
+    assert!(error.contains("no two of the 2 demonstrations"), "{error}");
+    assert!(events.contains("\"status\":422"), "events: {events}");
+    // Nothing was learned, and nothing stored was lost.
+    let (status, _) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;
+    assert_eq!(status, 409);
+    let (status, demos) = get(&h.client, &h.url(&format!("/v1/skills/{id}/demos"))).await;
+    assert_eq!(status, 200);
+    assert_eq!(demos.as_array().unwrap().len(), 2);
+}
