@@ -256,7 +256,7 @@ mod tests {
             .iter()
             .map(|&u| {
                 let v = (u * 4.0).fract();
-                if (u * 4.0) as usize % 2 == 0 {
+                if ((u * 4.0) as usize).is_multiple_of(2) {
                     v
                 } else {
                     1.0 - v

@@ -35,7 +35,7 @@ impl ModelKind {
 
 /// The number of mixture components: from the data (the default), fixed, or chosen by BIC
 /// over `1..=max_components`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ComponentCount {
     /// Exactly this many (fewer if components die during EM).
     Fixed(usize),
@@ -43,13 +43,8 @@ pub enum ComponentCount {
     Auto,
     /// As many as the demonstrations resolve, per mixture (`capacity`, see
     /// [`crate::capacity`]): the default.
+    #[default]
     Data,
-}
-
-impl Default for ComponentCount {
-    fn default() -> Self {
-        ComponentCount::Data
-    }
 }
 
 impl std::str::FromStr for ComponentCount {

@@ -223,6 +223,16 @@ impl Dmp {
         let goal = y[p - 1].clone();
         let mut weights = Vec::with_capacity(dims);
         let mut start_velocity = Vec::with_capacity(dims);
+        // The basis activations depend on the phase only: computed once for all dimensions.
+        let activations: Vec<f64> = phases
+            .iter()
+            .flat_map(|&s| {
+                centres
+                    .iter()
+                    .zip(&widths)
+                    .map(move |(c, w)| (-w * (s - c).powi(2)).exp())
+            })
+            .collect();
         for j in 0..dims {
             let x: Vec<f64> = y.iter().map(|r| r[j]).collect();
             let (velocity, acceleration) = derivatives(t, &x);
@@ -253,10 +263,10 @@ impl Dmp {
                     DmpForm::Pastor => (drive / k - (g - x[i]) + (g - x0) * s, s),
                     DmpForm::Ijspeert => (drive - k * (g - x[i]), s * (g - x0)),
                 };
-                for b in 0..n {
-                    let psi = (-widths[b] * (s - centres[b]).powi(2)).exp();
-                    numerator[b] += psi * regressor * target;
-                    denominator[b] += psi * regressor * regressor;
+                let row = &activations[i * n..(i + 1) * n];
+                for ((num, den), &psi) in numerator.iter_mut().zip(&mut denominator).zip(row) {
+                    *num += psi * regressor * target;
+                    *den += psi * regressor * regressor;
                 }
             }
             weights.push(

@@ -240,7 +240,7 @@ fn fit_dmp(
     target: &[Vec<f64>],
     stroke: &AlignedStroke,
     config: &LearnConfig,
-) -> Result<(Dmp, (Vec<f64>, Vec<Vec<f64>>)), LearnError> {
+) -> Result<(Dmp, Reproduction), LearnError> {
     let basis = match config.dmp.basis {
         BasisCount::Fixed(n) => {
             let dmp = Dmp::fit_with_basis(t, target, &config.dmp, n)?;
@@ -251,7 +251,7 @@ fn fit_dmp(
     };
     let tolerance = config.capacity.dmp_tolerance * rms_spread(stroke);
     let mut n = basis;
-    let mut previous: Option<(f64, Dmp, (Vec<f64>, Vec<Vec<f64>>))> = None;
+    let mut previous: Option<(f64, Dmp, Reproduction)> = None;
     loop {
         let dmp = Dmp::fit_with_basis(t, target, &config.dmp, n)?;
         let path = dmp.reproduce(config.rollout_dt);
@@ -271,13 +271,12 @@ fn fit_dmp(
     }
 }
 
+/// A DMP's reproduction: times (s) and positions.
+type Reproduction = (Vec<f64>, Vec<Vec<f64>>);
+
 /// RMS distance between a reproduction `(t, p)` and `target` sampled at `target_t`
 /// (linear interpolation, clamped at the ends).
-pub(crate) fn rms_deviation(
-    path: &(Vec<f64>, Vec<Vec<f64>>),
-    target_t: &[f64],
-    target: &[Vec<f64>],
-) -> f64 {
+pub(crate) fn rms_deviation(path: &Reproduction, target_t: &[f64], target: &[Vec<f64>]) -> f64 {
     let (t, p) = path;
     if t.is_empty() || target.is_empty() {
         return 0.0;

@@ -101,14 +101,7 @@ pub fn compared_pairs(demos: usize) -> Vec<(usize, usize)> {
 impl DemoDistances {
     /// Compares the demonstrations of `set` pair by pair (see [`compared_pairs`]); `map`
     /// runs the per-pair work (the caller's thread pool), in the order given.
-    pub fn compute(
-        set: &DemoSet,
-        band: f64,
-        map: &dyn Fn(
-            &[(usize, usize)],
-            &(dyn Fn(&(usize, usize)) -> PairResult + Sync),
-        ) -> Vec<PairResult>,
-    ) -> DemoDistances {
+    pub fn compute(set: &DemoSet, band: f64, map: PairMap<'_>) -> DemoDistances {
         let m = set.demos.len();
         let strokes = set.stroke_count();
         let dims = set.dims();
@@ -172,6 +165,12 @@ pub fn take_pair(
         (distance, path.into_iter().map(|(x, y)| (y, x)).collect())
     })
 }
+
+/// Runs the per-pair work over the pairs given, in their order (the caller's thread pool).
+pub type PairMap<'a> = &'a dyn Fn(
+    &[(usize, usize)],
+    &(dyn Fn(&(usize, usize)) -> PairResult + Sync),
+) -> Vec<PairResult>;
 
 /// The per-stroke DTW results `(distance, path)` of one pair.
 pub type PairResult = Vec<(f64, Vec<(usize, usize)>)>;
