@@ -73,13 +73,18 @@ fn read_back(python: &Path, file: &Path) -> BTreeMap<String, Entity> {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-fn yong() -> (DemoSet, Skill) {
+/// A shipped demonstration set from `data/`.
+fn data(name: &str) -> DemoSet {
     let text = std::fs::read_to_string(format!(
-        "{}/../data/u6c38_n3.json",
+        "{}/../data/{name}",
         std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
     ))
     .unwrap();
-    let demos = DemoSet::from_json(&text).unwrap();
+    DemoSet::from_json(&text).unwrap()
+}
+
+fn yong() -> (DemoSet, Skill) {
+    let demos = data("u6c38_n3.json");
     let skill = learn(&demos, &LearnConfig::default()).unwrap();
     (demos, skill)
 }
@@ -187,12 +192,7 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
 
 #[test]
 fn demos_the_selection_set_aside_are_drawn_apart() {
-    let text = std::fs::read_to_string(format!(
-        "{}/../data/lasa_multi_models_2.json",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    ))
-    .unwrap();
-    let demos = DemoSet::from_json(&text).unwrap();
+    let demos = data("lasa_multi_models_2.json");
     let skill = learn(&demos, &LearnConfig::default()).unwrap();
     assert_eq!(skill.selection.used, vec![0, 1, 2, 3]);
     let dir = temp("excluded");
