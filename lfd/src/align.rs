@@ -255,7 +255,7 @@ fn dims_of(strokes: &[&Stroke]) -> usize {
 
 /// Linear interpolation of `dims`-dimensional samples at increasing times `t` onto `grid`
 /// (clamped at the ends).
-fn resample(t: &[f64], p: &[f64], dims: usize, grid: &[f64]) -> Vec<f64> {
+pub(crate) fn resample(t: &[f64], p: &[f64], dims: usize, grid: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(grid.len() * dims);
     let mut j = 0;
     for &g in grid {

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::align::{AlignedStroke, align_with};
+use crate::align::{AlignedStroke, align_with, resample};
 use crate::capacity::{components_for, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::demo::{DemoSet, Limits};
@@ -86,12 +86,17 @@ pub fn learn_with_threads(
         return Err(LearnError::Cancelled);
     }
     let used = &selection.used;
-    let learned = DemoSet {
-        name: all.name.clone(),
-        units: all.units.clone(),
-        demos: used.iter().map(|&i| all.demos[i].clone()).collect(),
+    // A copy only when the selection set demos aside.
+    let learned = if used.len() == all.demos.len() {
+        std::borrow::Cow::Borrowed(all)
+    } else {
+        std::borrow::Cow::Owned(DemoSet {
+            name: all.name.clone(),
+            units: all.units.clone(),
+            demos: used.iter().map(|&i| all.demos[i].clone()).collect(),
+        })
     };
-    let set = &learned;
+    let set = learned.as_ref();
     pairs.resize_with(strokes, Default::default);
     let pairs: Vec<Mutex<StrokePairs>> = pairs.into_iter().map(Mutex::new).collect();
 
@@ -280,28 +285,19 @@ type Reproduction = (Vec<f64>, Vec<Vec<f64>>);
 /// (linear interpolation, clamped at the ends).
 pub(crate) fn rms_deviation(path: &Reproduction, target_t: &[f64], target: &[Vec<f64>]) -> f64 {
     let (t, p) = path;
-    if t.is_empty() || target.is_empty() {
+    let Some(dims) = target.first().map(Vec::len) else {
+        return 0.0;
+    };
+    if t.is_empty() {
         return 0.0;
     }
-    let mut j = 0;
-    let mut sum = 0.0;
-    for (ti, pi) in t.iter().zip(p) {
-        while j + 2 < target_t.len() && target_t[j + 1] < *ti {
-            j += 1;
-        }
-        let k = (j + 1).min(target_t.len() - 1);
-        let span = target_t[k] - target_t[j];
-        let u = if span > 0.0 {
-            ((ti - target_t[j]) / span).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        sum += pi
-            .iter()
-            .enumerate()
-            .map(|(c, x)| (x - (target[j][c] * (1.0 - u) + target[k][c] * u)).powi(2))
-            .sum::<f64>();
-    }
+    let flat: Vec<f64> = target.iter().flatten().copied().collect();
+    let at_t = resample(target_t, &flat, dims, t);
+    let sum: f64 = p
+        .iter()
+        .zip(at_t.chunks(dims))
+        .map(|(pi, qi)| pi.iter().zip(qi).map(|(x, y)| (x - y).powi(2)).sum::<f64>())
+        .sum();
     (sum / t.len() as f64).sqrt()
 }
 
