@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
 # API fuzzing: schemathesis against the server's own /openapi.json. Starts `quill-server
-# serve` (SQLite, Zenoh off, a write token) on a free loopback port, seeds one skill with a
+# serve` (SQLite, Zenoh off; with a write token, or with none under `open`) on a free
+# loopback port, seeds one skill with a
 # learned model so that rollouts and model reads reach real code, then lets schemathesis
 # generate requests for SECONDS. Fails on any 5xx, any response the document does not
 # describe (status, content type, headers, body schema), any schema-invalid request that is
 # accepted, and any panic in the server's log.
-#   bash scripts/api-fuzz.sh [SECONDS] [PYTHON]
+# The document declares bearer security exactly when the server has tokens, so both ways are
+# checked against what the server really does.
+#   bash scripts/api-fuzz.sh [SECONDS] [PYTHON] [guarded|open]
 # PYTHON must have schemathesis (`pip install schemathesis`); the default is CI's venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 py=${2:-$HOME/.cache/quill-ci-venv/bin/python}
+mode=${3:-guarded}
+case "$mode" in guarded | open) ;; *) echo "mode must be guarded or open, not $mode" >&2; exit 2 ;; esac
 st="$(dirname "$py")/schemathesis"
 [ -x "$st" ] || "$py" -m pip install -q schemathesis
 cargo build --release -q -p quill-server
@@ -18,30 +23,34 @@ bin=${CARGO_TARGET_DIR:-target}/release/quill-server
 dir=$(mktemp -d)
 port=$("$py" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 token=api-fuzz-$RANDOM$RANDOM
-QUILL_TOKENS="rw:$token" "$bin" serve --listen "127.0.0.1:$port" --data-dir "$dir" --zenoh off >"$dir/server.log" 2>&1 &
+tokens="rw:$token"
+[ "$mode" = open ] && tokens=""
+QUILL_TOKENS="$tokens" "$bin" serve --listen "127.0.0.1:$port" --data-dir "$dir" --zenoh off >"$dir/server.log" 2>&1 &
 pid=$!
 trap 'kill $pid 2>/dev/null; wait $pid 2>/dev/null; rm -rf "$dir"' EXIT
 base="http://127.0.0.1:$port"
-auth="Authorization: Bearer $token"
+auth=(-H "Authorization: Bearer $token")
+headers="headers = { Authorization = \"Bearer $token\" }"
+if [ "$mode" = open ]; then auth=(); headers=""; fi
 for _ in $(seq 100); do curl -sf "$base/healthz" >/dev/null && break; sleep 0.1; done
 json() { "$py" -c 'import json,sys; print(json.load(sys.stdin)[sys.argv[1]])' "$1"; }
-skill=$(curl -sf -H "$auth" -H 'content-type: application/json' -d '{"name": "永"}' "$base/v1/skills" | json id)
-curl -sf -H "$auth" -H 'content-type: application/json' --data-binary @data/u6c38_n3.json "$base/v1/skills/$skill/demos" >/dev/null
-job=$(curl -sf -H "$auth" -H 'content-type: application/json' -d '{"model": "gmm", "components": 3}' "$base/v1/skills/$skill/jobs" | json id)
-until curl -sf -H "$auth" "$base/v1/jobs/$job" | grep -q '"succeeded"'; do sleep 0.1; done
+skill=$(curl -sf "${auth[@]}" -H 'content-type: application/json' -d '{"name": "永"}' "$base/v1/skills" | json id)
+curl -sf "${auth[@]}" -H 'content-type: application/json' --data-binary @data/u6c38_n3.json "$base/v1/skills/$skill/demos" >/dev/null
+job=$(curl -sf "${auth[@]}" -H 'content-type: application/json' -d '{"model": "gmm", "components": 3}' "$base/v1/skills/$skill/jobs" | json id)
+until curl -sf "${auth[@]}" "$base/v1/jobs/$job" | grep -q '"succeeded"'; do sleep 0.1; done
 # Two runs. The first pins the seeded skill's id on the routes where a learned model
 # matters (rollouts, model, jobs, demos), without the stateful phase, which would delete it;
 # the second is the whole API with schemathesis's own ids and the links it follows.
 cat >"$dir/seeded.toml" <<TOML
-headers = { Authorization = "Bearer $token" }
+$headers
 [[operations]]
 include-path-regex = '^/v1/skills/\{id\}/(rollouts|model|jobs|demos)$'
 parameters = { "path.id" = "$skill" }
 TOML
 cat >"$dir/whole.toml" <<TOML
-headers = { Authorization = "Bearer $token" }
+$headers
 TOML
-echo "schemathesis $("$st" --version | awk '{print $NF}') against $base/openapi.json for ${seconds}s (seeded skill $skill)"
+echo "schemathesis $("$st" --version | awk '{print $NF}') against $base/openapi.json for ${seconds}s, $mode server (seeded skill $skill)"
 status=0
 # positive_data_acceptance is left out on purpose: a demonstration's rules (time strictly
 # increasing, at least 8 samples, one dimension throughout) cannot be said in JSON Schema,

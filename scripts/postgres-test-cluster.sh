@@ -4,6 +4,9 @@
 #   bash scripts/postgres-test-cluster.sh stop
 # Installs Debian's postgresql package when no server binaries are present. Run as root.
 set -euo pipefail
+# The server runs as `postgres`, which may not enter the caller's directory (a clone under a
+# private `chmod 700` parent): every command runs from / instead.
+cd /
 port=${QUILL_PG_PORT:-55432}
 dir=${QUILL_PG_DIR:-/tmp/quill-pg-$port}
 bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1 || true)

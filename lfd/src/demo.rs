@@ -188,6 +188,22 @@ impl DemoSet {
         Ok(set)
     }
 
+    /// Like [`DemoSet::new`] under explicit limits: a server that stores more than the
+    /// default limits allow builds its jobs' sets under the limits it accepted them with.
+    pub fn with_limits(
+        name: impl Into<String>,
+        demos: Vec<Demo>,
+        limits: &Limits,
+    ) -> Result<Self, DemoError> {
+        let set = DemoSet {
+            name: name.into(),
+            units: "m".into(),
+            demos,
+        };
+        set.check_consistency(limits)?;
+        Ok(set)
+    }
+
     /// Parses and validates a demonstration set (architecture.md §1) with default limits.
     pub fn from_json(text: &str) -> Result<Self, DemoError> {
         Self::from_json_with_limits(text, &Limits::default())

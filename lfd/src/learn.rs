@@ -8,7 +8,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::align::{AlignedStroke, align_with, resample};
+use crate::align::{AlignedStroke, Alignment, align_with, resample};
 use crate::capacity::{components_for, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::demo::{DemoSet, Limits};
@@ -60,8 +60,12 @@ pub fn learn_with_threads(
     let strokes = all.stroke_count();
 
     // Which demonstrations are one motion: DTW of every pair (or of every demo with a few
-    // probes) on all cores; the warping paths are kept for the alignment.
-    let (selection, mut pairs) = if all.demos.len() > 1 {
+    // probes) on all cores; the warping paths are kept for the alignment. When every demo is
+    // used and the alignment does not warp, nothing needs the distances, and they are the
+    // dominant cost on long strokes, so they are skipped (the one group is then all demos).
+    let needs_distances = all.demos.len() > 1
+        && (config.selection != SelectionMode::All || config.align == Alignment::Dtw);
+    let (selection, mut pairs) = if needs_distances {
         let distances = DemoDistances::compute(all, config.dtw_band, &|pairs, f| {
             parallel_map(pairs, threads, f)
                 .into_iter()
@@ -73,9 +77,9 @@ pub fn learn_with_threads(
     } else {
         (
             Selection {
-                used: vec![0],
+                used: (0..all.demos.len()).collect(),
                 excluded: Vec::new(),
-                groups: vec![vec![0]],
+                groups: vec![(0..all.demos.len()).collect()],
                 threshold: 0.0,
             },
             Vec::new(),

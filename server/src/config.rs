@@ -106,6 +106,29 @@ pub struct ServerConfig {
     pub zenoh_json5: Option<String>,
 }
 
+impl ServerConfig {
+    /// The limits one upload passes: the demonstration rules with this server's sample
+    /// budget per upload.
+    pub fn upload_limits(&self) -> lfd::Limits {
+        let defaults = lfd::Limits::default();
+        lfd::Limits {
+            max_total_samples: self.max_samples_per_upload,
+            max_demos: defaults.max_demos.min(self.max_demos_per_skill),
+            ..defaults
+        }
+    }
+
+    /// The limits a skill's whole set passes: what the store accepts for one skill is what
+    /// its learning jobs apply, so a set the server took is never refused by its own worker.
+    pub fn skill_limits(&self) -> lfd::Limits {
+        lfd::Limits {
+            max_total_samples: self.max_samples_per_skill,
+            max_demos: self.max_demos_per_skill,
+            ..lfd::Limits::default()
+        }
+    }
+}
+
 impl Default for ServerConfig {
     fn default() -> Self {
         ServerConfig {

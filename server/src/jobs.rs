@@ -114,6 +114,8 @@ pub struct JobRunner {
     store: Store,
     owner: String,
     time_limit: Duration,
+    /// What a skill's set may hold: the limits its demos were stored under.
+    skill_limits: lfd::Limits,
     wake: Notify,
     stopping: AtomicBool,
     running: Mutex<HashMap<String, Arc<AtomicBool>>>,
@@ -125,12 +127,19 @@ pub struct JobRunner {
 }
 
 impl JobRunner {
-    /// A runner for `store`, identified as `owner` in job leases.
-    pub fn new(store: Store, owner: String, time_limit: Duration) -> Arc<Self> {
+    /// A runner for `store`, identified as `owner` in job leases, that builds each job's set
+    /// under `skill_limits` (the limits the server stored the demos under).
+    pub fn new(
+        store: Store,
+        owner: String,
+        time_limit: Duration,
+        skill_limits: lfd::Limits,
+    ) -> Arc<Self> {
         Arc::new(JobRunner {
             store,
             owner,
             time_limit,
+            skill_limits,
             wake: Notify::new(),
             stopping: AtomicBool::new(false),
             running: Mutex::new(HashMap::new()),
@@ -354,7 +363,8 @@ impl JobRunner {
             .ok()
             .flatten()
             .map_or_else(|| job.skill.clone(), |s| s.name);
-        let set = DemoSet::new(name, demos).map_err(|e| LearnFailure::Error(e.to_string()))?;
+        let set = DemoSet::with_limits(name, demos, &self.skill_limits)
+            .map_err(|e| LearnFailure::Error(e.to_string()))?;
         let observer = Arc::new(JobObserver {
             job: job.id.clone(),
             cancel,

@@ -96,18 +96,14 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         store.clone(),
         owner,
         Duration::from_secs_f64(config.job_time_limit_s),
+        config.skill_limits(),
     );
     let workers = runner.spawn(config.workers);
-    let limits = lfd::Limits {
-        max_total_samples: config.max_samples_per_upload,
-        ..lfd::Limits::default()
-    };
     let state = Arc::new(AppState {
         store: store.clone(),
         runner: Arc::clone(&runner),
-        limits,
-        max_demos_per_skill: config.max_demos_per_skill,
-        max_samples_per_skill: config.max_samples_per_skill,
+        limits: config.upload_limits(),
+        skill_limits: config.skill_limits(),
         max_queued_jobs: config.max_queued_jobs,
         requests: AtomicU64::new(0),
         rollouts: AtomicU64::new(0),
@@ -129,7 +125,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         let _ = state.bus.set(Arc::new(bus));
     }
     let shared = Arc::clone(&state);
-    let mut router = api::router(state, config.max_body_bytes);
+    let mut router = api::router(state, config.max_body_bytes, !tokens.is_empty());
     let state = shared;
     if !tokens.is_empty() {
         router = router.layer(axum::middleware::from_fn_with_state(

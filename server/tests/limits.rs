@@ -84,6 +84,74 @@ async fn uploads_are_bounded_in_bytes_samples_demos_and_samples_per_skill() {
     h.stop().await;
 }
 
+/// One demonstration of `strokes` strokes of `n` samples each at 1 kHz, each stroke an arc
+/// shifted by `shift` (m), so that demos differ a little as real ones do.
+fn long_demo(strokes: usize, n: usize, shift: f64) -> String {
+    let stroke = |k: usize| {
+        let t: Vec<String> = (0..n).map(|i| format!("{:.3}", i as f64 * 1e-3)).collect();
+        let p: Vec<String> = (0..n)
+            .map(|i| {
+                let s = i as f64 / (n - 1) as f64;
+                format!(
+                    "[{:.5},{:.5}]",
+                    0.05 * s + 0.01 * k as f64 + shift,
+                    0.02 * (std::f64::consts::PI * s).sin() + shift
+                )
+            })
+            .collect();
+        format!(r#"{{"t":[{}],"p":[{}]}}"#, t.join(","), p.join(","))
+    };
+    let strokes: Vec<String> = (0..strokes).map(stroke).collect();
+    format!(r#"{{"strokes":[{}]}}"#, strokes.join(","))
+}
+
+/// The limits a skill's uploads pass are the limits its jobs apply: three uploads of
+/// 200,000 samples (the default per-upload limit) make a 600,000-sample skill, within the
+/// default 1,000,000 per skill but over the learning library's own default of 500,000. The
+/// job must learn it, not fail on a limit the server never told the uploader about.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
+    let h = Harness::start("skill-limits").await;
+    let defaults = quill_server::config::ServerConfig::default();
+    assert!(
+        3 * defaults.max_samples_per_upload <= defaults.max_samples_per_skill
+            && 3 * defaults.max_samples_per_upload > lfd::Limits::default().max_total_samples,
+        "the test needs a skill over lfd's default and within the server's"
+    );
+    let id = new_skill(&h).await;
+    let demos = h.url(&format!("/v1/skills/{id}/demos"));
+    for upload in 0..3 {
+        let body = long_demo(10, 20_000, upload as f64 * 1e-3);
+        let (status, answer) = post(&h.client, &demos, &body).await;
+        assert_eq!(status, 201, "upload {upload}: {answer}");
+    }
+    let (_, listed) = get(&h.client, &demos).await;
+    let stored: i64 = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["samples"].as_i64().unwrap())
+        .sum();
+    assert_eq!(stored, 600_000);
+    // Every demo, linear alignment and a fixed capacity keep the job short; the set's size,
+    // not the method, is what is under test.
+    let (status, job) = post(
+        &h.client,
+        &h.url(&format!("/v1/skills/{id}/jobs")),
+        r#"{"selection": "all", "align": "normalize", "components": 3, "dmp": {"basis": 30}}"#,
+    )
+    .await;
+    assert_eq!(status, 202, "{job}");
+    let job = job["id"].as_str().unwrap().to_string();
+    let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(300)).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;
+    assert_eq!(status, 200, "{model}");
+    assert_eq!(model["strokes"].as_array().unwrap().len(), 10);
+    assert_eq!(model["stats"]["demos"], 3, "{}", model["stats"]);
+    h.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn learning_settings_are_bounded() {
     let h = Harness::start("setting-limits").await;

@@ -1,7 +1,9 @@
 //! The HTTP API (architecture.md §4): skills, demonstrations, learning jobs with server-sent
 //! progress, the latest model, rollouts, and the operational routes.
 
+pub mod openapi;
 pub mod problem;
+pub mod reference;
 pub mod upload_schema;
 
 use std::convert::Infallible;
@@ -11,7 +13,7 @@ use std::time::Duration;
 
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, Path, State};
+use axum::extract::{DefaultBodyLimit, Extension, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -23,9 +25,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::jobs::{JobEvent, JobRunner};
 use crate::store::Store;
-use problem::{ApiError, SharedResponses};
-use utoipa::OpenApi;
-use utoipa_scalar::Servable;
+use problem::ApiError;
+use reference::ApiReference;
 
 /// What every handler shares.
 #[derive(Debug)]
@@ -34,12 +35,11 @@ pub struct AppState {
     pub store: Store,
     /// Learning jobs.
     pub runner: Arc<JobRunner>,
-    /// Upload limits.
+    /// What one upload may hold (`ServerConfig::upload_limits`).
     pub limits: Limits,
-    /// Most demonstrations a skill may hold.
-    pub max_demos_per_skill: usize,
-    /// Most samples a skill's demonstrations may hold together.
-    pub max_samples_per_skill: usize,
+    /// What a skill's demonstrations may hold together; the same limits its jobs apply
+    /// (`ServerConfig::skill_limits`).
+    pub skill_limits: Limits,
     /// Most jobs waiting in the queue.
     pub max_queued_jobs: usize,
     /// HTTP requests served.
@@ -90,8 +90,12 @@ impl AppState {
 
 type Shared = State<Arc<AppState>>;
 
-/// The router with every route, the body limit and (when tokens are set) authorisation.
-pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
+/// The router with every route and the body limit. `guarded` says whether the server has
+/// tokens (the caller adds the authorisation layer), so that the OpenAPI document and the
+/// reference page state exactly the security the server applies.
+pub fn router(state: Arc<AppState>, max_body_bytes: usize, guarded: bool) -> Router {
+    let reference = Arc::new(ApiReference::new(&openapi::document(guarded)));
+    let page = Arc::clone(&reference);
     Router::new()
         .route("/v1/skills", post(create_skill).get(list_skills))
         .route("/v1/skills/{id}", get(get_skill).delete(delete_skill))
@@ -112,7 +116,11 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
         .route("/v1/robots/{robot}", get(get_robot))
         .route("/healthz", get(health))
         .route("/openapi.json", get(openapi_json))
-        .merge(utoipa_scalar::Scalar::with_url("/docs", ApiDoc::openapi()))
+        .route("/docs", get(move || async move { page.page_response() }))
+        .route(
+            reference::SCRIPT_PATH,
+            get(|headers: HeaderMap| async move { reference::script_response(&headers) }),
+        )
         .route("/readyz", get(ready))
         .route("/metrics", get(metrics))
         .fallback(|| async { ApiError::new(StatusCode::NOT_FOUND, "no such route") })
@@ -130,6 +138,7 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize) -> Router {
             Arc::clone(&state),
             count_requests,
         ))
+        .layer(Extension(reference))
         .with_state(state)
 }
 
@@ -356,13 +365,13 @@ pub async fn store_demos(
     // The listing gives the counts; only the first stored body is read, as the reference
     // the new demos must agree with.
     let existing = state.store.list_demos(skill).await?;
-    if existing.len() + demos.len() > state.max_demos_per_skill {
+    if existing.len() + demos.len() > state.skill_limits.max_demos {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             format!(
                 "the skill would hold {} demos; the limit is {} (max_demos_per_skill)",
                 existing.len() + demos.len(),
-                state.max_demos_per_skill
+                state.skill_limits.max_demos
             ),
         ));
     }
@@ -375,12 +384,12 @@ pub async fn store_demos(
     let total = usize::try_from(stored)
         .unwrap_or(usize::MAX)
         .saturating_add(adding);
-    if total > state.max_samples_per_skill {
+    if total > state.skill_limits.max_total_samples {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             format!(
                 "the skill's demos would hold {total} samples; the limit is {} (max_samples_per_skill)",
-                state.max_samples_per_skill
+                state.skill_limits.max_total_samples
             ),
         ));
     }
@@ -713,54 +722,13 @@ async fn health() -> &'static str {
     "ok\n"
 }
 
-/// The OpenAPI 3.1 document of this API, generated from the handlers.
-#[derive(utoipa::OpenApi)]
-#[openapi(
-    info(
-        title = "Quill skill server",
-        description = "Learn robot skills from demonstrations and serve them."
-    ),
-    paths(
-        create_skill,
-        list_skills,
-        get_skill,
-        delete_skill,
-        add_demos,
-        list_demos,
-        get_demo,
-        delete_demo,
-        start_job,
-        get_job,
-        cancel_job,
-        job_events,
-        job_recording,
-        get_model,
-        rollout,
-        list_robots,
-        get_robot,
-        health,
-        ready,
-        metrics,
-        openapi_json
-    ),
-    modifiers(&SharedResponses),
-    components(schemas(
-        problem::Problem,
-        CreateSkill,
-        DemoIds,
-        RolloutBody,
-        crate::store::SkillRecord,
-        crate::store::DemoRecord,
-        crate::store::JobRecord,
-        RobotList,
-        crate::robots::RobotPresence
-    ))
-)]
-pub struct ApiDoc;
-
 #[utoipa::path(get, path = "/openapi.json", tag = "operations", responses((status = 200, description = "This document", body = Object)))]
-async fn openapi_json() -> Response {
-    Json(ApiDoc::openapi()).into_response()
+async fn openapi_json(Extension(reference): Extension<Arc<ApiReference>>) -> Response {
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        reference.document.clone(),
+    )
+        .into_response()
 }
 
 fn sse(event: &JobEvent) -> SseEvent {
