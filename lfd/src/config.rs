@@ -280,6 +280,54 @@ impl LearnConfig {
     }
 }
 
+/// A [`LearnConfig`] that passed [`LearnConfig::check`]. It is made only by checking, so a
+/// value of this type is the proof: a server checks a skill's or a job's settings once, when
+/// they arrive, and stores, queues and learns with this type, never with an unchecked one.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[serde(transparent)]
+pub struct CheckedConfig(LearnConfig);
+
+impl CheckedConfig {
+    /// Checks `config`.
+    pub fn new(config: LearnConfig) -> Result<Self, LearnError> {
+        config.check()?;
+        Ok(CheckedConfig(config))
+    }
+
+    /// Applies `overrides` (a JSON object of settings) and checks the result.
+    pub fn with_overrides(&self, overrides: &serde_json::Value) -> Result<Self, LearnError> {
+        self.0.with_overrides(overrides).map(CheckedConfig)
+    }
+
+    /// Reads a stored config (a complete `LearnConfig` as JSON) and checks it again: what
+    /// comes back from storage is data from outside this process.
+    pub fn from_stored(stored: &serde_json::Value) -> Result<Self, LearnError> {
+        let config = LearnConfig::deserialize(stored).map_err(|e| LearnError::Config {
+            setting: "config",
+            reason: e.to_string(),
+        })?;
+        Self::new(config)
+    }
+
+    /// The settings.
+    pub fn get(&self) -> &LearnConfig {
+        &self.0
+    }
+
+    /// The settings as the JSON object that is stored and shown.
+    pub fn to_value(&self) -> serde_json::Value {
+        serde_json::to_value(&self.0).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+impl std::ops::Deref for CheckedConfig {
+    type Target = LearnConfig;
+
+    fn deref(&self) -> &LearnConfig {
+        &self.0
+    }
+}
+
 fn merge(base: &mut serde_json::Value, overrides: &serde_json::Value) {
     match (base, overrides) {
         (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
@@ -299,6 +347,30 @@ fn merge(base: &mut serde_json::Value, overrides: &serde_json::Value) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_checked_config_is_only_made_by_checking() {
+        let defaults = CheckedConfig::default();
+        assert_eq!(defaults.get(), &LearnConfig::default());
+        assert!(CheckedConfig::new(LearnConfig::default()).is_ok());
+        let stored = defaults.to_value();
+        assert_eq!(
+            CheckedConfig::from_stored(&stored).ok(),
+            Some(defaults.clone())
+        );
+        let mut bad = stored.clone();
+        bad["iterations"] = 0.into();
+        assert!(CheckedConfig::from_stored(&bad).is_err());
+        assert!(
+            defaults
+                .with_overrides(&serde_json::json!({"components": 0}))
+                .is_err()
+        );
+        let five = defaults
+            .with_overrides(&serde_json::json!({"components": 5}))
+            .ok();
+        assert_eq!(five.map(|c| c.components), Some(ComponentCount::Fixed(5)));
+    }
 
     #[test]
     fn defaults_are_valid_and_round_trip() {

@@ -163,6 +163,33 @@ impl Demo {
     }
 }
 
+/// Parses and validates an upload in one pass: a demonstration set `{"demos": [...]}` or one
+/// demonstration `{"strokes": [...]}`, under `limits`. What a server stores from a client.
+pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoError> {
+    let raw: RawUpload = serde_json::from_str(text).map_err(|e| DemoError::from_json(&e))?;
+    match (raw.demos, raw.strokes) {
+        (Some(demos), _) => RawSet {
+            name: raw.name,
+            units: raw.units,
+            rate_hz: raw.rate_hz,
+            demos,
+        }
+        .validate(limits)
+        .map(|set| set.demos),
+        (None, Some(strokes)) => {
+            let demo = RawDemo {
+                rate_hz: raw.rate_hz,
+                strokes,
+            };
+            let mut dims = None;
+            let mut total = 0;
+            demo.validate("demo", &mut dims, limits, &mut total)
+                .map(|d| vec![d])
+        }
+        (None, None) => Err(DemoError::NotDemonstrations),
+    }
+}
+
 /// A set of demonstrations of one skill: every demo has the same strokes in the same order
 /// and every position the same dimension.
 #[derive(Debug, Clone, PartialEq)]
@@ -330,6 +357,21 @@ struct RawSet {
     #[serde(default, skip_serializing)]
     rate_hz: Option<f64>,
     demos: Vec<RawDemo>,
+}
+
+/// Either shape of an upload, told apart by its keys in the same parse.
+#[derive(Deserialize)]
+struct RawUpload {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    units: Option<String>,
+    #[serde(default)]
+    rate_hz: Option<f64>,
+    #[serde(default)]
+    demos: Option<Vec<RawDemo>>,
+    #[serde(default)]
+    strokes: Option<Vec<RawStroke>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -534,6 +576,43 @@ mod tests {
 
     fn error(text: &str) -> DemoError {
         DemoSet::from_json(text).expect_err("should be rejected")
+    }
+
+    #[test]
+    fn an_upload_is_a_set_or_one_demo_told_apart_in_one_parse() {
+        let set = set_json(&[vec![stroke_json(8, 0.0)], vec![stroke_json(9, 0.0)]]);
+        let demos = demos_from_json(&set, &Limits::default()).expect("a set");
+        assert_eq!(demos.len(), 2);
+        assert_eq!(demos[1].strokes[0].len(), 9);
+        let one = format!(r#"{{"strokes": [{}]}}"#, stroke_json(8, 0.0));
+        let demos = demos_from_json(&one, &Limits::default()).expect("one demo");
+        assert_eq!(demos, vec![Demo::from_json(&one).expect("valid")]);
+        assert!(matches!(
+            demos_from_json(r#"{"name": "x"}"#, &Limits::default()),
+            Err(DemoError::NotDemonstrations)
+        ));
+        assert!(matches!(
+            demos_from_json("[1, 2]", &Limits::default()),
+            Err(DemoError::Json { .. })
+        ));
+        let small = Limits {
+            max_total_samples: 10,
+            ..Limits::default()
+        };
+        assert!(matches!(
+            demos_from_json(&set, &small),
+            Err(DemoError::TooLarge { .. })
+        ));
+        // Errors name the place as the single parsers do.
+        let bad = format!(
+            r#"{{"strokes": [{}, {}]}}"#,
+            stroke_json(8, 0.0),
+            stroke_json(3, 1.0)
+        );
+        let message = demos_from_json(&bad, &Limits::default())
+            .expect_err("too short")
+            .to_string();
+        assert!(message.starts_with("demo.strokes[1]"), "{message}");
     }
 
     #[test]

@@ -31,6 +31,11 @@ pub enum DemoError {
     /// The set holds no demonstration at all.
     #[error("the demonstration set is empty: give at least one demo")]
     NoDemos,
+    /// A body that is neither a set nor one demonstration.
+    #[error(
+        "the body must be a demonstration set {{\"demos\": [...]}} or one demonstration {{\"strokes\": [...]}}"
+    )]
+    NotDemonstrations,
     /// A demonstration holds no stroke.
     #[error("{location}: the demo has no strokes")]
     NoStrokes {

@@ -43,8 +43,8 @@ pub mod skill;
 mod vectorised;
 
 pub use align::Alignment;
-pub use config::{ComponentCount, LearnConfig, ModelKind};
-pub use demo::{Demo, DemoSet, Limits, Stroke};
+pub use config::{CheckedConfig, ComponentCount, LearnConfig, ModelKind};
+pub use demo::{Demo, DemoSet, Limits, Stroke, demos_from_json};
 pub use dmp::{BasisCount, Dmp, DmpForm, DmpRunner, DmpSettings};
 pub use error::{DemoError, LearnError, SkillError};
 pub use learn::{learn, learn_with, learn_with_threads};

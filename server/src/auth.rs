@@ -8,8 +8,8 @@ use axum::http::{Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::api::problem::ApiError;
 use crate::config::Token;
+use crate::problem::ApiError;
 
 /// Routes anyone may call (probes and scrapers carry no tokens).
 pub(crate) const OPEN: &[&str] = &["/healthz", "/readyz", "/metrics"];

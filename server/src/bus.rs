@@ -12,16 +12,10 @@ use tokio::sync::mpsc;
 use zenoh::bytes::Encoding;
 use zenoh::sample::SampleKind;
 
-use crate::api::{AppState, parse_upload, store_demos};
+use crate::intake::Intake;
 use crate::jobs::JobEvent;
-use crate::robots::robot_of;
-
-/// The built-in session configuration: a peer listening on loopback only, no scouting.
-pub const DEFAULT_CONFIG: &str = r#"{
-  mode: "peer",
-  listen: { endpoints: ["tcp/127.0.0.1:7447"] },
-  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
-}"#;
+use crate::robots::{RobotRegistry, robot_of};
+use crate::store::Store;
 
 /// A Zenoh failure.
 #[derive(Debug, Error)]
@@ -60,7 +54,8 @@ impl Bus {
         config_json5: &str,
         prefix: &str,
         server_id: &str,
-        state: Arc<AppState>,
+        intake: Intake,
+        robots: Arc<RobotRegistry>,
         mut progress: mpsc::UnboundedReceiver<JobEvent>,
     ) -> Result<Bus, BusError> {
         let config = zenoh::Config::from_json5(config_json5).map_err(err)?;
@@ -72,14 +67,13 @@ impl Bus {
             .declare_queryable(format!("{prefix}/skills/*/model"))
             .await
             .map_err(err)?;
-        let model_state = Arc::clone(&state);
+        let model_store: Store = intake.store.clone();
         let model_prefix = prefix.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = models.recv_async().await {
                 let key = query.key_expr().as_str().to_string();
                 let answer = match skill_of(&key, &model_prefix) {
-                    Some(skill) => model_state
-                        .store
+                    Some(skill) => model_store
                         .latest_model(&skill)
                         .await
                         .map_err(|e| e.to_string()),
@@ -112,7 +106,7 @@ impl Bus {
             .declare_queryable(format!("{prefix}/skills/*/demos"))
             .await
             .map_err(err)?;
-        let demo_state = Arc::clone(&state);
+        let demo_intake = intake;
         let demo_prefix = prefix.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = demos.recv_async().await {
@@ -121,7 +115,7 @@ impl Bus {
                     .payload()
                     .map(|p| p.to_bytes().into_owned())
                     .unwrap_or_default();
-                let result = upload(&demo_state, skill_of(&key, &demo_prefix), &payload).await;
+                let result = upload(&demo_intake, skill_of(&key, &demo_prefix), &payload).await;
                 let sent = match result {
                     Ok(ids) => {
                         let body = serde_json::json!({ "demos": ids }).to_string();
@@ -162,7 +156,7 @@ impl Bus {
             .history(true)
             .await
             .map_err(err)?;
-        let alive_state = Arc::clone(&state);
+        let alive_robots = Arc::clone(&robots);
         let alive_prefix = prefix.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = bridges.recv_async().await {
@@ -173,11 +167,11 @@ impl Bus {
                 match sample.kind() {
                     SampleKind::Put => {
                         tracing::info!(%robot, "robot bridge connected");
-                        alive_state.robots.arrived(&robot, now);
+                        alive_robots.arrived(&robot, now);
                     }
                     SampleKind::Delete => {
                         tracing::warn!(%robot, "robot bridge gone");
-                        alive_state.robots.left(&robot, now);
+                        alive_robots.left(&robot, now);
                     }
                 }
             }
@@ -186,7 +180,7 @@ impl Bus {
             .declare_subscriber(format!("{prefix}/robots/*/status"))
             .await
             .map_err(err)?;
-        let status_state = Arc::clone(&state);
+        let status_robots = robots;
         let status_prefix = prefix.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = statuses.recv_async().await {
@@ -199,9 +193,7 @@ impl Bus {
                     continue;
                 }
                 if let Ok(status) = serde_json::from_slice::<serde_json::Value>(&bytes) {
-                    status_state
-                        .robots
-                        .status(&robot, status, crate::store::now_ms());
+                    status_robots.status(&robot, status, crate::store::now_ms());
                 }
             }
         }));
@@ -263,7 +255,7 @@ fn problem(status: u16, detail: &str) -> String {
 }
 
 async fn upload(
-    state: &AppState,
+    intake: &Intake,
     skill: Option<String>,
     payload: &[u8],
 ) -> Result<Vec<String>, (u16, String)> {
@@ -271,14 +263,8 @@ async fn upload(
         400,
         "name one skill: {prefix}/skills/{id}/demos".to_string(),
     ))?;
-    match state.store.get_skill(&skill).await {
-        Ok(Some(_)) => {}
-        Ok(None) => return Err((404, format!("no skill with id `{skill}`"))),
-        Err(e) => return Err((503, e.to_string())),
-    }
-    let demos = parse_upload(Some("application/json"), payload, &state.limits)
-        .map_err(|e| (e.status.as_u16(), e.detail))?;
-    store_demos(state, &skill, demos)
+    intake
+        .upload(&skill, Some("application/json"), payload)
         .await
-        .map_err(|e| (e.status.as_u16(), e.detail))
+        .map_err(|e| (e.status(), e.to_string()))
 }

@@ -106,6 +106,13 @@ pub struct ServerConfig {
     pub zenoh_json5: Option<String>,
 }
 
+/// The built-in Zenoh session configuration: a peer listening on loopback only, no scouting.
+pub const DEFAULT_ZENOH_CONFIG: &str = r#"{
+  mode: "peer",
+  listen: { endpoints: ["tcp/127.0.0.1:7447"] },
+  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
+}"#;
+
 impl ServerConfig {
     /// The limits one upload passes: the demonstration rules with this server's sample
     /// budget per upload.
@@ -254,7 +261,7 @@ impl ServerConfig {
             return Ok(Some(json5.clone()));
         }
         match self.zenoh.as_deref() {
-            None => Ok(Some(crate::bus::DEFAULT_CONFIG.to_string())),
+            None => Ok(Some(DEFAULT_ZENOH_CONFIG.to_string())),
             Some("off") => Ok(None),
             Some(path) => {
                 std::fs::read_to_string(path)

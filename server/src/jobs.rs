@@ -7,11 +7,11 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use lfd::{Demo, DemoSet, Event, LearnConfig, LearnError, Observer, Stage};
+use lfd::{Demo, DemoSet, Event, LearnError, Observer, Stage};
 use serde::Serialize;
 use tokio::sync::{Notify, broadcast, mpsc};
 
-use crate::store::{Store, now_ms};
+use crate::store::{JobState, Store, now_ms};
 
 /// How long a claimed job stays ours without a heartbeat (ms).
 const LEASE_MS: i64 = 30_000;
@@ -23,8 +23,8 @@ const HEARTBEAT: Duration = Duration::from_secs(2);
 pub struct JobEvent {
     /// Job id.
     pub job: String,
-    /// `queued`, `running`, `succeeded`, `failed` or `cancelled`.
-    pub state: String,
+    /// Where the job is in its life.
+    pub state: JobState,
     /// Stage of learning (`align`, `mixture`, `gmr`, `dmp`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stage: Option<String>,
@@ -58,10 +58,10 @@ pub struct JobEvent {
 
 impl JobEvent {
     /// An event carrying only a state.
-    pub fn state(job: &str, state: &str, error: Option<String>) -> Self {
+    pub fn state(job: &str, state: JobState, error: Option<String>) -> Self {
         JobEvent {
             job: job.to_string(),
-            state: state.to_string(),
+            state,
             stage: None,
             stroke: None,
             dim: None,
@@ -77,9 +77,26 @@ impl JobEvent {
     /// The final event of an ended job, from its stored record (its progress keeps the
     /// selection or the problem).
     pub fn final_of(record: &crate::store::JobRecord) -> Self {
-        let mut event = JobEvent::state(&record.id, &record.state, record.error.clone());
-        event.selection = record.progress.get("selection").cloned();
-        event.problem = record.progress.get("problem").cloned();
+        Self::ended(
+            &record.id,
+            record.state,
+            record.error.clone(),
+            &record.progress,
+        )
+    }
+
+    /// The final event of a job that ended in `state` with the final `progress` (which
+    /// keeps the selection or the problem): the same whether it is sent as the job ends or
+    /// read back from the store later.
+    fn ended(
+        job: &str,
+        state: JobState,
+        error: Option<String>,
+        progress: &serde_json::Value,
+    ) -> Self {
+        let mut event = JobEvent::state(job, state, error);
+        event.selection = progress.get("selection").cloned();
+        event.problem = progress.get("problem").cloned();
         event
     }
 }
@@ -259,7 +276,7 @@ impl JobRunner {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .insert(id.clone(), Arc::clone(&cancel));
-        self.publish(JobEvent::state(&id, "running", None));
+        self.publish(JobEvent::state(&id, JobState::Running, None));
         tracing::info!(job = %id, skill = %job.skill, attempt = job.attempts, "job started");
 
         let outcome = self.learn(&job, Arc::clone(&cancel)).await;
@@ -268,43 +285,43 @@ impl JobRunner {
         let (state, error, model) = match outcome {
             Ok((skill, selection)) => {
                 progress["selection"] = selection;
-                ("succeeded", None, Some(skill))
+                (JobState::Succeeded, None, Some(skill))
             }
             Err(LearnFailure::Disagreement { message, groups }) => {
                 progress["problem"] = disagreement_problem(&message, &groups);
-                ("failed", Some(message), None)
+                (JobState::Failed, Some(message), None)
             }
             Err(LearnFailure::Cancelled) if stopping => {
                 // Shutting down: the job goes back to the queue and runs again later.
                 if let Err(e) = self.store.requeue(&id, &self.owner).await {
                     tracing::warn!(job = %id, error = %e, "could not requeue job");
                 }
-                self.publish(JobEvent::state(&id, "queued", None));
+                self.publish(JobEvent::state(&id, JobState::Queued, None));
                 self.forget(&id);
                 return;
             }
             Err(LearnFailure::Cancelled) => (
-                "cancelled",
+                JobState::Cancelled,
                 Some("cancelled while running".to_string()),
                 None,
             ),
             Err(LearnFailure::TimeLimit) => (
-                "failed",
+                JobState::Failed,
                 Some(format!(
                     "stopped at the time limit of {:.0} s",
                     self.time_limit.as_secs_f64()
                 )),
                 None,
             ),
-            Err(LearnFailure::Error(message)) => ("failed", Some(message), None),
+            Err(LearnFailure::Error(message)) => (JobState::Failed, Some(message), None),
         };
         let counter = match state {
-            "succeeded" => &self.metrics.succeeded,
-            "cancelled" => &self.metrics.cancelled,
+            JobState::Succeeded => &self.metrics.succeeded,
+            JobState::Cancelled => &self.metrics.cancelled,
             _ => &self.metrics.failed,
         };
         counter.fetch_add(1, Ordering::Relaxed);
-        progress["state"] = state.into();
+        progress["state"] = state.as_str().into();
         match self
             .store
             .finish_job(
@@ -317,14 +334,11 @@ impl JobRunner {
             )
             .await
         {
-            Ok(true) => tracing::info!(job = %id, state, "job ended"),
+            Ok(true) => tracing::info!(job = %id, state = state.as_str(), "job ended"),
             Ok(false) => tracing::warn!(job = %id, "job was taken from this server (lease lost)"),
             Err(e) => tracing::error!(job = %id, error = %e, "could not record the job's end"),
         }
-        let mut last = JobEvent::state(&id, state, error);
-        last.selection = progress.get("selection").cloned();
-        last.problem = progress.get("problem").cloned();
-        self.publish(last);
+        self.publish(JobEvent::ended(&id, state, error, &progress));
         self.forget(&id);
     }
 
@@ -344,7 +358,7 @@ impl JobRunner {
         job: &crate::store::JobRecord,
         cancel: Arc<AtomicBool>,
     ) -> Result<(String, serde_json::Value), LearnFailure> {
-        let config: LearnConfig = serde_json::from_value(job.config.clone())
+        let config = lfd::CheckedConfig::from_stored(&job.config)
             .map_err(|e| LearnFailure::Error(format!("stored config is invalid: {e}")))?;
         let bodies = self
             .store
@@ -371,7 +385,7 @@ impl JobRunner {
             deadline: Instant::now() + self.time_limit,
             timed_out: AtomicBool::new(false),
             mixtures_done: AtomicU64::new(0),
-            latest: Mutex::new(JobEvent::state(&job.id, "running", None)),
+            latest: Mutex::new(JobEvent::state(&job.id, JobState::Running, None)),
             sink: self.sink(),
             sender: self.channel(&job.id),
         });
@@ -455,7 +469,7 @@ impl JobObserver {
 
 impl Observer for JobObserver {
     fn event(&self, event: &Event) {
-        let mut e = JobEvent::state(&self.job, "running", None);
+        let mut e = JobEvent::state(&self.job, JobState::Running, None);
         match event {
             Event::Stage { stroke, stage } => {
                 e.stage = Some(stage.name().to_string());

@@ -5,8 +5,11 @@ pub mod api;
 pub mod auth;
 pub mod bus;
 pub mod config;
+pub mod intake;
 pub mod jobs;
+pub mod problem;
 pub mod robots;
+pub mod state;
 pub mod store;
 
 use std::net::SocketAddr;
@@ -17,9 +20,10 @@ use std::time::Duration;
 use thiserror::Error;
 use tokio::sync::watch;
 
-use crate::api::AppState;
 use crate::config::{ConfigError, ServerConfig};
+use crate::intake::Intake;
 use crate::jobs::JobRunner;
+use crate::state::AppState;
 use crate::store::{Backend, Store, StoreError};
 
 /// Why the server could not start.
@@ -102,14 +106,17 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
     let state = Arc::new(AppState {
         store: store.clone(),
         runner: Arc::clone(&runner),
-        limits: config.upload_limits(),
-        skill_limits: config.skill_limits(),
+        intake: Intake {
+            store: store.clone(),
+            upload_limits: config.upload_limits(),
+            skill_limits: config.skill_limits(),
+        },
         max_queued_jobs: config.max_queued_jobs,
         requests: AtomicU64::new(0),
         rollouts: AtomicU64::new(0),
         bus: std::sync::OnceLock::new(),
         models: std::sync::Mutex::new(std::collections::HashMap::new()),
-        robots: robots::RobotRegistry::default(),
+        robots: Arc::new(robots::RobotRegistry::default()),
     });
     if let Some(json5) = zenoh {
         let (sink, events) = tokio::sync::mpsc::unbounded_channel();
@@ -118,7 +125,8 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
             &json5,
             &config.zenoh_prefix,
             &server_id,
-            Arc::clone(&state),
+            state.intake.clone(),
+            Arc::clone(&state.robots),
             events,
         )
         .await?;

@@ -70,6 +70,62 @@ pub struct DemoRecord {
     pub created_at: i64,
 }
 
+/// Where a job is in its life. Stored as its lowercase name, which is also its JSON form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Waiting for a worker.
+    Queued,
+    /// A worker is learning it.
+    Running,
+    /// Ended with a model.
+    Succeeded,
+    /// Ended without one (the error says why).
+    Failed,
+    /// Cancelled by a client.
+    Cancelled,
+}
+
+impl JobState {
+    /// The stored and JSON name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+        }
+    }
+
+    /// The state of a stored name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            JobState::Queued,
+            JobState::Running,
+            JobState::Succeeded,
+            JobState::Failed,
+            JobState::Cancelled,
+        ]
+        .into_iter()
+        .find(|s| s.as_str() == name)
+    }
+
+    /// Whether a job in this state has ended.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+impl std::fmt::Display for JobState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A learning job as stored.
 #[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct JobRecord {
@@ -77,8 +133,8 @@ pub struct JobRecord {
     pub id: String,
     /// The skill it learns.
     pub skill: String,
-    /// `queued`, `running`, `succeeded`, `failed` or `cancelled`.
-    pub state: String,
+    /// Where it is in its life.
+    pub state: JobState,
     /// The complete learning settings of this job.
     #[schema(value_type = Object)]
     pub config: serde_json::Value,
@@ -102,7 +158,7 @@ pub struct JobRecord {
 impl JobRecord {
     /// Whether the job has ended.
     pub fn is_final(&self) -> bool {
-        matches!(self.state.as_str(), "succeeded" | "failed" | "cancelled")
+        self.state.is_final()
     }
 }
 
@@ -135,7 +191,12 @@ fn job_from_row(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
     Ok(JobRecord {
         id: row.try_get("id")?,
         skill: row.try_get("skill_id")?,
-        state: row.try_get("state")?,
+        state: {
+            let name: String = row.try_get("state")?;
+            JobState::from_name(&name).ok_or_else(|| {
+                sqlx::Error::Decode(format!("job state `{name}` is not a known state").into())
+            })?
+        },
         config: json(&row.try_get::<String, _>("config")?),
         progress: json(&row.try_get::<String, _>("progress")?),
         error: row.try_get("error")?,
@@ -237,12 +298,13 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
     }
 
-    /// Creates a skill.
+    /// Creates a skill with its checked learning settings.
     pub async fn create_skill(
         &self,
         name: &str,
-        config: &serde_json::Value,
+        config: &lfd::CheckedConfig,
     ) -> Result<SkillRecord, StoreError> {
+        let config = config.to_value();
         let record = SkillRecord {
             id: new_id(),
             name: name.to_string(),
@@ -400,9 +462,10 @@ impl Store {
     pub async fn create_job(
         &self,
         skill: &str,
-        config: &serde_json::Value,
+        config: &lfd::CheckedConfig,
         max_queued: usize,
     ) -> Result<Option<JobRecord>, StoreError> {
+        let config = config.to_value();
         let id = new_id();
         let now = now_ms();
         // The columns left out start NULL: untyped NULLs in a SELECT list would be text to
@@ -488,7 +551,7 @@ impl Store {
         &self,
         job: &str,
         owner: &str,
-        state: &str,
+        state: JobState,
         error: Option<&str>,
         progress: &serde_json::Value,
         model: Option<&str>,
@@ -523,7 +586,7 @@ impl Store {
             None => None,
         };
         sqlx::query("UPDATE jobs SET state = $1, error = $2, progress = $3, finished_at = $4, model_id = $5, owner = NULL, locked_until = NULL WHERE id = $6")
-            .bind(state)
+            .bind(state.as_str())
             .bind(error)
             .bind(progress.to_string())
             .bind(now)

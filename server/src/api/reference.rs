@@ -130,7 +130,7 @@ pub fn script_response(request: &HeaderMap) -> Response {
             plain,
         )
             .into_response(),
-        Err(e) => super::problem::ApiError::new(
+        Err(e) => crate::problem::ApiError::new(
             axum::http::StatusCode::INTERNAL_SERVER_ERROR,
             format!("the embedded API reference script is unreadable: {e}"),
         )

@@ -1,0 +1,229 @@
+//! Skills: create, list, read, delete; the latest learned model; rollouts.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use lfd::{RolloutRequest, Skill};
+use serde::Deserialize;
+
+use super::request::{body, parse_json, require_json};
+use crate::problem::{self, ApiError};
+use crate::state::AppState;
+use crate::state::Shared;
+
+/// A new skill.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateSkill {
+    /// Human name, 1 to 200 characters (not all white space).
+    #[schema(min_length = 1, max_length = 200, pattern = r"\S")]
+    name: String,
+    /// Learning settings over the defaults (any field of `LearnConfig`).
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    config: Option<serde_json::Value>,
+}
+
+#[utoipa::path(post, path = "/v1/skills", tag = "skills", request_body = CreateSkill,
+    responses((status = 201, description = "Created", body = crate::store::SkillRecord),
+              (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
+pub(crate) async fn create_skill(
+    State(state): Shared,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: CreateSkill = parse_json(&body(raw)?, "the skill")?;
+    if request.config.as_ref().is_some_and(|c| !c.is_object()) {
+        return Err(ApiError::invalid(
+            "`config` must be a JSON object of learning settings",
+        ));
+    }
+    let name = request.name.trim();
+    if name.is_empty() || name.chars().count() > 200 {
+        return Err(ApiError::invalid("`name` must have 1 to 200 characters"));
+    }
+    let config = lfd::CheckedConfig::default()
+        .with_overrides(request.config.as_ref().unwrap_or(&serde_json::json!({})))
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let skill = state.store.create_skill(name, &config).await?;
+    let location = format!("/v1/skills/{}", skill.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(skill),
+    )
+        .into_response())
+}
+
+#[utoipa::path(get, path = "/v1/skills", tag = "skills", responses((status = 200, description = "OK", body = Vec<crate::store::SkillRecord>)))]
+pub(crate) async fn list_skills(State(state): Shared) -> Result<Response, ApiError> {
+    Ok(Json(state.store.list_skills().await?).into_response())
+}
+
+pub(crate) async fn skill_or_404(
+    state: &AppState,
+    id: &str,
+) -> Result<crate::store::SkillRecord, ApiError> {
+    state
+        .store
+        .get_skill(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("skill", id))
+}
+
+#[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 200, description = "OK", body = crate::store::SkillRecord), (status = 404, description = "Not found", body = problem::Problem)))]
+pub(crate) async fn get_skill(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    Ok(Json(skill_or_404(&state, &id).await?).into_response())
+}
+
+#[utoipa::path(delete, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 204, description = "Deleted with its demos, jobs and models"), (status = 404, description = "Not found", body = problem::Problem)))]
+pub(crate) async fn delete_skill(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    if let Ok(mut cache) = state.models.lock() {
+        cache.remove(&id);
+    }
+    if state.store.delete_skill(&id).await? {
+        Ok(StatusCode::NO_CONTENT.into_response())
+    } else {
+        Err(ApiError::not_found("skill", &id))
+    }
+}
+
+#[utoipa::path(get, path = "/v1/skills/{id}/model", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    responses((status = 200, description = "The latest learned skill (quill.skill/1)", body = Object), (status = 404, description = "Not found", body = problem::Problem),
+              (status = 409, description = "The skill has no learned model yet", body = problem::Problem)))]
+pub(crate) async fn get_model(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    skill_or_404(&state, &id).await?;
+    // 409 like a rollout of such a skill: the skill exists, its state does not allow this yet.
+    let model = state.store.latest_model(&id).await?.ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "the skill has no learned model yet; start a job",
+        )
+    })?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], model).into_response())
+}
+
+/// A rollout request: `lfd::RolloutRequest` plus the robot to send it to.
+#[derive(Debug, Deserialize, Default, utoipa::ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct RolloutBody {
+    /// Where the skill frame's origin lands (m).
+    origin: Option<Vec<f64>>,
+    /// Uniform scale (0.001 to 1000).
+    scale: Option<f64>,
+    /// Rotation about the origin (rad; 2-D skills).
+    rotation: Option<f64>,
+    /// Duration factor: 2 writes twice as slowly.
+    duration: Option<f64>,
+    /// Per stroke, an explicit start (null keeps the learned one).
+    start: Option<Vec<Option<Vec<f64>>>>,
+    /// Per stroke, an explicit goal (null keeps the learned one).
+    goal: Option<Vec<Option<Vec<f64>>>>,
+    /// Sample step (s).
+    dt: Option<f64>,
+    /// Robot whose bridge should execute the trajectory.
+    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
+    pub robot: Option<String>,
+}
+
+#[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
+    request_body = RolloutBody,
+    responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
+pub(crate) async fn rollout(
+    State(state): Shared,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: RolloutBody = parse_json(&body(raw)?, "the rollout request")?;
+    if let Some(robot) = &request.robot
+        && !crate::robots::is_robot_name(robot)
+    {
+        return Err(ApiError::invalid(
+            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
+        ));
+    }
+    skill_or_404(&state, &id).await?;
+    let skill = latest_skill(&state, &id).await?;
+    let lfd_request = RolloutRequest {
+        origin: request.origin,
+        scale: request.scale,
+        rotation: request.rotation,
+        duration: request.duration,
+        start: request.start,
+        goal: request.goal,
+        dt: request.dt,
+    };
+    // A rollout is a millisecond of arithmetic (bounded by MAX_ROLLOUT_SAMPLES): cheaper on
+    // this worker than a hop to the blocking pool.
+    let mut trajectory = skill
+        .rollout(&lfd_request)
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    trajectory.skill = id.clone();
+    trajectory.rollout = crate::store::new_id();
+    state.rollouts.fetch_add(1, Ordering::Relaxed);
+    let body = serde_json::to_string(&trajectory)
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    if let Some(bus) = state.bus.get()
+        && let Err(e) = bus
+            .publish_rollout(&id, request.robot.as_deref(), &body)
+            .await
+    {
+        return Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("the rollout was computed but could not be published: {e}"),
+        ));
+    }
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+/// The latest learned skill of `id`, parsed (cached per model).
+pub(crate) async fn latest_skill(state: &AppState, id: &str) -> Result<Arc<Skill>, ApiError> {
+    let model_id = state.store.latest_model_id(id).await?.ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "the skill has no learned model yet; start a job",
+        )
+    })?;
+    if let Ok(cache) = state.models.lock()
+        && let Some((cached, skill)) = cache.get(id)
+        && *cached == model_id
+    {
+        return Ok(Arc::clone(skill));
+    }
+    let body = state
+        .store
+        .model_body(&model_id)
+        .await?
+        .ok_or_else(|| ApiError::new(StatusCode::CONFLICT, "the model was just deleted"))?;
+    let skill = Arc::new(Skill::from_json(&body).map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("stored model: {e}"),
+        )
+    })?);
+    if let Ok(mut cache) = state.models.lock() {
+        cache.insert(id.to_string(), (model_id, Arc::clone(&skill)));
+    }
+    Ok(skill)
+}

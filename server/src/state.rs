@@ -1,0 +1,40 @@
+//! What every HTTP handler shares: storage, the job runner, demonstration intake, counters,
+//! the model cache, the robots seen on Zenoh, and the Zenoh session once open.
+
+use std::sync::atomic::AtomicU64;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use lfd::Skill;
+
+use crate::bus::Bus;
+use crate::intake::Intake;
+use crate::jobs::JobRunner;
+use crate::robots::RobotRegistry;
+use crate::store::Store;
+
+/// The extractor of the shared state in handlers.
+pub type Shared = axum::extract::State<Arc<AppState>>;
+
+/// What every handler shares.
+#[derive(Debug)]
+pub struct AppState {
+    /// Storage.
+    pub store: Store,
+    /// Learning jobs.
+    pub runner: Arc<JobRunner>,
+    /// Where uploads come in, with the upload and per-skill limits.
+    pub intake: Intake,
+    /// Most jobs waiting in the queue.
+    pub max_queued_jobs: usize,
+    /// HTTP requests served.
+    pub requests: AtomicU64,
+    /// Rollouts served.
+    pub rollouts: AtomicU64,
+    /// The Zenoh session, once open (absent when Zenoh is off).
+    pub bus: OnceLock<Arc<Bus>>,
+    /// Parsed models by skill, keyed by model id: a rollout then costs one small query
+    /// instead of reading and parsing the whole skill document.
+    pub models: Mutex<std::collections::HashMap<String, (String, Arc<Skill>)>>,
+    /// The robots seen on Zenoh (empty when Zenoh is off).
+    pub robots: Arc<RobotRegistry>,
+}
