@@ -5,7 +5,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use quill_bridge::{BridgeConfig, PaperTrajectory, plan};
+use quill_bridge::{BridgeConfig, paper_trajectory, plan};
 
 struct Robot {
     config: BridgeConfig,
@@ -28,7 +28,7 @@ fn robot() -> &'static Robot {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let trajectory = match PaperTrajectory::from_json(data) {
+    let trajectory = match paper_trajectory(data) {
         Ok(t) => t,
         Err(e) => return quill_fuzz::assert_clear_error(&e.to_string()),
     };

@@ -7,12 +7,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::LearnError;
 use crate::skill::Skill;
 
-/// The trajectory document's format tag.
-pub const TRAJECTORY_FORMAT: &str = "quill.trajectory/1";
+/// The trajectory document and its format tag live in the wire contract.
+pub use quill_wire::{TRAJECTORY_FORMAT, Trajectory};
 
-/// The most samples a rollout may produce: over 16 minutes at 100 Hz, and what the robot
-/// bridge accepts in one trajectory.
-pub const MAX_ROLLOUT_SAMPLES: usize = 100_000;
+/// The most samples a rollout may produce: what a robot bridge accepts in one trajectory.
+pub const MAX_ROLLOUT_SAMPLES: usize = quill_wire::MAX_TRAJECTORY_SAMPLES;
 
 /// How to roll a skill out. Every field is optional.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -32,25 +31,6 @@ pub struct RolloutRequest {
     pub goal: Option<Vec<Option<Vec<f64>>>>,
     /// Sample step (s), the skill's `rollout_dt` by default.
     pub dt: Option<f64>,
-}
-
-/// A timed path with pen state (architecture.md §5).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Trajectory {
-    /// Always [`TRAJECTORY_FORMAT`].
-    pub format: String,
-    /// The skill it came from.
-    pub skill: String,
-    /// An identifier of this rollout (set by the server).
-    pub rollout: String,
-    /// `paper`: metres on the writing plane.
-    pub frame: String,
-    /// Times (s), strictly increasing from 0.
-    pub t: Vec<f64>,
-    /// Positions (m).
-    pub p: Vec<Vec<f64>>,
-    /// Whether the pen touches the paper at each sample.
-    pub pen_down: Vec<bool>,
 }
 
 /// The similarity transform from the skill frame to the output frame.

@@ -172,52 +172,8 @@ impl BridgeConfig {
     }
 }
 
-/// The robot's keys (architecture.md §5).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Keys {
-    /// Prefix.
-    pub prefix: String,
-    /// Robot name.
-    pub robot: String,
-}
-
-impl Keys {
-    fn robot_key(&self, leaf: &str) -> String {
-        format!("{}/robots/{}/{leaf}", self.prefix, self.robot)
-    }
-    /// Incoming trajectories.
-    pub fn trajectory(&self) -> String {
-        self.robot_key("trajectory")
-    }
-    /// Outgoing joint commands.
-    pub fn joint_command(&self) -> String {
-        self.robot_key("joint_command")
-    }
-    /// The robot's (or simulator's) joint states.
-    pub fn joint_states(&self) -> String {
-        self.robot_key("joint_states")
-    }
-    /// Bridge status events.
-    pub fn status(&self) -> String {
-        self.robot_key("status")
-    }
-    /// Stop requests.
-    pub fn stop(&self) -> String {
-        self.robot_key("stop")
-    }
-    /// The simulator's pen-tip trace.
-    pub fn pen(&self) -> String {
-        self.robot_key("pen")
-    }
-    /// The bridge's liveliness token.
-    pub fn alive(&self) -> String {
-        format!("{}/alive/bridge/{}", self.prefix, self.robot)
-    }
-    /// A skill's demo-upload queryable on the server.
-    pub fn skill_demos(&self, skill: &str) -> String {
-        format!("{}/skills/{skill}/demos", self.prefix)
-    }
-}
+/// The robot's keys (architecture.md §5), built by the wire contract.
+pub use quill_wire::RobotKeys as Keys;
 
 #[cfg(test)]
 mod tests {
@@ -242,6 +198,6 @@ mod tests {
         let keys = BridgeConfig::default().keys();
         assert_eq!(keys.trajectory(), "quill/robots/baxter-left/trajectory");
         assert_eq!(keys.alive(), "quill/alive/bridge/baxter-left");
-        assert_eq!(keys.skill_demos("s1"), "quill/skills/s1/demos");
+        assert_eq!(keys.demos("s1"), "quill/skills/s1/demos");
     }
 }

@@ -74,10 +74,8 @@ pub enum IkError {
 #[error("writing plane: {0}")]
 pub struct PlaneError(pub String);
 
-/// A payload (trajectory, joint trajectory, joint state) that cannot be used.
-#[derive(Debug, Error, Clone, PartialEq)]
-#[error("{0}")]
-pub struct PayloadError(pub String);
+/// A payload that cannot be used (the wire contract's error).
+pub use quill_wire::PayloadError;
 
 /// Why a trajectory was rejected before anything moved; the text goes out on the bridge's
 /// status key.

@@ -2,69 +2,14 @@
 //! plain state machine (no clock, no network), so that what it sends can be tested exactly.
 //! The runtime calls [`Executor::tick`] once per period and publishes what it returns.
 
-use serde::{Deserialize, Serialize};
-
 use crate::command::{JointCommand, POSITION_MODE};
 use crate::error::Rejection;
 use crate::model::JointLimits;
-use crate::plan::{JointPlan, PlanReport};
+use crate::plan::JointPlan;
 use crate::safety::CommandGuard;
 
-/// The bridge's state as published on `{prefix}/robots/{robot}/status`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum State {
-    /// Passed every check; about to move.
-    Accepted,
-    /// Waiting behind the running trajectory (busy policy `queue`).
-    Queued,
-    /// Refused; nothing moved. `reason` says why.
-    Rejected,
-    /// Moving; `progress` from 0 to 1.
-    Executing,
-    /// Finished.
-    Done,
-    /// Stopped on request (or because the robot's state went stale); holding position.
-    Stopped,
-}
-
-/// A status event.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StatusEvent {
-    /// The state.
-    pub state: State,
-    /// The trajectory's rollout id (or skill), empty when unknown.
-    pub trajectory: String,
-    /// Why, for `rejected` and `stopped`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reason: Option<String>,
-    /// Fraction of the plan executed.
-    pub progress: f64,
-    /// The checks' report, with `accepted`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub report: Option<PlanReport>,
-}
-
-impl StatusEvent {
-    /// An event without reason or report.
-    pub fn new(state: State, trajectory: &str, progress: f64) -> Self {
-        Self {
-            state,
-            trajectory: trajectory.to_string(),
-            reason: None,
-            progress,
-            report: None,
-        }
-    }
-
-    /// A rejection.
-    pub fn rejected(trajectory: &str, rejection: &Rejection) -> Self {
-        Self {
-            reason: Some(rejection.to_string()),
-            ..Self::new(State::Rejected, trajectory, 0.0)
-        }
-    }
-}
+/// The bridge's state and its status events are the wire contract's.
+pub use quill_wire::{BridgeState as State, StatusEvent};
 
 /// What one period produces.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -222,6 +167,7 @@ impl Executor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::PlanReport;
 
     fn plan(rows: usize) -> JointPlan {
         JointPlan {

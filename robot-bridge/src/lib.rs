@@ -34,4 +34,4 @@ pub use plan::{JointPlan, PlanReport, PlanSettings, plan};
 pub use plane::{PenTool, PlaneFrame, WritingPlane};
 pub use runtime::Bridge;
 pub use sim::{PenSample, Simulator};
-pub use trajectory::{JointTrajectory, PaperTrajectory};
+pub use trajectory::{JointTrajectory, Trajectory, paper_trajectory};

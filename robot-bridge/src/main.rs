@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::trajectory::JOINTS_FORMAT;
-use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, PaperTrajectory, Simulator, plan};
+use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, Simulator, paper_trajectory, plan};
 
 /// Quill's robot bridge.
 #[derive(Debug, Parser)]
@@ -122,7 +122,7 @@ struct RunArgs {
 
 #[derive(Debug, Args)]
 struct IkArgs {
-    /// A trajectory (`quill.trajectory/1`, frame `paper`).
+    /// A trajectory document (architecture.md §5), frame `paper`.
     trajectory: PathBuf,
     #[command(flatten)]
     common: Common,
@@ -263,8 +263,8 @@ fn ik(args: IkArgs) -> Result<()> {
     let plane = config.plane.frame()?;
     let bytes = std::fs::read(&args.trajectory)
         .with_context(|| format!("reading {}", args.trajectory.display()))?;
-    let trajectory = PaperTrajectory::from_json(&bytes)
-        .with_context(|| args.trajectory.display().to_string())?;
+    let trajectory =
+        paper_trajectory(&bytes).with_context(|| args.trajectory.display().to_string())?;
     let from = match args.from {
         Some(q) => q,
         None if chain.dof() == 7 => quill_bridge::sim::BAXTER_NEUTRAL.to_vec(),

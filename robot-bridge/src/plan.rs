@@ -12,7 +12,7 @@ use crate::error::Rejection;
 use crate::ik::{IkSettings, IkSolver, Orientation};
 use crate::model::Chain;
 use crate::plane::PlaneFrame;
-use crate::trajectory::PaperTrajectory;
+use crate::trajectory::Trajectory;
 
 /// Limits and choices of the planner.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,31 +120,8 @@ impl PlanSettings {
     }
 }
 
-/// What the checks found, sent with the `accepted` status and printed by `quill-bridge ik
-/// --check`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlanReport {
-    /// Samples of the incoming trajectory.
-    pub trajectory_samples: usize,
-    /// Points solved by IK (approach and retreat included).
-    pub points: usize,
-    /// Largest IK position error, m.
-    pub max_ik_error_m: f64,
-    /// Smallest distance of any planned position to its joint's limit, per joint, rad.
-    pub min_limit_distance_rad: Vec<f64>,
-    /// Peak speed as a fraction of the URDF limit, per joint (after any slow-down).
-    pub peak_velocity_fraction: Vec<f64>,
-    /// Peak acceleration as a fraction of the limit, per joint (after any slow-down).
-    pub peak_acceleration_fraction: Vec<f64>,
-    /// Largest change of any joint between consecutive path points, rad.
-    pub max_step_rad: f64,
-    /// Factor by which the trajectory was slowed down (1 = as requested).
-    pub slowdown: f64,
-    /// Length of the joint-space move to the start, s.
-    pub move_duration_s: f64,
-    /// Length of the whole plan, s.
-    pub duration_s: f64,
-}
+/// What the checks found (sent with the `accepted` status) is the wire contract's.
+pub use quill_wire::PlanReport;
 
 /// A checked plan: joint positions at the control rate.
 #[derive(Debug, Clone, PartialEq)]
@@ -241,7 +218,7 @@ const MIN_JERK_PEAK_ACCELERATION: f64 = 5.7735;
 /// The pen's height above the paper at every sample: 0 while down, the lift height while up,
 /// with minimum-jerk ramps of `ramp_s` at each lift-off and touch-down so that the pen never
 /// jumps vertically.
-fn pen_heights(trajectory: &PaperTrajectory, lift_m: f64, ramp_s: f64) -> Vec<f64> {
+fn pen_heights(trajectory: &Trajectory, lift_m: f64, ramp_s: f64) -> Vec<f64> {
     let n = trajectory.t.len();
     let mut heights = vec![0.0; n];
     let mut i = 0;
@@ -277,7 +254,7 @@ fn pen_heights(trajectory: &PaperTrajectory, lift_m: f64, ramp_s: f64) -> Vec<f6
 }
 
 fn waypoints(
-    trajectory: &PaperTrajectory,
+    trajectory: &Trajectory,
     plane: &PlaneFrame,
     settings: &PlanSettings,
 ) -> Vec<Waypoint> {
@@ -286,7 +263,7 @@ fn waypoints(
     let mut points = Vec::with_capacity(trajectory.t.len() + 200);
     let t0 = trajectory.t[0];
     // Approach: straight down onto the first point, minimum jerk at the approach speed.
-    let first = trajectory.p[0];
+    let first = trajectory.xy(0);
     let drop = plane.approach_height_m - heights[0];
     let approach_s = (MIN_JERK_PEAK_VELOCITY * drop / plane.approach_speed_m_s).max(4.0 * dt);
     let approach_steps = (approach_s / dt).ceil() as usize;
@@ -315,7 +292,7 @@ fn waypoints(
         }
         let (ta, tb) = (trajectory.t[sample], trajectory.t[sample + 1]);
         let u = ((tau - ta) / (tb - ta)).clamp(0.0, 1.0);
-        let (a, b) = (trajectory.p[sample], trajectory.p[sample + 1]);
+        let (a, b) = (trajectory.xy(sample), trajectory.xy(sample + 1));
         let xy = [a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u];
         let height = heights[sample] + (heights[sample + 1] - heights[sample]) * u;
         let down = if u < 1.0 {
@@ -331,7 +308,7 @@ fn waypoints(
     }
     // Retreat: straight up from the last point.
     let last_index = trajectory.t.len() - 1;
-    let last = trajectory.p[last_index];
+    let last = trajectory.xy(last_index);
     let rise = plane.approach_height_m - heights[last_index];
     let retreat_s = (MIN_JERK_PEAK_VELOCITY * rise / plane.approach_speed_m_s).max(4.0 * dt);
     let retreat_steps = (retreat_s / dt).ceil() as usize;
@@ -379,7 +356,7 @@ fn settle(
 pub fn plan(
     chain: &Chain,
     plane: &PlaneFrame,
-    trajectory: &PaperTrajectory,
+    trajectory: &Trajectory,
     current: &[f64],
     settings: &PlanSettings,
 ) -> Result<JointPlan, Rejection> {
@@ -620,9 +597,9 @@ mod tests {
     use super::*;
     use crate::model::Arm;
     use crate::plane::{PenTool, WritingPlane};
-    use crate::trajectory::TRAJECTORY_FORMAT;
+    use quill_wire::TRAJECTORY_FORMAT;
 
-    fn circle(samples: usize, radius: f64, duration: f64) -> PaperTrajectory {
+    fn circle(samples: usize, radius: f64, duration: f64) -> Trajectory {
         let t: Vec<f64> = (0..samples)
             .map(|i| duration * i as f64 / (samples - 1) as f64)
             .collect();
@@ -630,10 +607,10 @@ mod tests {
             .iter()
             .map(|&t| {
                 let a = std::f64::consts::TAU * t / duration;
-                [0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
+                vec![0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
             })
             .collect();
-        PaperTrajectory {
+        Trajectory {
             format: TRAJECTORY_FORMAT.into(),
             skill: "s".into(),
             rollout: "r".into(),
@@ -715,7 +692,7 @@ mod tests {
     fn an_unreachable_point_rejects_the_whole_trajectory_and_names_it() {
         let (chain, plane, current) = setup();
         let mut trajectory = circle(101, 0.03, 2.0);
-        trajectory.p[50] = [2.0, 2.0];
+        trajectory.p[50] = vec![2.0, 2.0];
         match plan(
             &chain,
             &plane,

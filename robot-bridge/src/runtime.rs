@@ -18,7 +18,7 @@ use crate::executor::{Executor, State, StatusEvent};
 use crate::model::Chain;
 use crate::plan::{JointPlan, plan};
 use crate::plane::PlaneFrame;
-use crate::trajectory::PaperTrajectory;
+use crate::trajectory::{Trajectory, paper_trajectory};
 
 /// The robot's latest joint state as the bridge saw it.
 #[derive(Debug, Clone)]
@@ -207,7 +207,7 @@ async fn publish_status(session: &zenoh::Session, keys: &Keys, event: &StatusEve
 }
 
 /// An id for status events: the rollout's id, else the skill's, else a counter.
-fn trajectory_id(trajectory: &PaperTrajectory, counter: &mut u64) -> String {
+fn trajectory_id(trajectory: &Trajectory, counter: &mut u64) -> String {
     *counter += 1;
     if !trajectory.rollout.is_empty() {
         trajectory.rollout.clone()
@@ -239,7 +239,7 @@ async fn run(
         period.as_secs_f64(),
         &chain.mid_range(),
     );
-    let mut queue: VecDeque<(String, PaperTrajectory)> = VecDeque::new();
+    let mut queue: VecDeque<(String, Trajectory)> = VecDeque::new();
     let mut planning: Option<Planning> = None;
     let mut counter = 0u64;
     let mut ticker = tokio::time::interval(period);
@@ -253,11 +253,11 @@ async fn run(
             _ = shutdown.changed() => break,
             payload = wiring.trajectories.recv() => {
                 let Some(payload) = payload else { break };
-                let trajectory = match PaperTrajectory::from_json(&payload) {
+                let trajectory = match paper_trajectory(&payload) {
                     Ok(t) => t,
                     Err(e) => {
                         counter += 1;
-                        let event = StatusEvent::rejected("", &Rejection::Payload(e.to_string()));
+                        let event = StatusEvent::rejected("", Rejection::Payload(e.to_string()));
                         publish_status(&session, &keys, &event).await;
                         continue;
                     }
@@ -267,7 +267,7 @@ async fn run(
                     match config.busy {
                         BusyPolicy::Reject => {
                             let running = executor.running_id().unwrap_or("(planning)").to_string();
-                            publish_status(&session, &keys, &StatusEvent::rejected(&id, &Rejection::Busy(running))).await;
+                            publish_status(&session, &keys, &StatusEvent::rejected(&id, Rejection::Busy(running))).await;
                         }
                         BusyPolicy::Queue => {
                             publish_status(&session, &keys, &StatusEvent::new(State::Queued, &id, 0.0)).await;
@@ -367,7 +367,7 @@ async fn start_planning(
     plane: &PlaneFrame,
     config: &BridgeConfig,
     id: String,
-    trajectory: PaperTrajectory,
+    trajectory: Trajectory,
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Option<Planning> {

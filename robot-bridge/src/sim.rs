@@ -6,7 +6,6 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use serde::{Deserialize, Serialize};
 use tokio::sync::watch;
 use zenoh::bytes::Encoding;
 
@@ -23,18 +22,8 @@ pub const BAXTER_NEUTRAL: [f64; 7] = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0];
 /// Pen tips closer to the paper than this count as writing, m.
 pub const CONTACT_HEIGHT_M: f64 = 5e-4;
 
-/// Where the pen tip is, relative to the paper.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PenSample {
-    /// Time, s since the Unix epoch.
-    pub stamp: f64,
-    /// Position on the paper, m.
-    pub xy: [f64; 2],
-    /// Height above the paper, m.
-    pub height_m: f64,
-    /// Whether the pen touches the paper (within [`CONTACT_HEIGHT_M`]).
-    pub down: bool,
-}
+/// The pen sample the simulator publishes is the wire contract's.
+pub use quill_wire::PenSample;
 
 /// One step of the simulated arm: each joint moves toward its target by at most its velocity
 /// limit × `period_s`, and stays inside its limits.

@@ -197,7 +197,7 @@ pub async fn teach(
     };
     let body = serde_json::to_string(&demo).map_err(|e| BridgeError::Teach(e.to_string()))?;
     let replies = session
-        .get(keys.skill_demos(skill))
+        .get(keys.demos(skill))
         .payload(body)
         .encoding(Encoding::APPLICATION_JSON)
         .timeout(Duration::from_secs(10))
@@ -213,7 +213,7 @@ pub async fn teach(
         },
         Err(_) => Err(BridgeError::Teach(format!(
             "no server answered on {} (is quill-server running with Zenoh on?)",
-            keys.skill_demos(skill)
+            keys.demos(skill)
         ))),
     };
     let _ = session.close().await;

@@ -4,17 +4,15 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use proptest::prelude::*;
-use quill_bridge::{
-    Arm, Chain, Executor, PaperTrajectory, PenTool, PlanSettings, WritingPlane, plan,
-};
+use quill_bridge::{Arm, Chain, Executor, PenTool, PlanSettings, Trajectory, WritingPlane, plan};
 
 /// A random walk on the paper from (x0, y0): steps of up to 8 mm every 5–50 ms (fast ones
 /// need slowing down), pen up or down at random, and now and then a far outlier (which must
 /// be rejected or reached safely).
-fn trajectory(x0: f64, y0: f64, steps: Vec<(f64, f64, f64, bool, bool)>) -> PaperTrajectory {
+fn trajectory(x0: f64, y0: f64, steps: Vec<(f64, f64, f64, bool, bool)>) -> Trajectory {
     let mut t = 0.0;
     let (mut x, mut y) = (x0, y0);
-    let mut out = PaperTrajectory {
+    let mut out = Trajectory {
         format: "quill.trajectory/1".into(),
         skill: String::new(),
         rollout: "prop".into(),
@@ -28,8 +26,11 @@ fn trajectory(x0: f64, y0: f64, steps: Vec<(f64, f64, f64, bool, bool)>) -> Pape
         x += dx;
         y += dy;
         out.t.push(t);
-        out.p
-            .push(if outlier { [x + 0.5, y - 0.4] } else { [x, y] });
+        out.p.push(if outlier {
+            vec![x + 0.5, y - 0.4]
+        } else {
+            vec![x, y]
+        });
         out.pen_down.push(down);
     }
     out

@@ -144,7 +144,7 @@ async fn rejected_trajectories_move_nothing_and_say_why() {
     rig.settle().await;
 
     let mut far = circle(101, 0.03, 2.0);
-    far.p[60] = [1.5, 1.5];
+    far.p[60] = vec![1.5, 1.5];
     rig.send(&far).await;
     let seen = status
         .until_state(&["rejected", "done"], Duration::from_secs(20))

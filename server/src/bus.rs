@@ -16,6 +16,7 @@ use crate::intake::Intake;
 use crate::jobs::JobEvent;
 use crate::robots::{RobotRegistry, robot_of};
 use crate::store::Store;
+use quill_wire::{Key, KeySpace, StatusEvent};
 
 /// A Zenoh failure.
 #[derive(Debug, Error)]
@@ -25,26 +26,21 @@ pub struct BusError(pub String);
 /// The server's Zenoh session and its declarations.
 pub struct Bus {
     session: zenoh::Session,
-    prefix: String,
+    keys: KeySpace,
     tasks: std::sync::Mutex<Vec<tokio::task::JoinHandle<()>>>,
     token: std::sync::Mutex<Option<zenoh::liveliness::LivelinessToken>>,
 }
 
 impl std::fmt::Debug for Bus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Bus").field("prefix", &self.prefix).finish()
+        f.debug_struct("Bus")
+            .field("prefix", &self.keys.prefix())
+            .finish()
     }
 }
 
 fn err(e: impl std::fmt::Display) -> BusError {
     BusError(e.to_string())
-}
-
-/// The skill id in a key `{prefix}/skills/{id}/...`.
-fn skill_of(key: &str, prefix: &str) -> Option<String> {
-    let rest = key.strip_prefix(prefix)?.strip_prefix("/skills/")?;
-    let id = rest.split('/').next()?;
-    (!id.is_empty() && id != "*" && id != "**").then(|| id.to_string())
 }
 
 impl Bus {
@@ -60,24 +56,24 @@ impl Bus {
     ) -> Result<Bus, BusError> {
         let config = zenoh::Config::from_json5(config_json5).map_err(err)?;
         let session = zenoh::open(config).await.map_err(err)?;
-        let prefix = prefix.trim_end_matches('/').to_string();
+        let keys = KeySpace::new(prefix);
         let mut tasks = Vec::new();
 
         let models = session
-            .declare_queryable(format!("{prefix}/skills/*/model"))
+            .declare_queryable(keys.model(quill_wire::keys::ANY))
             .await
             .map_err(err)?;
         let model_store: Store = intake.store.clone();
-        let model_prefix = prefix.clone();
+        let model_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = models.recv_async().await {
                 let key = query.key_expr().as_str().to_string();
-                let answer = match skill_of(&key, &model_prefix) {
-                    Some(skill) => model_store
-                        .latest_model(&skill)
+                let answer = match model_keys.parse(&key) {
+                    Some(Key::Model { skill }) => model_store
+                        .latest_model(skill)
                         .await
                         .map_err(|e| e.to_string()),
-                    None => Err("name one skill: {prefix}/skills/{id}/model".to_string()),
+                    _ => Err("name one skill: {prefix}/skills/{id}/model".to_string()),
                 };
                 let sent = match answer {
                     Ok(Some(model)) => {
@@ -103,11 +99,11 @@ impl Bus {
         }));
 
         let demos = session
-            .declare_queryable(format!("{prefix}/skills/*/demos"))
+            .declare_queryable(keys.demos(quill_wire::keys::ANY))
             .await
             .map_err(err)?;
         let demo_intake = intake;
-        let demo_prefix = prefix.clone();
+        let demo_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = demos.recv_async().await {
                 let key = query.key_expr().as_str().to_string();
@@ -115,7 +111,7 @@ impl Bus {
                     .payload()
                     .map(|p| p.to_bytes().into_owned())
                     .unwrap_or_default();
-                let result = upload(&demo_intake, skill_of(&key, &demo_prefix), &payload).await;
+                let result = upload(&demo_intake, skill_of(&demo_keys, &key), &payload).await;
                 let sent = match result {
                     Ok(ids) => {
                         let body = serde_json::json!({ "demos": ids }).to_string();
@@ -133,10 +129,10 @@ impl Bus {
         }));
 
         let publisher = session.clone();
-        let progress_prefix = prefix.clone();
+        let progress_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
             while let Some(event) = progress.recv().await {
-                let key = format!("{progress_prefix}/jobs/{}/progress", event.job);
+                let key = progress_keys.job_progress(&event.job);
                 let body = serde_json::to_string(&event).unwrap_or_default();
                 if let Err(e) = publisher
                     .put(key, body)
@@ -152,15 +148,15 @@ impl Bus {
         // bridge started first is seen too.
         let bridges = session
             .liveliness()
-            .declare_subscriber(format!("{prefix}/alive/bridge/*"))
+            .declare_subscriber(keys.robot(quill_wire::keys::ANY).alive())
             .history(true)
             .await
             .map_err(err)?;
         let alive_robots = Arc::clone(&robots);
-        let alive_prefix = prefix.clone();
+        let alive_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = bridges.recv_async().await {
-                let Some(robot) = robot_of(sample.key_expr().as_str(), &alive_prefix) else {
+                let Some(robot) = robot_of(sample.key_expr().as_str(), &alive_keys) else {
                     continue;
                 };
                 let now = crate::store::now_ms();
@@ -177,22 +173,18 @@ impl Bus {
             }
         }));
         let statuses = session
-            .declare_subscriber(format!("{prefix}/robots/*/status"))
+            .declare_subscriber(keys.robot(quill_wire::keys::ANY).status())
             .await
             .map_err(err)?;
         let status_robots = robots;
-        let status_prefix = prefix.clone();
+        let status_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = statuses.recv_async().await {
-                let Some(robot) = robot_of(sample.key_expr().as_str(), &status_prefix) else {
+                let Some(robot) = robot_of(sample.key_expr().as_str(), &status_keys) else {
                     continue;
                 };
-                // Status events are small; anything large or not JSON is not a bridge's.
-                let bytes = sample.payload().to_bytes();
-                if bytes.len() > 64 * 1024 {
-                    continue;
-                }
-                if let Ok(status) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+                // Anything that is not a status event is not a bridge's.
+                if let Some(status) = StatusEvent::from_payload(&sample.payload().to_bytes()) {
                     status_robots.status(&robot, status, crate::store::now_ms());
                 }
             }
@@ -200,12 +192,12 @@ impl Bus {
 
         let token = session
             .liveliness()
-            .declare_token(format!("{prefix}/alive/server/{server_id}"))
+            .declare_token(keys.alive_server(server_id))
             .await
             .map_err(err)?;
         Ok(Bus {
             session,
-            prefix,
+            keys,
             tasks: std::sync::Mutex::new(tasks),
             token: std::sync::Mutex::new(Some(token)),
         })
@@ -218,9 +210,9 @@ impl Bus {
         robot: Option<&str>,
         body: &str,
     ) -> Result<(), BusError> {
-        let mut keys = vec![format!("{}/skills/{skill}/rollouts", self.prefix)];
+        let mut keys = vec![self.keys.rollouts(skill)];
         if let Some(robot) = robot {
-            keys.push(format!("{}/robots/{robot}/trajectory", self.prefix));
+            keys.push(self.keys.robot(robot).trajectory());
         }
         for key in keys {
             self.session
@@ -252,6 +244,14 @@ impl Bus {
 
 fn problem(status: u16, detail: &str) -> String {
     serde_json::json!({ "status": status, "detail": detail }).to_string()
+}
+
+/// The skill a demo-upload query names.
+fn skill_of(keys: &KeySpace, key: &str) -> Option<String> {
+    match keys.parse(key)? {
+        Key::Demos { skill } => Some(skill.to_string()),
+        _ => None,
+    }
 }
 
 async fn upload(

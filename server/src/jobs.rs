@@ -8,7 +8,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use lfd::{Demo, DemoSet, Event, LearnError, Observer, Stage};
-use serde::Serialize;
 use tokio::sync::{Notify, broadcast, mpsc};
 
 use crate::store::{JobState, Store, now_ms};
@@ -18,87 +17,19 @@ const LEASE_MS: i64 = 30_000;
 /// How often a running job renews its lease, saves progress and checks for cancellation.
 const HEARTBEAT: Duration = Duration::from_secs(2);
 
-/// A progress or state event of one job, as sent to SSE clients.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct JobEvent {
-    /// Job id.
-    pub job: String,
-    /// Where the job is in its life.
-    pub state: JobState,
-    /// Stage of learning (`align`, `mixture`, `gmr`, `dmp`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stage: Option<String>,
-    /// Stroke being learned.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stroke: Option<usize>,
-    /// Output coordinate of the mixture being fitted.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub dim: Option<usize>,
-    /// EM iteration.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub iteration: Option<usize>,
-    /// Log-likelihood at that iteration (fitted space).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub log_likelihood: Option<f64>,
-    /// Mixtures finished out of all.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub mixtures_done: Option<u64>,
-    /// Why it failed or was cancelled.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-    /// On success: which demonstrations were learned from and which were set aside
-    /// (the skill's `selection`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub selection: Option<serde_json::Value>,
-    /// On a failure that the demonstrations cause (they disagree): an RFC 9457 problem with
-    /// status 422 and the `groups` of demonstrations that are one motion.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub problem: Option<serde_json::Value>,
-}
+/// A progress or state event of one job (the wire contract's), as sent to SSE clients and
+/// published on Zenoh.
+pub use quill_wire::JobEvent;
 
-impl JobEvent {
-    /// An event carrying only a state.
-    pub fn state(job: &str, state: JobState, error: Option<String>) -> Self {
-        JobEvent {
-            job: job.to_string(),
-            state,
-            stage: None,
-            stroke: None,
-            dim: None,
-            iteration: None,
-            log_likelihood: None,
-            mixtures_done: None,
-            error,
-            selection: None,
-            problem: None,
-        }
-    }
-
-    /// The final event of an ended job, from its stored record (its progress keeps the
-    /// selection or the problem).
-    pub fn final_of(record: &crate::store::JobRecord) -> Self {
-        Self::ended(
-            &record.id,
-            record.state,
-            record.error.clone(),
-            &record.progress,
-        )
-    }
-
-    /// The final event of a job that ended in `state` with the final `progress` (which
-    /// keeps the selection or the problem): the same whether it is sent as the job ends or
-    /// read back from the store later.
-    fn ended(
-        job: &str,
-        state: JobState,
-        error: Option<String>,
-        progress: &serde_json::Value,
-    ) -> Self {
-        let mut event = JobEvent::state(job, state, error);
-        event.selection = progress.get("selection").cloned();
-        event.problem = progress.get("problem").cloned();
-        event
-    }
+/// The final event of an ended job, from its stored record (its progress keeps the
+/// selection or the problem).
+pub fn final_event(record: &crate::store::JobRecord) -> JobEvent {
+    JobEvent::ended(
+        &record.id,
+        record.state,
+        record.error.clone(),
+        &record.progress,
+    )
 }
 
 /// The problem document of a job that failed because its demonstrations disagree.

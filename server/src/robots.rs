@@ -7,6 +7,8 @@
 use std::collections::BTreeMap;
 use std::sync::Mutex;
 
+use quill_wire::keys::RobotTopic;
+use quill_wire::{Key, KeySpace, StatusEvent};
 use serde::Serialize;
 
 /// What the server knows of one robot.
@@ -22,7 +24,7 @@ pub struct RobotPresence {
     pub gone_ms: Option<i64>,
     /// The bridge's last status event (`{state, trajectory, progress, ...}`), if any.
     #[schema(value_type = Option<Object>)]
-    pub status: Option<serde_json::Value>,
+    pub status: Option<StatusEvent>,
     /// When that status arrived (ms since the Unix epoch).
     pub status_ms: Option<i64>,
 }
@@ -69,7 +71,7 @@ impl RobotRegistry {
     }
 
     /// Records the last status event of `robot`.
-    pub fn status(&self, robot: &str, status: serde_json::Value, now_ms: i64) {
+    pub fn status(&self, robot: &str, status: StatusEvent, now_ms: i64) {
         self.update(robot, |presence| {
             presence.status = Some(status);
             presence.status_ms = Some(now_ms);
@@ -115,12 +117,14 @@ impl RobotRegistry {
 }
 
 /// The robot name in `{prefix}/alive/bridge/{robot}` or `{prefix}/robots/{robot}/status`.
-pub fn robot_of(key: &str, prefix: &str) -> Option<String> {
-    let rest = key.strip_prefix(prefix)?;
-    let name = if let Some(rest) = rest.strip_prefix("/alive/bridge/") {
-        rest
-    } else {
-        rest.strip_prefix("/robots/")?.strip_suffix("/status")?
+pub fn robot_of(key: &str, keys: &KeySpace) -> Option<String> {
+    let name = match keys.parse(key)? {
+        Key::AliveBridge { robot } => robot,
+        Key::Robot {
+            robot,
+            topic: RobotTopic::Status,
+        } => robot,
+        _ => return None,
     };
     is_robot_name(name).then(|| name.to_string())
 }
@@ -139,26 +143,34 @@ pub fn is_robot_name(name: &str) -> bool {
 mod tests {
     use super::*;
 
+    fn robot_of_key(key: &str, prefix: &str) -> Option<String> {
+        robot_of(key, &KeySpace::new(prefix))
+    }
+
     #[test]
     fn names_come_from_both_key_shapes_and_nothing_else() {
         assert_eq!(
-            robot_of("quill/alive/bridge/baxter-left", "quill").as_deref(),
+            robot_of_key("quill/alive/bridge/baxter-left", "quill").as_deref(),
             Some("baxter-left")
         );
         assert_eq!(
-            robot_of("quill/robots/baxter-right/status", "quill").as_deref(),
+            robot_of_key("quill/robots/baxter-right/status", "quill").as_deref(),
             Some("baxter-right")
         );
-        assert_eq!(robot_of("quill/robots/a/b/status", "quill"), None);
-        assert_eq!(robot_of("quill/robots/x/pen", "quill"), None);
-        assert_eq!(robot_of("other/alive/bridge/x", "quill"), None);
+        assert_eq!(robot_of_key("quill/robots/a/b/status", "quill"), None);
+        assert_eq!(robot_of_key("quill/robots/x/pen", "quill"), None);
+        assert_eq!(robot_of_key("other/alive/bridge/x", "quill"), None);
     }
 
     #[test]
     fn a_robot_arrives_reports_and_leaves() {
         let registry = RobotRegistry::default();
         registry.arrived("baxter-left", 10);
-        registry.status("baxter-left", serde_json::json!({"state": "done"}), 20);
+        registry.status(
+            "baxter-left",
+            StatusEvent::new(quill_wire::BridgeState::Done, "r", 1.0),
+            20,
+        );
         let presence = registry.get("baxter-left").unwrap();
         assert!(presence.alive);
         assert_eq!(presence.since_ms, Some(10));
@@ -166,7 +178,10 @@ mod tests {
         let presence = registry.get("baxter-left").unwrap();
         assert!(!presence.alive);
         assert_eq!(presence.gone_ms, Some(30));
-        assert_eq!(presence.status.unwrap()["state"], "done");
+        assert_eq!(
+            presence.status.unwrap().state,
+            quill_wire::BridgeState::Done
+        );
         registry.arrived("baxter-left", 40);
         assert_eq!(registry.get("baxter-left").unwrap().gone_ms, None);
     }

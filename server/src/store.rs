@@ -44,7 +44,7 @@ pub fn new_id() -> String {
 }
 
 /// A skill as stored.
-#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq, utoipa::ToSchema)]
 pub struct SkillRecord {
     /// Identifier.
     pub id: String,
@@ -70,70 +70,18 @@ pub struct DemoRecord {
     pub created_at: i64,
 }
 
-/// Where a job is in its life. Stored as its lowercase name, which is also its JSON form.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, utoipa::ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum JobState {
-    /// Waiting for a worker.
-    Queued,
-    /// A worker is learning it.
-    Running,
-    /// Ended with a model.
-    Succeeded,
-    /// Ended without one (the error says why).
-    Failed,
-    /// Cancelled by a client.
-    Cancelled,
-}
-
-impl JobState {
-    /// The stored and JSON name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobState::Queued => "queued",
-            JobState::Running => "running",
-            JobState::Succeeded => "succeeded",
-            JobState::Failed => "failed",
-            JobState::Cancelled => "cancelled",
-        }
-    }
-
-    /// The state of a stored name.
-    pub fn from_name(name: &str) -> Option<Self> {
-        [
-            JobState::Queued,
-            JobState::Running,
-            JobState::Succeeded,
-            JobState::Failed,
-            JobState::Cancelled,
-        ]
-        .into_iter()
-        .find(|s| s.as_str() == name)
-    }
-
-    /// Whether a job in this state has ended.
-    pub fn is_final(self) -> bool {
-        matches!(
-            self,
-            JobState::Succeeded | JobState::Failed | JobState::Cancelled
-        )
-    }
-}
-
-impl std::fmt::Display for JobState {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+/// Where a job is in its life (the wire contract's).
+pub use quill_wire::JobState;
 
 /// A learning job as stored.
-#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq, utoipa::ToSchema)]
 pub struct JobRecord {
     /// Identifier.
     pub id: String,
     /// The skill it learns.
     pub skill: String,
-    /// Where it is in its life.
+    /// Where it is in its life: `queued`, `running`, `succeeded`, `failed` or `cancelled`.
+    #[schema(value_type = String)]
     pub state: JobState,
     /// The complete learning settings of this job.
     #[schema(value_type = Object)]

@@ -23,10 +23,12 @@ fn profile_dir() -> PathBuf {
 const PROGRAMS: [&str; 3] = ["quill-server", "quill-bridge", "quill-viewer"];
 
 /// What the programs are built from, relative to the workspace root.
-const SOURCES: [&str; 9] = [
+const SOURCES: [&str; 11] = [
     "Cargo.lock",
     "Cargo.toml",
     "lfd",
+    "wire/src",
+    "wire/Cargo.toml",
     "server",
     "robot-bridge/src",
     "robot-bridge/robots",

@@ -17,78 +17,74 @@ use std::time::{Duration, Instant};
 use rerun::{LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
 use tokio::sync::{mpsc, watch};
 
+use quill_wire::keys::{ANY, RobotTopic};
+use quill_wire::{
+    JobEvent, JointCommand, JointState, Key, KeySpace, PenSample, StatusEvent, Trajectory,
+};
+
 use crate::error::ViewerError;
 
 /// Messages recorded, per kind of key.
 pub type Counts = BTreeMap<String, usize>;
 
-fn segment(key: &str, index: usize) -> String {
-    key.split('/').nth(index).unwrap_or("unknown").to_string()
-}
-
-/// Logs one received sample; returns the kind of key it was.
+/// Logs one received sample; returns the kind of key it was. A payload that is not what its
+/// key carries is not logged.
 pub fn log_sample(
     rec: &RecordingStream,
     prefix: &str,
     key: &str,
     payload: &[u8],
 ) -> Option<&'static str> {
-    let rest = key.strip_prefix(prefix)?.strip_prefix('/')?;
-    let value: serde_json::Value = serde_json::from_slice(payload).ok()?;
-    let depth = prefix.split('/').count();
-    let part = |i: usize| segment(key, depth + i);
-    let parts: Vec<&str> = rest.split('/').collect();
-    match parts.as_slice() {
-        ["skills", _, "rollouts"] => {
-            let p: Vec<[f64; 2]> = serde_json::from_value(value["p"].clone()).ok()?;
-            let down: Vec<bool> = serde_json::from_value(value["pen_down"].clone())
-                .unwrap_or_else(|_| vec![true; p.len()]);
+    match KeySpace::new(prefix).parse(key)? {
+        Key::Rollouts { skill } => {
+            let trajectory = Trajectory::from_payload(payload).ok()?;
             let mut strips: Vec<Vec<[f32; 2]>> = Vec::new();
             let mut previous = false;
-            for (point, d) in p.iter().zip(&down) {
-                if *d {
+            for (i, down) in trajectory.pen_down.iter().enumerate() {
+                if *down {
                     if !previous {
                         strips.push(Vec::new());
                     }
                     if let Some(s) = strips.last_mut() {
-                        s.push([point[0] as f32, point[1] as f32]);
+                        let [x, y] = trajectory.xy(i);
+                        s.push([x as f32, y as f32]);
                     }
                 }
-                previous = *d;
+                previous = *down;
             }
             rec.log(
-                format!("live/skills/{}/rollout", part(1)),
+                format!("live/skills/{skill}/rollout"),
                 &LineStrips2D::new(strips),
             )
             .ok()?;
             Some("rollouts")
         }
-        ["jobs", _, "progress"] => {
-            let job = part(1);
-            if let Some(ll) = value["log_likelihood"].as_f64() {
+        Key::JobProgress { job } => {
+            let event: JobEvent = serde_json::from_slice(payload).ok()?;
+            if let Some(ll) = event.log_likelihood {
                 rec.log(
                     format!("live/jobs/{job}/log_likelihood"),
                     &Scalars::new([ll]),
                 )
                 .ok()?;
             }
-            if let Some(state) = value["state"].as_str() {
-                rec.log(
-                    format!("live/jobs/{job}/state"),
-                    &TextLog::new(state.to_string()),
-                )
-                .ok()?;
-            }
+            rec.log(
+                format!("live/jobs/{job}/state"),
+                &TextLog::new(event.state.as_str()),
+            )
+            .ok()?;
             Some("progress")
         }
-        ["robots", _, leaf @ ("joint_command" | "joint_states")] => {
-            let robot = part(1);
-            let names: Vec<String> = serde_json::from_value(value["names"].clone()).ok()?;
-            let positions: Vec<f64> = serde_json::from_value(value["positions"].clone()).ok()?;
-            let group = if *leaf == "joint_command" {
-                "command"
+        Key::Robot {
+            robot,
+            topic: topic @ (RobotTopic::JointCommand | RobotTopic::JointStates),
+        } => {
+            let (names, positions, group, kind) = if topic == RobotTopic::JointCommand {
+                let command: JointCommand = serde_json::from_slice(payload).ok()?;
+                (command.names, command.positions, "command", "joint_command")
             } else {
-                "joints"
+                let state: JointState = serde_json::from_slice(payload).ok()?;
+                (state.names, state.positions, "joints", "joint_states")
             };
             for (name, q) in names.iter().zip(&positions) {
                 rec.log(
@@ -97,32 +93,35 @@ pub fn log_sample(
                 )
                 .ok()?;
             }
-            Some(if *leaf == "joint_command" {
-                "joint_command"
-            } else {
-                "joint_states"
-            })
+            Some(kind)
         }
-        ["robots", _, "status"] => {
+        Key::Robot {
+            robot,
+            topic: RobotTopic::Status,
+        } => {
+            let event = StatusEvent::from_payload(payload)?;
             let text = format!(
                 "{} {} {}",
-                value["state"].as_str().unwrap_or("?"),
-                value["trajectory"].as_str().unwrap_or(""),
-                value["reason"].as_str().unwrap_or("")
+                event.state.as_str(),
+                event.trajectory,
+                event.reason.unwrap_or_default()
             );
             rec.log(
-                format!("live/robots/{}/status", part(1)),
+                format!("live/robots/{robot}/status"),
                 &TextLog::new(text.trim().to_string()),
             )
             .ok()?;
             Some("status")
         }
-        ["robots", _, "pen"] => {
-            if value["down"] == true {
-                let xy: [f64; 2] = serde_json::from_value(value["xy"].clone()).ok()?;
+        Key::Robot {
+            robot,
+            topic: RobotTopic::Pen,
+        } => {
+            let pen: PenSample = serde_json::from_slice(payload).ok()?;
+            if pen.down {
                 rec.log(
-                    format!("live/robots/{}/pen", part(1)),
-                    &Points2D::new([[xy[0] as f32, xy[1] as f32]]),
+                    format!("live/robots/{robot}/pen"),
+                    &Points2D::new([[pen.xy[0] as f32, pen.xy[1] as f32]]),
                 )
                 .ok()?;
             }
@@ -146,17 +145,19 @@ pub async fn record(
         .map_err(|e| ViewerError::Zenoh(e.to_string()))?;
     let (tx, mut rx) = mpsc::unbounded_channel::<(String, Vec<u8>)>();
     let mut subscribers = Vec::new();
-    for pattern in [
-        "skills/*/rollouts",
-        "jobs/*/progress",
-        "robots/*/joint_command",
-        "robots/*/joint_states",
-        "robots/*/status",
-        "robots/*/pen",
+    let keys = KeySpace::new(prefix);
+    let robots = keys.robot(ANY);
+    for key in [
+        keys.rollouts(ANY),
+        keys.job_progress(ANY),
+        robots.joint_command(),
+        robots.joint_states(),
+        robots.status(),
+        robots.pen(),
     ] {
         let tx = tx.clone();
         let subscriber = session
-            .declare_subscriber(format!("{prefix}/{pattern}"))
+            .declare_subscriber(key)
             .callback(move |sample| {
                 let _ = tx.send((
                     sample.key_expr().as_str().to_string(),

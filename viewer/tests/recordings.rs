@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use lfd::{DemoSet, LearnConfig, RolloutRequest, Skill, learn};
 use quill_bridge::trajectory::JOINTS_FORMAT;
-use quill_bridge::{BridgeConfig, JointTrajectory, PaperTrajectory};
+use quill_bridge::{BridgeConfig, JointTrajectory, paper_trajectory};
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("quill-viewer-test-{}-{name}", std::process::id()));
@@ -92,8 +92,7 @@ fn yong() -> (DemoSet, Skill) {
 /// The skill's rollout planned for Baxter's left arm, as `quill-bridge ik` would write it.
 fn joints_for(skill: &Skill) -> JointTrajectory {
     let trajectory = skill.rollout(&RolloutRequest::default()).unwrap();
-    let paper =
-        PaperTrajectory::from_json(serde_json::to_string(&trajectory).unwrap().as_bytes()).unwrap();
+    let paper = paper_trajectory(serde_json::to_string(&trajectory).unwrap().as_bytes()).unwrap();
     let config = BridgeConfig::default();
     let chain = config.pen_chain().unwrap();
     let plane = config.plane.frame().unwrap();
@@ -317,7 +316,7 @@ async fn the_live_recorder_captures_the_key_space() {
     publisher
         .put(
             "quill/jobs/j1/progress",
-            r#"{"state": "running", "iteration": 3, "log_likelihood": -12.5}"#,
+            r#"{"job": "j1", "state": "running", "iteration": 3, "log_likelihood": -12.5}"#,
         )
         .await
         .unwrap();

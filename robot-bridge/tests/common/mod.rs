@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use quill_bridge::{Bridge, BridgeConfig, PaperTrajectory, Simulator};
+use quill_bridge::{Bridge, BridgeConfig, Simulator, Trajectory};
 use tokio::sync::mpsc;
 
 pub fn free_port() -> u16 {
@@ -82,7 +82,7 @@ impl Rig {
         tokio::time::sleep(Duration::from_millis(1200)).await;
     }
 
-    pub async fn send(&self, trajectory: &PaperTrajectory) {
+    pub async fn send(&self, trajectory: &Trajectory) {
         let body = serde_json::to_string(trajectory).unwrap();
         self.client
             .put(self.config.keys().trajectory(), body)
@@ -163,7 +163,7 @@ impl Collector {
 
 /// A circle of `radius` m around (0.05, 0.05) on the paper, pen down, `samples` over
 /// `duration` s.
-pub fn circle(samples: usize, radius: f64, duration: f64) -> PaperTrajectory {
+pub fn circle(samples: usize, radius: f64, duration: f64) -> Trajectory {
     let t: Vec<f64> = (0..samples)
         .map(|i| duration * i as f64 / (samples - 1) as f64)
         .collect();
@@ -171,10 +171,10 @@ pub fn circle(samples: usize, radius: f64, duration: f64) -> PaperTrajectory {
         .iter()
         .map(|&t| {
             let a = std::f64::consts::TAU * t / duration;
-            [0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
+            vec![0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
         })
         .collect();
-    PaperTrajectory {
+    Trajectory {
         format: "quill.trajectory/1".into(),
         skill: "test".into(),
         rollout: format!("circle-{samples}"),
@@ -186,13 +186,13 @@ pub fn circle(samples: usize, radius: f64, duration: f64) -> PaperTrajectory {
 }
 
 /// Distance from `point` to the polyline through the pen-down samples of `path`.
-pub fn distance_to_path(point: [f64; 2], path: &PaperTrajectory) -> f64 {
+pub fn distance_to_path(point: [f64; 2], path: &Trajectory) -> f64 {
     let mut best = f64::INFINITY;
     for i in 1..path.p.len() {
         if !(path.pen_down[i] && path.pen_down[i - 1]) {
             continue;
         }
-        let (a, b) = (path.p[i - 1], path.p[i]);
+        let (a, b) = (path.xy(i - 1), path.xy(i));
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let length2 = dx * dx + dy * dy;
         let u = if length2 > 0.0 {

@@ -191,7 +191,7 @@ pub(crate) async fn job_events(
     let receiver = state.runner.subscribe(&job);
     let record = job_or_404(&state, &job).await?;
     let first = if record.is_final() {
-        JobEvent::final_of(&record)
+        crate::jobs::final_event(&record)
     } else {
         JobEvent::state(&job, record.state, record.error.clone())
     };
@@ -235,7 +235,7 @@ pub(crate) async fn job_events(
                 && record.is_final()
             {
                 f.done = true;
-                let event = JobEvent::final_of(&record);
+                let event = crate::jobs::final_event(&record);
                 return Some((Ok(sse(&event)), f));
             }
         }

@@ -14,6 +14,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use quill_bridge::trajectory::JOINTS_FORMAT;
 use quill_bridge::{Bridge, BridgeConfig, JointTrajectory, Simulator};
 use quill_server::config::ServerConfig;
+use quill_server::store::{JobRecord, JobState, SkillRecord};
+use quill_wire::{BridgeState, JointState, PenSample, StatusEvent, Trajectory};
+use serde::Deserialize;
 
 /// Arguments of `demo`.
 #[derive(Debug, Args)]
@@ -81,7 +84,43 @@ fn mean_distance(points: &[[f64; 2]], paths: &[Vec<[f64; 2]>]) -> f64 {
     points.iter().map(|p| distance_to(*p, paths)).sum::<f64>() / points.len().max(1) as f64
 }
 
-async fn post(http: &reqwest::Client, url: &str, body: String) -> Result<serde_json::Value> {
+/// What the job's progress says while it runs (the fields the bar shows).
+#[derive(Debug, Default, Deserialize)]
+struct Progress {
+    #[serde(default)]
+    mixtures_done: Option<u64>,
+    #[serde(default)]
+    stage: Option<String>,
+}
+
+/// The ids an upload answers with.
+#[derive(Debug, Deserialize)]
+struct Uploaded {
+    demos: Vec<String>,
+}
+
+/// The clean reference path the shipped hanzi sets carry beside their demonstrations.
+#[derive(Debug, Default, Deserialize)]
+struct ShippedSet {
+    #[serde(default)]
+    reference: Option<ReferencePath>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+struct ReferencePath {
+    strokes: Vec<ReferenceStroke>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+struct ReferenceStroke {
+    xy: Vec<[f64; 2]>,
+}
+
+async fn post<T: serde::de::DeserializeOwned>(
+    http: &reqwest::Client,
+    url: &str,
+    body: String,
+) -> Result<T> {
     let response = http
         .post(url)
         .header("content-type", "application/json")
@@ -89,11 +128,17 @@ async fn post(http: &reqwest::Client, url: &str, body: String) -> Result<serde_j
         .send()
         .await?;
     let status = response.status();
-    let value: serde_json::Value = response.json().await?;
+    let text = response.text().await?;
     if !status.is_success() {
-        bail!("POST {url}: {status}: {}", value["detail"]);
+        // Errors are RFC 9457 problems; their `detail` says what is wrong.
+        #[derive(Deserialize)]
+        struct Problem {
+            detail: String,
+        }
+        let detail = serde_json::from_str::<Problem>(&text).map_or(text, |p| p.detail);
+        bail!("POST {url}: {status}: {detail}");
     }
-    Ok(value)
+    serde_json::from_str(&text).with_context(|| format!("POST {url}: unexpected answer"))
 }
 
 /// Runs `demo`.
@@ -143,7 +188,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let keys = bridge_config.keys();
 
     // Watch the robot: status events, joint states and the pen.
-    let statuses: Shared<serde_json::Value> = Arc::default();
+    let statuses: Shared<StatusEvent> = Arc::default();
     let states: Shared<(f64, Vec<f64>)> = Arc::default();
     let pen: Shared<(f64, bool)> = Arc::default();
     // Peers do not route for each other: the watcher shares the robot's session.
@@ -152,10 +197,11 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let status_sub = watcher
         .declare_subscriber(keys.status())
         .callback(move |s| {
-            if let (Ok(v), Ok(mut all)) =
-                (serde_json::from_slice(&s.payload().to_bytes()), sink.lock())
-            {
-                all.push(v);
+            if let (Some(event), Ok(mut all)) = (
+                StatusEvent::from_payload(&s.payload().to_bytes()),
+                sink.lock(),
+            ) {
+                all.push(event);
             }
         })
         .await
@@ -164,14 +210,11 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let state_sub = watcher
         .declare_subscriber(keys.joint_states())
         .callback(move |s| {
-            if let (Ok(v), Ok(mut all)) = (
-                serde_json::from_slice::<serde_json::Value>(&s.payload().to_bytes()),
+            if let (Ok(state), Ok(mut all)) = (
+                serde_json::from_slice::<JointState>(&s.payload().to_bytes()),
                 sink.lock(),
-            ) && let (Some(stamp), Ok(q)) = (
-                v["stamp"].as_f64(),
-                serde_json::from_value::<Vec<f64>>(v["positions"].clone()),
             ) {
-                all.push((stamp, q));
+                all.push((state.stamp, state.positions));
             }
         })
         .await
@@ -180,12 +223,11 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let pen_sub = watcher
         .declare_subscriber(keys.pen())
         .callback(move |s| {
-            if let (Ok(v), Ok(mut all)) = (
-                serde_json::from_slice::<serde_json::Value>(&s.payload().to_bytes()),
+            if let (Ok(sample), Ok(mut all)) = (
+                serde_json::from_slice::<PenSample>(&s.payload().to_bytes()),
                 sink.lock(),
-            ) && let Some(stamp) = v["stamp"].as_f64()
-            {
-                all.push((stamp, v["down"] == true));
+            ) {
+                all.push((sample.stamp, sample.down));
             }
         })
         .await
@@ -193,19 +235,16 @@ async fn demo(args: DemoArgs) -> Result<()> {
 
     // Upload and learn through the real HTTP API.
     let http = reqwest::Client::new();
-    let set: serde_json::Value = serde_json::from_str(data)?;
-    let name = set["name"].as_str().unwrap_or("skill").to_string();
-    let skill = post(
+    let demo_set = lfd::DemoSet::from_json(data)?;
+    let name = demo_set.name.clone();
+    let skill: SkillRecord = post(
         &http,
         &format!("{base}/v1/skills"),
         serde_json::json!({ "name": name }).to_string(),
     )
     .await?;
-    let skill_id = skill["id"]
-        .as_str()
-        .ok_or_else(|| anyhow!("no skill id"))?
-        .to_string();
-    let uploaded = post(
+    let skill_id = skill.id;
+    let uploaded: Uploaded = post(
         &http,
         &format!("{base}/v1/skills/{skill_id}/demos"),
         data.to_string(),
@@ -213,70 +252,69 @@ async fn demo(args: DemoArgs) -> Result<()> {
     .await?;
     eprintln!(
         "uploaded {} demonstrations of {name} to skill {skill_id}",
-        uploaded["demos"].as_array().map_or(0, Vec::len)
+        uploaded.demos.len()
     );
-    let demo_set = lfd::DemoSet::from_json(data)?;
     let mixtures = (demo_set.stroke_count() * demo_set.dims()).max(1) as f64;
     let learn_started = Instant::now();
-    let job = post(
+    let job: JobRecord = post(
         &http,
         &format!("{base}/v1/skills/{skill_id}/jobs"),
         "{}".into(),
     )
     .await?;
-    let job_id = job["id"]
-        .as_str()
-        .ok_or_else(|| anyhow!("no job id"))?
-        .to_string();
+    let job_id = job.id;
     let bar = ProgressBar::new(100);
     bar.set_style(
         ProgressStyle::with_template("learning {bar:40} {percent:>3}% {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let job = loop {
-        let job: serde_json::Value = http
+    loop {
+        let job: JobRecord = http
             .get(format!("{base}/v1/jobs/{job_id}"))
             .send()
             .await?
             .json()
             .await?;
-        let progress = &job["progress"];
-        if let Some(done) = progress["mixtures_done"].as_f64() {
-            bar.set_position((100.0 * done / mixtures).min(100.0) as u64);
+        let progress = Progress::deserialize(&job.progress).unwrap_or_default();
+        if let Some(done) = progress.mixtures_done {
+            bar.set_position((100.0 * done as f64 / mixtures).min(100.0) as u64);
         }
-        bar.set_message(progress["stage"].as_str().unwrap_or("").to_string());
-        match job["state"].as_str() {
-            Some("succeeded") => break job,
-            Some("failed" | "cancelled") => {
-                bail!("the learning job {}: {}", job["state"], job["error"])
+        bar.set_message(progress.stage.unwrap_or_default());
+        match job.state {
+            JobState::Succeeded => break,
+            JobState::Failed | JobState::Cancelled => bail!(
+                "the learning job {}: {}",
+                job.state,
+                job.error.unwrap_or_default()
+            ),
+            JobState::Queued | JobState::Running => {
+                tokio::time::sleep(Duration::from_millis(50)).await
             }
-            _ => tokio::time::sleep(Duration::from_millis(50)).await,
         }
-    };
+    }
     bar.finish_and_clear();
     let learn_s = learn_started.elapsed().as_secs_f64();
-    let model: serde_json::Value = http
+    let model = http
         .get(format!("{base}/v1/skills/{skill_id}/model"))
         .send()
         .await?
-        .json()
+        .text()
         .await?;
-    let learned = lfd::Skill::from_json(&model.to_string())?;
+    let learned = lfd::Skill::from_json(&model)?;
     eprintln!(
         "learned in {learn_s:.2} s (job {job_id}, {} strokes)",
         learned.strokes.len()
     );
-    let _ = job;
 
     // Roll out to the robot; the server publishes on quill/robots/baxter-left/trajectory.
     tokio::time::sleep(Duration::from_millis(800)).await;
-    let rollout = post(
+    let rollout: Trajectory = post(
         &http,
         &format!("{base}/v1/skills/{skill_id}/rollouts"),
         r#"{"robot": "baxter-left"}"#.into(),
     )
     .await?;
-    let rollout_id = rollout["rollout"].as_str().unwrap_or("").to_string();
+    let rollout_id = rollout.rollout.clone();
     let bar = ProgressBar::new(100);
     bar.set_style(
         ProgressStyle::with_template("writing  {bar:40} {percent:>3}% {msg}")
@@ -284,25 +322,26 @@ async fn demo(args: DemoArgs) -> Result<()> {
     );
     let execute_started = Instant::now();
     let report = loop {
-        let last = statuses.lock().ok().and_then(|s| {
-            s.iter()
-                .rev()
-                .find(|e| e["trajectory"] == rollout_id.as_str())
-                .cloned()
-        });
+        let last = statuses
+            .lock()
+            .ok()
+            .and_then(|s| s.iter().rev().find(|e| e.trajectory == rollout_id).cloned());
         if let Some(event) = last {
-            bar.set_position((100.0 * event["progress"].as_f64().unwrap_or(0.0)) as u64);
-            bar.set_message(event["state"].as_str().unwrap_or("").to_string());
-            match event["state"].as_str() {
-                Some("done") => {
-                    break statuses
-                        .lock()
-                        .ok()
-                        .and_then(|s| s.iter().find(|e| e["state"] == "accepted").cloned());
+            bar.set_position((100.0 * event.progress) as u64);
+            bar.set_message(event.state.as_str());
+            match event.state {
+                BridgeState::Done => {
+                    break statuses.lock().ok().and_then(|s| {
+                        s.iter()
+                            .find(|e| e.state == BridgeState::Accepted)
+                            .and_then(|e| e.report.clone())
+                    });
                 }
-                Some("rejected" | "stopped") => {
-                    bail!("the bridge {}: {}", event["state"], event["reason"])
-                }
+                BridgeState::Rejected | BridgeState::Stopped => bail!(
+                    "the bridge {}: {}",
+                    event.state.as_str(),
+                    event.reason.unwrap_or_default()
+                ),
                 _ => {}
             }
         }
@@ -354,10 +393,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
     let requested = quill_viewer::record::requested_runs(&learned);
     let trace: Vec<[f64; 2]> = written.iter().flatten().copied().collect();
-    let requested_all: Vec<Vec<[f64; 2]>> = {
-        let p: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap_or_default();
-        vec![p]
-    };
+    let requested_all: Vec<Vec<[f64; 2]>> =
+        vec![(0..rollout.t.len()).map(|i| rollout.xy(i)).collect()];
     let trace_error_max = trace
         .iter()
         .map(|p| distance_to(*p, &requested_all))
@@ -365,14 +402,10 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let trace_error_mean = mean_distance(&trace, &requested_all);
 
     // Quality against the clean reference path of the data set.
-    let reference: Vec<Vec<[f64; 2]>> = set["reference"]["strokes"]
-        .as_array()
-        .map(|strokes| {
-            strokes
-                .iter()
-                .filter_map(|s| serde_json::from_value(s["xy"].clone()).ok())
-                .collect()
-        })
+    let reference: Vec<Vec<[f64; 2]>> = serde_json::from_str::<ShippedSet>(data)
+        .ok()
+        .and_then(|set| set.reference)
+        .map(|path| path.strokes.into_iter().map(|s| s.xy).collect())
         .unwrap_or_default();
     let learned_points: Vec<[f64; 2]> = requested.iter().flatten().copied().collect();
     let demo_points: Vec<[f64; 2]> = demo_set
@@ -418,8 +451,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     if let Some(report) = report {
         println!(
             "  robot: plan of {:.1} s (slowed {:.2}× for Baxter's limits), executed in {execute_s:.1} s on the simulated left arm",
-            report["report"]["duration_s"].as_f64().unwrap_or(0.0),
-            report["report"]["slowdown"].as_f64().unwrap_or(1.0)
+            report.duration_s, report.slowdown
         );
     }
     println!(

@@ -1,0 +1,159 @@
+//! A learning job's life and its progress events, as the server sends them over SSE and
+//! publishes them on `{prefix}/jobs/{job}/progress`.
+
+use serde::{Deserialize, Serialize};
+
+/// Where a job is in its life. Stored as its lowercase name, which is also its JSON form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Waiting for a worker.
+    Queued,
+    /// A worker is learning it.
+    Running,
+    /// Ended with a model.
+    Succeeded,
+    /// Ended without one (the error says why).
+    Failed,
+    /// Cancelled by a client.
+    Cancelled,
+}
+
+impl JobState {
+    /// Every state.
+    pub const ALL: [JobState; 5] = [
+        JobState::Queued,
+        JobState::Running,
+        JobState::Succeeded,
+        JobState::Failed,
+        JobState::Cancelled,
+    ];
+
+    /// The stored and JSON name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+        }
+    }
+
+    /// The state of a stored name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.as_str() == name)
+    }
+
+    /// Whether a job in this state has ended.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+impl std::fmt::Display for JobState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A progress or state event of one job.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct JobEvent {
+    /// Job id.
+    pub job: String,
+    /// Where the job is in its life.
+    pub state: JobState,
+    /// Stage of learning (`align`, `mixture`, `gmr`, `dmp`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage: Option<String>,
+    /// Stroke being learned.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stroke: Option<usize>,
+    /// Output coordinate of the mixture being fitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dim: Option<usize>,
+    /// EM iteration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iteration: Option<usize>,
+    /// Log-likelihood at that iteration (fitted space).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_likelihood: Option<f64>,
+    /// Mixtures finished out of all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mixtures_done: Option<u64>,
+    /// Why it failed or was cancelled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// On success: which demonstrations were learned from and which were set aside
+    /// (the skill's `selection`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<serde_json::Value>,
+    /// On a failure that the demonstrations cause (they disagree): an RFC 9457 problem with
+    /// status 422 and the `groups` of demonstrations that are one motion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub problem: Option<serde_json::Value>,
+}
+
+impl JobEvent {
+    /// An event carrying only a state.
+    pub fn state(job: &str, state: JobState, error: Option<String>) -> Self {
+        JobEvent {
+            job: job.to_string(),
+            state,
+            stage: None,
+            stroke: None,
+            dim: None,
+            iteration: None,
+            log_likelihood: None,
+            mixtures_done: None,
+            error,
+            selection: None,
+            problem: None,
+        }
+    }
+
+    /// The final event of a job that ended in `state` with its final `progress` (which keeps
+    /// the selection or the problem): the same whether it is sent as the job ends or read back
+    /// from the store later.
+    pub fn ended(
+        job: &str,
+        state: JobState,
+        error: Option<String>,
+        progress: &serde_json::Value,
+    ) -> Self {
+        let mut event = JobEvent::state(job, state, error);
+        event.selection = progress.get("selection").cloned();
+        event.problem = progress.get("problem").cloned();
+        event
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn states_have_one_name_each_and_events_round_trip() {
+        for state in JobState::ALL {
+            assert_eq!(JobState::from_name(state.as_str()), Some(state));
+            assert_eq!(
+                serde_json::to_value(state).unwrap(),
+                serde_json::json!(state.as_str())
+            );
+        }
+        assert_eq!(JobState::from_name("done"), None);
+        let event = JobEvent::ended(
+            "j",
+            JobState::Succeeded,
+            None,
+            &serde_json::json!({"selection": {"used": [0, 1]}}),
+        );
+        let text = serde_json::to_string(&event).unwrap();
+        assert!(!text.contains("problem"), "{text}");
+        assert_eq!(serde_json::from_str::<JobEvent>(&text).unwrap(), event);
+    }
+}

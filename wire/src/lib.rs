@@ -1,0 +1,28 @@
+//! Quill's wire contract (architecture.md §5): every payload that crosses a process, and the
+//! Zenoh key space, defined once, as typed serde structs with their validation. The server,
+//! the robot bridge, the viewer and `quill-server demo` all read and write these types; none
+//! of them spells a key or looks up a JSON field by name.
+//!
+//! - [`Trajectory`]: a rollout on the paper (`quill.trajectory/1`).
+//! - [`JointCommand`] and [`JointState`]: what goes to the robot and comes back (JSON, and
+//!   the ROS1 bytes `zenoh-bridge-ros1` carries).
+//! - [`StatusEvent`]: the bridge's state, with the checks' [`PlanReport`].
+//! - [`PenSample`]: where the (simulated) pen tip is.
+//! - [`JobEvent`]: a learning job's progress and final state.
+//! - [`KeySpace`], [`RobotKeys`] and [`Key`]: the keys, built and parsed.
+
+mod error;
+pub mod job;
+pub mod joints;
+pub mod keys;
+pub mod pen;
+pub mod status;
+pub mod trajectory;
+
+pub use error::PayloadError;
+pub use job::{JobEvent, JobState};
+pub use joints::{JointCommand, JointState};
+pub use keys::{Key, KeySpace, RobotKeys};
+pub use pen::PenSample;
+pub use status::{BridgeState, PlanReport, StatusEvent};
+pub use trajectory::{MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_SAMPLES, TRAJECTORY_FORMAT, Trajectory};

@@ -1,0 +1,123 @@
+//! The bridge's status events on `{prefix}/robots/{robot}/status`, with the report of the
+//! checks a trajectory passed.
+
+use serde::{Deserialize, Serialize};
+
+/// The bridge's state as published on `{prefix}/robots/{robot}/status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BridgeState {
+    /// Passed every check; about to move.
+    Accepted,
+    /// Waiting behind the running trajectory (busy policy `queue`).
+    Queued,
+    /// Refused; nothing moved. `reason` says why.
+    Rejected,
+    /// Moving; `progress` from 0 to 1.
+    Executing,
+    /// Finished.
+    Done,
+    /// Stopped on request (or because the robot's state went stale); holding position.
+    Stopped,
+}
+
+impl BridgeState {
+    /// The JSON name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BridgeState::Accepted => "accepted",
+            BridgeState::Queued => "queued",
+            BridgeState::Rejected => "rejected",
+            BridgeState::Executing => "executing",
+            BridgeState::Done => "done",
+            BridgeState::Stopped => "stopped",
+        }
+    }
+}
+
+/// What the checks found, sent with the `accepted` status and printed by `quill-bridge ik
+/// --check`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanReport {
+    /// Samples of the incoming trajectory.
+    pub trajectory_samples: usize,
+    /// Points solved by IK (approach and retreat included).
+    pub points: usize,
+    /// Largest IK position error, m.
+    pub max_ik_error_m: f64,
+    /// Smallest distance of any planned position to its joint's limit, per joint, rad.
+    pub min_limit_distance_rad: Vec<f64>,
+    /// Peak speed as a fraction of the URDF limit, per joint (after any slow-down).
+    pub peak_velocity_fraction: Vec<f64>,
+    /// Peak acceleration as a fraction of the limit, per joint (after any slow-down).
+    pub peak_acceleration_fraction: Vec<f64>,
+    /// Largest change of any joint between consecutive path points, rad.
+    pub max_step_rad: f64,
+    /// Factor by which the trajectory was slowed down (1 = as requested).
+    pub slowdown: f64,
+    /// Length of the joint-space move to the start, s.
+    pub move_duration_s: f64,
+    /// Length of the whole plan, s.
+    pub duration_s: f64,
+}
+
+/// A status event.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatusEvent {
+    /// The state.
+    pub state: BridgeState,
+    /// The trajectory's rollout id (or skill), empty when unknown.
+    pub trajectory: String,
+    /// Why, for `rejected` and `stopped`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// Fraction of the plan executed.
+    pub progress: f64,
+    /// The checks' report, with `accepted`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub report: Option<PlanReport>,
+}
+
+impl StatusEvent {
+    /// An event without reason or report.
+    pub fn new(state: BridgeState, trajectory: &str, progress: f64) -> Self {
+        Self {
+            state,
+            trajectory: trajectory.to_string(),
+            reason: None,
+            progress,
+            report: None,
+        }
+    }
+
+    /// A rejection for `reason`; nothing moved.
+    pub fn rejected(trajectory: &str, reason: impl std::fmt::Display) -> Self {
+        Self {
+            reason: Some(reason.to_string()),
+            ..Self::new(BridgeState::Rejected, trajectory, 0.0)
+        }
+    }
+
+    /// Parses a status payload (small by nature: anything over 64 KiB is not a bridge's).
+    pub fn from_payload(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() > 64 * 1024 {
+            return None;
+        }
+        serde_json::from_slice(bytes).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_events_round_trip_in_snake_case() {
+        let event = StatusEvent::rejected("r1", "joint left_s0 out of reach");
+        let text = serde_json::to_string(&event).unwrap();
+        assert!(text.contains(r#""state":"rejected""#), "{text}");
+        assert_eq!(StatusEvent::from_payload(text.as_bytes()), Some(event));
+        assert_eq!(StatusEvent::from_payload(b"[1]"), None);
+        assert_eq!(BridgeState::Executing.as_str(), "executing");
+    }
+}

@@ -1,0 +1,184 @@
+//! The trajectory document (architecture.md §5): what a rollout produces, what the server
+//! publishes, and what a robot bridge executes.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PayloadError;
+
+/// The trajectory document's format tag.
+pub const TRAJECTORY_FORMAT: &str = "quill.trajectory/1";
+
+/// The most samples in one trajectory: over 16 minutes at 100 Hz. A rollout longer than this
+/// is refused where it is made, and a received one where it arrives.
+pub const MAX_TRAJECTORY_SAMPLES: usize = 100_000;
+
+/// The largest trajectory payload a reader takes, bytes.
+pub const MAX_PAYLOAD_BYTES: usize = 16 * 1024 * 1024;
+
+/// A timed path with pen state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// Always [`TRAJECTORY_FORMAT`].
+    pub format: String,
+    /// The skill it came from (empty when unknown).
+    #[serde(default)]
+    pub skill: String,
+    /// An identifier of this rollout, set by the server (empty when unknown).
+    #[serde(default)]
+    pub rollout: String,
+    /// `paper`: metres on the writing plane.
+    pub frame: String,
+    /// Times (s), strictly increasing.
+    pub t: Vec<f64>,
+    /// Positions (m), one per time.
+    pub p: Vec<Vec<f64>>,
+    /// Whether the pen touches the paper at each sample; all down when absent.
+    #[serde(default)]
+    pub pen_down: Vec<bool>,
+}
+
+impl Trajectory {
+    /// Parses a received payload and checks it: size, format, at least 2 and at most
+    /// [`MAX_TRAJECTORY_SAMPLES`] samples, matching lengths, finite values, increasing
+    /// times, one dimension throughout. The error names the sample.
+    pub fn from_payload(bytes: &[u8]) -> Result<Self, PayloadError> {
+        if bytes.len() > MAX_PAYLOAD_BYTES {
+            return Err(PayloadError(format!(
+                "payload of {} bytes is over the limit of {MAX_PAYLOAD_BYTES}",
+                bytes.len()
+            )));
+        }
+        let mut trajectory: Self = serde_json::from_slice(bytes)
+            .map_err(|e| PayloadError(format!("not a {TRAJECTORY_FORMAT} payload: {e}")))?;
+        if trajectory.pen_down.is_empty() {
+            trajectory.pen_down = vec![true; trajectory.t.len()];
+        }
+        trajectory.validate()?;
+        Ok(trajectory)
+    }
+
+    /// Checks format, lengths, finiteness, time order and size.
+    pub fn validate(&self) -> Result<(), PayloadError> {
+        if self.format != TRAJECTORY_FORMAT {
+            return Err(PayloadError(format!(
+                "format is {:?}, expected {TRAJECTORY_FORMAT:?}",
+                self.format
+            )));
+        }
+        let n = self.t.len();
+        if n < 2 {
+            return Err(PayloadError(format!(
+                "t has {n} samples; at least 2 are needed"
+            )));
+        }
+        if n > MAX_TRAJECTORY_SAMPLES {
+            return Err(PayloadError(format!(
+                "t has {n} samples, over the limit of {MAX_TRAJECTORY_SAMPLES}"
+            )));
+        }
+        if self.p.len() != n || self.pen_down.len() != n {
+            return Err(PayloadError(format!(
+                "t has {n} samples but p has {} and pen_down {}",
+                self.p.len(),
+                self.pen_down.len()
+            )));
+        }
+        let dims = self.p[0].len();
+        for i in 0..n {
+            if !self.t[i].is_finite() {
+                return Err(PayloadError(format!("t[{i}] is not finite")));
+            }
+            if i > 0 && !(self.t[i] > self.t[i - 1]) {
+                return Err(PayloadError(format!(
+                    "t[{i}] = {} does not follow t[{}] = {}: times must increase",
+                    self.t[i],
+                    i - 1,
+                    self.t[i - 1]
+                )));
+            }
+            if self.p[i].len() != dims || dims == 0 {
+                return Err(PayloadError(format!(
+                    "p[{i}] has {} coordinates, p[0] has {dims}",
+                    self.p[i].len()
+                )));
+            }
+            if let Some(d) = self.p[i].iter().position(|v| !v.is_finite()) {
+                return Err(PayloadError(format!("p[{i}][{d}] is not finite")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Duration from the first to the last sample, s (0 for an empty trajectory).
+    pub fn duration_s(&self) -> f64 {
+        match (self.t.first(), self.t.last()) {
+            (Some(first), Some(last)) => last - first,
+            _ => 0.0,
+        }
+    }
+
+    /// The position at sample `i` in the plane: its first two coordinates (a 1-D position
+    /// lies on the first axis).
+    pub fn xy(&self, i: usize) -> [f64; 2] {
+        let p = &self.p[i];
+        [
+            p.first().copied().unwrap_or(0.0),
+            p.get(1).copied().unwrap_or(0.0),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn payload(t: &str, p: &str, pen: &str) -> String {
+        format!(
+            r#"{{"format":"quill.trajectory/1","skill":"s","rollout":"r","frame":"paper","t":{t},"p":{p}{pen}}}"#
+        )
+    }
+
+    #[test]
+    fn a_good_trajectory_parses_with_the_pen_down_by_default() {
+        let text = payload("[0,0.5,1]", "[[0,0],[0.1,0],[0.1,0.1]]", "");
+        let trajectory = Trajectory::from_payload(text.as_bytes()).unwrap();
+        assert_eq!(trajectory.pen_down, vec![true; 3]);
+        assert_eq!(trajectory.duration_s(), 1.0);
+        assert_eq!(trajectory.xy(2), [0.1, 0.1]);
+    }
+
+    #[test]
+    fn bad_trajectories_name_what_is_wrong() {
+        for (text, expected) in [
+            (payload("[0]", "[[0,0]]", ""), "at least 2"),
+            (payload("[0,0]", "[[0,0],[1,0]]", ""), "times must increase"),
+            (payload("[0,1]", "[[0,0]]", ""), "p has 1"),
+            (
+                payload("[0,1]", "[[0,0],[1]]", ""),
+                "p[1] has 1 coordinates",
+            ),
+            (
+                payload("[0,1]", "[[0,0],[1,0]]", r#","pen_down":[true]"#),
+                "pen_down 1",
+            ),
+            (
+                r#"{"format":"other","frame":"paper","t":[0,1],"p":[[0],[1]]}"#.to_string(),
+                "expected \"quill.trajectory/1\"",
+            ),
+            ("\u{0}garbage".to_string(), "not a quill.trajectory/1"),
+        ] {
+            let error = Trajectory::from_payload(text.as_bytes()).unwrap_err();
+            assert!(error.to_string().contains(expected), "{text}: {error}");
+        }
+        let long = format!(
+            r#"{{"format":"quill.trajectory/1","frame":"paper","t":[{}],"p":[{}]}}"#,
+            (0..=MAX_TRAJECTORY_SAMPLES)
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(","),
+            vec!["[0]"; MAX_TRAJECTORY_SAMPLES + 1].join(",")
+        );
+        let error = Trajectory::from_payload(long.as_bytes()).unwrap_err();
+        assert!(error.to_string().contains("over the limit"), "{error}");
+    }
+}
