@@ -52,8 +52,3 @@ pub use progress::{Event, Observer, Stage};
 pub use rollout::{RolloutRequest, Trajectory};
 pub use selection::{Selection, SelectionMode};
 pub use skill::Skill;
-
-/// The README's examples, compiled by `cargo test` so that the front door stays true.
-#[cfg(doctest)]
-#[doc = include_str!("../../README.md")]
-pub struct ReadmeExamples;

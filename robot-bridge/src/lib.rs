@@ -16,6 +16,7 @@ pub mod kinematics;
 pub mod model;
 pub mod plan;
 pub mod plane;
+pub mod process;
 pub mod runtime;
 pub mod safety;
 pub mod sim;

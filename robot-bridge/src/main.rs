@@ -157,16 +157,7 @@ struct TeachArgs {
 
 fn main() {
     let cli = Cli::parse();
-    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let logs = tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(filter);
-    if cli.log_format == "json" {
-        logs.json().init();
-    } else {
-        logs.init();
-    }
+    quill_bridge::process::init_logging("info", cli.log_format == "json");
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Ik(args) => ik(args),
@@ -183,29 +174,6 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
         .enable_all()
         .build()
         .context("tokio runtime")
-}
-
-async fn wait_for_signal() {
-    let interrupt = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let mut terminate =
-            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-                Ok(signal) => signal,
-                Err(_) => {
-                    let _ = interrupt.await;
-                    return;
-                }
-            };
-        tokio::select! {
-            _ = interrupt => {}
-            _ = terminate.recv() => {}
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = interrupt.await;
-    }
 }
 
 fn run(args: RunArgs) -> Result<()> {
@@ -242,7 +210,7 @@ fn run(args: RunArgs) -> Result<()> {
         let handle = bridge.shutdown_handle();
         let bridge_task = tokio::spawn(bridge.join());
         tokio::select! {
-            _ = wait_for_signal() => {
+            _ = quill_bridge::process::shutdown_signal() => {
                 let _ = handle.send(true);
             }
             _ = handle.closed() => {}
@@ -346,7 +314,7 @@ fn teach_command(args: TeachArgs) -> Result<()> {
     runtime()?.block_on(async move {
         let (stop, stop_rx) = tokio::sync::watch::channel(false);
         tokio::spawn(async move {
-            wait_for_signal().await;
+            quill_bridge::process::shutdown_signal().await;
             let _ = stop.send(true);
         });
         let outcome = teach(

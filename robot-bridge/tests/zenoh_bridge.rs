@@ -7,18 +7,15 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Rig, circle, distance_to_path};
+use common::{Received, Rig, circle, distance_to_path};
 use quill_bridge::Chain;
 use quill_bridge::command::ros1_joint_command_key;
 
-fn check_commands_within_limits(
-    commands: &[(Instant, String, serde_json::Value, Vec<u8>)],
-    period: f64,
-) {
+fn check_commands_within_limits(commands: &[Received], period: f64) {
     let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
     let mut previous: Option<Vec<f64>> = None;
-    for (_, _, command, _) in commands {
-        let q: Vec<f64> = serde_json::from_value(command["positions"].clone()).unwrap();
+    for received in commands {
+        let q: Vec<f64> = serde_json::from_value(received.value["positions"].clone()).unwrap();
         for (j, limit) in chain.limits().iter().enumerate() {
             assert!(
                 q[j] >= limit.lower && q[j] <= limit.upper,
@@ -59,8 +56,13 @@ async fn a_circle_is_executed_and_the_pen_trace_stays_within_a_millimetre() {
     let trace: Vec<[f64; 2]> = pen
         .drain()
         .into_iter()
-        .filter(|(_, _, p, _)| p["down"] == true)
-        .map(|(_, _, p, _)| [p["xy"][0].as_f64().unwrap(), p["xy"][1].as_f64().unwrap()])
+        .filter(|r| r.value["down"] == true)
+        .map(|r| {
+            [
+                r.value["xy"][0].as_f64().unwrap(),
+                r.value["xy"][1].as_f64().unwrap(),
+            ]
+        })
         .collect();
     assert!(trace.len() > 250, "{} pen-down samples", trace.len());
     let worst = trace
@@ -105,19 +107,19 @@ async fn stop_holds_position_within_one_control_period() {
     assert_eq!(seen.last().unwrap()["reason"], "stop requested");
     tokio::time::sleep(Duration::from_millis(300)).await;
     let all = commands.drain();
-    let after: Vec<_> = all.iter().filter(|(t, _, _, _)| *t > sent_stop).collect();
+    let after: Vec<_> = all.iter().filter(|r| r.at > sent_stop).collect();
     assert!(!after.is_empty(), "a hold command follows the stop");
     // One control period (10 ms) plus loopback delivery: every command that arrives later
     // than that repeats the hold position with zero velocity.
     let hold_deadline = sent_stop + Duration::from_millis(10 + 40);
-    let hold = after.last().unwrap().2["positions"].clone();
-    for (t, _, command, _) in &after {
-        if *t > hold_deadline {
-            assert_eq!(command["positions"], hold);
+    let hold = after.last().unwrap().value["positions"].clone();
+    for received in &after {
+        if received.at > hold_deadline {
+            assert_eq!(received.value["positions"], hold);
         }
     }
     assert!(
-        after.last().unwrap().2["velocities"]
+        after.last().unwrap().value["velocities"]
             .as_array()
             .unwrap()
             .iter()
@@ -125,7 +127,7 @@ async fn stop_holds_position_within_one_control_period() {
     );
     let moving_after = after
         .iter()
-        .filter(|(_, _, c, _)| c["positions"] != hold)
+        .filter(|r| r.value["positions"] != hold)
         .count();
     assert!(
         moving_after <= 2,
@@ -229,7 +231,7 @@ async fn liveliness_and_ros1_bytes_when_enabled() {
     tokio::time::sleep(Duration::from_millis(200)).await;
     let frames = ros1.drain();
     assert!(frames.len() > 100, "{} ROS1 frames", frames.len());
-    let (_, key, _, bytes) = &frames[0];
+    let (key, bytes) = (&frames[0].key, &frames[0].bytes);
     assert!(
         key.ends_with("/baxter_bridge/robot/limb/left/joint_command"),
         "{key}"

@@ -36,16 +36,7 @@ fn main() {
         Command::Demo(_) => "warn,zenoh=error",
         Command::Learn(_) | Command::Rollout(_) => "warn",
     };
-    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level));
-    let logs = tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(filter);
-    if cli.log_format == "json" {
-        logs.json().init();
-    } else {
-        logs.init();
-    }
+    quill_bridge::process::init_logging(default_level, cli.log_format == "json");
     let result = match cli.command {
         Command::Learn(args) => cmd::learn::run(args),
         Command::Demo(args) => cmd::demo::run(args),

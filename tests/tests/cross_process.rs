@@ -157,8 +157,8 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
         posted.push(rollout["rollout"].clone());
         // The server's publisher may still be rejoining the new router: retry until the
         // bridge acknowledges a rollout.
-        match tokio::time::timeout(Duration::from_secs(5), status.rx.recv()).await {
-            Ok(Some(event)) => break event,
+        match status.next(Duration::from_secs(5)).await {
+            Some(event) => break event,
             _ => assert!(
                 Instant::now() < deadline,
                 "no rollout reached the bridge after the router restart"

@@ -60,12 +60,7 @@ fn read(path: &PathBuf) -> Result<String> {
 }
 
 fn main() {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(filter)
-        .init();
+    quill_bridge::process::init_logging("info", false);
     let result = match Cli::parse().command {
         Command::Render {
             skill,
@@ -174,34 +169,11 @@ fn record(
     runtime.block_on(async move {
         let (stop, stop_rx) = tokio::sync::watch::channel(false);
         tokio::spawn(async move {
-            stop_signal().await;
+            quill_bridge::process::shutdown_signal().await;
             let _ = stop.send(true);
         });
         let counts = quill_viewer::live::record(config, &prefix, &out, duration, stop_rx).await?;
         eprintln!("recorded {counts:?} into {}", out.display());
         Ok(())
     })
-}
-
-/// SIGINT, or SIGTERM (what systemd and `docker stop` send).
-async fn stop_signal() {
-    let interrupt = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut terminate) => {
-                tokio::select! {
-                    _ = interrupt => {}
-                    _ = terminate.recv() => {}
-                }
-            }
-            Err(_) => {
-                let _ = interrupt.await;
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = interrupt.await;
-    }
 }

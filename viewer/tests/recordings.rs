@@ -5,35 +5,13 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use lfd::{DemoSet, LearnConfig, RolloutRequest, Skill, learn};
 use quill_bridge::trajectory::JOINTS_FORMAT;
 use quill_bridge::{BridgeConfig, JointTrajectory, paper_trajectory};
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("quill-viewer-test-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// The Python of a virtualenv with rerun-sdk 0.36.3. Under CI its absence fails the test.
-fn rerun_python() -> Option<PathBuf> {
-    match std::env::var("QUILL_RERUN_PYTHON") {
-        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            assert!(
-                std::env::var("CI").is_err(),
-                "QUILL_RERUN_PYTHON must name rerun-sdk's Python under CI"
-            );
-            eprintln!(
-                "QUILL_RERUN_PYTHON is not set: the rerun read-back is not checked here (.ci/run sets it)"
-            );
-            None
-        }
-    }
-}
+use quill_testkit::{TempDir, client_config, free_port, open, router_config};
 
 #[derive(Debug, serde::Deserialize)]
 struct Entity {
@@ -43,44 +21,14 @@ struct Entity {
     timelines: Vec<String>,
 }
 
-/// `rerun rrd verify`, then the entity summary from rerun's reader.
-fn read_back(python: &Path, file: &Path) -> BTreeMap<String, Entity> {
-    let rerun = python.with_file_name("rerun");
-    let verify = std::process::Command::new(&rerun)
-        .args(["rrd", "verify"])
-        .arg(file)
-        .output()
-        .unwrap();
-    assert!(
-        verify.status.success(),
-        "rerun rrd verify: {}",
-        String::from_utf8_lossy(&verify.stderr)
-    );
-    let script = format!(
-        "{}/../scripts/rrd-summary.py",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    );
-    let out = std::process::Command::new(python)
-        .arg(script)
-        .arg(file)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "rrd-summary: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+/// `rerun rrd verify`, then the entity summary from rerun's reader (`None` outside CI when
+/// rerun-sdk's Python is not named).
+fn read_back(file: &Path) -> Option<BTreeMap<String, Entity>> {
+    quill_testkit::rerun_read_back(file).map(|summary| serde_json::from_value(summary).unwrap())
 }
 
-/// A shipped demonstration set from `data/`.
 fn data(name: &str) -> DemoSet {
-    let text = std::fs::read_to_string(format!(
-        "{}/../data/{name}",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    ))
-    .unwrap();
-    DemoSet::from_json(&text).unwrap()
+    DemoSet::from_json(&quill_testkit::data(name)).unwrap()
 }
 
 fn yong() -> (DemoSet, Skill) {
@@ -123,7 +71,7 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
     let joints = joints_for(&skill);
     let config = BridgeConfig::default();
     let (chain, plane) = (config.pen_chain().unwrap(), config.plane.frame().unwrap());
-    let dir = temp("render");
+    let dir = TempDir::new("viewer-render");
     let file = dir.join("yong.rrd");
     let rec = rerun::RecordingStreamBuilder::new("quill")
         .save(&file)
@@ -145,8 +93,9 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
         .sum();
     assert_eq!(summary.components, components);
     assert_eq!(summary.demo_strokes, 15);
-    let Some(python) = rerun_python() else { return };
-    let entities = read_back(&python, &file);
+    let Some(entities) = read_back(&file) else {
+        return;
+    };
     let matching = |prefix: &str, suffix: &str| -> Vec<(&String, &Entity)> {
         entities
             .iter()
@@ -186,7 +135,6 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
         arm.rows
     );
     assert!(entities["/robot/pen_trace"].is_static && entities["/paper/pen_trace"].rows == 1);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -194,7 +142,7 @@ fn demos_the_selection_set_aside_are_drawn_apart() {
     let demos = data("lasa_multi_models_2.json");
     let skill = learn(&demos, &LearnConfig::default()).unwrap();
     assert_eq!(skill.selection.used, vec![0, 1, 2, 3]);
-    let dir = temp("excluded");
+    let dir = TempDir::new("viewer-excluded");
     let file = dir.join("mixed.rrd");
     let rec = rerun::RecordingStreamBuilder::new("quill")
         .save(&file)
@@ -203,8 +151,9 @@ fn demos_the_selection_set_aside_are_drawn_apart() {
     rec.flush_blocking().unwrap();
     drop(rec);
     assert_eq!(summary.demo_strokes, 7);
-    let Some(python) = rerun_python() else { return };
-    let entities = read_back(&python, &file);
+    let Some(entities) = read_back(&file) else {
+        return;
+    };
     let under = |prefix: &str| -> Vec<&String> {
         entities.keys().filter(|k| k.starts_with(prefix)).collect()
     };
@@ -217,7 +166,6 @@ fn demos_the_selection_set_aside_are_drawn_apart() {
         ]
     );
     assert_eq!(under("/paper/demos/").len(), 4);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 fn pixel_stats(file: &Path) -> (u32, u32, f64, usize) {
@@ -244,9 +192,9 @@ fn figures_have_the_expected_sizes_and_are_not_blank() {
     let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
     assert_eq!(requested.len(), 5);
     assert_eq!(written.len(), 5, "the robot wrote five strokes");
-    let dir = temp("figures");
+    let dir = TempDir::new("viewer-figures");
     let files = quill_viewer::figures::write_figures(
-        &dir,
+        &dir.0,
         &skill,
         Some(&demos),
         Some((&requested, &written)),
@@ -270,23 +218,14 @@ fn figures_have_the_expected_sizes_and_are_not_blank() {
         );
         assert!(colours > 8, "{name}: only {colours} colours");
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_live_recorder_captures_the_key_space() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let router = zenoh::open(zenoh::Config::from_json5(&format!(
-        r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
-    )).unwrap()).await.unwrap();
-    let client = format!(
-        r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
-    );
-    let dir = temp("live");
+    let port = free_port();
+    let router = open(&router_config(port)).await;
+    let client = client_config(port);
+    let dir = TempDir::new("viewer-live");
     let file = dir.join("live.rrd");
     let (_stop, stop_rx) = tokio::sync::watch::channel(false);
     let recorder = {
@@ -303,9 +242,7 @@ async fn the_live_recorder_captures_the_key_space() {
             .await
         })
     };
-    let publisher = zenoh::open(zenoh::Config::from_json5(&client).unwrap())
-        .await
-        .unwrap();
+    let publisher = open(&client).await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let rollout = serde_json::json!({"format": "quill.trajectory/1", "skill": "s1", "rollout": "r1", "frame": "paper",
         "t": [0.0, 0.01, 0.02, 0.03], "p": [[0.0, 0.0], [0.001, 0.0], [0.002, 0.0], [0.003, 0.001]], "pen_down": [true, true, false, true]});
@@ -349,8 +286,7 @@ async fn the_live_recorder_captures_the_key_space() {
     assert_eq!(counts.get("status"), Some(&1));
     publisher.close().await.unwrap();
     router.close().await.unwrap();
-    if let Some(python) = rerun_python() {
-        let entities = read_back(&python, &file);
+    if let Some(entities) = read_back(&file) {
         assert_eq!(entities["/live/robots/baxter-left/joints/left_s0"].rows, 10);
         assert!(
             entities["/live/robots/baxter-left/joints/left_s0"]
@@ -361,5 +297,4 @@ async fn the_live_recorder_captures_the_key_space() {
         assert_eq!(entities["/live/robots/baxter-left/status"].rows, 1);
         assert_eq!(entities["/live/jobs/j1/log_likelihood"].rows, 1);
     }
-    std::fs::remove_dir_all(dir).ok();
 }

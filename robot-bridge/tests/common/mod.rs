@@ -1,39 +1,11 @@
 //! Test harness: a Zenoh router on a free loopback port, client sessions, a bridge with a
-//! simulated Baxter on one shared session, and collectors for the bridge's keys.
-#![allow(dead_code, clippy::expect_used, clippy::unwrap_used)]
+//! simulated Baxter on one shared session (the rig), on top of `quill_testkit`.
+#![allow(dead_code, unused_imports, clippy::expect_used, clippy::unwrap_used)]
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use quill_bridge::{Bridge, BridgeConfig, Simulator, Trajectory};
-use tokio::sync::mpsc;
-
-pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-pub fn router_config(port: u16) -> String {
-    format!(
-        r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
-             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
-    )
-}
-
-pub fn client_config(port: u16) -> String {
-    format!(
-        r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
-             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
-    )
-}
-
-pub async fn open(json5: &str) -> zenoh::Session {
-    zenoh::open(zenoh::Config::from_json5(json5).unwrap())
-        .await
-        .unwrap()
-}
+pub use quill_testkit::{Collector, Received, client_config, free_port, open, router_config};
 
 /// A router, a test client, and a bridge + simulator sharing one client session.
 pub struct Rig {
@@ -99,68 +71,6 @@ impl Rig {
     }
 }
 
-pub struct Collector {
-    pub rx: mpsc::UnboundedReceiver<(Instant, String, serde_json::Value, Vec<u8>)>,
-    _subscriber: zenoh::pubsub::Subscriber<()>,
-}
-
-impl Collector {
-    /// Subscribes `session` to `key`.
-    pub async fn subscribe(session: &zenoh::Session, key: &str) -> Collector {
-        let (tx, rx) = mpsc::unbounded_channel();
-        let subscriber = session
-            .declare_subscriber(key)
-            .callback(move |sample| {
-                let value: serde_json::Value = serde_json::from_slice(&sample.payload().to_bytes())
-                    .unwrap_or(serde_json::Value::Null);
-                let _ = tx.send((
-                    Instant::now(),
-                    sample.key_expr().as_str().to_string(),
-                    value,
-                    sample.payload().to_bytes().into_owned(),
-                ));
-            })
-            .await
-            .unwrap();
-        Collector {
-            rx,
-            _subscriber: subscriber,
-        }
-    }
-
-    /// Everything received so far.
-    pub fn drain(&mut self) -> Vec<(Instant, String, serde_json::Value, Vec<u8>)> {
-        let mut out = Vec::new();
-        while let Ok(item) = self.rx.try_recv() {
-            out.push(item);
-        }
-        out
-    }
-
-    /// Waits for a status whose state is one of `states`, returning every status seen.
-    pub async fn until_state(
-        &mut self,
-        states: &[&str],
-        timeout: Duration,
-    ) -> Vec<serde_json::Value> {
-        let deadline = Instant::now() + timeout;
-        let mut seen = Vec::new();
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            match tokio::time::timeout(left, self.rx.recv()).await {
-                Ok(Some((_, _, value, _))) => {
-                    let state = value["state"].as_str().unwrap_or("").to_string();
-                    seen.push(value);
-                    if states.contains(&state.as_str()) {
-                        return seen;
-                    }
-                }
-                _ => panic!("no status in {states:?} within {timeout:?}; saw {seen:?}"),
-            }
-        }
-    }
-}
-
 /// A circle of `radius` m around (0.05, 0.05) on the paper, pen down, `samples` over
 /// `duration` s.
 pub fn circle(samples: usize, radius: f64, duration: f64) -> Trajectory {
@@ -187,21 +97,6 @@ pub fn circle(samples: usize, radius: f64, duration: f64) -> Trajectory {
 
 /// Distance from `point` to the polyline through the pen-down samples of `path`.
 pub fn distance_to_path(point: [f64; 2], path: &Trajectory) -> f64 {
-    let mut best = f64::INFINITY;
-    for i in 1..path.p.len() {
-        if !(path.pen_down[i] && path.pen_down[i - 1]) {
-            continue;
-        }
-        let (a, b) = (path.xy(i - 1), path.xy(i));
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let length2 = dx * dx + dy * dy;
-        let u = if length2 > 0.0 {
-            (((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (x, y) = (a[0] + u * dx, a[1] + u * dy);
-        best = best.min(((point[0] - x).powi(2) + (point[1] - y).powi(2)).sqrt());
-    }
-    best
+    let xy: Vec<[f64; 2]> = (0..path.t.len()).map(|i| path.xy(i)).collect();
+    quill_testkit::distance_to_polyline(point, &xy, &path.pen_down)
 }

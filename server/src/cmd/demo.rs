@@ -474,7 +474,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         println!(
             "\nserving on {base} (Zenoh tcp/127.0.0.1:{port}, robot baxter-left simulated); Ctrl-C stops"
         );
-        tokio::signal::ctrl_c().await?;
+        quill_bridge::process::shutdown_signal().await;
     }
     drop((status_sub, state_sub, pen_sub));
     bridge.shutdown().await?;

@@ -1,33 +1,14 @@
 //! Test harness of the server tests: a server on a loopback port with its own temporary
 //! SQLite file (or a given database), a real HTTP client, and helpers for the flows.
 
-#![allow(dead_code, clippy::expect_used, clippy::unwrap_used)]
+#![allow(dead_code, unused_imports, clippy::expect_used, clippy::unwrap_used)]
 
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use quill_server::RunningServer;
 use quill_server::config::ServerConfig;
 
-/// A temporary directory removed on drop.
-pub struct TempDir(pub PathBuf);
-
-impl TempDir {
-    pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!(
-            "quill-test-{tag}-{}",
-            uuid::Uuid::new_v4().simple()
-        ));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+pub use quill_testkit::{TempDir, data, free_port};
 
 /// A server started in this process.
 pub struct Harness {
@@ -76,14 +57,6 @@ impl Harness {
             server.shutdown().await;
         }
     }
-}
-
-pub fn data(name: &str) -> String {
-    std::fs::read_to_string(format!(
-        "{}/../data/{name}",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    ))
-    .expect("data file")
 }
 
 /// POSTs JSON, returning status and body.
@@ -189,12 +162,4 @@ pub async fn fresh_postgres_database(admin: &str) -> String {
     pool.close().await;
     let base = admin.rsplit_once('/').map_or(admin, |(b, _)| b);
     format!("{base}/{name}")
-}
-
-/// A free loopback port (bound and released; zenoh's test helper does the same).
-pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
 }

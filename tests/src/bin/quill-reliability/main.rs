@@ -355,8 +355,7 @@ async fn restart_router(cycles: usize, seed: u64) -> Result<()> {
                 .await;
             ensure!(code == 200, "cycle {cycle}: rollout {code} {rollout}");
             posted.push(rollout["rollout"].clone());
-            if let Ok(Some(event)) =
-                tokio::time::timeout(Duration::from_secs(3), status.rx.recv()).await
+            if let Some(event) = status.next(Duration::from_secs(3)).await
                 && posted.contains(&event["trajectory"])
             {
                 let seen = status
