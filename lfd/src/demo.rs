@@ -140,9 +140,7 @@ impl Demo {
     /// Like [`Demo::from_json`] with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
         let raw: RawDemo = serde_json::from_str(text).map_err(|e| DemoError::from_json(&e))?;
-        let mut dims = None;
-        let mut total = 0;
-        raw.validate("demo", &mut dims, limits, &mut total)
+        raw.validate_alone(limits)
     }
 
     /// Position dimension of the demo.
@@ -176,16 +174,12 @@ pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoErr
         }
         .validate(limits)
         .map(|set| set.demos),
-        (None, Some(strokes)) => {
-            let demo = RawDemo {
-                rate_hz: raw.rate_hz,
-                strokes,
-            };
-            let mut dims = None;
-            let mut total = 0;
-            demo.validate("demo", &mut dims, limits, &mut total)
-                .map(|d| vec![d])
+        (None, Some(strokes)) => RawDemo {
+            rate_hz: raw.rate_hz,
+            strokes,
         }
+        .validate_alone(limits)
+        .map(|d| vec![d]),
         (None, None) => Err(DemoError::NotDemonstrations),
     }
 }
@@ -206,13 +200,7 @@ impl DemoSet {
     /// Builds a set from already validated demonstrations, checking that they agree in
     /// stroke count and dimension.
     pub fn new(name: impl Into<String>, demos: Vec<Demo>) -> Result<Self, DemoError> {
-        let set = DemoSet {
-            name: name.into(),
-            units: "m".into(),
-            demos,
-        };
-        set.check_consistency(&Limits::default())?;
-        Ok(set)
+        Self::with_limits(name, demos, &Limits::default())
     }
 
     /// Like [`DemoSet::new`] under explicit limits: a server that stores more than the
@@ -419,6 +407,13 @@ impl RawSet {
 }
 
 impl RawDemo {
+    /// Validates a demonstration that stands alone (not in a set), located as `demo`.
+    fn validate_alone(self, limits: &Limits) -> Result<Demo, DemoError> {
+        let mut dims = None;
+        let mut total = 0;
+        self.validate("demo", &mut dims, limits, &mut total)
+    }
+
     fn validate(
         self,
         location: &str,
