@@ -71,9 +71,11 @@ pub fn align(strokes: &[&Stroke], method: Alignment, band: f64) -> AlignedStroke
     align_with(strokes, method, band, &mut |_, _| None)
 }
 
-/// The DTW result `(distance, path as (index in i, index in j))` of the pair `(i, j)` of
-/// the strokes being aligned, if the caller already has it (see [`align_with`]).
-pub type KnownPair<'a> = &'a mut dyn FnMut(usize, usize) -> Option<(f64, Vec<(usize, usize)>)>;
+/// The DTW result of the pair `(i, j)` of the strokes being aligned, if the caller already
+/// has it (see [`align_with`]): the distance, and the path as `(index in i, index in j)`
+/// when it was found at full rate.
+pub type KnownPair<'a> =
+    &'a mut dyn FnMut(usize, usize) -> Option<(f64, Option<Vec<(usize, usize)>>)>;
 
 /// [`align`], taking the DTW of a pair from `known` where it was already computed (the demo
 /// selection compares the same features with the same band).
@@ -149,8 +151,12 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64, known: KnownPair<'_>
     let features: Vec<std::cell::OnceCell<Vec<f64>>> =
         (0..m).map(|_| std::cell::OnceCell::new()).collect();
     let feature = |i: usize| features[i].get_or_init(|| shape_features(strokes[i]));
-    let mut warp = |a: usize, b: usize| {
-        known(a, b).unwrap_or_else(|| dtw(feature(a), feature(b), dims_of(strokes), band))
+    let warp = |a: usize, b: usize| dtw(feature(a), feature(b), dims_of(strokes), band);
+    let mut compared = |a: usize, b: usize| {
+        known(a, b).unwrap_or_else(|| {
+            let (distance, path) = warp(a, b);
+            (distance, Some(path))
+        })
     };
     let dims = dims_of(strokes);
     // The medoid: least total DTW distance to the others. Beyond 16 demonstrations compare
@@ -170,7 +176,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64, known: KnownPair<'_>
             for &j in &probes {
                 if i != j {
                     let key = (i.min(j), i.max(j));
-                    total += paths.entry(key).or_insert_with(|| warp(key.0, key.1)).0;
+                    total += paths.entry(key).or_insert_with(|| compared(key.0, key.1)).0;
                 }
             }
             if total < best {
@@ -188,7 +194,7 @@ fn dtw_align(strokes: &[&Stroke], duration: f64, band: f64, known: KnownPair<'_>
     for (i, s) in strokes.iter().enumerate() {
         let path: Vec<(usize, usize)> = if i == reference {
             (0..n_ref).map(|j| (j, j)).collect()
-        } else if let Some((_, p)) = paths.remove(&(reference.min(i), reference.max(i))) {
+        } else if let Some((_, Some(p))) = paths.remove(&(reference.min(i), reference.max(i))) {
             // Stored as (smaller index, larger index); put the reference first.
             if reference < i {
                 p
@@ -281,10 +287,24 @@ pub(crate) fn resample(t: &[f64], p: &[f64], dims: usize, grid: &[f64]) -> Vec<f
 /// count the local distance twice, so no path shape is favoured). Returns the normalised
 /// distance and the warping path as `(index in a, index in b)` pairs from `(0, 0)` to the
 /// ends.
+///
+/// Two sequences longer than [`MULTISCALE_FROM`] samples are warped in two passes (an
+/// extension for long, densely recorded strokes, whose full band grows with the square of
+/// their length): both are averaged down to about [`COARSE_SAMPLES`], warped in the band,
+/// and the coarse path, widened by [`COARSE_RADIUS`] coarse samples, is the window of the
+/// full-rate warping. Where the optimal path lies in that window, as for two drawings of
+/// one motion, the result is the exact one.
 pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, usize)>) {
     let (n, m) = (a.len() / dims, b.len() / dims);
     if n == 0 || m == 0 {
         return (f64::INFINITY, Vec::new());
+    }
+    if n.min(m) > MULTISCALE_FROM {
+        let factor = n.max(m).div_ceil(COARSE_SAMPLES);
+        let (coarse_a, coarse_b) = (average(a, dims, factor), average(b, dims, factor));
+        let (_, coarse_path) = dtw(&coarse_a, &coarse_b, dims, band);
+        let windows = refined_windows(&coarse_path, factor, n, m);
+        return dtw_in_windows(a, b, dims, &windows);
     }
     let band = band.clamp(0.0, 1.0);
     // Column window for row i: |i/(n−1) − j/(m−1)| ≤ band, widened so the window always
@@ -295,12 +315,86 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         0.0
     };
     let half = band * (m - 1) as f64 + ratio.max(1.0);
-    let window = |i: usize| {
-        let centre = i as f64 * ratio;
-        let lo = (centre - half).floor().max(0.0) as usize;
-        let hi = ((centre + half).ceil() as usize).min(m - 1);
-        (lo, hi)
-    };
+    let windows: Vec<(usize, usize)> = (0..n)
+        .map(|i| {
+            let centre = i as f64 * ratio;
+            let lo = (centre - half).floor().max(0.0) as usize;
+            let hi = ((centre + half).ceil() as usize).min(m - 1);
+            (lo, hi)
+        })
+        .collect();
+    dtw_in_windows(a, b, dims, &windows)
+}
+
+/// Both sequences of a pair are warped in two passes beyond this many samples (see [`dtw`]).
+pub const MULTISCALE_FROM: usize = 512;
+
+/// About how many samples the coarse pass of a two-pass warping has.
+pub const COARSE_SAMPLES: usize = 256;
+
+/// How many coarse samples the coarse path is widened by, each side, for the full pass.
+pub const COARSE_RADIUS: usize = 2;
+
+/// Means of consecutive runs of `factor` points (the last run may be shorter).
+pub(crate) fn average(x: &[f64], dims: usize, factor: usize) -> Vec<f64> {
+    let n = x.len() / dims;
+    let mut out = Vec::with_capacity(n.div_ceil(factor) * dims);
+    for start in (0..n).step_by(factor) {
+        let end = (start + factor).min(n);
+        for c in 0..dims {
+            let sum: f64 = (start..end).map(|i| x[i * dims + c]).sum();
+            out.push(sum / (end - start) as f64);
+        }
+    }
+    out
+}
+
+/// The full-rate column window of each of `n` rows from a coarse warping path of runs of
+/// `factor` samples: the columns of the coarse path's cells within [`COARSE_RADIUS`] coarse
+/// rows, each coarse column standing for its `factor` full columns. The coarse path is
+/// connected from corner to corner, so the windows admit a connected full path too.
+fn refined_windows(
+    coarse_path: &[(usize, usize)],
+    factor: usize,
+    n: usize,
+    m: usize,
+) -> Vec<(usize, usize)> {
+    let coarse_rows = n.div_ceil(factor);
+    let mut span = vec![(usize::MAX, 0usize); coarse_rows];
+    for &(i, j) in coarse_path {
+        let (lo, hi) = &mut span[i];
+        *lo = (*lo).min(j);
+        *hi = (*hi).max(j);
+    }
+    let widened: Vec<(usize, usize)> = (0..coarse_rows)
+        .map(|ci| {
+            let rows = ci.saturating_sub(COARSE_RADIUS)..=(ci + COARSE_RADIUS).min(coarse_rows - 1);
+            let lo = rows.clone().map(|r| span[r].0).min().unwrap_or(0);
+            let hi = rows.map(|r| span[r].1).max().unwrap_or(0);
+            (lo.saturating_sub(COARSE_RADIUS), hi + COARSE_RADIUS)
+        })
+        .collect();
+    (0..n)
+        .map(|i| {
+            let (lo, hi) = widened[i / factor];
+            (
+                (lo * factor).min(m - 1),
+                ((hi + 1) * factor).saturating_sub(1).min(m - 1),
+            )
+        })
+        .collect()
+}
+
+/// DTW (see [`dtw`]) with row `i` of the cost matrix restricted to the columns
+/// `windows[i].0..=windows[i].1`; the windows admit a connected path from `(0, 0)` to the
+/// ends.
+fn dtw_in_windows(
+    a: &[f64],
+    b: &[f64],
+    dims: usize,
+    windows: &[(usize, usize)],
+) -> (f64, Vec<(usize, usize)>) {
+    let (n, m) = (a.len() / dims, b.len() / dims);
     let local = |i: usize, j: usize| {
         if dims == 2 {
             // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
@@ -313,12 +407,11 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         }
         s.sqrt()
     };
-    // Only the band is stored: row i holds columns lo(i)..=hi(i) from offsets[i] on (the
-    // full n×m matrix was mostly never touched, but filled and paged in all the same).
-    let windows: Vec<(usize, usize)> = (0..n).map(window).collect();
+    // Only the windows are stored: row i holds columns lo(i)..=hi(i) from offsets[i] on
+    // (the full n×m matrix was mostly never touched, but filled and paged in all the same).
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0usize);
-    for &(lo, hi) in &windows {
+    for &(lo, hi) in windows {
         offsets.push(offsets[offsets.len() - 1] + hi + 1 - lo);
     }
     let mut band_cost = vec![f64::INFINITY; offsets[n]];

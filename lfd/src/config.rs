@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::acag::AcagSettings;
 use crate::align::Alignment;
 use crate::capacity::CapacitySettings;
+use crate::coreset::CoresetSettings;
 use crate::dmp::DmpSettings;
 use crate::error::LearnError;
 use crate::gmr::VarianceMode;
@@ -118,6 +119,8 @@ pub struct LearnConfig {
     pub components: ComponentCount,
     /// How the data-driven component and DMP basis counts are chosen.
     pub capacity: CapacitySettings,
+    /// When a mixture is fitted to a weighted coreset of its points, and how fine it is.
+    pub coreset: CoresetSettings,
     /// Which demonstrations are learned from when they are not all one motion.
     pub selection: SelectionMode,
     /// Largest K tried by `auto`.
@@ -132,6 +135,9 @@ pub struct LearnConfig {
     pub restarts: usize,
     /// Seed of the first restart.
     pub seed: u64,
+    /// The working rate (Hz): strokes recorded faster are averaged down to it by a whole
+    /// factor before learning (see `rate`).
+    pub max_rate_hz: f64,
     /// Time alignment of the demonstrations.
     pub align: Alignment,
     /// DTW band as a fraction of normalised time.
@@ -162,6 +168,7 @@ impl Default for LearnConfig {
             model: ModelKind::Ggmm,
             components: ComponentCount::Data,
             capacity: CapacitySettings::default(),
+            coreset: CoresetSettings::default(),
             selection: SelectionMode::Largest,
             max_components: 10,
             iterations: 200,
@@ -169,6 +176,7 @@ impl Default for LearnConfig {
             tolerance_rel: 1e-10,
             restarts: 3,
             seed: 0,
+            max_rate_hz: 250.0,
             align: Alignment::Dtw,
             dtw_band: 0.2,
             time_stretch: 3.0,
@@ -217,6 +225,9 @@ impl LearnConfig {
         if !(1..=100).contains(&self.restarts) {
             return bad("restarts", "must be between 1 and 100");
         }
+        if !(self.max_rate_hz >= 10.0 && self.max_rate_hz <= 100_000.0) {
+            return bad("max_rate_hz", "must lie in [10, 100000] Hz");
+        }
         if !(self.dtw_band > 0.0 && self.dtw_band <= 1.0) {
             return bad("dtw_band", "must lie in (0, 1]");
         }
@@ -251,6 +262,7 @@ impl LearnConfig {
             _ => {}
         }
         self.capacity.check()?;
+        self.coreset.check()?;
         self.dmp.check()
     }
 

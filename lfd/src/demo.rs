@@ -107,6 +107,14 @@ impl Stroke {
         self.t[self.t.len() - 1] - self.t[0]
     }
 
+    /// A stroke from parts the caller has made valid (strictly increasing finite times, at
+    /// least [`MIN_SAMPLES_PER_STROKE`] samples of `dims` finite coordinates).
+    pub(crate) fn from_checked_parts(t: Vec<f64>, p: Vec<f64>, dims: usize) -> Stroke {
+        debug_assert_eq!(t.len() * dims, p.len());
+        debug_assert!(t.windows(2).all(|w| w[1] > w[0]));
+        Stroke { t, p, dims }
+    }
+
     /// Samples `start..end` (a valid stroke stays valid: time still increases).
     pub(crate) fn slice(&self, start: usize, end: usize) -> Stroke {
         Stroke {

@@ -6,7 +6,7 @@ use crate::acag::{AcaG, AcagSettings, DensityMode};
 use crate::config::ModelKind;
 use crate::error::LearnError;
 use crate::gaussian::Gaussian;
-use crate::kmeans::kmeans;
+use crate::kmeans::kmeans_weighted;
 use crate::mixture::{Component, Mixture, TubeCache};
 
 /// Settings of one mixture fit.
@@ -78,26 +78,54 @@ pub fn fit(
     settings: &EmSettings,
     hook: IterationHook<'_>,
 ) -> Result<MixtureFit, LearnError> {
+    fit_weighted(points, None, settings, hook)
+}
+
+/// [`fit`] to weighted points: a point of weight `w` counts as `w` points at one spot (the
+/// cells of a `coreset`). Weights are positive and finite. The log-likelihood, the masses
+/// behind the mixing weights, the dead-component mass and the absolute tolerance are all
+/// in points, so a fit to a coreset reads like one to the points it stands for. With
+/// `None` this is [`fit`], to the bit.
+pub fn fit_weighted(
+    points: &[[f64; 2]],
+    weights: Option<&[f64]>,
+    settings: &EmSettings,
+    hook: IterationHook<'_>,
+) -> Result<MixtureFit, LearnError> {
     if points.len() < 3 {
         return Err(mixture_error(format!(
             "{} points are too few for a mixture (at least 3)",
             points.len()
         )));
     }
-    let floor = variance_floor(points, settings.regularization);
+    if let Some(w) = weights
+        && (w.len() != points.len() || w.iter().any(|w| !(w.is_finite() && *w > 0.0)))
+    {
+        return Err(mixture_error(format!(
+            "{} weights for {} points, or a weight that is not positive and finite",
+            w.len(),
+            points.len()
+        )));
+    }
+    let data = Weighted {
+        points,
+        weights,
+        total: weights.map_or(points.len() as f64, |w| w.iter().sum()),
+    };
+    let floor = variance_floor_weighted(points, weights, settings.regularization);
     // Every restart runs a few iterations; only the most likely one runs to convergence
     // ("short EM" screening: the restarts cost little more than one fit).
     let mut runs = Vec::with_capacity(settings.restarts.max(1));
     for restart in 0..settings.restarts.max(1) {
         let seed = settings.seed.wrapping_add(restart as u64);
-        if let Some(initial) = initialise(points, settings, seed, floor) {
+        if let Some(initial) = initialise(&data, settings, seed, floor) {
             let mut run = EmRun::new(initial, restart);
             let screen = if settings.restarts > 1 {
                 SCREENING_ITERATIONS
             } else {
                 usize::MAX
             };
-            run.advance(points, settings, floor, screen, hook)?;
+            run.advance(&data, settings, floor, screen, hook)?;
             runs.push(run);
         }
     }
@@ -112,7 +140,7 @@ pub fn fit(
             )
         })?;
     if !best.finished {
-        best.advance(points, settings, floor, usize::MAX, hook)?;
+        best.advance(&data, settings, floor, usize::MAX, hook)?;
     }
     Ok(best.into_fit())
 }
@@ -125,10 +153,41 @@ fn mixture_error(reason: String) -> LearnError {
     }
 }
 
+/// Points with their weights (`None`: all one) and the total weight.
+struct Weighted<'a> {
+    points: &'a [[f64; 2]],
+    weights: Option<&'a [f64]>,
+    total: f64,
+}
+
+impl Weighted<'_> {
+    /// The number of points the data stand for (the total weight, rounded), for the
+    /// curvature test's BIC.
+    fn point_count(&self) -> usize {
+        self.total.round() as usize
+    }
+}
+
 /// `regularization · mean of the per-coordinate variances` (acag-spec §7).
 pub fn variance_floor(points: &[[f64; 2]], regularization: f64) -> f64 {
-    let ones = vec![1.0; points.len()];
-    crate::gaussian::weighted_moments(points, &ones)
+    variance_floor_weighted(points, None, regularization)
+}
+
+/// [`variance_floor`] of weighted points.
+fn variance_floor_weighted(
+    points: &[[f64; 2]],
+    weights: Option<&[f64]>,
+    regularization: f64,
+) -> f64 {
+    let ones;
+    let weights = match weights {
+        Some(w) => w,
+        None => {
+            ones = vec![1.0; points.len()];
+            &ones
+        }
+    };
+    crate::gaussian::weighted_moments(points, weights)
         .map_or(regularization, |(_, _, s)| {
             regularization * 0.5 * (s.tt + s.xx)
         })
@@ -139,32 +198,35 @@ pub fn variance_floor(points: &[[f64; 2]], regularization: f64) -> f64 {
 /// points are dropped; with the generalized model each cluster becomes an AcaG when its
 /// PCA frame and parabola pass the curvature test (eqs. 13–14 for the variances).
 fn initialise(
-    points: &[[f64; 2]],
+    data: &Weighted<'_>,
     settings: &EmSettings,
     seed: u64,
     floor: f64,
 ) -> Option<(Mixture, usize, Vec<TubeCache>)> {
-    let clustering = kmeans(points, settings.components, seed, 100);
-    let n = points.len() as f64;
+    let points = data.points;
+    let clustering = kmeans_weighted(points, data.weights, settings.components, seed, 100);
+    let n = data.total;
     let mut weights = Vec::new();
     let mut components = Vec::new();
     let mut tubes = Vec::new();
     let mut removed = 0;
     let mut mask = vec![0.0; points.len()];
     for j in 0..clustering.centres.len() {
-        let mut count = 0usize;
-        for (m, &l) in mask.iter_mut().zip(&clustering.labels) {
-            *m = if l == j { 1.0 } else { 0.0 };
-            count += (l == j) as usize;
+        // The cluster's weight (its point count when every weight is one).
+        let mut count = 0.0;
+        for (i, (m, &l)) in mask.iter_mut().zip(&clustering.labels).enumerate() {
+            let w = data.weights.map_or(1.0, |w| w[i]);
+            *m = if l == j { w } else { 0.0 };
+            count += if l == j { w } else { 0.0 };
         }
-        let component = if count >= 3 {
-            fit_component(points, &mask, floor, settings)
+        let component = if count >= 3.0 {
+            fit_component(data, &mask, floor, settings)
         } else {
             None
         };
         match component {
             Some((c, tube)) => {
-                weights.push(count as f64 / n);
+                weights.push(count / n);
                 components.push(c);
                 tubes.push(tube);
             }
@@ -191,15 +253,16 @@ fn initialise(
 /// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian. An AcaG comes with
 /// the tube coordinates of its axis, for the first E-step.
 fn fit_component(
-    points: &[[f64; 2]],
+    data: &Weighted<'_>,
     weights: &[f64],
     floor: f64,
     settings: &EmSettings,
 ) -> Option<(Component, TubeCache)> {
+    let points = data.points;
     if settings.model == ModelKind::Ggmm {
         let mut tube = Vec::new();
         if let Some((acag, frame, _)) = AcaG::fit_with_tube(points, weights, floor, &mut tube)
-            && acag.passes(settings.acag.curvature_test, &frame, points.len())
+            && acag.passes(settings.acag.curvature_test, &frame, data.point_count())
         {
             return Some((Component::AcaG(acag), TubeCache::new(&acag, tube)));
         }
@@ -214,13 +277,14 @@ fn fit_component(
 /// term of the EM lower bound decreases. Returns the winner and, for an AcaG, the tube
 /// coordinates of its axis, for the next E-step.
 fn update_component(
-    points: &[[f64; 2]],
+    data: &Weighted<'_>,
     weights: &[f64],
     current: &Component,
     mut current_tube: TubeCache,
     floor: f64,
     settings: &EmSettings,
 ) -> Option<(Component, TubeCache)> {
+    let points = data.points;
     if settings.model == ModelKind::Gmm {
         return Gaussian::fit_weighted(points, weights, floor)
             .map(|g| (Component::Gaussian(g), TubeCache::default()));
@@ -231,7 +295,7 @@ fn update_component(
     let mut fresh_tube = Vec::new();
     // The fresh fit: an AcaG if the curvature test passes, else a Gaussian.
     let fresh = match AcaG::fit_with_tube(points, weights, floor, &mut fresh_tube) {
-        Some((acag, frame, moments)) if acag.passes(test, &frame, points.len()) => {
+        Some((acag, frame, moments)) if acag.passes(test, &frame, data.point_count()) => {
             let ll = if nearest {
                 acag.weighted_log_likelihood_of(&moments)
             } else {
@@ -354,19 +418,20 @@ impl EmRun {
     /// Runs E- and M-steps until convergence, the iteration cap, or `until` iterations.
     fn advance(
         &mut self,
-        points: &[[f64; 2]],
+        data: &Weighted<'_>,
         settings: &EmSettings,
         floor: f64,
         until: usize,
         hook: IterationHook<'_>,
     ) -> Result<(), LearnError> {
-        let n = points.len();
-        let dead_mass = 3f64.max(1e-4 * n as f64);
+        let n = data.total;
+        let dead_mass = 3f64.max(1e-4 * n);
         while !self.finished {
             let ll = match self.pending.take() {
                 Some(ll) => ll,
-                None => self.mixture.e_step_with_tubes(
-                    points,
+                None => self.mixture.weighted_e_step_with_tubes(
+                    data.points,
+                    data.weights,
                     &mut self.responsibilities,
                     &mut self.tubes,
                 ),
@@ -386,7 +451,7 @@ impl EmRun {
                     break;
                 }
                 let tolerance =
-                    (settings.tolerance_abs * n as f64).max(settings.tolerance_rel * old_ll.abs());
+                    (settings.tolerance_abs * n).max(settings.tolerance_rel * old_ll.abs());
                 if gain <= tolerance {
                     self.history.push(ll);
                     self.finished = true;
@@ -408,7 +473,7 @@ impl EmRun {
                 return Err(LearnError::Cancelled);
             }
             let (next, dropped) = m_step(
-                points,
+                data,
                 &self.responsibilities,
                 &mut self.tubes,
                 &self.mixture,
@@ -441,7 +506,7 @@ impl EmRun {
 /// responsibility mass falls below `dead_mass` (or that turn degenerate) are removed, and an
 /// AcaG with less than 5 points of mass becomes a Gaussian.
 fn m_step(
-    points: &[[f64; 2]],
+    data: &Weighted<'_>,
     responsibilities: &[f64],
     tubes: &mut Vec<TubeCache>,
     current: &Mixture,
@@ -449,6 +514,7 @@ fn m_step(
     dead_mass: f64,
     settings: &EmSettings,
 ) -> (Mixture, usize) {
+    let points = data.points;
     let n = points.len();
     let mut weights = Vec::with_capacity(current.len());
     let mut components = Vec::with_capacity(current.len());
@@ -464,11 +530,11 @@ fn m_step(
             Gaussian::fit_weighted(points, r, floor)
                 .map(|g| (Component::Gaussian(g), TubeCache::default()))
         } else {
-            update_component(points, r, component, tube, floor, settings)
+            update_component(data, r, component, tube, floor, settings)
         };
         match fitted {
             Some((c, tube)) => {
-                weights.push(mass / n as f64);
+                weights.push(mass / data.total);
                 components.push(c);
                 tubes.push(tube);
             }

@@ -16,6 +16,20 @@ pub struct Clustering {
 /// `max_iterations`). Deterministic for a given `seed`. `k` is capped at the number of
 /// points.
 pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -> Clustering {
+    kmeans_weighted(points, None, k, seed, max_iterations)
+}
+
+/// [`kmeans`] of weighted points (a point of weight `w` counts as `w` points at one spot,
+/// as the coreset's cells do, see `coreset`): the seeding draws by weight and the centres
+/// are weighted means. With `None` every weight is one, and the result is [`kmeans`]'s to
+/// the bit.
+pub fn kmeans_weighted(
+    points: &[[f64; 2]],
+    weights: Option<&[f64]>,
+    k: usize,
+    seed: u64,
+    max_iterations: usize,
+) -> Clustering {
     let n = points.len();
     let k = k.min(n).max(1);
     if n == 0 {
@@ -24,7 +38,7 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
             labels: Vec::new(),
         };
     }
-    let mut centres = plus_plus_seeding(points, k, seed);
+    let mut centres = plus_plus_seeding(points, weights, k, seed);
     // Lloyd iterations with Hamerly's bounds: a point whose distance to its own centre is
     // below both half the gap from that centre to the next one and a lower bound on its
     // distance to every other centre cannot change cluster, so it is not searched. The
@@ -58,7 +72,7 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
             .iter()
             .zip(labels.iter_mut())
             .zip(upper.iter_mut().zip(lower.iter_mut()));
-        for ((p, label), (upper, lower)) in per_point {
+        for (i, ((p, label), (upper, lower))) in per_point.enumerate() {
             let own = *label;
             'assign: {
                 if own != usize::MAX {
@@ -83,7 +97,7 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
                 *upper = first;
                 *lower = second;
             }
-            add_to_sums(&mut sums[*label], p);
+            add_to_sums(&mut sums[*label], p, weights.map_or(1.0, |w| w[i]));
         }
         if !changed {
             break;
@@ -99,17 +113,18 @@ pub fn kmeans(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -
 fn update_centres(points: &[[f64; 2]], labels: &[usize], centres: &mut [[f64; 2]]) -> Vec<f64> {
     let mut sums = vec![[0.0; 3]; centres.len()];
     for (&l, p) in labels.iter().zip(points) {
-        add_to_sums(&mut sums[l], p);
+        add_to_sums(&mut sums[l], p, 1.0);
     }
     centres_from_sums(&sums, centres)
 }
 
-/// Adds a point to its cluster's coordinate sums and count.
+/// Adds a point of weight `w` to its cluster's weighted coordinate sums and weight (exact
+/// sums and counts for `w = 1`).
 #[inline(always)]
-fn add_to_sums(sums: &mut [f64; 3], p: &[f64; 2]) {
-    sums[0] += p[0];
-    sums[1] += p[1];
-    sums[2] += 1.0;
+fn add_to_sums(sums: &mut [f64; 3], p: &[f64; 2], w: f64) {
+    sums[0] += w * p[0];
+    sums[1] += w * p[1];
+    sums[2] += w;
 }
 
 /// Moves every centre to the mean of its points, from their sums; returns how far each one
@@ -127,12 +142,26 @@ fn centres_from_sums(sums: &[[f64; 3]], centres: &mut [[f64; 2]]) -> Vec<f64> {
 }
 
 /// k-means++ seeding of `k` centres among `points` (not empty, `k` ≤ their number).
-fn plus_plus_seeding(points: &[[f64; 2]], k: usize, seed: u64) -> Vec<[f64; 2]> {
+fn plus_plus_seeding(
+    points: &[[f64; 2]],
+    weights: Option<&[f64]>,
+    k: usize,
+    seed: u64,
+) -> Vec<[f64; 2]> {
     let n = points.len();
     let mut rng = Rng::new(seed);
     let mut centres = Vec::with_capacity(k);
-    centres.push(points[rng.below(n)]);
-    let mut nearest: Vec<f64> = points.iter().map(|p| dist2(p, &centres[0])).collect();
+    let first = match weights {
+        None => rng.below(n),
+        Some(w) => draw_by_weight(w.iter().copied(), w.iter().sum(), &mut rng).unwrap_or(0),
+    };
+    centres.push(points[first]);
+    let weight = |i: usize| weights.map_or(1.0, |w| w[i]);
+    let mut nearest: Vec<f64> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| weight(i) * dist2(p, &centres[0]))
+        .collect();
     while centres.len() < k {
         let total: f64 = nearest.iter().sum();
         let chosen = if total > 0.0 {
@@ -151,11 +180,25 @@ fn plus_plus_seeding(points: &[[f64; 2]], k: usize, seed: u64) -> Vec<[f64; 2]> 
         };
         let c = points[chosen];
         centres.push(c);
-        for (d, p) in nearest.iter_mut().zip(points) {
-            *d = d.min(dist2(p, &c));
+        for (i, (d, p)) in nearest.iter_mut().zip(points).enumerate() {
+            *d = d.min(weight(i) * dist2(p, &c));
         }
     }
     centres
+}
+
+/// The index drawn with probability proportional to its weight (`total` their sum).
+fn draw_by_weight(weights: impl Iterator<Item = f64>, total: f64, rng: &mut Rng) -> Option<usize> {
+    let mut target = rng.uniform() * total;
+    let mut last = None;
+    for (i, w) in weights.enumerate() {
+        target -= w;
+        last = Some(i);
+        if target < 0.0 {
+            return last;
+        }
+    }
+    last
 }
 
 /// Relative slack on Hamerly's bounds, far above their rounding error: a point within it of
@@ -216,7 +259,7 @@ mod tests {
     /// Plain Lloyd iterations from the same k-means++ seeding and centre update: what
     /// `kmeans` must equal.
     fn lloyd(points: &[[f64; 2]], k: usize, seed: u64, max_iterations: usize) -> Clustering {
-        let mut centres = plus_plus_seeding(points, k.min(points.len()).max(1), seed);
+        let mut centres = plus_plus_seeding(points, None, k.min(points.len()).max(1), seed);
         let mut labels = vec![usize::MAX; points.len()];
         for _ in 0..max_iterations.max(1) {
             let mut changed = false;

@@ -9,8 +9,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
-use crate::capacity::{components_for, rms_spread};
+use crate::capacity::{components_for, pointwise, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
+use crate::coreset;
 use crate::demo::{DemoSet, Limits};
 use crate::dmp::{BasisCount, Dmp};
 use crate::em::{self, EmSettings, MixtureFit};
@@ -20,6 +21,7 @@ use crate::gmr::regress_with;
 use crate::mixture::{Component, Mixture};
 use crate::preprocess::Scaling;
 use crate::progress::{Event, Observer, Silent, Stage};
+use crate::rate::to_working_rate;
 use crate::rest::trim_rests;
 use crate::selection::{DemoDistances, Selection, SelectionMode, StrokePairs, select, take_pair};
 use crate::skill::{
@@ -55,7 +57,8 @@ pub fn learn_with_threads(
     config.check()?;
     set.check_consistency(&Limits::unbounded())?;
     let trimmed = trim_rests(set);
-    let all = trimmed.as_ref();
+    let working = to_working_rate(trimmed.as_ref(), config.max_rate_hz);
+    let all = working.as_ref();
     let dims = all.dims();
     let strokes = all.stroke_count();
 
@@ -373,6 +376,29 @@ fn fit_coordinate(
         .collect();
     let scaling = Scaling::fit(&data, config.time_stretch);
     let points: Vec<[f64; 2]> = data.iter().map(|&p| scaling.to_z(p)).collect();
+    // Many points (many demos, or a long stroke at a high rate): EM on their coreset.
+    let reduced = (points.len() > config.coreset.min_points).then(|| {
+        let spread_z = pointwise(stroke, d).rms_spread / scaling.x_std;
+        let steps = stroke
+            .demos
+            .iter()
+            .map(|a| a.t.len())
+            .max()
+            .unwrap_or(2)
+            .max(2);
+        let step_z = stroke.duration / (steps - 1) as f64 * scaling.time_stretch / scaling.t_std;
+        coreset::reduce(
+            &points,
+            [
+                (config.coreset.cell_steps * step_z).max(f64::MIN_POSITIVE),
+                (config.coreset.cell_spread * spread_z).max(1e-9),
+            ],
+        )
+    });
+    let (fit_points, fit_weights) = match &reduced {
+        Some(c) => (c.points.as_slice(), Some(c.weights.as_slice())),
+        None => (points.as_slice(), None),
+    };
     let settings = |components| EmSettings {
         components,
         max_iterations: config.iterations,
@@ -396,13 +422,15 @@ fn fit_coordinate(
             });
             !observer.cancelled()
         };
-        em::fit(&points, &settings(components), &mut hook).map_err(|e| match e {
-            LearnError::Mixture { reason, .. } => LearnError::Mixture {
-                stroke: k,
-                dim: d,
-                reason,
-            },
-            other => other,
+        em::fit_weighted(fit_points, fit_weights, &settings(components), &mut hook).map_err(|e| {
+            match e {
+                LearnError::Mixture { reason, .. } => LearnError::Mixture {
+                    stroke: k,
+                    dim: d,
+                    reason,
+                },
+                other => other,
+            }
         })
     };
     let fit = match config.components {

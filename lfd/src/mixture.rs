@@ -184,7 +184,21 @@ impl Mixture {
         responsibilities: &mut Vec<f64>,
         tubes: &mut Vec<TubeCache>,
     ) -> f64 {
-        e_step_kernel(self, points, responsibilities, tubes)
+        e_step_kernel(self, points, None, responsibilities, tubes)
+    }
+
+    /// [`Mixture::e_step_with_tubes`] of weighted points (a coreset's cells): each point's
+    /// responsibilities are scaled by its weight, so that they sum to it and the M-step's
+    /// weighted moments count the cell as its points, and the log-likelihood is
+    /// `Σ w_n log p(ξ_n)`. `None` is [`Mixture::e_step_with_tubes`], to the bit.
+    pub fn weighted_e_step_with_tubes(
+        &self,
+        points: &[[f64; 2]],
+        weights: Option<&[f64]>,
+        responsibilities: &mut Vec<f64>,
+        tubes: &mut Vec<TubeCache>,
+    ) -> f64 {
+        e_step_kernel(self, points, weights, responsibilities, tubes)
     }
 }
 
@@ -194,6 +208,7 @@ vectorised! {
     fn e_step_kernel(
         mixture: &Mixture,
         points: &[[f64; 2]],
+        weights: Option<&[f64]>,
         responsibilities: &mut Vec<f64>,
         tubes: &mut Vec<TubeCache>,
     ) -> f64 {
@@ -284,23 +299,38 @@ vectorised! {
                 *s += e;
             }
         }
-        let inverse: Vec<f64> = sums.iter().map(|s| 1.0 / s).collect();
+        let inverse: Vec<f64> = match weights {
+            None => sums.iter().map(|s| 1.0 / s).collect(),
+            Some(w) => sums.iter().zip(w).map(|(s, w)| w / s).collect(),
+        };
         for row in responsibilities.chunks_exact_mut(n) {
             for (r, inv) in row.iter_mut().zip(&inverse) {
                 *r *= inv;
             }
         }
-        // Sums of exp lie in [1, K]; multiplying 16 of them before one `ln` stays far from
-        // overflow (64^16 = 8e28) and saves most logarithms.
-        let mut total: f64 = maxes.iter().sum();
-        for chunk in sums.chunks(16) {
-            total += chunk.iter().product::<f64>().ln();
-        }
+        let mut total = match weights {
+            None => {
+                // Sums of exp lie in [1, K]; multiplying 16 of them before one `ln` stays
+                // far from overflow (64^16 = 8e28) and saves most logarithms.
+                let mut total: f64 = maxes.iter().sum();
+                for chunk in sums.chunks(16) {
+                    total += chunk.iter().product::<f64>().ln();
+                }
+                total
+            }
+            Some(w) => maxes
+                .iter()
+                .zip(&sums)
+                .zip(w)
+                .map(|((m, s), w)| w * (m + s.ln()))
+                .sum(),
+        };
         for &i in &stranded {
             // No component gives the point any density: share it equally rather than produce
             // NaN; the log-likelihood reports the problem as -inf.
+            let share = weights.map_or(1.0, |w| w[i]) / k as f64;
             for j in 0..k {
-                responsibilities[j * n + i] = 1.0 / k as f64;
+                responsibilities[j * n + i] = share;
             }
             total = f64::NEG_INFINITY;
         }

@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::align::{dtw, shape_features};
+use crate::align::{average, dtw, shape_features};
 use crate::demo::DemoSet;
 
 /// What to do when the demonstrations are not all one motion.
@@ -77,6 +77,10 @@ pub struct DemoDistances {
 /// instead of with every other one, so that the comparison stays linear in the set's size.
 pub const PROBES: usize = 16;
 
+/// Beyond [`PROBES`] demonstrations, each stroke is compared on its shape features averaged
+/// down to about this many samples.
+pub const COMPARED_SAMPLES: usize = 96;
+
 /// The pairs compared: every pair up to [`PROBES`] demonstrations, beyond that every
 /// demonstration with each probe.
 pub fn compared_pairs(demos: usize) -> Vec<(usize, usize)> {
@@ -105,15 +109,34 @@ impl DemoDistances {
         let m = set.demos.len();
         let strokes = set.stroke_count();
         let dims = set.dims();
+        // Beyond the probes the comparison only decides the groups and the medoid, so it
+        // runs on features averaged down to a few samples and keeps no paths: the
+        // alignment warps each demo onto the medoid at full rate, once.
+        let coarse = m > PROBES;
         let features: Vec<Vec<Vec<f64>>> = set
             .demos
             .iter()
-            .map(|d| d.strokes.iter().map(shape_features).collect())
+            .map(|d| {
+                d.strokes
+                    .iter()
+                    .map(|s| {
+                        let f = shape_features(s);
+                        if coarse {
+                            average(&f, dims, s.len().div_ceil(COMPARED_SAMPLES))
+                        } else {
+                            f
+                        }
+                    })
+                    .collect()
+            })
             .collect();
         let pairs = compared_pairs(m);
         let results = map(&pairs, &|&(i, j)| {
             (0..strokes)
-                .map(|k| dtw(&features[i][k], &features[j][k], dims, band))
+                .map(|k| {
+                    let (distance, path) = dtw(&features[i][k], &features[j][k], dims, band);
+                    (distance, (!coarse).then_some(path))
+                })
                 .collect()
         });
         let mut distance = vec![f64::NAN; m * m];
@@ -148,21 +171,24 @@ impl DemoDistances {
     }
 }
 
-/// One stroke's DTW results `(distance, path)` by pair `(i, j)`, `i < j`.
-pub type StrokePairs = std::collections::HashMap<(usize, usize), (f64, Vec<(usize, usize)>)>;
+/// One stroke's DTW results `(distance, path)` by pair `(i, j)`, `i < j` (no path where
+/// the pair was compared on averaged-down features).
+pub type StrokePairs = std::collections::HashMap<(usize, usize), Warp>;
+
+/// A DTW distance and, when it was found at full rate, the warping path.
+pub type Warp = (f64, Option<Vec<(usize, usize)>>);
 
 /// Takes the DTW of demonstrations `a` and `b` from `pairs`, the path as `(index in a,
 /// index in b)`.
-pub fn take_pair(
-    pairs: &mut StrokePairs,
-    a: usize,
-    b: usize,
-) -> Option<(f64, Vec<(usize, usize)>)> {
+pub fn take_pair(pairs: &mut StrokePairs, a: usize, b: usize) -> Option<Warp> {
     let (distance, path) = pairs.remove(&(a.min(b), a.max(b)))?;
     Some(if a < b {
         (distance, path)
     } else {
-        (distance, path.into_iter().map(|(x, y)| (y, x)).collect())
+        (
+            distance,
+            path.map(|p| p.into_iter().map(|(x, y)| (y, x)).collect()),
+        )
     })
 }
 
@@ -172,8 +198,8 @@ pub type PairMap<'a> = &'a dyn Fn(
     &(dyn Fn(&(usize, usize)) -> PairResult + Sync),
 ) -> Vec<PairResult>;
 
-/// The per-stroke DTW results `(distance, path)` of one pair.
-pub type PairResult = Vec<(f64, Vec<(usize, usize)>)>;
+/// The per-stroke DTW results of one pair.
+pub type PairResult = Vec<Warp>;
 
 /// Shape distances below this always count as one motion: the DTW distance of shape
 /// features is a fraction of the path length, and two drawings of one shape by a steady
