@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::demo::Stroke;
+use crate::vectorised::vectorised;
 
 /// Alignment method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -385,6 +386,84 @@ fn refined_windows(
         .collect()
 }
 
+/// Buffers of one row of the DTW recurrence, reused from row to row.
+struct RowScratch {
+    /// Local distances of the row's columns.
+    local: Vec<f64>,
+    /// The row above at columns `lo − 1 ..= hi` (infinite outside its window).
+    above: Vec<f64>,
+    /// The best cost into each column from the row above (diagonal or vertical step).
+    from_above: Vec<f64>,
+}
+
+vectorised! {
+    /// Row `i` of the DTW recurrence over the columns `lo..=hi` into `row`, given the row
+    /// above and its window. Two passes: the local distances and the steps from above have
+    /// no dependence between columns (and vectorise); only the horizontal steps run column
+    /// after column. `min` is exact, so the costs are those of one pass taking the three
+    /// steps in any order.
+    #[allow(clippy::too_many_arguments)]
+    fn dtw_row(
+        a: &[f64],
+        b: &[f64],
+        dims: usize,
+        i: usize,
+        window: (usize, usize),
+        above: Option<(&[f64], (usize, usize))>,
+        row: &mut [f64],
+        scratch: &mut RowScratch,
+    ) {
+        let (lo, hi) = window;
+        let width = hi + 1 - lo;
+        let local = &mut scratch.local[..width];
+        if dims == 2 {
+            // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
+            let (p0, p1) = (a[2 * i], a[2 * i + 1]);
+            for (d, q) in local.iter_mut().zip(b[2 * lo..2 * (hi + 1)].chunks_exact(2)) {
+                *d = ((p0 - q[0]).powi(2) + (p1 - q[1]).powi(2)).sqrt();
+            }
+        } else {
+            for (k, d) in local.iter_mut().enumerate() {
+                let j = lo + k;
+                let mut s = 0.0;
+                for c in 0..dims {
+                    s += (a[i * dims + c] - b[j * dims + c]).powi(2);
+                }
+                *d = s.sqrt();
+            }
+        }
+        let Some((above_row, (above_lo, above_hi))) = above else {
+            // The first row: only horizontal steps, from (0, 0).
+            let mut left = f64::INFINITY;
+            for (k, (slot, &d)) in row.iter_mut().zip(local.iter()).enumerate() {
+                let c = if lo + k == 0 { d } else { left + d };
+                *slot = c;
+                left = c;
+            }
+            return;
+        };
+        // The row above on columns lo − 1 ..= hi, infinite outside its window.
+        let padded = &mut scratch.above[..width + 1];
+        for (k, slot) in padded.iter_mut().enumerate() {
+            *slot = match (lo + k).checked_sub(1) {
+                Some(j) if (above_lo..=above_hi).contains(&j) => above_row[j - above_lo],
+                _ => f64::INFINITY,
+            };
+        }
+        let from_above = &mut scratch.from_above[..width];
+        for (k, f) in from_above.iter_mut().enumerate() {
+            let d = local[k];
+            *f = (padded[k] + 2.0 * d).min(padded[k + 1] + d);
+        }
+        let mut left = f64::INFINITY;
+        for ((slot, &f), &d) in row.iter_mut().zip(from_above.iter()).zip(local.iter()) {
+            let c = f.min(left + d);
+            *slot = c;
+            left = c;
+        }
+    }
+}
+
 /// DTW (see [`dtw`]) with row `i` of the cost matrix restricted to the columns
 /// `windows[i].0..=windows[i].1`; the windows admit a connected path from `(0, 0)` to the
 /// ends.
@@ -423,44 +502,24 @@ fn dtw_in_windows(
             f64::INFINITY
         }
     };
+    let widest = windows
+        .iter()
+        .map(|(lo, hi)| hi + 1 - lo)
+        .max()
+        .unwrap_or(0);
+    let mut scratch = RowScratch {
+        local: vec![0.0; widest],
+        above: vec![f64::INFINITY; widest + 1],
+        from_above: vec![0.0; widest],
+    };
     for i in 0..n {
         let (lo, hi) = windows[i];
-        // Row i − 1 as a slice with its window, so that the recurrence reads neighbours by
-        // offset (the same values, in the same order, as `cost`).
         let (done, rest) = band_cost.split_at_mut(offsets[i]);
         let row = &mut rest[..hi + 1 - lo];
-        let (above, above_lo, above_hi) = match i.checked_sub(1) {
-            Some(p) => (&done[offsets[p]..], windows[p].0, windows[p].1),
-            None => (&done[..0], 1, 0),
-        };
-        let above_cost = |j: usize| {
-            if (above_lo..=above_hi).contains(&j) {
-                above[j - above_lo]
-            } else {
-                f64::INFINITY
-            }
-        };
-        let mut left = f64::INFINITY;
-        for (j, slot) in (lo..=hi).zip(row.iter_mut()) {
-            let d = local(i, j);
-            let c = if i == 0 && j == 0 {
-                d
-            } else {
-                let mut best = f64::INFINITY;
-                if i > 0 && j > 0 {
-                    best = best.min(above_cost(j - 1) + 2.0 * d);
-                }
-                if i > 0 {
-                    best = best.min(above_cost(j) + d);
-                }
-                if j > 0 {
-                    best = best.min(left + d);
-                }
-                best
-            };
-            *slot = c;
-            left = c;
-        }
+        let above = i
+            .checked_sub(1)
+            .map(|p| (&done[offsets[p]..offsets[i]], windows[p]));
+        dtw_row(a, b, dims, i, (lo, hi), above, row, &mut scratch);
     }
     let mut path = Vec::with_capacity(n + m);
     let (mut i, mut j) = (n - 1, m - 1);

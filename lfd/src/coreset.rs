@@ -6,10 +6,14 @@
 //! costs what a handful of demonstrations cost, however many were recorded, while the
 //! points' mean and mass per cell, and so the mixture's means, weights and most of its
 //! covariances, stay as they were. What a cell loses is its own scatter, at most
-//! `cell²/12` per axis: at the default `cell_spread` of 1/3 that is under 1 % of the
+//! `cell²/12` per axis: at the default `cell_spread` of 1/2 that is 2 % of the
 //! demonstrations' variance across the path.
 //!
-//! Below `min_points` (every shipped set, LASA) the points are used as they are.
+//! Below `min_points` the points are used as they are: every shipped hanzi set (at most
+//! 2,835 points per mixture) learns to the bit as without coresets. Lower, EM on 7 demos of
+//! 口 settled elsewhere (score.py ratio 0.218 against 0.207 at `min_points` 1000), while
+//! LASA (7,000 points, on coresets by default) scores as without them (mean spread ratio
+//! 0.664 either way), and 100 demos of 永 or 10 at 1 kHz score within 0.003 of exact EM.
 
 use serde::{Deserialize, Serialize};
 
@@ -31,9 +35,9 @@ pub struct CoresetSettings {
 impl Default for CoresetSettings {
     fn default() -> Self {
         CoresetSettings {
-            min_points: 8192,
-            cell_spread: 1.0 / 3.0,
-            cell_steps: 2.0,
+            min_points: 4096,
+            cell_spread: 0.5,
+            cell_steps: 4.0,
         }
     }
 }
