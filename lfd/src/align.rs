@@ -443,12 +443,16 @@ vectorised! {
             return;
         };
         // The row above on columns lo − 1 ..= hi, infinite outside its window.
+        // Slot k is column lo − 1 + k: the overlap with the window above is copied, the
+        // rest is infinite.
         let padded = &mut scratch.above[..width + 1];
-        for (k, slot) in padded.iter_mut().enumerate() {
-            *slot = match (lo + k).checked_sub(1) {
-                Some(j) if (above_lo..=above_hi).contains(&j) => above_row[j - above_lo],
-                _ => f64::INFINITY,
-            };
+        padded.fill(f64::INFINITY);
+        let first = above_lo.max(lo.saturating_sub(1));
+        let last = above_hi.min(hi);
+        if first <= last {
+            let slot = first + 1 - lo;
+            padded[slot..slot + last + 1 - first]
+                .copy_from_slice(&above_row[first - above_lo..last + 1 - above_lo]);
         }
         let from_above = &mut scratch.from_above[..width];
         for (k, f) in from_above.iter_mut().enumerate() {
@@ -618,6 +622,38 @@ mod tests {
         let none = align(&[&a, &b], Alignment::None, 0.2);
         assert!((none.demos[0].t[99] - 0.99).abs() < 1e-9);
         assert!((none.demos[1].t[299] - 2.99).abs() < 1e-9);
+    }
+
+    #[test]
+    fn long_pairs_warped_in_two_passes_find_the_exact_warping() {
+        // 1,500 and 1,900 samples: past MULTISCALE_FROM, so warped coarse first.
+        let t: Vec<f64> = (0..1500).map(|i| i as f64 * 0.002).collect();
+        let a = stroke(&t, |u| u);
+        let t2: Vec<f64> = (0..1900).map(|i| i as f64 * 0.002).collect();
+        let b = stroke(&t2, |u| u * u * (3.0 - 2.0 * u));
+        let (fa, fb) = (shape_features(&a), shape_features(&b));
+        let (distance, path) = dtw(&fa, &fb, 2, 0.2);
+        // The exact warping: the whole band at full rate.
+        let (n, m) = (1500, 1900);
+        let ratio = (m - 1) as f64 / (n - 1) as f64;
+        let half = 0.2 * (m - 1) as f64 + ratio.max(1.0);
+        let windows: Vec<(usize, usize)> = (0..n)
+            .map(|i| {
+                let centre = i as f64 * ratio;
+                (
+                    (centre - half).floor().max(0.0) as usize,
+                    ((centre + half).ceil() as usize).min(m - 1),
+                )
+            })
+            .collect();
+        let (exact, exact_path) = dtw_in_windows(&fa, &fb, 2, &windows);
+        assert!(
+            (distance - exact).abs() <= 1e-12 * exact,
+            "{distance} against {exact}"
+        );
+        assert_eq!(path, exact_path);
+        assert_eq!(path[0], (0, 0));
+        assert_eq!(path[path.len() - 1], (n - 1, m - 1));
     }
 
     #[test]

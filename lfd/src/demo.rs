@@ -28,7 +28,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            max_demos: 200,
+            max_demos: 1000,
             max_strokes: 64,
             max_samples_per_stroke: 20_000,
             max_total_samples: 500_000,

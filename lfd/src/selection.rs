@@ -79,7 +79,7 @@ pub const PROBES: usize = 16;
 
 /// Beyond [`PROBES`] demonstrations, each stroke is compared on its shape features averaged
 /// down to about this many samples.
-pub const COMPARED_SAMPLES: usize = 96;
+pub const COMPARED_SAMPLES: usize = 64;
 
 /// The pairs compared: every pair up to [`PROBES`] demonstrations, beyond that every
 /// demonstration with each probe.

@@ -259,3 +259,35 @@ fn rests_at_the_ends_and_untimed_input_do_not_change_the_motion() {
         .fold(0.0, f64::max);
     assert!(gap < 1e-9, "largest difference {gap} m");
 }
+
+#[test]
+fn beyond_sixteen_demos_the_coarse_comparison_still_finds_the_motions_and_an_outlier() {
+    // 24 demos (past the probes, so compared on averaged-down features): 15 arcs, 8
+    // zigzags, one spiral.
+    let mut shapes: Vec<fn(f64) -> [f64; 2]> = Vec::new();
+    for i in 0..24 {
+        shapes.push(match i {
+            11 => spiral,
+            i if i % 3 == 1 => zigzag,
+            _ => arc,
+        });
+    }
+    let demos = set(&shapes);
+    let skill = lfd::learn(&demos, &LearnConfig::default()).expect("learns the arcs");
+    let s = &skill.selection;
+    let arcs: Vec<usize> = (0..24).filter(|&i| i != 11 && i % 3 != 1).collect();
+    let zigzags: Vec<usize> = (0..24).filter(|&i| i % 3 == 1).collect();
+    assert_eq!(s.used, arcs);
+    assert_eq!(s.groups, vec![arcs.clone(), zigzags.clone(), vec![11]]);
+    for e in &s.excluded {
+        let expected = if e.demo == 11 {
+            ExclusionReason::Outlier
+        } else {
+            ExclusionReason::OtherMotion
+        };
+        assert_eq!(e.reason, expected, "{e:?}");
+    }
+    let end = skill.strokes[0].rollout.p.last().unwrap().clone();
+    let [x, y] = arc(1.0);
+    assert!((end[0] - x).hypot(end[1] - y) < 0.006, "end {end:?}");
+}

@@ -103,14 +103,29 @@ impl Intake {
             .map_err(|e| IntakeError::Unreadable(format!("the body is not UTF-8: {e}")))?;
         let content_type = content_type.unwrap_or("application/json");
         if content_type.starts_with("text/csv") {
-            return Ok(DemoSet::from_csv_with_limits("upload", text, &self.upload_limits)?.demos);
+            return DemoSet::from_csv_with_limits("upload", text, &self.upload_limits)
+                .map(|set| set.demos)
+                .map_err(|e| self.upload_error(e));
         }
         if !content_type.starts_with("application/json") {
             return Err(IntakeError::UnsupportedType(format!(
                 "content type `{content_type}` is not accepted; send application/json or text/csv"
             )));
         }
-        Ok(lfd::demos_from_json(text, &self.upload_limits)?)
+        lfd::demos_from_json(text, &self.upload_limits).map_err(|e| self.upload_error(e))
+    }
+
+    /// An upload's parse error; one over the upload's size limits says what they are, and
+    /// that a larger set goes up in several uploads.
+    fn upload_error(&self, e: lfd::DemoError) -> IntakeError {
+        match e {
+            lfd::DemoError::TooLarge { .. } => IntakeError::TooLarge(format!(
+                "{e}; one upload holds at most {} samples (max_samples_per_upload) and {} \
+                 demonstrations: send a larger set in several uploads",
+                self.upload_limits.max_total_samples, self.upload_limits.max_demos
+            )),
+            other => other.into(),
+        }
     }
 
     /// Checks demonstrations against the skill's stored ones (same strokes and dimension)
