@@ -5,7 +5,9 @@
 # bench/hanzi/generate.py --seed 4242) and against the sampling rate (the 10-demo set
 # resampled to 100 Hz, 250 Hz and 1 kHz by bench/scale/resample.py, plus the 1 kHz set with
 # `--align normalize`). Prints a table, the fitted growth exponents, and writes the log-log
-# plot docs/figures/scale.png. Needs npm (hanzi-writer-data 2.0.1) and hyperfine.
+# plot docs/figures/scale.png; last, a job on the 100-demo set through `quill-server serve`
+# (SQLite, one worker), from submission to `succeeded` (bench/scale/server_job.py). Needs npm
+# (hanzi-writer-data 2.0.1) and hyperfine.
 #   bash bench/scale.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -48,3 +50,4 @@ echo "|---|---|---|---|---|---|---|---|"
 awk '{ qmb = $5 / 1024; if ($6 == "-") { printf "| %s | %s | %d | %d | %.0f | - | - | - |\n", $1, $2, $3, $4, qmb }
        else printf "| %s | %s | %d | %d | %.0f | %d | %.0f | %.1fx |\n", $1, $2, $3, $4, qmb, $6, $7 / 1024, $6 / $4 }' "$rows"
 "$PY" bench/scale/plot.py "$rows" docs/figures/scale.png
+"$PY" bench/scale/server_job.py "$bin" "$work/u6c38_n100.json" --jobs 5 | tail -1 | sed 's/^/server, 100 demos: /'
