@@ -64,6 +64,12 @@ pub struct JobRunner {
     time_limit: Duration,
     /// What a skill's set may hold: the limits its demos were stored under.
     skill_limits: lfd::Limits,
+    /// Wakes the workers: a job was queued or requeued, or the runner stops. Apart from
+    /// `wake`, so that a job's wake-up cannot be taken by the sweeper (one `notify_one`
+    /// wakes one waiter: when it was the sweeper, the job sat until the workers' 500 ms
+    /// timeout).
+    queued: Notify,
+    /// Wakes the lease sweeper early (when the runner stops).
     wake: Notify,
     stopping: AtomicBool,
     running: Mutex<HashMap<String, Arc<AtomicBool>>>,
@@ -88,6 +94,7 @@ impl JobRunner {
             owner,
             time_limit,
             skill_limits,
+            queued: Notify::new(),
             wake: Notify::new(),
             stopping: AtomicBool::new(false),
             running: Mutex::new(HashMap::new()),
@@ -114,7 +121,7 @@ impl JobRunner {
                             jobs = n,
                             "requeued jobs whose server stopped renewing them"
                         );
-                        sweeper.wake.notify_waiters();
+                        sweeper.queued.notify_waiters();
                     }
                     Ok(_) => {}
                     Err(e) => tracing::warn!(error = %e, "lease sweep failed"),
@@ -128,7 +135,7 @@ impl JobRunner {
 
     /// Wakes a worker: a job was queued.
     pub fn notify(&self) {
-        self.wake.notify_one();
+        self.queued.notify_one();
     }
 
     /// Subscribes to a job's events.
@@ -180,6 +187,7 @@ impl JobRunner {
             flag.store(true, Ordering::Relaxed);
         }
         drop(running);
+        self.queued.notify_waiters();
         self.wake.notify_waiters();
     }
 
@@ -189,8 +197,9 @@ impl JobRunner {
             match claimed {
                 Ok(Some(job)) => self.run(job).await,
                 Ok(None) => {
-                    let _ = tokio::time::timeout(Duration::from_millis(500), self.wake.notified())
-                        .await;
+                    let _ =
+                        tokio::time::timeout(Duration::from_millis(500), self.queued.notified())
+                            .await;
                 }
                 Err(e) => {
                     tracing::warn!(error = %e, "claiming a job failed");
