@@ -71,6 +71,8 @@ pub struct JobRunner {
     queued: Notify,
     /// Wakes the lease sweeper early (when the runner stops).
     wake: Notify,
+    /// Threads each job learns on: the cores shared out among the workers (set by `spawn`).
+    threads_per_job: std::sync::atomic::AtomicUsize,
     stopping: AtomicBool,
     running: Mutex<HashMap<String, Arc<AtomicBool>>>,
     channels: Mutex<HashMap<String, broadcast::Sender<JobEvent>>>,
@@ -96,6 +98,7 @@ impl JobRunner {
             skill_limits,
             queued: Notify::new(),
             wake: Notify::new(),
+            threads_per_job: std::sync::atomic::AtomicUsize::new(1),
             stopping: AtomicBool::new(false),
             running: Mutex::new(HashMap::new()),
             channels: Mutex::new(HashMap::new()),
@@ -106,6 +109,9 @@ impl JobRunner {
 
     /// Starts `workers` worker tasks and the lease sweeper.
     pub fn spawn(self: &Arc<Self>, workers: usize) -> Vec<tokio::task::JoinHandle<()>> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        self.threads_per_job
+            .store((cores / workers.max(1)).max(1), Ordering::Relaxed);
         let mut handles: Vec<_> = (0..workers)
             .map(|_| {
                 let runner = Arc::clone(self);
@@ -331,10 +337,13 @@ impl JobRunner {
         });
         let started = Instant::now();
         let worker_observer = Arc::clone(&observer);
+        // The workers share the cores out (a lone worker learns on all of them): learning
+        // never takes more cores than there are, and the requests, which are short, share
+        // them through the scheduler. With one thread, 100 demos took 570 ms from submission
+        // to `succeeded` on two cores.
+        let threads = self.threads_per_job.load(Ordering::Relaxed);
         let mut task = tokio::task::spawn_blocking(move || {
-            // One thread per job: the workers bound the cores learning takes, and the
-            // requests keep theirs.
-            lfd::learn_with_threads(&set, &config, worker_observer.as_ref(), 1)
+            lfd::learn_with_threads(&set, &config, worker_observer.as_ref(), threads)
         });
         let result = loop {
             tokio::select! {
