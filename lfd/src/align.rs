@@ -49,6 +49,17 @@ impl AlignedStroke {
             .map_or(1, |a| a.p.len() / a.t.len().max(1))
     }
 
+    /// Samples of the longest aligned demonstration, at least 2: the length of the grid that
+    /// DTW-aligned demonstrations share.
+    pub fn grid_len(&self) -> usize {
+        self.demos
+            .iter()
+            .map(|a| a.t.len())
+            .max()
+            .unwrap_or(2)
+            .max(2)
+    }
+
     /// The mean of the aligned demonstrations' first positions and of their last ones.
     pub fn mean_endpoints(&self) -> (Vec<f64>, Vec<f64>) {
         let n = self.demos.len().max(1) as f64;
@@ -307,24 +318,28 @@ pub fn dtw(a: &[f64], b: &[f64], dims: usize, band: f64) -> (f64, Vec<(usize, us
         let windows = refined_windows(&coarse_path, factor, n, m);
         return dtw_in_windows(a, b, dims, &windows);
     }
+    dtw_in_windows(a, b, dims, &band_windows(n, m, band))
+}
+
+/// The Sakoe–Chiba column window of each of `n` rows against `m` columns (both at least 1):
+/// |i/(n−1) − j/(m−1)| ≤ band, widened so the windows always admit a connected path from
+/// (0,0) to (n−1,m−1).
+fn band_windows(n: usize, m: usize, band: f64) -> Vec<(usize, usize)> {
     let band = band.clamp(0.0, 1.0);
-    // Column window for row i: |i/(n−1) − j/(m−1)| ≤ band, widened so the window always
-    // admits a connected path from (0,0) to (n−1,m−1).
     let ratio = if n > 1 {
         (m - 1) as f64 / (n - 1) as f64
     } else {
         0.0
     };
     let half = band * (m - 1) as f64 + ratio.max(1.0);
-    let windows: Vec<(usize, usize)> = (0..n)
+    (0..n)
         .map(|i| {
             let centre = i as f64 * ratio;
             let lo = (centre - half).floor().max(0.0) as usize;
             let hi = ((centre + half).ceil() as usize).min(m - 1);
             (lo, hi)
         })
-        .collect();
-    dtw_in_windows(a, b, dims, &windows)
+        .collect()
 }
 
 /// Both sequences of a pair are warped in two passes beyond this many samples (see [`dtw`]).
@@ -635,17 +650,7 @@ mod tests {
         let (distance, path) = dtw(&fa, &fb, 2, 0.2);
         // The exact warping: the whole band at full rate.
         let (n, m) = (1500, 1900);
-        let ratio = (m - 1) as f64 / (n - 1) as f64;
-        let half = 0.2 * (m - 1) as f64 + ratio.max(1.0);
-        let windows: Vec<(usize, usize)> = (0..n)
-            .map(|i| {
-                let centre = i as f64 * ratio;
-                (
-                    (centre - half).floor().max(0.0) as usize,
-                    ((centre + half).ceil() as usize).min(m - 1),
-                )
-            })
-            .collect();
+        let windows = band_windows(n, m, 0.2);
         let (exact, exact_path) = dtw_in_windows(&fa, &fb, 2, &windows);
         assert!(
             (distance - exact).abs() <= 1e-12 * exact,

@@ -105,13 +105,7 @@ pub struct PointwiseSpread {
 /// sample of each demo in each bin).
 pub fn pointwise(stroke: &AlignedStroke, d: usize) -> PointwiseSpread {
     let dims = stroke.dims();
-    let bins = stroke
-        .demos
-        .iter()
-        .map(|a| a.t.len())
-        .max()
-        .unwrap_or(2)
-        .max(2);
+    let bins = stroke.grid_len();
     let duration = stroke.duration.max(f64::MIN_POSITIVE);
     let mut sum = vec![0.0; bins];
     let mut sum_sq = vec![0.0; bins];

@@ -379,13 +379,7 @@ fn fit_coordinate(
     // Many points (many demos, or a long stroke at a high rate): EM on their coreset.
     let reduced = (points.len() > config.coreset.min_points).then(|| {
         let spread_z = pointwise(stroke, d).rms_spread / scaling.x_std;
-        let steps = stroke
-            .demos
-            .iter()
-            .map(|a| a.t.len())
-            .max()
-            .unwrap_or(2)
-            .max(2);
+        let steps = stroke.grid_len();
         let step_z = stroke.duration / (steps - 1) as f64 * scaling.time_stretch / scaling.t_std;
         coreset::reduce(
             &points,
