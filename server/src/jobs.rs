@@ -218,10 +218,16 @@ impl JobRunner {
     async fn run(&self, job: crate::store::JobRecord) {
         let id = job.id.clone();
         let cancel = Arc::new(AtomicBool::new(false));
-        self.running
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .insert(id.clone(), Arc::clone(&cancel));
+        {
+            let mut running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+            running.insert(id.clone(), Arc::clone(&cancel));
+            // A stop that came between the claim and this line did not see the job in
+            // `running`; under the lock, its `stopping` is visible here, so the job still goes
+            // back to the queue instead of running to the end through the shutdown.
+            if self.stopping.load(Ordering::Relaxed) {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        }
         self.publish(JobEvent::state(&id, JobState::Running, None));
         tracing::info!(job = %id, skill = %job.skill, attempt = job.attempts, "job started");
 
