@@ -152,6 +152,9 @@ pub enum Rejection {
     /// No joint state from the robot yet, or a stale one.
     #[error("robot state: {0}")]
     NoState(String),
+    /// Nothing on the robot's side takes the trajectory (no ROS 2 controller subscribes).
+    #[error("controller: {0}")]
+    NoController(String),
 }
 
 /// The bridge (or simulator, or teacher) could not run.

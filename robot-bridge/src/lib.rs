@@ -1,6 +1,7 @@
 //! Quill's robot bridge: robot models read from URDF, kinematics and inverse kinematics, the
 //! writing plane, the checks a trajectory passes before anything moves, joint-command
-//! streaming over Zenoh (JSON and ROS1 `baxter_core_msgs/JointCommand`), a simulated Baxter,
+//! streaming over Zenoh (JSON and ROS1 `baxter_core_msgs/JointCommand`), ROS 2 arms over
+//! rmw_zenoh (`JointTrajectory` out, `JointState` in), a simulated Baxter,
 //! and teaching by demonstration. It knows trajectories and joints, nothing of learning.
 
 // Loops over joint indices read like the math (q[j], limits[j], J[:, j]); iterator chains
@@ -17,6 +18,7 @@ pub mod model;
 pub mod plan;
 pub mod plane;
 pub mod process;
+pub mod ros2;
 pub mod runtime;
 pub mod safety;
 pub mod sim;

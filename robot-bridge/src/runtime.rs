@@ -1,7 +1,10 @@
 //! The running bridge: one Zenoh session, subscribers for trajectories, stop requests and the
 //! robot's joint states, the control loop that ticks the [`Executor`] at the control rate and
 //! publishes joint commands (JSON, and ROS1 bytes from a second session when enabled) and
-//! status events, and the liveliness token `{prefix}/alive/bridge/{robot}`.
+//! status events, and the liveliness token `{prefix}/alive/bridge/{robot}`. With a ROS 2 arm
+//! (`[ros2]`), the joint states come from its `sensor_msgs/msg/JointState` topic, and a
+//! checked plan goes to its controller: whole, then followed through the joint states by a
+//! [`Follower`], or streamed as positions.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -12,12 +15,16 @@ use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
 
 use crate::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
-use crate::config::{BridgeConfig, BusyPolicy, Keys};
+use crate::config::{BridgeConfig, BusyPolicy, Keys, Ros2Mode};
 use crate::error::{BridgeError, Rejection};
 use crate::executor::{Executor, State, StatusEvent};
 use crate::model::Chain;
 use crate::plan::{JointPlan, plan};
 use crate::plane::PlaneFrame;
+use crate::ros2::link::Listeners;
+use crate::ros2::{
+    Follower, JointStateMessage, Outcome, Ros2Link, hold_message, trajectory_message,
+};
 use crate::trajectory::{Trajectory, paper_trajectory};
 
 /// The robot's latest joint state as the bridge saw it.
@@ -99,6 +106,10 @@ impl Bridge {
 /// Subscribers and shared state of one bridge.
 struct Wiring {
     latest: Arc<Mutex<Option<Latest>>>,
+    /// Why the last joint state was unusable (a joint missing, say), until a usable one comes.
+    state_problem: Arc<Mutex<Option<String>>>,
+    /// The ROS 2 node, when the arm speaks ROS 2.
+    ros2: Option<Ros2Link>,
     stop: Arc<AtomicBool>,
     trajectories: mpsc::UnboundedReceiver<Vec<u8>>,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
@@ -117,17 +128,48 @@ impl Wiring {
         let (trajectory_tx, trajectories) = mpsc::unbounded_channel();
 
         let names = chain.joint_names().to_vec();
+        let state_problem = Arc::new(Mutex::new(None));
         let state_sink = Arc::clone(&latest);
-        let json_names = names.clone();
-        let states = session
-            .declare_subscriber(keys.joint_states())
-            .callback(move |sample| {
-                let bytes = sample.payload().to_bytes();
-                record_state(&state_sink, JointState::positions_of(&bytes, &json_names));
-            })
-            .await
-            .map_err(BridgeError::zenoh)?;
-        let mut subscribers = vec![states];
+        let problem_sink = Arc::clone(&state_problem);
+        let state_names = names.clone();
+        let mut subscribers = Vec::new();
+        // A ROS 2 arm's joint states replace Quill's JSON ones.
+        let ros2 = if config.ros2.enabled {
+            let link = Ros2Link::declare(session, &config.ros2).await?;
+            let topic = link.joint_states_topic().to_string();
+            let states = session
+                .declare_subscriber(link.joint_states_key())
+                .callback(move |sample| {
+                    let bytes = sample.payload().to_bytes();
+                    let picked = JointStateMessage::from_cdr(&bytes)
+                        .and_then(|state| state.positions_of(&state_names))
+                        .map(|positions| (0.0, positions));
+                    if let (Err(e), Ok(mut problem)) = (&picked, problem_sink.lock()) {
+                        *problem = Some(format!("the last joint state on {topic}: {e}"));
+                    }
+                    if picked.is_ok()
+                        && let Ok(mut problem) = problem_sink.lock()
+                    {
+                        *problem = None;
+                    }
+                    record_state(&state_sink, picked);
+                })
+                .await
+                .map_err(BridgeError::zenoh)?;
+            subscribers.push(states);
+            Some(link)
+        } else {
+            let states = session
+                .declare_subscriber(keys.joint_states())
+                .callback(move |sample| {
+                    let bytes = sample.payload().to_bytes();
+                    record_state(&state_sink, JointState::positions_of(&bytes, &state_names));
+                })
+                .await
+                .map_err(BridgeError::zenoh)?;
+            subscribers.push(states);
+            None
+        };
         // A real Baxter's `/robot/joint_states`, as zenoh-bridge-ros1 carries it.
         if config.ros1.enabled {
             let ros1_sink = Arc::clone(&latest);
@@ -163,6 +205,8 @@ impl Wiring {
             .map_err(BridgeError::zenoh)?;
         Ok(Self {
             latest,
+            state_problem,
+            ros2,
             stop,
             trajectories,
             _subscribers: subscribers,
@@ -241,12 +285,16 @@ async fn run(
     );
     let mut queue: VecDeque<(String, Trajectory)> = VecDeque::new();
     let mut planning: Option<Planning> = None;
+    // A trajectory a ROS 2 controller executes, and when it was sent.
+    let mut following: Option<(Follower, Instant)> = None;
+    let ros2_mode = config.ros2.enabled.then_some(config.ros2.mode);
     let mut counter = 0u64;
     let mut ticker = tokio::time::interval(period);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     tracing::info!(robot = %config.robot, rate_hz = config.plan.control_rate_hz, "bridge running");
 
     let latest_state = |wiring: &Wiring| wiring.latest.lock().ok().and_then(|l| l.clone());
+    let state_problem = |wiring: &Wiring| wiring.state_problem.lock().ok().and_then(|p| p.clone());
 
     loop {
         tokio::select! {
@@ -263,10 +311,14 @@ async fn run(
                     }
                 };
                 let id = trajectory_id(&trajectory, &mut counter);
-                if executor.is_busy() || planning.is_some() {
+                if executor.is_busy() || planning.is_some() || following.is_some() {
                     match config.busy {
                         BusyPolicy::Reject => {
-                            let running = executor.running_id().unwrap_or("(planning)").to_string();
+                            let running = executor
+                                .running_id()
+                                .or(following.as_ref().map(|(f, _)| f.id()))
+                                .unwrap_or("(planning)")
+                                .to_string();
                             publish_status(&session, &keys, &StatusEvent::rejected(&id, Rejection::Busy(running))).await;
                         }
                         BusyPolicy::Queue => {
@@ -276,15 +328,27 @@ async fn run(
                     }
                     continue;
                 }
-                planning = start_planning(&latest_state(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
+                planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
             }
             finished = wait_for(&mut planning), if planning.is_some() => {
                 planning = None;
                 match finished {
-                    Ok((id, Ok(plan))) => match executor.start(&id, plan) {
-                        Ok(event) => publish_status(&session, &keys, &event).await,
-                        Err(rejection) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
-                    },
+                    Ok((id, Ok(plan))) => {
+                        let listened = match wiring.ros2.as_ref() {
+                            Some(link) => controller_listens(link, &session).await,
+                            None => Ok(()),
+                        };
+                        if let Err(rejection) = listened {
+                            publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await;
+                        } else if let (Some(Ros2Mode::Trajectory), Some(link)) = (ros2_mode, wiring.ros2.as_mut()) {
+                            following = hand_over(link, &session, &keys, &config, &id, plan).await;
+                        } else {
+                            match executor.start(&id, plan) {
+                                Ok(event) => publish_status(&session, &keys, &event).await,
+                                Err(rejection) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
+                            }
+                        }
+                    }
                     Ok((id, Err(rejection))) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
                     Err(e) => tracing::error!(error = %e, "planning task failed"),
                 }
@@ -298,10 +362,34 @@ async fn run(
                     if let Some(p) = planning.take() {
                         p.abort();
                     }
-                } else if executor.is_busy() {
+                    if let Some((follower, sent)) = following.take() {
+                        hold(&mut wiring, &session, &keys, &chain, &follower, sent, "stop requested").await;
+                    }
+                } else if executor.is_busy() || following.is_some() {
                     let fresh = latest_state(&wiring).is_some_and(|l| l.received.elapsed() <= state_timeout);
                     if !fresh {
-                        executor.request_stop(&format!("the robot's joint state is older than {} s", config.state_timeout_s));
+                        let reason = format!("the robot's joint state is older than {} s", config.state_timeout_s);
+                        executor.request_stop(&reason);
+                        if let Some((follower, sent)) = following.take() {
+                            hold(&mut wiring, &session, &keys, &chain, &follower, sent, &reason).await;
+                        }
+                    }
+                }
+                let mut followed_to_the_end = false;
+                if let Some((follower, sent)) = following.as_mut()
+                    && let Some(measured) = latest_state(&wiring)
+                {
+                    let (outcome, events) = follower.tick(sent.elapsed().as_secs_f64(), &measured.positions);
+                    for event in &events {
+                        publish_status(&session, &keys, event).await;
+                    }
+                    match outcome {
+                        Outcome::Running => {}
+                        Outcome::Done => {
+                            following = None;
+                            followed_to_the_end = true;
+                        }
+                        Outcome::Stopped(_) => following = None,
                     }
                 }
                 let tick = executor.tick();
@@ -315,16 +403,33 @@ async fn run(
                     {
                         tracing::warn!(error = %e, "ROS1 joint command not published");
                     }
+                    if let Some(link) = wiring.ros2.as_mut()
+                        && let Err(e) = link.send_positions(&session, &command.positions).await
+                    {
+                        tracing::warn!(error = %e, "ROS 2 position command not published");
+                    }
                 }
-                let done = tick.events.iter().any(|e| e.state == State::Done);
+                let done = followed_to_the_end || tick.events.iter().any(|e| e.state == State::Done);
                 for event in &tick.events {
                     publish_status(&session, &keys, event).await;
                 }
                 if done && planning.is_none() && let Some((id, trajectory)) = queue.pop_front() {
-                    planning = start_planning(&latest_state(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
+                    planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
                 }
             }
         }
+    }
+    if let Some((follower, sent)) = following.take() {
+        hold(
+            &mut wiring,
+            &session,
+            &keys,
+            &chain,
+            &follower,
+            sent,
+            "bridge shutting down",
+        )
+        .await;
     }
     if executor.is_busy() {
         executor.request_stop("bridge shutting down");
@@ -347,6 +452,90 @@ async fn run(
     Ok(())
 }
 
+/// Refuses a plan when nobody on the ROS 2 side would receive it.
+async fn controller_listens(link: &Ros2Link, session: &zenoh::Session) -> Result<(), Rejection> {
+    match link.listeners(session).await {
+        Ok(Listeners::Present(_)) => Ok(()),
+        Ok(Listeners::None) => Err(Rejection::NoController(format!(
+            "nobody subscribes to {} on ROS domain {}: is the controller loaded and active, and the bridge on the robot's Zenoh router?",
+            link.output_topic(),
+            link.domain_id()
+        ))),
+        Ok(Listeners::OtherHashes(hashes)) => Err(Rejection::NoController(format!(
+            "the subscribers of {} expect type hash {}, this bridge sends {} (another ROS 2 distribution?)",
+            link.output_topic(),
+            hashes.join(", "),
+            link.output_type_hash()
+        ))),
+        Err(e) => Err(Rejection::NoController(format!(
+            "could not ask the ROS graph who subscribes to {}: {e}",
+            link.output_topic()
+        ))),
+    }
+}
+
+/// Sends a checked plan whole to the ROS 2 controller and starts following it.
+async fn hand_over(
+    link: &mut Ros2Link,
+    session: &zenoh::Session,
+    keys: &Keys,
+    config: &BridgeConfig,
+    id: &str,
+    plan: JointPlan,
+) -> Option<(Follower, Instant)> {
+    let message = trajectory_message(&plan);
+    if let Err(e) = link.send_trajectory(session, &message).await {
+        let rejection = Rejection::NoController(format!("the trajectory was not published: {e}"));
+        publish_status(session, keys, &StatusEvent::rejected(id, &rejection)).await;
+        return None;
+    }
+    let sent = Instant::now();
+    let event = StatusEvent {
+        report: Some(plan.report.clone()),
+        ..StatusEvent::new(State::Accepted, id, 0.0)
+    };
+    publish_status(session, keys, &event).await;
+    let last = plan.positions.last().cloned().unwrap_or_default();
+    let duration_s = plan.positions.len() as f64 * plan.period_s;
+    let follower = Follower::new(
+        id,
+        last,
+        duration_s,
+        config.ros2.reach_tolerance_rad,
+        config.ros2.execution_grace_s,
+    );
+    Some((follower, sent))
+}
+
+/// Stops a followed trajectory: the controller gets a trajectory that holds the arm where its
+/// last joint state put it, and the status says why.
+async fn hold(
+    wiring: &mut Wiring,
+    session: &zenoh::Session,
+    keys: &Keys,
+    chain: &Chain,
+    follower: &Follower,
+    sent: Instant,
+    reason: &str,
+) {
+    let measured = wiring.latest.lock().ok().and_then(|l| l.clone());
+    if let (Some(link), Some(measured)) = (wiring.ros2.as_mut(), measured) {
+        let message = hold_message(chain.joint_names(), &measured.positions);
+        if let Err(e) = link.send_trajectory(session, &message).await {
+            tracing::error!(error = %e, "the hold trajectory was not published");
+        }
+    }
+    let event = StatusEvent {
+        reason: Some(reason.to_string()),
+        ..StatusEvent::new(
+            State::Stopped,
+            follower.id(),
+            follower.progress(sent.elapsed().as_secs_f64()),
+        )
+    };
+    publish_status(session, keys, &event).await;
+}
+
 /// The planning task's result; pending forever when none runs (that branch is disabled then).
 async fn wait_for(
     planning: &mut Option<Planning>,
@@ -362,6 +551,7 @@ async fn wait_for(
 #[allow(clippy::too_many_arguments)]
 async fn start_planning(
     latest: &Option<Latest>,
+    problem: Option<String>,
     state_timeout: Duration,
     chain: &Chain,
     plane: &PlaneFrame,
@@ -371,21 +561,32 @@ async fn start_planning(
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Option<Planning> {
+    let states_source = if config.ros2.enabled {
+        config.ros2.joint_states_topic.clone()
+    } else {
+        keys.joint_states()
+    };
     let posture = match latest {
         Some(l) if l.received.elapsed() <= state_timeout => l.positions.clone(),
         Some(_) => {
-            let rejection = Rejection::NoState(format!(
-                "the last joint state is older than {} s",
-                config.state_timeout_s
-            ));
+            let rejection = Rejection::NoState(match problem {
+                Some(problem) => format!(
+                    "no usable joint state for {} s: {problem}",
+                    config.state_timeout_s
+                ),
+                None => format!(
+                    "the last joint state on {states_source} is older than {} s",
+                    config.state_timeout_s
+                ),
+            });
             publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
             return None;
         }
         None => {
-            let rejection = Rejection::NoState(format!(
-                "no joint state received on {}",
-                keys.joint_states()
-            ));
+            let rejection = Rejection::NoState(match problem {
+                Some(problem) => problem,
+                None => format!("no joint state received on {states_source}"),
+            });
             publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
             return None;
         }

@@ -11,7 +11,7 @@ use quill_server::RunningServer;
 use quill_server::config::ServerConfig;
 pub use quill_testkit::{
     Collector, TempDir, client_config, data, distance_to_polyline, free_port, open,
-    rerun_read_back, router_config,
+    rerun_read_back, router_config, workspace_root,
 };
 
 /// Router, server, optional bridge + simulator, and a test client session.

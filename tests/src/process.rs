@@ -23,7 +23,7 @@ fn profile_dir() -> PathBuf {
 const PROGRAMS: [&str; 3] = ["quill-server", "quill-bridge", "quill-viewer"];
 
 /// What the programs are built from, relative to the workspace root.
-const SOURCES: [&str; 11] = [
+const SOURCES: [&str; 12] = [
     "Cargo.lock",
     "Cargo.toml",
     "lfd",
@@ -32,6 +32,7 @@ const SOURCES: [&str; 11] = [
     "server",
     "robot-bridge/src",
     "robot-bridge/robots",
+    "robot-bridge/ros2",
     "robot-bridge/Cargo.toml",
     "viewer/src",
     "viewer/Cargo.toml",

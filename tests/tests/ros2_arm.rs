@@ -1,0 +1,432 @@
+//! The bridge driving a ROS 2 arm over rmw_zenoh's wire format, against a third-party ROS 2
+//! client: `tests/ros2/fake_arm.py` is built on zenoh-ros2-sdk (pure Python over
+//! eclipse-zenoh, with rosbags' CDR and its own type hashes from the shipped `.msg` files).
+//! It publishes `/joint_states` for Baxter's left arm and executes every `JointTrajectory`
+//! it receives on `/joint_trajectory_controller/joint_trajectory` by replaying its positions.
+//!
+//! The learned 永 rollout goes from the server over the router to the bridge, and on to the
+//! fake arm as one trajectory; the status reaches `done` from the arm's own joint states. The
+//! trajectory is checked independently: joint names, ≥ 100 points in increasing time, the
+//! URDF's limits, and the hand path through the `k` crate's forward kinematics against that
+//! of `quill-bridge ik` on the same rollout. Then the failures: states that stop (the bridge
+//! stops and holds), a joint missing from the states (refused by name), and a controller
+//! nobody runs (refused, not hung).
+//!
+//! The SDK's Python is named by `QUILL_ROS2_PYTHON` (`.ci/run` installs it); without it,
+//! outside CI, these tests say so and return.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use quill_bridge::config::Ros2Output;
+use quill_bridge::{Bridge, BridgeConfig, Chain};
+use quill_e2e::process::{Child, binary};
+use quill_e2e::{Collector, TempDir, World, client_config, data, open, workspace_root};
+
+fn sdk_python() -> Option<PathBuf> {
+    match std::env::var("QUILL_ROS2_PYTHON") {
+        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            assert!(
+                std::env::var("CI").is_err(),
+                "QUILL_ROS2_PYTHON must name zenoh-ros2-sdk's Python under CI"
+            );
+            eprintln!("QUILL_ROS2_PYTHON is not set: the ROS 2 arm tests do not run");
+            None
+        }
+    }
+}
+
+/// Where the fake arm starts: away from Baxter's neutral posture, which `quill-bridge ik`
+/// plans from, so that the bridge's plan (from the arm's joint states) and the offline one
+/// differ in their move to the paper and in their IK warm starts, and only the pen-down
+/// path must agree.
+const START: [f64; 7] = [0.15, -0.45, -0.1, 0.85, 0.1, 1.1, -0.2];
+
+/// The fake arm on the router at `port`, ready (its tokens and subscriber declared).
+fn fake_arm(python: &Path, port: u16, dir: &TempDir, extra: &[&str]) -> (Child, PathBuf) {
+    let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
+    let root = workspace_root();
+    let out = dir.join("received.jsonl");
+    let ready = dir.join("ready");
+    let script = root.join("tests/ros2/fake_arm.py");
+    let msgs = root.join("robot-bridge/ros2/msg");
+    let router = format!("127.0.0.1:{port}");
+    let joints = chain.joint_names().join(",");
+    let positions = START
+        .iter()
+        .map(|q| q.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let mut args = vec![
+        script.to_str().unwrap(),
+        "--router",
+        &router,
+        "--msgs",
+        msgs.to_str().unwrap(),
+        "--joints",
+        &joints,
+        "--positions",
+        &positions,
+        "--out",
+        out.to_str().unwrap(),
+        "--ready",
+        ready.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let mut child = Child::spawn_path(python, "fake_arm", &args, &dir.0);
+    let started = Instant::now();
+    while !ready.exists() {
+        assert!(
+            child.exited().is_none(),
+            "the fake arm exited: {}",
+            child.log()
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "the fake arm did not start: {}",
+            child.log()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    (child, out)
+}
+
+/// The trajectories the fake arm received so far.
+fn received(out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out)
+        .unwrap_or_default()
+        .lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect()
+}
+
+fn ros2_bridge_config(port: u16) -> BridgeConfig {
+    BridgeConfig {
+        zenoh_json5: Some(client_config(port)),
+        ros2: Ros2Output {
+            enabled: true,
+            ..Ros2Output::default()
+        },
+        ..BridgeConfig::default()
+    }
+}
+
+/// Every `@ros2_lv` liveliness token the router knows.
+async fn graph(session: &zenoh::Session) -> Vec<String> {
+    let replies = session
+        .liveliness()
+        .get("@ros2_lv/**")
+        .timeout(Duration::from_secs(2))
+        .await
+        .unwrap();
+    let mut tokens = Vec::new();
+    while let Ok(reply) = replies.recv_async().await {
+        if let Ok(sample) = reply.result() {
+            tokens.push(sample.key_expr().to_string());
+        }
+    }
+    tokens
+}
+
+/// The hand's position at each posture, through the `k` crate's forward kinematics of the
+/// shipped URDF (independent of the bridge's own kinematics).
+fn hand_path(names: &[String], positions: &[Vec<f64>]) -> Vec<[f64; 3]> {
+    let urdf = workspace_root().join("robot-bridge/robots/baxter.urdf");
+    let chain = k::Chain::<f64>::from_urdf_file(&urdf).unwrap();
+    let hand = chain.find("left_hand").unwrap();
+    let arm = k::SerialChain::from_end(hand);
+    let movable: Vec<String> = arm
+        .iter_joints()
+        .filter(|j| j.is_movable())
+        .map(|j| j.name.clone())
+        .collect();
+    positions
+        .iter()
+        .map(|q| {
+            let values: Vec<f64> = movable
+                .iter()
+                .map(|m| names.iter().position(|n| n == m).map_or(0.0, |i| q[i]))
+                .collect();
+            arm.set_joint_positions(&values).unwrap();
+            let t = arm.end_transform().translation.vector;
+            [t.x, t.y, t.z]
+        })
+        .collect()
+}
+
+fn distance_to_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let ap = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
+    let length2 = ab.iter().map(|x| x * x).sum::<f64>();
+    let s = if length2 > 0.0 {
+        (ab.iter().zip(&ap).map(|(x, y)| x * y).sum::<f64>() / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (0..3)
+        .map(|i| (ap[i] - s * ab[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
+    let Some(python) = sdk_python() else { return };
+    let world = World::start(false).await;
+    let dir = TempDir::new("ros2-arm");
+    let (mut arm, out) = fake_arm(&python, world.port, &dir, &[]);
+    let config = ros2_bridge_config(world.port);
+    let session = open(&client_config(world.port)).await;
+    let bridge = Bridge::start(config.clone(), session.clone())
+        .await
+        .unwrap();
+    let keys = config.keys();
+    let mut status = Collector::subscribe(&world.client, &keys.status()).await;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+
+    // The bridge is a node of the robot's ROS graph, with its publisher and subscriber.
+    let tokens = graph(&world.client).await;
+    let zid = session.zid().to_string();
+    let node = tokens
+        .iter()
+        .find(|t| t.contains("/NN/") && t.contains(&zid))
+        .unwrap_or_else(|| panic!("no node token of the bridge among {tokens:#?}"));
+    assert!(node.ends_with("/quill_bridge"), "{node}");
+    assert!(
+        tokens.iter().any(|t| t.contains(&zid)
+            && t.contains("/MP/")
+            && t.contains("%joint_trajectory_controller%joint_trajectory/trajectory_msgs::msg::dds_::JointTrajectory_/RIHS01_")),
+        "{tokens:#?}"
+    );
+    assert!(
+        tokens.iter().any(|t| t.contains(&zid)
+            && t.contains("/MS/")
+            && t.contains("%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_a13ee3a3")),
+        "{tokens:#?}"
+    );
+
+    let skill = world.skill("永").await;
+    let (code, body) = world
+        .post(&format!("/v1/skills/{skill}/demos"), &data("u6c38_n3.json"))
+        .await;
+    assert_eq!(code, 201, "{body}");
+    world.learn(&skill, "{}").await;
+    let sent = Instant::now();
+    let (code, rollout) = world
+        .post(
+            &format!("/v1/skills/{skill}/rollouts"),
+            r#"{"robot": "baxter-left"}"#,
+        )
+        .await;
+    assert_eq!(code, 200, "{rollout}");
+    let seen = status
+        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
+        .await;
+    assert_eq!(seen.last().unwrap()["state"], "done", "{seen:?}");
+    assert_eq!(seen.last().unwrap()["trajectory"], rollout["rollout"]);
+    assert!(seen.iter().any(|s| s["state"] == "executing"), "{seen:?}");
+
+    let trajectories = received(&out);
+    assert_eq!(trajectories.len(), 1, "one trajectory, no hold");
+    let trajectory = &trajectories[0];
+    let received_after = trajectory["received_at"].as_f64().unwrap()
+        - (std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64()
+            - sent.elapsed().as_secs_f64());
+    assert!(
+        received_after < 30.0,
+        "received {received_after} s after the rollout"
+    );
+    eprintln!("received {received_after:.2} s after the rollout request");
+
+    // Names, points, time.
+    let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
+    let names: Vec<String> = serde_json::from_value(trajectory["joint_names"].clone()).unwrap();
+    assert_eq!(names, chain.joint_names());
+    assert!(names.iter().all(|n| n.starts_with("left_")) && names.len() == 7);
+    let t: Vec<f64> = serde_json::from_value(trajectory["t"].clone()).unwrap();
+    let positions: Vec<Vec<f64>> = serde_json::from_value(trajectory["positions"].clone()).unwrap();
+    assert!(t.len() >= 100, "{} points", t.len());
+    assert!(t.windows(2).all(|w| w[1] > w[0]), "time increases strictly");
+    // The URDF's limits, position and velocity, between consecutive points.
+    let limits = chain.limits();
+    for (k, q) in positions.iter().enumerate() {
+        assert_eq!(q.len(), 7);
+        for (j, (value, limit)) in q.iter().zip(limits).enumerate() {
+            assert!(
+                (limit.lower..=limit.upper).contains(value),
+                "point {k}: {} = {value} outside [{}, {}]",
+                names[j],
+                limit.lower,
+                limit.upper
+            );
+            if k > 0 {
+                let speed = (value - positions[k - 1][j]).abs() / (t[k] - t[k - 1]);
+                assert!(
+                    speed <= limit.velocity,
+                    "point {k}: {} at {speed} rad/s (limit {})",
+                    names[j],
+                    limit.velocity
+                );
+            }
+        }
+    }
+    // The pen-down hand path of `quill-bridge ik` on the same rollout lies on this one.
+    let rollout_file = dir.join("rollout.json");
+    std::fs::write(&rollout_file, serde_json::to_vec(&rollout).unwrap()).unwrap();
+    let joints_file = dir.join("joints.json");
+    let ik = std::process::Command::new(binary("quill-bridge"))
+        .arg("ik")
+        .arg(&rollout_file)
+        .arg("--out")
+        .arg(&joints_file)
+        .output()
+        .unwrap();
+    assert!(
+        ik.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ik.stderr)
+    );
+    let offline: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&joints_file).unwrap()).unwrap();
+    let offline_names: Vec<String> = serde_json::from_value(offline["names"].clone()).unwrap();
+    let offline_positions: Vec<Vec<f64>> =
+        serde_json::from_value(offline["positions"].clone()).unwrap();
+    let pen_down: Vec<bool> = serde_json::from_value(offline["pen_down"].clone()).unwrap();
+    let expected = hand_path(&offline_names, &offline_positions);
+    let sent_path = hand_path(&names, &positions);
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    for (point, _) in expected.iter().zip(&pen_down).filter(|(_, d)| **d) {
+        let nearest = sent_path
+            .windows(2)
+            .map(|w| distance_to_segment(*point, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min);
+        worst = worst.max(nearest);
+        checked += 1;
+    }
+    assert!(checked > 100, "{checked} pen-down points");
+    assert!(
+        worst < 5e-4,
+        "the hand strays {worst} m from the offline plan's path"
+    );
+    eprintln!(
+        "{checked} pen-down points, worst {:.3} µm from the sent path",
+        worst * 1e6
+    );
+
+    bridge.shutdown().await.unwrap();
+    arm.assert_running();
+    world.stop().await;
+}
+
+/// Sends a small circle to the bridge and returns the final status.
+async fn circle_outcome(world: &World, config: &BridgeConfig) -> serde_json::Value {
+    let keys = config.keys();
+    let mut status = Collector::subscribe(&world.client, &keys.status()).await;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let samples = 201;
+    let t: Vec<f64> = (0..samples).map(|i| 3.0 * i as f64 / 200.0).collect();
+    let p: Vec<[f64; 2]> = t
+        .iter()
+        .map(|&t| {
+            let a = std::f64::consts::TAU * t / 3.0;
+            [0.05 + 0.03 * a.cos(), 0.05 + 0.03 * a.sin()]
+        })
+        .collect();
+    let body = serde_json::json!({
+        "format": "quill.trajectory/1", "skill": "test", "rollout": "circle", "frame": "paper",
+        "t": t, "p": p, "pen_down": vec![true; samples],
+    });
+    world
+        .client
+        .put(keys.trajectory(), body.to_string())
+        .await
+        .unwrap();
+    let seen = status
+        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(60))
+        .await;
+    seen.last().cloned().unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn joint_states_that_stop_stop_the_arm_where_it_is() {
+    let Some(python) = sdk_python() else { return };
+    let world = World::start(false).await;
+    let dir = TempDir::new("ros2-stale");
+    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--stale-after", "1.5"]);
+    let config = ros2_bridge_config(world.port);
+    let session = open(&client_config(world.port)).await;
+    let bridge = Bridge::start(config.clone(), session).await.unwrap();
+    let last = circle_outcome(&world, &config).await;
+    assert_eq!(last["state"], "stopped", "{last}");
+    let reason = last["reason"].as_str().unwrap();
+    assert!(reason.contains("older than"), "{reason}");
+    // The plan, then the hold: one point where the states last put the arm, at rest. The
+    // status may come before the arm has read the hold.
+    let started = Instant::now();
+    while received(&out).len() < 2 && started.elapsed() < Duration::from_secs(5) {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let trajectories = received(&out);
+    assert_eq!(trajectories.len(), 2, "the plan and the hold");
+    let hold = &trajectories[1];
+    assert_eq!(hold["positions"].as_array().unwrap().len(), 1);
+    assert!(
+        hold["velocities"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v.as_f64() == Some(0.0))
+    );
+    bridge.shutdown().await.unwrap();
+    world.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_joint_missing_from_the_states_is_refused_by_name() {
+    let Some(python) = sdk_python() else { return };
+    let world = World::start(false).await;
+    let dir = TempDir::new("ros2-missing");
+    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--missing", "left_w2"]);
+    let config = ros2_bridge_config(world.port);
+    let session = open(&client_config(world.port)).await;
+    let bridge = Bridge::start(config.clone(), session).await.unwrap();
+    let last = circle_outcome(&world, &config).await;
+    assert_eq!(last["state"], "rejected", "{last}");
+    let reason = last["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("/joint_states") && reason.contains("left_w2 is missing"),
+        "{reason}"
+    );
+    assert!(received(&out).is_empty(), "nothing was sent");
+    bridge.shutdown().await.unwrap();
+    world.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_controller_nobody_runs_is_reported_not_waited_for() {
+    let Some(python) = sdk_python() else { return };
+    let world = World::start(false).await;
+    let dir = TempDir::new("ros2-no-controller");
+    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--no-controller"]);
+    let config = ros2_bridge_config(world.port);
+    let session = open(&client_config(world.port)).await;
+    let bridge = Bridge::start(config.clone(), session).await.unwrap();
+    let started = Instant::now();
+    let last = circle_outcome(&world, &config).await;
+    assert_eq!(last["state"], "rejected", "{last}");
+    let reason = last["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("nobody subscribes to /joint_trajectory_controller/joint_trajectory"),
+        "{reason}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(20));
+    assert!(received(&out).is_empty());
+    bridge.shutdown().await.unwrap();
+    world.stop().await;
+}
