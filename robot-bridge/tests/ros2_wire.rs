@@ -105,7 +105,8 @@ fn type_hashes_are_the_ones_zenoh_ros2_sdk_computes() {
 
 #[test]
 fn every_truncation_of_a_message_is_an_error_not_a_panic() {
-    let parsers: [(&str, fn(&[u8]) -> bool); 3] = [
+    type Parses = fn(&[u8]) -> bool;
+    let parsers: [(&str, Parses); 3] = [
         ("joint_state", |b| JointStateMessage::from_cdr(b).is_ok()),
         ("joint_trajectory", |b| {
             JointTrajectoryMessage::from_cdr(b).is_ok()

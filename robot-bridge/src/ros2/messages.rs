@@ -299,7 +299,7 @@ mod tests {
 
     #[test]
     fn stamps_round_to_the_nanosecond() {
-        let stamp = Stamp::from_seconds(2.000_000_0015);
+        let stamp = Stamp::from_seconds(2.000_000_001_5);
         assert_eq!(stamp, Stamp { sec: 2, nanosec: 2 });
         assert!((Stamp::from_seconds(12.5).seconds() - 12.5).abs() < 1e-12);
     }
