@@ -1,7 +1,8 @@
 //! IK benchmarks.
 //!
-//! 1. The TRAC-IK protocol on Baxter's left arm: 10,000 random joint configurations within
-//!    the limits, their `left_hand` poses as targets, the full 6-D pose at 1e-5 (m and rad),
+//! 1. The TRAC-IK protocol on Baxter's left arm and on the Franka Emika Panda: 10,000 random
+//!    joint configurations within the limits, their hand poses (`left_hand`, `panda_hand`)
+//!    as targets, the full 6-D pose at 1e-5 (m and rad),
 //!    the seed at mid-range, a 5 ms budget each. Success rate and mean time for Quill's solver
 //!    and for the `k` crate (0.32, `JacobianIkSolver` at the same tolerances, its default step
 //!    and iteration count, then 1000 iterations on the first 1000 targets) on the same
@@ -79,14 +80,24 @@ fn quill_protocol(chain: &Chain, cases: &[(Vec<f64>, nalgebra::IsometryMatrix3<f
 }
 
 fn k_protocol(
+    arm_kind: Arm,
     cases: &[(Vec<f64>, nalgebra::IsometryMatrix3<f64>)],
     seed: &[f64],
     iterations: usize,
 ) -> Row {
     use k::nalgebra as kn;
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/baxter.urdf");
+    let (urdf, hand_joint) = match arm_kind {
+        Arm::Panda => (
+            concat!(env!("CARGO_MANIFEST_DIR"), "/robots/panda.urdf"),
+            "panda_hand_joint",
+        ),
+        _ => (
+            concat!(env!("CARGO_MANIFEST_DIR"), "/robots/baxter.urdf"),
+            "left_hand",
+        ),
+    };
     let chain = k::Chain::<f64>::from_urdf_file(urdf).expect("k reads the URDF");
-    let hand = chain.find("left_hand").expect("left_hand joint");
+    let hand = chain.find(hand_joint).expect("the hand joint");
     let arm = k::SerialChain::from_end(hand);
     let solver = k::JacobianIkSolver::new(1e-5, 1e-5, 0.5, iterations);
     let mut solved = 0;
@@ -103,7 +114,7 @@ fn k_protocol(
         if k::InverseKinematicsSolver::solve(&solver, &arm, &goal).is_ok() {
             let reached = arm.joint_positions();
             // Same independent check as for Quill: FK of the answer, within the limits.
-            let ours = Chain::baxter(Arm::Left).unwrap();
+            let ours = Chain::shipped(arm_kind).unwrap();
             let in_limits = reached
                 .iter()
                 .zip(ours.limits())
@@ -140,35 +151,46 @@ fn yong_path(plane: &quill_bridge::PlaneFrame) -> Vec<nalgebra::IsometryMatrix3<
 }
 
 fn main() {
+    let mut rows = Vec::new();
+    for (arm, hand) in [
+        (Arm::Left, "Baxter left_hand"),
+        (Arm::Panda, "Panda panda_hand"),
+    ] {
+        let chain = Chain::shipped(arm).unwrap();
+        let cases = targets(&chain);
+        let seed = chain.mid_range();
+        let arm_rows = vec![
+            quill_protocol(&chain, &cases),
+            k_protocol(arm, &cases, &seed, 10),
+            k_protocol(arm, &cases[..1000], &seed, 1000),
+        ];
+        println!("\nTRAC-IK protocol, {hand}, full pose at 1e-5, seed mid-range:");
+        println!("| solver | targets | solved | success | mean time per target |");
+        println!("|---|---|---|---|---|");
+        for row in &arm_rows {
+            println!(
+                "| {} | {} | {} | {:.2}% | {:.3} ms |",
+                row.solver,
+                row.targets,
+                row.solved,
+                100.0 * row.solved as f64 / row.targets as f64,
+                row.mean_ms
+            );
+        }
+        rows.extend(arm_rows.into_iter().map(|row| (arm, row)));
+    }
     let chain = Chain::baxter(Arm::Left).unwrap();
     let cases = targets(&chain);
     let seed = chain.mid_range();
-    let rows = vec![
-        quill_protocol(&chain, &cases),
-        k_protocol(&cases, &seed, 10),
-        k_protocol(&cases[..1000], &seed, 1000),
-    ];
-    println!("\nTRAC-IK protocol, Baxter left_hand, full pose at 1e-5, seed mid-range:");
-    println!("| solver | targets | solved | success | mean time per target |");
-    println!("|---|---|---|---|---|");
-    for row in &rows {
-        println!(
-            "| {} | {} | {} | {:.2}% | {:.3} ms |",
-            row.solver,
-            row.targets,
-            row.solved,
-            100.0 * row.solved as f64 / row.targets as f64,
-            row.mean_ms
-        );
-    }
     let target_dir = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
     let out = std::path::Path::new(&target_dir).join("quill-bench");
     if std::fs::create_dir_all(&out).is_ok() {
         let json: Vec<_> = rows
             .iter()
-            .map(|r| {
-                serde_json::json!({"solver": r.solver, "targets": r.targets, "solved": r.solved,
-                "success": r.solved as f64 / r.targets as f64, "mean_ms": r.mean_ms})
+            .map(|(arm, r)| {
+                serde_json::json!({"arm": arm.name(), "solver": r.solver, "targets": r.targets,
+                "solved": r.solved, "success": r.solved as f64 / r.targets as f64,
+                "mean_ms": r.mean_ms})
             })
             .collect();
         let _ = std::fs::write(

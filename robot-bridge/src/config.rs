@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
-use crate::model::{Arm, BAXTER_URDF, Chain};
+use crate::model::{Arm, Chain};
 use crate::plan::PlanSettings;
 use crate::plane::{PenTool, WritingPlane};
 
@@ -60,14 +60,15 @@ impl Default for RobotModel {
 impl RobotModel {
     /// The arm's chain, without the pen.
     pub fn chain(&self) -> Result<Chain, ModelError> {
-        let base = self.base_link.clone().unwrap_or_else(|| "base".into());
-        let tip = self
-            .tip_link
+        let (shipped, shipped_base, shipped_tip) = self.arm.model();
+        let base = self
+            .base_link
             .clone()
-            .unwrap_or_else(|| format!("{}_hand", self.arm.name()));
+            .unwrap_or_else(|| shipped_base.into());
+        let tip = self.tip_link.clone().unwrap_or(shipped_tip);
         match &self.urdf {
             Some(path) => Chain::from_urdf_file(path, &base, &tip),
-            None => Chain::from_urdf_str(BAXTER_URDF, &base, &tip),
+            None => Chain::from_urdf_str(shipped, &base, &tip),
         }
     }
 }
@@ -233,10 +234,39 @@ impl Default for BridgeConfig {
 }
 
 impl BridgeConfig {
-    /// Reads a TOML file.
+    /// Reads a TOML file. A file that names the Panda (`[model] arm = "panda"`) without a
+    /// `[plane]` gets the Panda's writing plane, and without a `robot` the name `panda`.
     pub fn from_file(path: &std::path::Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let mut config: Self =
+            toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let document: toml::Table =
+            toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        if !document.contains_key("plane") {
+            config.plane = WritingPlane::for_arm(config.model.arm);
+        }
+        if !document.contains_key("robot") {
+            config.robot = config.model.arm.default_robot_name();
+        }
+        let names_the_model = document
+            .get("model")
+            .is_some_and(|m| m.get("name").is_some());
+        if config.model.urdf.is_none() && !names_the_model {
+            config.model.name = config.model.arm.robot().into();
+        }
+        Ok(config)
+    }
+
+    /// The defaults for a shipped arm: its robot name, model and writing plane.
+    pub fn for_arm(arm: Arm) -> Self {
+        let mut config = Self {
+            robot: arm.default_robot_name(),
+            plane: WritingPlane::for_arm(arm),
+            ..Self::default()
+        };
+        config.model.arm = arm;
+        config.model.name = arm.robot().into();
+        config
     }
 
     /// The arm's chain with the pen as its tool.
@@ -309,6 +339,29 @@ mod tests {
             let config: BridgeConfig = toml::from_str(bad).unwrap();
             assert!(config.ros2.validate().is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_file_naming_the_panda_gets_its_plane_robot_name_and_model() {
+        let dir = std::env::temp_dir().join(format!("quill-panda-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bridge.toml");
+        std::fs::write(&file, "[model]\narm = \"panda\"\n").unwrap();
+        let config = BridgeConfig::from_file(&file).unwrap();
+        assert_eq!(config, BridgeConfig::for_arm(Arm::Panda));
+        assert_eq!(config.robot, "panda");
+        assert_eq!(config.plane, WritingPlane::for_arm(Arm::Panda));
+        assert_eq!(config.pen_chain().unwrap().joint_names()[0], "panda_joint1");
+        // What the file says stays.
+        std::fs::write(
+            &file,
+            "robot = \"fr3\"\n[model]\narm = \"panda\"\n[plane]\norigin_m = [0.5, 0.0, 0.1]\n",
+        )
+        .unwrap();
+        let config = BridgeConfig::from_file(&file).unwrap();
+        assert_eq!(config.robot, "fr3");
+        assert_eq!(config.plane.origin_m, [0.5, 0.0, 0.1]);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

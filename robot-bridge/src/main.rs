@@ -39,10 +39,10 @@ struct Common {
     /// Bridge configuration (TOML); every field optional.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Robot name in the key space (default `baxter-{arm}`).
+    /// Robot name in the key space (default `baxter-{arm}`, or `panda`).
     #[arg(long)]
     robot: Option<String>,
-    /// Baxter arm.
+    /// The shipped arm: `left` or `right` (Baxter), or `panda` (Franka Emika Panda).
     #[arg(long)]
     arm: Option<Arm>,
     /// A URDF file instead of the shipped Baxter model (with --base and --tip).
@@ -55,7 +55,7 @@ struct Common {
     #[arg(long)]
     tip: Option<String>,
     /// The paper's origin in the base frame, m: `x,y,z`.
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     plane_origin: Option<Vec<f64>>,
     /// Zenoh configuration file (JSON5); loopback peer to 127.0.0.1:7447 by default.
     #[arg(long)]
@@ -69,13 +69,11 @@ impl Common {
     fn config(&self) -> Result<BridgeConfig> {
         let mut config = match &self.config {
             Some(path) => BridgeConfig::from_file(path).map_err(anyhow::Error::msg)?,
-            None => BridgeConfig::default(),
+            // The shipped arm's robot name, model and writing plane.
+            None => BridgeConfig::for_arm(self.arm.unwrap_or(Arm::Left)),
         };
         if let Some(arm) = self.arm {
             config.model.arm = arm;
-            if self.robot.is_none() && self.config.is_none() {
-                config.robot = format!("baxter-{}", arm.name());
-            }
         }
         if let Some(robot) = &self.robot {
             config.robot.clone_from(robot);
@@ -90,7 +88,13 @@ impl Common {
             config.model.tip_link = Some(tip.clone());
         }
         if let Some(origin) = &self.plane_origin {
-            config.plane.origin_m = [origin[0], origin[1], origin[2]];
+            let [x, y, z] = origin[..] else {
+                bail!(
+                    "--plane-origin takes three numbers, x,y,z in m; got {}",
+                    origin.len()
+                );
+            };
+            config.plane.origin_m = [x, y, z];
         }
         if let Some(zenoh) = &self.zenoh {
             config.zenoh = Some(zenoh.clone());
@@ -235,7 +239,7 @@ fn ik(args: IkArgs) -> Result<()> {
         paper_trajectory(&bytes).with_context(|| args.trajectory.display().to_string())?;
     let from = match args.from {
         Some(q) => q,
-        None if chain.dof() == 7 => quill_bridge::sim::BAXTER_NEUTRAL.to_vec(),
+        None if chain.dof() == 7 => config.model.arm.neutral().to_vec(),
         None => chain.mid_range(),
     };
     chain.check_positions(&from).context("--from")?;

@@ -9,22 +9,75 @@ use crate::error::ModelError;
 /// The project's own kinematic Baxter (both arms, no meshes), from Rethink Robotics' URDF.
 pub const BAXTER_URDF: &str = include_str!("../robots/baxter.urdf");
 
-/// One of Baxter's two arms.
+/// The shipped kinematic Franka Emika Panda (`robots/panda.urdf`, from Franka's
+/// `franka_description`, Apache-2.0).
+pub const PANDA_URDF: &str = include_str!("../robots/panda.urdf");
+
+/// A shipped arm: one of Baxter's two, or a Franka Emika Panda.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Arm {
-    /// The left arm (`left_s0` … `left_w2`).
+    /// Baxter's left arm (`left_s0` … `left_w2`).
     Left,
-    /// The right arm (`right_s0` … `right_w2`).
+    /// Baxter's right arm (`right_s0` … `right_w2`).
     Right,
+    /// A Franka Emika Panda (`panda_joint1` … `panda_joint7`), base `panda_link0`, hand
+    /// `panda_hand`.
+    Panda,
 }
 
+/// Panda's "ready" posture (franka_description's initial positions), rad: the hand points
+/// down 0.3 m in front of the base.
+pub const PANDA_READY: [f64; 7] = [
+    0.0,
+    -std::f64::consts::FRAC_PI_4,
+    0.0,
+    -3.0 * std::f64::consts::FRAC_PI_4,
+    0.0,
+    std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_4,
+];
+
 impl Arm {
-    /// `"left"` or `"right"`, the prefix of the arm's joint and link names.
+    /// `"left"`, `"right"` or `"panda"`, the prefix of the arm's joint and link names.
     pub fn name(self) -> &'static str {
         match self {
             Arm::Left => "left",
             Arm::Right => "right",
+            Arm::Panda => "panda",
+        }
+    }
+
+    /// The robot model's name (`baxter` or `panda`).
+    pub fn robot(self) -> &'static str {
+        match self {
+            Arm::Left | Arm::Right => "baxter",
+            Arm::Panda => "panda",
+        }
+    }
+
+    /// The robot's name in the key space by default: `baxter-left`, `baxter-right`, `panda`.
+    pub fn default_robot_name(self) -> String {
+        match self {
+            Arm::Left | Arm::Right => format!("baxter-{}", self.name()),
+            Arm::Panda => "panda".into(),
+        }
+    }
+
+    /// The shipped URDF, base link and tip link of this arm.
+    pub fn model(self) -> (&'static str, &'static str, String) {
+        match self {
+            Arm::Left | Arm::Right => (BAXTER_URDF, "base", format!("{}_hand", self.name())),
+            Arm::Panda => (PANDA_URDF, "panda_link0", "panda_hand".into()),
+        }
+    }
+
+    /// Where the simulator and `quill-bridge ik` start: Baxter's neutral posture, Panda's
+    /// ready posture, rad.
+    pub fn neutral(self) -> [f64; 7] {
+        match self {
+            Arm::Left | Arm::Right => crate::sim::BAXTER_NEUTRAL,
+            Arm::Panda => PANDA_READY,
         }
     }
 }
@@ -35,6 +88,7 @@ impl std::str::FromStr for Arm {
         match text {
             "left" => Ok(Arm::Left),
             "right" => Ok(Arm::Right),
+            "panda" => Ok(Arm::Panda),
             other => Err(ModelError::UnknownArm(other.to_string())),
         }
     }
@@ -142,7 +196,13 @@ impl Chain {
 
     /// One arm of the shipped Baxter model, from `base` to `{arm}_hand`.
     pub fn baxter(arm: Arm) -> Result<Self, ModelError> {
-        Self::from_urdf_str(BAXTER_URDF, "base", &format!("{}_hand", arm.name()))
+        Self::shipped(arm)
+    }
+
+    /// The shipped chain of `arm` (Baxter's arms or the Panda), without a tool.
+    pub fn shipped(arm: Arm) -> Result<Self, ModelError> {
+        let (urdf, base, tip) = arm.model();
+        Self::from_urdf_str(urdf, base, &tip)
     }
 
     /// Builds the chain from a parsed URDF robot.
@@ -338,6 +398,27 @@ impl Chain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_panda_has_seven_joints_and_its_ready_hand_where_franka_puts_it() {
+        let chain = Chain::shipped(Arm::Panda).unwrap();
+        let names: Vec<String> = (1..=7).map(|i| format!("panda_joint{i}")).collect();
+        assert_eq!(chain.joint_names(), names);
+        chain.check_positions(&PANDA_READY).unwrap();
+        assert_eq!(chain.limits()[3].upper, -0.0698);
+        // The flange (panda_link8) at the ready posture is 0.307 m in front of the base and
+        // 0.590 m above it, pointing down; the hand turns 45 degrees about the flange axis.
+        let hand = chain.tip_pose(&PANDA_READY);
+        let p = hand.translation.vector;
+        assert!(
+            (p.x - 0.307).abs() < 1e-3 && p.y.abs() < 1e-9 && (p.z - 0.590).abs() < 1e-3,
+            "{p}"
+        );
+        let z = hand.rotation * nalgebra::Vector3::z();
+        assert!((z.z + 1.0).abs() < 1e-9, "{z}");
+        assert_eq!("panda".parse::<Arm>().unwrap(), Arm::Panda);
+        assert_eq!(Arm::Panda.default_robot_name(), "panda");
+    }
 
     #[test]
     fn baxter_left_arm_has_seven_joints_with_the_urdf_limits() {

@@ -43,6 +43,25 @@ impl Default for WritingPlane {
     }
 }
 
+impl WritingPlane {
+    /// The default plane of a shipped arm: Baxter's ([`WritingPlane::default`]), or for the
+    /// Panda a table 0.2 m above its base with the paper's origin 0.525 m in front of it and
+    /// 0.075 m to its left (a 15 cm sheet centred 0.6 m in front), axes as Baxter's. There
+    /// the Panda writes the shipped 永, 口 and 人 from its ready posture with every joint at
+    /// least 0.72 rad from its limits (the ready posture's own margin; `quill-bridge ik
+    /// --arm panda --check`). Nearer the base the elbow folds toward joint 4's lower limit
+    /// (0.16 rad at 0.325 m).
+    pub fn for_arm(arm: crate::model::Arm) -> Self {
+        match arm {
+            crate::model::Arm::Left | crate::model::Arm::Right => Self::default(),
+            crate::model::Arm::Panda => Self {
+                origin_m: [0.525, 0.075, 0.2],
+                ..Self::default()
+            },
+        }
+    }
+}
+
 /// The pen held by the hand: its tip in the hand (tip link) frame; the pen's axis is the
 /// hand's z axis, pointing from the hand to the tip.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -60,7 +60,7 @@ impl Simulator {
             .map_err(|e| BridgeError::Config(e.to_string()))?;
         let initial = match initial {
             Some(q) => q,
-            None if chain.dof() == BAXTER_NEUTRAL.len() => BAXTER_NEUTRAL.to_vec(),
+            None if chain.dof() == BAXTER_NEUTRAL.len() => config.model.arm.neutral().to_vec(),
             None => chain.mid_range(),
         };
         chain

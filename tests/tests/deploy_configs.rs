@@ -44,10 +44,14 @@ fn every_deploy_config_loads_with_its_parser() {
     bridge.plan.validate().unwrap();
     let ros2 = quill_bridge::BridgeConfig::from_file(&deploy("bridge-ros2.toml")).unwrap();
     assert!(ros2.ros2.enabled);
-    assert_eq!(ros2.ros2, quill_bridge::config::Ros2Output {
-        enabled: true,
-        ..Default::default()
-    }, "the example shows the defaults");
+    assert_eq!(
+        ros2.ros2,
+        quill_bridge::config::Ros2Output {
+            enabled: true,
+            ..Default::default()
+        },
+        "the example shows the defaults"
+    );
     ros2.ros2.validate().unwrap();
 }
 

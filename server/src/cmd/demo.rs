@@ -1,8 +1,9 @@
 //! `quill-server demo`: the whole loop on embedded defaults, no setup. A SQLite store in
 //! `./quill-demo/`, the HTTP server on 127.0.0.1, a loopback Zenoh peer, the bridge with the
-//! simulated Baxter: the shipped demonstrations go up through the real HTTP API, a learning
-//! job runs (followed with a progress bar), a rollout goes to `baxter-left`, the bridge writes
-//! it in simulation, and the recording and figures land in `quill-demo/`.
+//! simulated Baxter (or, with `--robot panda`, a simulated Franka Emika Panda): the shipped
+//! demonstrations go up through the real HTTP API, a learning job runs (followed with a
+//! progress bar), a rollout goes to the robot (`baxter-left` or `panda`), the bridge writes it
+//! in simulation, and the recording and figures land in `quill-demo/`.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -36,6 +37,9 @@ pub struct DemoArgs {
     /// Keep the server (and the simulated robot) running afterwards, until Ctrl-C.
     #[arg(long)]
     pub keep_serving: bool,
+    /// The simulated robot: Baxter's left arm, or a Franka Emika Panda.
+    #[arg(long, default_value = "baxter", value_parser = ["baxter", "panda"])]
+    pub robot: String,
 }
 
 fn shipped(character: &str, demos: u8) -> Result<&'static str> {
@@ -175,11 +179,17 @@ async fn demo(args: DemoArgs) -> Result<()> {
         args.dir.display()
     );
 
-    // The robot side: the bridge and the simulated Baxter on one session.
+    // The robot side: the bridge and the simulated arm on one session.
+    let arm = if args.robot == "panda" {
+        quill_bridge::Arm::Panda
+    } else {
+        quill_bridge::Arm::Left
+    };
     let bridge_config = BridgeConfig {
         zenoh_json5: Some(robot_zenoh.clone()),
-        ..BridgeConfig::default()
+        ..BridgeConfig::for_arm(arm)
     };
+    let robot_name = bridge_config.robot.clone();
     let robot_session = zenoh::open(bridge_config.zenoh_config().map_err(|e| anyhow!(e))?)
         .await
         .map_err(|e| anyhow!("zenoh: {e}"))?;
@@ -306,12 +316,12 @@ async fn demo(args: DemoArgs) -> Result<()> {
         learned.strokes.len()
     );
 
-    // Roll out to the robot; the server publishes on quill/robots/baxter-left/trajectory.
+    // Roll out to the robot; the server publishes on quill/robots/{robot}/trajectory.
     tokio::time::sleep(Duration::from_millis(800)).await;
     let rollout: Trajectory = post(
         &http,
         &format!("{base}/v1/skills/{skill_id}/rollouts"),
-        r#"{"robot": "baxter-left"}"#.into(),
+        serde_json::json!({ "robot": robot_name }).to_string(),
     )
     .await?;
     let rollout_id = rollout.rollout.clone();
@@ -367,8 +377,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let t0 = recorded.first().map_or(0.0, |s| s.0);
     let mut joints = JointTrajectory {
         format: JOINTS_FORMAT.into(),
-        robot: "baxter".into(),
-        arm: "left".into(),
+        robot: bridge_config.model.name.clone(),
+        arm: bridge_config.model.arm.name().into(),
         names: bridge_config.pen_chain()?.joint_names().to_vec(),
         t: Vec::new(),
         positions: Vec::new(),
@@ -450,7 +460,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     );
     if let Some(report) = report {
         println!(
-            "  robot: plan of {:.1} s (slowed {:.2}× for Baxter's limits), executed in {execute_s:.1} s on the simulated left arm",
+            "  robot: plan of {:.1} s (slowed {:.2}× for the arm's limits), executed in {execute_s:.1} s on the simulated {robot_name}",
             report.duration_s, report.slowdown
         );
     }
@@ -472,7 +482,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
 
     if args.keep_serving {
         println!(
-            "\nserving on {base} (Zenoh tcp/127.0.0.1:{port}, robot baxter-left simulated); Ctrl-C stops"
+            "\nserving on {base} (Zenoh tcp/127.0.0.1:{port}, robot {robot_name} simulated); Ctrl-C stops"
         );
         quill_bridge::process::shutdown_signal().await;
     }
