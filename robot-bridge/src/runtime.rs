@@ -355,7 +355,11 @@ async fn run(
             }
             _ = ticker.tick() => {
                 if wiring.stop.swap(false, Ordering::SeqCst) {
-                    executor.request_stop("stop requested");
+                    // A followed trajectory is the controller's to stop (the hold below); the
+                    // executor holds in every other case, idle included, as it always has.
+                    if following.is_none() {
+                        executor.request_stop("stop requested");
+                    }
                     for (id, _) in queue.drain(..) {
                         publish_status(&session, &keys, &StatusEvent { reason: Some("stop requested".into()), ..StatusEvent::new(State::Stopped, &id, 0.0) }).await;
                     }
@@ -369,7 +373,9 @@ async fn run(
                     let fresh = latest_state(&wiring).is_some_and(|l| l.received.elapsed() <= state_timeout);
                     if !fresh {
                         let reason = format!("the robot's joint state is older than {} s", config.state_timeout_s);
-                        executor.request_stop(&reason);
+                        if executor.is_busy() {
+                            executor.request_stop(&reason);
+                        }
                         if let Some((follower, sent)) = following.take() {
                             hold(&mut wiring, &session, &keys, &chain, &follower, sent, &reason).await;
                         }
@@ -403,7 +409,8 @@ async fn run(
                     {
                         tracing::warn!(error = %e, "ROS1 joint command not published");
                     }
-                    if let Some(link) = wiring.ros2.as_mut()
+                    if ros2_mode == Some(Ros2Mode::Stream)
+                        && let Some(link) = wiring.ros2.as_mut()
                         && let Err(e) = link.send_positions(&session, &command.positions).await
                     {
                         tracing::warn!(error = %e, "ROS 2 position command not published");

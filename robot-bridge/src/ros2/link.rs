@@ -181,13 +181,27 @@ impl Ros2Link {
             .map_err(BridgeError::zenoh)
     }
 
-    /// Publishes a whole trajectory on the trajectory topic.
+    /// Publishes a whole trajectory on the trajectory topic (an error in stream mode: the
+    /// output topic carries positions there).
     pub async fn send_trajectory(
         &mut self,
         session: &zenoh::Session,
         message: &JointTrajectoryMessage,
     ) -> Result<(), BridgeError> {
+        self.expect_output(JOINT_TRAJECTORY)?;
         self.publish(session, message.to_cdr()).await
+    }
+
+    /// Refuses to publish one message type on a topic declared with another.
+    fn expect_output(&self, type_name: &str) -> Result<(), BridgeError> {
+        if self.output.type_name == type_name {
+            Ok(())
+        } else {
+            Err(BridgeError::Config(format!(
+                "{} carries {}, not {type_name}",
+                self.output.topic, self.output.type_name
+            )))
+        }
     }
 
     /// Publishes one position command on the command topic.
@@ -196,6 +210,7 @@ impl Ros2Link {
         session: &zenoh::Session,
         positions: &[f64],
     ) -> Result<(), BridgeError> {
+        self.expect_output(FLOAT64_MULTI_ARRAY)?;
         let message = Float64MultiArrayMessage {
             data: positions.to_vec(),
         };

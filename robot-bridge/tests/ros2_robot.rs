@@ -1,10 +1,13 @@
-//! The ROS 2 streaming mode against a robot that speaks only rmw_zenoh's wire format, written
-//! here from the bridge's own message and graph types (the trajectory mode is tested against
-//! a third-party client in `tests/tests/ros2_arm.rs`): the "robot" announces a forward
-//! position controller's subscription with an `@ros2_lv` token, moves to every
-//! `Float64MultiArray` it receives, and publishes its posture as CDR `JointState`s. The
-//! bridge streams a circle at the control rate and reports `done`; then, with nobody on the
-//! command topic, it refuses at once.
+//! The bridge against a robot that speaks only rmw_zenoh's wire format, written here from the
+//! bridge's own message and graph types (the trajectory mode is tested against a third-party
+//! client in `tests/tests/ros2_arm.rs`).
+//!
+//! - Streaming: the "robot" announces a forward position controller's subscription with an
+//!   `@ros2_lv` token, moves to every `Float64MultiArray` it receives, and publishes its
+//!   posture as CDR `JointState`s. The bridge streams a circle at the control rate and reports
+//!   `done`; then, with nobody on the command topic, it refuses at once.
+//! - A stop while a controller executes a trajectory: the controller's topic gets exactly the
+//!   trajectory and one hold, both `JointTrajectory` messages, and the status one `stopped`.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
@@ -15,8 +18,10 @@ use std::time::Duration;
 use common::{Collector, circle, client_config, free_port, open, router_config};
 use quill_bridge::config::{Ros2Mode, Ros2Output};
 use quill_bridge::ros2::graph::{Endpoint, EntityKind, Node};
-use quill_bridge::ros2::type_hash::{FLOAT64_MULTI_ARRAY, JOINT_STATE, type_hash};
-use quill_bridge::ros2::{Float64MultiArrayMessage, JointStateMessage};
+use quill_bridge::ros2::type_hash::{
+    FLOAT64_MULTI_ARRAY, JOINT_STATE, JOINT_TRAJECTORY, type_hash,
+};
+use quill_bridge::ros2::{Float64MultiArrayMessage, JointStateMessage, JointTrajectoryMessage};
 use quill_bridge::sim::BAXTER_NEUTRAL;
 use quill_bridge::{Bridge, BridgeConfig, Chain};
 
@@ -151,6 +156,121 @@ async fn positions_stream_to_a_forward_position_controller() {
         "{last}"
     );
     assert_eq!(received.lock().unwrap().len(), before);
+    states.abort();
+    bridge.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stop_while_a_controller_executes_sends_one_hold_and_nothing_else() {
+    let port = free_port();
+    let _router = open(&router_config(port)).await;
+    let names = Chain::baxter(quill_bridge::Arm::Left)
+        .unwrap()
+        .joint_names()
+        .to_vec();
+    let robot = open(&client_config(port)).await;
+    let node = Node {
+        domain_id: 0,
+        zid: robot.zid().to_string(),
+        node_id: 0,
+        namespace: "/".into(),
+        name: "joint_trajectory_controller".into(),
+    };
+    let controller = Endpoint {
+        kind: EntityKind::Subscriber,
+        entity_id: 1,
+        topic: "/joint_trajectory_controller/joint_trajectory".into(),
+        type_name: JOINT_TRAJECTORY.into(),
+        type_hash: type_hash(JOINT_TRAJECTORY).unwrap(),
+    };
+    let _token = robot
+        .liveliness()
+        .declare_token(controller.token(&node))
+        .await
+        .unwrap();
+    // Everything on the controller's key, raw: whatever the bridge puts there must decode.
+    let received = Arc::new(Mutex::new(Vec::new()));
+    let seen = Arc::clone(&received);
+    let _controller = robot
+        .declare_subscriber(controller.any_hash_key(0))
+        .callback(move |sample| {
+            seen.lock()
+                .unwrap()
+                .push(sample.payload().to_bytes().to_vec())
+        })
+        .await
+        .unwrap();
+    // A robot that never moves: the bridge follows, the stop comes before the end.
+    let state_session = robot.clone();
+    let states_key = format!(
+        "0/joint_states/sensor_msgs::msg::dds_::JointState_/{}",
+        type_hash(JOINT_STATE).unwrap()
+    );
+    let state_names = names.clone();
+    let states = tokio::spawn(async move {
+        loop {
+            let message = JointStateMessage {
+                name: state_names.clone(),
+                position: BAXTER_NEUTRAL.to_vec(),
+                ..JointStateMessage::default()
+            };
+            state_session
+                .put(&states_key, message.to_cdr())
+                .await
+                .unwrap();
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    });
+    let config = BridgeConfig {
+        zenoh_json5: Some(client_config(port)),
+        ros2: Ros2Output {
+            enabled: true,
+            ..Ros2Output::default()
+        },
+        ..BridgeConfig::default()
+    };
+    let bridge = Bridge::start(config.clone(), open(&client_config(port)).await)
+        .await
+        .unwrap();
+    let client = open(&client_config(port)).await;
+    let keys = config.keys();
+    let mut status = Collector::subscribe(&client, &keys.status()).await;
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let body = serde_json::to_string(&circle(201, 0.03, 2.0)).unwrap();
+    client.put(keys.trajectory(), body).await.unwrap();
+    let seen_states = status
+        .until_state(&["executing", "rejected"], Duration::from_secs(30))
+        .await;
+    assert_eq!(
+        seen_states.last().unwrap()["state"],
+        "executing",
+        "{seen_states:?}"
+    );
+    client.put(keys.stop(), "").await.unwrap();
+    let seen_states = status
+        .until_state(&["stopped", "done", "rejected"], Duration::from_secs(10))
+        .await;
+    let last = seen_states.last().unwrap();
+    assert_eq!(last["state"], "stopped", "{seen_states:?}");
+    assert_eq!(last["reason"], "stop requested");
+    assert_eq!(last["trajectory"], "circle-201");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let later: Vec<_> = status.values();
+    assert!(
+        later.iter().all(|s| s["state"] != "stopped"),
+        "one stopped event only: {later:?}"
+    );
+    let messages: Vec<JointTrajectoryMessage> = received
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|bytes| JointTrajectoryMessage::from_cdr(bytes).unwrap())
+        .collect();
+    assert_eq!(messages.len(), 2, "the trajectory and the hold");
+    assert!(messages[0].points.len() > 100);
+    assert_eq!(messages[1].points.len(), 1);
+    assert_eq!(messages[1].points[0].positions, BAXTER_NEUTRAL.to_vec());
+    assert_eq!(messages[1].joint_names, names);
     states.abort();
     bridge.shutdown().await.unwrap();
 }
