@@ -23,131 +23,200 @@ use quill_bridge::ros2::type_hash::{
 };
 use quill_bridge::ros2::{Float64MultiArrayMessage, JointStateMessage, JointTrajectoryMessage};
 use quill_bridge::sim::BAXTER_NEUTRAL;
-use quill_bridge::{Bridge, BridgeConfig, Chain};
+use quill_bridge::{Bridge, BridgeConfig, Chain, Keys};
 
-fn config(port: u16) -> BridgeConfig {
-    BridgeConfig {
+/// A ROS 2 robot on one session: its controller `node` subscribed to `topic` (announced by a
+/// liveliness token), joint states published from `posture` at 100 Hz, and every sample the
+/// controller's key received.
+struct Robot {
+    session: zenoh::Session,
+    token: Option<zenoh::liveliness::LivelinessToken>,
+    received: Arc<Mutex<Vec<Vec<u8>>>>,
+    posture: Arc<Mutex<Vec<f64>>>,
+    states: tokio::task::JoinHandle<()>,
+    _controller: zenoh::pubsub::Subscriber<()>,
+}
+
+impl Robot {
+    /// `moves`: the robot takes every `Float64MultiArray` as its new posture.
+    async fn start(port: u16, node_name: &str, topic: &str, type_name: &str, moves: bool) -> Robot {
+        let names = Chain::baxter(quill_bridge::Arm::Left)
+            .unwrap()
+            .joint_names()
+            .to_vec();
+        let session = open(&client_config(port)).await;
+        let node = Node {
+            domain_id: 0,
+            zid: session.zid().to_string(),
+            node_id: 0,
+            namespace: "/".into(),
+            name: node_name.into(),
+        };
+        let controller = Endpoint {
+            kind: EntityKind::Subscriber,
+            entity_id: 1,
+            topic: topic.into(),
+            type_name: type_name.into(),
+            type_hash: type_hash(type_name).unwrap(),
+        };
+        let token = session
+            .liveliness()
+            .declare_token(controller.token(&node))
+            .await
+            .unwrap();
+        let posture = Arc::new(Mutex::new(BAXTER_NEUTRAL.to_vec()));
+        let received = Arc::new(Mutex::new(Vec::new()));
+        let (sink, seen) = (Arc::clone(&posture), Arc::clone(&received));
+        // Everything on the controller's key, raw: whatever the bridge puts there must decode.
+        let subscriber = session
+            .declare_subscriber(controller.any_hash_key(0))
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes().to_vec();
+                assert!(
+                    sample.attachment().is_some(),
+                    "rmw_zenoh samples carry an attachment"
+                );
+                if moves {
+                    *sink.lock().unwrap() =
+                        Float64MultiArrayMessage::from_cdr(&bytes).unwrap().data;
+                }
+                seen.lock().unwrap().push(bytes);
+            })
+            .await
+            .unwrap();
+        let states_key = Endpoint {
+            kind: EntityKind::Publisher,
+            entity_id: 2,
+            topic: "/joint_states".into(),
+            type_name: JOINT_STATE.into(),
+            type_hash: type_hash(JOINT_STATE).unwrap(),
+        }
+        .key(&node);
+        let (report, state_session) = (Arc::clone(&posture), session.clone());
+        let states = tokio::spawn(async move {
+            loop {
+                let message = JointStateMessage {
+                    name: names.clone(),
+                    position: report.lock().unwrap().clone(),
+                    ..JointStateMessage::default()
+                };
+                state_session
+                    .put(&states_key, message.to_cdr())
+                    .await
+                    .unwrap();
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        });
+        Robot {
+            session,
+            token: Some(token),
+            received,
+            posture,
+            states,
+            _controller: subscriber,
+        }
+    }
+
+    fn received(&self) -> Vec<Vec<u8>> {
+        self.received.lock().unwrap().clone()
+    }
+}
+
+/// A bridge with `ros2` on the router at `port`, and a client collecting its status events,
+/// both settled.
+async fn bridge(port: u16, ros2: Ros2Output) -> (Bridge, zenoh::Session, Keys, Collector) {
+    let config = BridgeConfig {
         zenoh_json5: Some(client_config(port)),
         ros2: Ros2Output {
             enabled: true,
-            mode: Ros2Mode::Stream,
-            command_topic: "/forward_position_controller/commands".into(),
-            ..Ros2Output::default()
+            ..ros2
         },
         ..BridgeConfig::default()
-    }
+    };
+    let bridge = Bridge::start(config.clone(), open(&client_config(port)).await)
+        .await
+        .unwrap();
+    let client = open(&client_config(port)).await;
+    let keys = config.keys();
+    let status = Collector::subscribe(&client, &keys.status()).await;
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    (bridge, client, keys, status)
+}
+
+/// Sends a circle of `samples` and waits for one of `states`.
+async fn send_circle(
+    client: &zenoh::Session,
+    keys: &Keys,
+    status: &mut Collector,
+    samples: usize,
+    states: &[&str],
+) -> serde_json::Value {
+    let body = serde_json::to_string(&circle(samples, 0.03, samples as f64 / 100.0)).unwrap();
+    client.put(keys.trajectory(), body).await.unwrap();
+    let seen = status.until_state(states, Duration::from_secs(30)).await;
+    seen.last().cloned().unwrap()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn positions_stream_to_a_forward_position_controller() {
     let port = free_port();
     let _router = open(&router_config(port)).await;
-    let names = Chain::baxter(quill_bridge::Arm::Left)
-        .unwrap()
-        .joint_names()
-        .to_vec();
-    let robot = open(&client_config(port)).await;
-    let node = Node {
-        domain_id: 0,
-        zid: robot.zid().to_string(),
-        node_id: 0,
-        namespace: "/".into(),
-        name: "forward_position_controller".into(),
+    let topic = "/forward_position_controller/commands";
+    let mut robot = Robot::start(
+        port,
+        "forward_position_controller",
+        topic,
+        FLOAT64_MULTI_ARRAY,
+        true,
+    )
+    .await;
+    let ros2 = Ros2Output {
+        mode: Ros2Mode::Stream,
+        command_topic: topic.into(),
+        ..Ros2Output::default()
     };
-    let commands_endpoint = Endpoint {
-        kind: EntityKind::Subscriber,
-        entity_id: 1,
-        topic: "/forward_position_controller/commands".into(),
-        type_name: FLOAT64_MULTI_ARRAY.into(),
-        type_hash: type_hash(FLOAT64_MULTI_ARRAY).unwrap(),
-    };
-    let states_endpoint = Endpoint {
-        kind: EntityKind::Publisher,
-        entity_id: 2,
-        topic: "/joint_states".into(),
-        type_name: JOINT_STATE.into(),
-        type_hash: type_hash(JOINT_STATE).unwrap(),
-    };
-    let _token = robot
-        .liveliness()
-        .declare_token(commands_endpoint.token(&node))
-        .await
-        .unwrap();
-    let posture = Arc::new(Mutex::new(BAXTER_NEUTRAL.to_vec()));
-    let received = Arc::new(Mutex::new(Vec::new()));
-    let (sink, seen) = (Arc::clone(&posture), Arc::clone(&received));
-    let _commands = robot
-        .declare_subscriber(commands_endpoint.key(&node))
-        .callback(move |sample| {
-            let message = Float64MultiArrayMessage::from_cdr(&sample.payload().to_bytes()).unwrap();
-            assert!(
-                sample.attachment().is_some(),
-                "rmw_zenoh samples carry an attachment"
-            );
-            *sink.lock().unwrap() = message.data.clone();
-            seen.lock().unwrap().push(message.data);
-        })
-        .await
-        .unwrap();
-    let (report, state_names, state_session) = (Arc::clone(&posture), names.clone(), robot.clone());
-    let states_key = states_endpoint.key(&node);
-    let states = tokio::spawn(async move {
-        loop {
-            let message = JointStateMessage {
-                name: state_names.clone(),
-                position: report.lock().unwrap().clone(),
-                ..JointStateMessage::default()
-            };
-            state_session
-                .put(&states_key, message.to_cdr())
-                .await
-                .unwrap();
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-    });
-
-    let config = config(port);
-    let bridge = Bridge::start(config.clone(), open(&client_config(port)).await)
-        .await
-        .unwrap();
-    let client = open(&client_config(port)).await;
-    let keys = config.keys();
-    let mut status = Collector::subscribe(&client, &keys.status()).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
-    let body = serde_json::to_string(&circle(201, 0.03, 2.0)).unwrap();
-    client.put(keys.trajectory(), body).await.unwrap();
-    let seen_states = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(30))
-        .await;
-    assert_eq!(
-        seen_states.last().unwrap()["state"],
-        "done",
-        "{seen_states:?}"
-    );
-    let commands = received.lock().unwrap().clone();
+    let (bridge, client, keys, mut status) = bridge(port, ros2).await;
+    let last = send_circle(
+        &client,
+        &keys,
+        &mut status,
+        201,
+        &["done", "rejected", "stopped"],
+    )
+    .await;
+    assert_eq!(last["state"], "done", "{last}");
+    let commands = robot.received();
     assert!(commands.len() > 200, "{} position commands", commands.len());
     let limits = Chain::baxter(quill_bridge::Arm::Left)
         .unwrap()
         .limits()
         .to_vec();
     for command in &commands {
-        assert_eq!(command.len(), 7);
-        for (q, limit) in command.iter().zip(&limits) {
+        let positions = Float64MultiArrayMessage::from_cdr(command).unwrap().data;
+        assert_eq!(positions.len(), 7);
+        for (q, limit) in positions.iter().zip(&limits) {
             assert!((limit.lower..=limit.upper).contains(q));
         }
     }
+    assert_ne!(
+        *robot.posture.lock().unwrap(),
+        BAXTER_NEUTRAL.to_vec(),
+        "the robot moved"
+    );
 
     // Nobody on the command topic any more: refused at once, nothing streamed.
-    drop(_token);
+    drop(robot.token.take());
     tokio::time::sleep(Duration::from_millis(500)).await;
-    let before = received.lock().unwrap().len();
-    let body = serde_json::to_string(&circle(101, 0.02, 1.0)).unwrap();
-    client.put(keys.trajectory(), body).await.unwrap();
-    let seen_states = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(30))
-        .await;
-    let last = seen_states.last().unwrap();
-    assert_eq!(last["state"], "rejected", "{seen_states:?}");
+    let before = robot.received().len();
+    let last = send_circle(
+        &client,
+        &keys,
+        &mut status,
+        101,
+        &["done", "rejected", "stopped"],
+    )
+    .await;
+    assert_eq!(last["state"], "rejected", "{last}");
     assert!(
         last["reason"]
             .as_str()
@@ -155,103 +224,35 @@ async fn positions_stream_to_a_forward_position_controller() {
             .contains("nobody subscribes to /forward_position_controller/commands"),
         "{last}"
     );
-    assert_eq!(received.lock().unwrap().len(), before);
-    states.abort();
+    assert_eq!(robot.received().len(), before);
+    robot.states.abort();
     bridge.shutdown().await.unwrap();
+    robot.session.close().await.unwrap();
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stop_while_a_controller_executes_sends_one_hold_and_nothing_else() {
     let port = free_port();
     let _router = open(&router_config(port)).await;
-    let names = Chain::baxter(quill_bridge::Arm::Left)
-        .unwrap()
-        .joint_names()
-        .to_vec();
-    let robot = open(&client_config(port)).await;
-    let node = Node {
-        domain_id: 0,
-        zid: robot.zid().to_string(),
-        node_id: 0,
-        namespace: "/".into(),
-        name: "joint_trajectory_controller".into(),
-    };
-    let controller = Endpoint {
-        kind: EntityKind::Subscriber,
-        entity_id: 1,
-        topic: "/joint_trajectory_controller/joint_trajectory".into(),
-        type_name: JOINT_TRAJECTORY.into(),
-        type_hash: type_hash(JOINT_TRAJECTORY).unwrap(),
-    };
-    let _token = robot
-        .liveliness()
-        .declare_token(controller.token(&node))
-        .await
-        .unwrap();
-    // Everything on the controller's key, raw: whatever the bridge puts there must decode.
-    let received = Arc::new(Mutex::new(Vec::new()));
-    let seen = Arc::clone(&received);
-    let _controller = robot
-        .declare_subscriber(controller.any_hash_key(0))
-        .callback(move |sample| {
-            seen.lock()
-                .unwrap()
-                .push(sample.payload().to_bytes().to_vec())
-        })
-        .await
-        .unwrap();
-    // A robot that never moves: the bridge follows, the stop comes before the end.
-    let state_session = robot.clone();
-    let states_key = format!(
-        "0/joint_states/sensor_msgs::msg::dds_::JointState_/{}",
-        type_hash(JOINT_STATE).unwrap()
-    );
-    let state_names = names.clone();
-    let states = tokio::spawn(async move {
-        loop {
-            let message = JointStateMessage {
-                name: state_names.clone(),
-                position: BAXTER_NEUTRAL.to_vec(),
-                ..JointStateMessage::default()
-            };
-            state_session
-                .put(&states_key, message.to_cdr())
-                .await
-                .unwrap();
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-    });
-    let config = BridgeConfig {
-        zenoh_json5: Some(client_config(port)),
-        ros2: Ros2Output {
-            enabled: true,
-            ..Ros2Output::default()
-        },
-        ..BridgeConfig::default()
-    };
-    let bridge = Bridge::start(config.clone(), open(&client_config(port)).await)
-        .await
-        .unwrap();
-    let client = open(&client_config(port)).await;
-    let keys = config.keys();
-    let mut status = Collector::subscribe(&client, &keys.status()).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
-    let body = serde_json::to_string(&circle(201, 0.03, 2.0)).unwrap();
-    client.put(keys.trajectory(), body).await.unwrap();
-    let seen_states = status
-        .until_state(&["executing", "rejected"], Duration::from_secs(30))
-        .await;
-    assert_eq!(
-        seen_states.last().unwrap()["state"],
-        "executing",
-        "{seen_states:?}"
-    );
+    // A robot that never moves: the bridge follows, and the stop comes before the end.
+    let topic = "/joint_trajectory_controller/joint_trajectory";
+    let robot = Robot::start(
+        port,
+        "joint_trajectory_controller",
+        topic,
+        JOINT_TRAJECTORY,
+        false,
+    )
+    .await;
+    let (bridge, client, keys, mut status) = bridge(port, Ros2Output::default()).await;
+    let last = send_circle(&client, &keys, &mut status, 201, &["executing", "rejected"]).await;
+    assert_eq!(last["state"], "executing", "{last}");
     client.put(keys.stop(), "").await.unwrap();
-    let seen_states = status
+    let seen = status
         .until_state(&["stopped", "done", "rejected"], Duration::from_secs(10))
         .await;
-    let last = seen_states.last().unwrap();
-    assert_eq!(last["state"], "stopped", "{seen_states:?}");
+    let last = seen.last().unwrap();
+    assert_eq!(last["state"], "stopped", "{seen:?}");
     assert_eq!(last["reason"], "stop requested");
     assert_eq!(last["trajectory"], "circle-201");
     tokio::time::sleep(Duration::from_millis(500)).await;
@@ -260,9 +261,8 @@ async fn a_stop_while_a_controller_executes_sends_one_hold_and_nothing_else() {
         later.iter().all(|s| s["state"] != "stopped"),
         "one stopped event only: {later:?}"
     );
-    let messages: Vec<JointTrajectoryMessage> = received
-        .lock()
-        .unwrap()
+    let messages: Vec<JointTrajectoryMessage> = robot
+        .received()
         .iter()
         .map(|bytes| JointTrajectoryMessage::from_cdr(bytes).unwrap())
         .collect();
@@ -270,7 +270,8 @@ async fn a_stop_while_a_controller_executes_sends_one_hold_and_nothing_else() {
     assert!(messages[0].points.len() > 100);
     assert_eq!(messages[1].points.len(), 1);
     assert_eq!(messages[1].points[0].positions, BAXTER_NEUTRAL.to_vec());
-    assert_eq!(messages[1].joint_names, names);
-    states.abort();
+    let names = Chain::baxter(quill_bridge::Arm::Left).unwrap();
+    assert_eq!(messages[1].joint_names, names.joint_names());
+    robot.states.abort();
     bridge.shutdown().await.unwrap();
 }

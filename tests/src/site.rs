@@ -144,6 +144,31 @@ impl Api {
         .await
     }
 
+    /// Rolls `skill` out to `robot` (the server publishes it on the robot's trajectory key)
+    /// and waits on `status` for the bridge's final state, which must be `done` for this
+    /// rollout; returns the rollout document and the status events seen.
+    pub async fn roll_out_done(
+        &self,
+        skill: &str,
+        robot: &str,
+        status: &mut Collector,
+    ) -> (serde_json::Value, Vec<serde_json::Value>) {
+        let (code, rollout) = self
+            .post(
+                &format!("/v1/skills/{skill}/rollouts"),
+                &serde_json::json!({ "robot": robot }).to_string(),
+            )
+            .await;
+        assert_eq!(code, 200, "{rollout}");
+        let seen = status
+            .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
+            .await;
+        let last = seen.last().unwrap();
+        assert_eq!(last["state"], "done", "{seen:?}");
+        assert_eq!(last["trajectory"], rollout["rollout"]);
+        (rollout, seen)
+    }
+
     /// Waits until the server reports `robot` alive (`true`) or gone (`false`); returns the
     /// time that took.
     pub async fn wait_robot(&self, robot: &str, alive: bool, timeout: Duration) -> Duration {

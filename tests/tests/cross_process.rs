@@ -44,18 +44,7 @@ async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_
     let mut status = site.collect("quill/robots/baxter-left/status").await;
     let mut pen = site.collect("quill/robots/baxter-left/pen").await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
-    let (code, rollout) = api
-        .post(
-            &format!("/v1/skills/{skill}/rollouts"),
-            r#"{"robot": "baxter-left"}"#,
-        )
-        .await;
-    assert_eq!(code, 200, "{rollout}");
-    let seen = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
-        .await;
-    assert_eq!(seen.last().unwrap()["state"], "done", "{seen:?}");
-    assert_eq!(seen.last().unwrap()["trajectory"], rollout["rollout"]);
+    let (rollout, _) = api.roll_out_done(&skill, "baxter-left", &mut status).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
     let trace = pen_trace(&mut pen);
     assert!(trace.len() > 100, "{} pen-down samples", trace.len());

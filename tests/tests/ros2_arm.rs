@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use quill_bridge::config::Ros2Output;
 use quill_bridge::{Bridge, BridgeConfig, Chain};
 use quill_e2e::process::{Child, binary};
-use quill_e2e::{Collector, TempDir, World, client_config, data, open, workspace_root};
+use quill_e2e::{Collector, TempDir, World, client_config, open, workspace_root};
 
 fn sdk_python() -> Option<PathBuf> {
     match std::env::var("QUILL_ROS2_PYTHON") {
@@ -207,25 +207,12 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
         "{tokens:#?}"
     );
 
-    let skill = world.skill("永").await;
-    let (code, body) = world
-        .post(&format!("/v1/skills/{skill}/demos"), &data("u6c38_n3.json"))
-        .await;
-    assert_eq!(code, 201, "{body}");
-    world.learn(&skill, "{}").await;
+    let skill = world.api.learned_yong().await;
     let sent = Instant::now();
-    let (code, rollout) = world
-        .post(
-            &format!("/v1/skills/{skill}/rollouts"),
-            r#"{"robot": "baxter-left"}"#,
-        )
+    let (rollout, seen) = world
+        .api
+        .roll_out_done(&skill, "baxter-left", &mut status)
         .await;
-    assert_eq!(code, 200, "{rollout}");
-    let seen = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
-        .await;
-    assert_eq!(seen.last().unwrap()["state"], "done", "{seen:?}");
-    assert_eq!(seen.last().unwrap()["trajectory"], rollout["rollout"]);
     assert!(seen.iter().any(|s| s["state"] == "executing"), "{seen:?}");
 
     let trajectories = received(&out);

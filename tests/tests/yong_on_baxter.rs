@@ -24,18 +24,10 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
     // Subscriptions take a moment to reach the router.
     tokio::time::sleep(Duration::from_millis(1200)).await;
 
-    let (code, rollout) = world
-        .post(
-            &format!("/v1/skills/{skill}/rollouts"),
-            r#"{"robot": "baxter-left"}"#,
-        )
+    let (rollout, seen) = world
+        .api
+        .roll_out_done(&skill, "baxter-left", &mut status)
         .await;
-    assert_eq!(code, 200, "{rollout}");
-    let seen = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(60))
-        .await;
-    assert_eq!(seen.last().unwrap()["state"], "done", "{seen:?}");
-    assert_eq!(seen.last().unwrap()["trajectory"], rollout["rollout"]);
     let accepted = seen.iter().find(|s| s["state"] == "accepted").unwrap();
     eprintln!("plan report: {}", accepted["report"]);
     assert!(accepted["report"]["max_ik_error_m"].as_f64().unwrap() < 1e-4);
