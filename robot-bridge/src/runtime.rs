@@ -144,13 +144,11 @@ impl Wiring {
                     let picked = JointStateMessage::from_cdr(&bytes)
                         .and_then(|state| state.positions_of(&state_names))
                         .map(|positions| (0.0, positions));
-                    if let (Err(e), Ok(mut problem)) = (&picked, problem_sink.lock()) {
-                        *problem = Some(format!("the last joint state on {topic}: {e}"));
-                    }
-                    if picked.is_ok()
-                        && let Ok(mut problem) = problem_sink.lock()
-                    {
-                        *problem = None;
+                    if let Ok(mut problem) = problem_sink.lock() {
+                        *problem = picked
+                            .as_ref()
+                            .err()
+                            .map(|e| format!("the last joint state on {topic}: {e}"));
                     }
                     record_state(&state_sink, picked);
                 })

@@ -61,21 +61,16 @@ impl Ros2Link {
             namespace: "/".into(),
             name: settings.node_name.clone(),
         };
-        let output = match settings.mode {
-            Ros2Mode::Trajectory => Endpoint {
-                kind: EntityKind::Publisher,
-                entity_id: 1,
-                topic: settings.trajectory_topic.clone(),
-                type_name: JOINT_TRAJECTORY.into(),
-                type_hash: hash_of(JOINT_TRAJECTORY)?,
-            },
-            Ros2Mode::Stream => Endpoint {
-                kind: EntityKind::Publisher,
-                entity_id: 1,
-                topic: settings.command_topic.clone(),
-                type_name: FLOAT64_MULTI_ARRAY.into(),
-                type_hash: hash_of(FLOAT64_MULTI_ARRAY)?,
-            },
+        let (topic, type_name) = match settings.mode {
+            Ros2Mode::Trajectory => (&settings.trajectory_topic, JOINT_TRAJECTORY),
+            Ros2Mode::Stream => (&settings.command_topic, FLOAT64_MULTI_ARRAY),
+        };
+        let output = Endpoint {
+            kind: EntityKind::Publisher,
+            entity_id: 1,
+            topic: topic.clone(),
+            type_name: type_name.into(),
+            type_hash: hash_of(type_name)?,
         };
         let states = Endpoint {
             kind: EntityKind::Subscriber,
