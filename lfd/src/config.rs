@@ -133,6 +133,9 @@ pub struct LearnConfig {
     pub tolerance_rel: f64,
     /// k-means++ restarts of the whole EM, keeping the best log-likelihood.
     pub restarts: usize,
+    /// Over-relaxed EM steps where EM crawls (`lfd::overrelax`, a deviation from
+    /// acag-spec §7 for speed); `false` runs plain EM, as the paper does.
+    pub overrelaxed_em: bool,
     /// Seed of the first restart.
     pub seed: u64,
     /// The working rate (Hz): strokes recorded faster are averaged down to it by a whole
@@ -175,6 +178,7 @@ impl Default for LearnConfig {
             tolerance_abs: 1e-4,
             tolerance_rel: 1e-10,
             restarts: 3,
+            overrelaxed_em: true,
             seed: 0,
             max_rate_hz: 250.0,
             align: Alignment::Dtw,

@@ -8,6 +8,7 @@ use crate::error::LearnError;
 use crate::gaussian::Gaussian;
 use crate::kmeans::kmeans_weighted;
 use crate::mixture::{Component, Mixture, TubeCache};
+use crate::overrelax;
 
 /// Settings of one mixture fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +31,8 @@ pub struct EmSettings {
     pub model: ModelKind,
     /// AcaG settings (used by `Ggmm`).
     pub acag: AcagSettings,
+    /// Over-relaxed steps where EM crawls (see [`crate::overrelax`]); `false` is plain EM.
+    pub overrelax: bool,
 }
 
 impl Default for EmSettings {
@@ -44,6 +47,7 @@ impl Default for EmSettings {
             regularization: 1e-6,
             model: ModelKind::Gmm,
             acag: AcagSettings::default(),
+            overrelax: true,
         }
     }
 }
@@ -389,6 +393,11 @@ struct EmRun {
     /// Log-likelihood of the current parameters when a run was paused after its E-step
     /// (the responsibilities are still those of that E-step).
     pending: Option<f64>,
+    /// Length of the next over-relaxed step, in multiples of the EM update (1: plain EM).
+    step: f64,
+    /// The plain EM update and its tube coordinates, while `mixture` is an over-relaxed
+    /// step past it that its E-step has yet to accept.
+    plain: Option<(Mixture, Vec<TubeCache>)>,
 }
 
 impl EmRun {
@@ -405,6 +414,8 @@ impl EmRun {
             converged: false,
             restart,
             pending: None,
+            step: 1.0,
+            plain: None,
         }
     }
 
@@ -439,6 +450,18 @@ impl EmRun {
             if let Some((_, old_ll)) = &self.previous {
                 let old_ll = *old_ll;
                 let gain = ll - old_ll;
+                let tolerance =
+                    (settings.tolerance_abs * n).max(settings.tolerance_rel * old_ll.abs());
+                if gain <= tolerance
+                    && let Some((plain, tubes)) = self.plain.take()
+                {
+                    // The over-relaxed step gained no more than the tolerance: take the
+                    // plain update instead, whose E-step decides as without acceleration.
+                    self.mixture = plain;
+                    self.tubes = tubes;
+                    self.step = 1.0;
+                    continue;
+                }
                 if gain < -1e-9 * old_ll.abs() {
                     // Rounding made the likelihood fall: keep the better parameters
                     // (acag-spec §8.5).
@@ -450,13 +473,15 @@ impl EmRun {
                     self.converged = true;
                     break;
                 }
-                let tolerance =
-                    (settings.tolerance_abs * n).max(settings.tolerance_rel * old_ll.abs());
                 if gain <= tolerance {
                     self.history.push(ll);
                     self.finished = true;
                     self.converged = true;
                     break;
+                }
+                self.plain = None;
+                if settings.overrelax {
+                    self.step = (self.step * overrelax::GROWTH).min(overrelax::MAX_STEP);
                 }
             }
             if self.iterations >= until && self.iterations < settings.max_iterations {
@@ -484,6 +509,16 @@ impl EmRun {
             self.removed += dropped;
             // A removed component invalidates the monotonicity baseline for one iteration.
             let old = std::mem::replace(&mut self.mixture, next);
+            if dropped == 0
+                && self.step > 1.0
+                && let Some(further) = overrelax::extrapolate(&old, &self.mixture, self.step)
+            {
+                let plain = std::mem::replace(&mut self.mixture, further);
+                self.plain = Some((plain, self.tubes.clone()));
+            }
+            if dropped != 0 {
+                self.step = 1.0;
+            }
             self.previous = (dropped == 0).then_some((old, ll));
         }
         Ok(())

@@ -403,6 +403,7 @@ fn fit_coordinate(
         regularization: config.regularization,
         model: config.model,
         acag: config.acag,
+        overrelax: config.overrelaxed_em,
     };
     let run = |components: usize| -> Result<MixtureFit, LearnError> {
         let mut hook = |restart, iteration, log_likelihood| {

@@ -33,6 +33,7 @@ pub mod gmr;
 pub mod kmeans;
 pub mod learn;
 pub mod mixture;
+pub mod overrelax;
 pub mod parabola;
 pub mod preprocess;
 pub mod progress;

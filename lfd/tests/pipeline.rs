@@ -77,6 +77,44 @@ fn is_deterministic_for_a_seed() {
 }
 
 #[test]
+fn over_relaxed_em_reaches_as_likely_mixtures_in_fewer_iterations() {
+    // Where plain EM crawls, over-relaxed steps get as far in fewer E- and M-steps; its
+    // stopping rule is judged on plain steps, so it stops no earlier on a plateau.
+    for name in ["u6c38_n3.json", "u4eba_n3.json"] {
+        let set = common::demos(name);
+        let totals = |overrelaxed_em: bool| {
+            let config = LearnConfig {
+                overrelaxed_em,
+                ..LearnConfig::default()
+            };
+            let skill = lfd::learn(&set, &config).expect("learns");
+            let mixtures = skill.strokes.iter().flat_map(|s| &s.mixtures);
+            mixtures.fold((0, 0.0), |(i, ll), m| {
+                assert!(
+                    m.converged,
+                    "{name}: stroke mixture {} did not converge",
+                    m.dim
+                );
+                (i + m.iterations, ll + m.log_likelihood)
+            })
+        };
+        let (fast, plain) = (totals(true), totals(false));
+        assert!(
+            (fast.0 as f64) < 0.7 * plain.0 as f64,
+            "{name}: {} iterations over-relaxed, {} plain",
+            fast.0,
+            plain.0
+        );
+        assert!(
+            fast.1 >= plain.1 - 1e-9 * plain.1.abs(),
+            "{name}: log-likelihood {} over-relaxed, {} plain",
+            fast.1,
+            plain.1
+        );
+    }
+}
+
+#[test]
 fn beats_the_average_demonstration_and_improves_with_more_demonstrations() {
     for name in ["u6c38", "u53e3", "u4eba"] {
         let three = common::ratio(
