@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Load on loopback: rollout requests for 永 against `quill-server serve` (SQLite, Zenoh on a
 # loopback port, so every rollout is also published) while a learning job runs. Prints wrk's
-# throughput and latency percentiles and the job's time to `succeeded`. Needs wrk.
+# throughput and latency percentiles and the job's time to `succeeded`, and writes them into
+# its section of docs/benchmarks.md. Needs wrk.
 #   bash bench/load.sh [SECONDS] [CONNECTIONS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-10}
 connections=${2:-16}
-cargo build --release -q -p quill-server
+# The workspace's binaries, not `-p quill-server` (see bench/common.sh).
+cargo build --release -q --workspace --bins
 bin=${CARGO_TARGET_DIR:-target}/release/quill-server
 dir=$(mktemp -d)
 free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
@@ -39,6 +41,7 @@ wrk.body = "{}"
 wrk.headers["Content-Type"] = "application/json"
 LUA
 label() { if [ -n "$1" ]; then echo "a learning job running"; else echo "no job running"; fi; }
+{
 echo "wrk: POST /v1/skills/{id}/rollouts (永, defaults), $connections connections, ${seconds}s, $(label "$busy")"
 wrk -t2 -c"$connections" -d"${seconds}s" --latency -s "$dir/post.lua" "$base/v1/skills/$skill/rollouts" | grep -E "Requests/sec|Latency|50%|75%|90%|99%|Non-2xx|Socket errors|requests in"
 if [ -n "$busy" ]; then
@@ -60,3 +63,6 @@ if command -v hey >/dev/null; then
     echo "the second job was $(curl -sf "$base/v1/jobs/$second" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])') when hey ended"
   fi
 fi
+} | tee "$dir/report"
+# Its section of docs/benchmarks.md: the report as printed.
+{ echo '```'; cat "$dir/report"; echo '```'; } | python3 bench/publish.py load

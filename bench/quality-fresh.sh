@@ -34,7 +34,7 @@ for seed in $seeds; do
   done
 done
 # Columns: seed set peer3 peer5 peer10 ggmm start end gmm start end
-awk '
+while IFS= read -r line; do table "$line"; done < <(awk '
   { best = $3; if ($4 < best) best = $4; if ($5 < best) best = $5
     g = ($2 ~ /_n3$/) ? 3 : 7
     n[g]++; peer[g] += best; q[g] += $6; m[g] += $9; s[g] += $7; e[g] += $8
@@ -45,4 +45,5 @@ awk '
     for (g = 3; g <= 7; g += 4)
       printf "%d demos, %d sets: mean ratio ggmm %.3f, gmm %.3f, best peer K %.3f; ggmm <= best peer on %d, <= 0.9 x best peer on %d, <= gmm on %d; mean start/end %.2f/%.2f mm\n",
         g, n[g], q[g] / n[g], m[g] / n[g], peer[g] / n[g], win[g], win9[g], overgmm[g], s[g] / n[g], e[g] / n[g]
-  }' "$rows"
+  }' "$rows")
+publish quality-fresh

@@ -7,8 +7,8 @@ cd "$(dirname "$0")/.."
 source bench/common.sh
 out=$(mktemp -d)
 score() { $PY bench/peers/score.py "$1" "$2" | $PY -c "import json,sys; s=json.load(sys.stdin)['summary']; print(f\"{s['ratio']:.3f} ({s['start_mm']:.1f}/{s['end_mm']:.1f})\")"; }
-echo "| set | peer K=3 | peer K=5 | peer K=10 | quill gmm | quill ggmm (default) |"
-echo "|---|---|---|---|---|---|"
+table "| set | peer K=3 | peer K=5 | peer K=10 | quill gmm | quill ggmm (default) |"
+table "|---|---|---|---|---|---|"
 for f in u6c38_n3 u53e3_n3 u4eba_n3 u6c38_n7 u53e3_n7 u4eba_n7; do
   row="| $f"
   for k in 3 5 10; do
@@ -18,5 +18,6 @@ for f in u6c38_n3 u53e3_n3 u4eba_n3 u6c38_n7 u53e3_n7 u4eba_n7; do
   $bin learn data/$f.json -q --model gmm --out $out/gmm.json
   $bin learn data/$f.json -q --out $out/ggmm.json
   row="$row | $(score data/$f.json $out/gmm.json) | $(score data/$f.json $out/ggmm.json) |"
-  echo "$row"
+  table "$row"
 done
+publish quality

@@ -44,9 +44,9 @@ for seed in $seeds; do
 done
 # Columns: kind name quill_ratio quill_end% used peer_ratio peer_end% peer_used
 echo
-echo "| sets | Quill spread ratio (mean / worst) | Quill end error | peer K=5 spread ratio (mean / worst) | peer end error |"
-echo "|---|---|---|---|---|"
-awk '
+table "| sets | Quill spread ratio (mean / worst) | Quill end error | peer K=5 spread ratio (mean / worst) | peer end error |"
+table "|---|---|---|---|---|"
+while IFS= read -r line; do table "$line"; done < <(awk '
   { n[$1]++; q[$1] += $3; e[$1] += $4; p[$1] += $6; pe[$1] += $7
     if ($3 > qw[$1]) qw[$1] = $3; if ($6 > pw[$1]) pw[$1] = $6 }
   END { split("lasa mixed cursive fresh-cursive", order, " ")
@@ -54,4 +54,11 @@ awk '
         names["cursive"] = "cursive hanzi, shipped (6)"; names["fresh-cursive"] = "cursive hanzi, fresh draws"
         for (i = 1; i <= 4; i++) { k = order[i]; if (!n[k]) continue
           printf "| %s | %.3f / %.3f | %.3f %% | %.3f / %.3f | %.3f %% |\n", names[k], q[k]/n[k], qw[k], e[k]/n[k], p[k]/n[k], pw[k], pe[k]/n[k] } }
-' "$rows"
+' "$rows")
+table ""
+table "Per set (kind, set, Quill spread ratio, end error %, demos used, peer spread ratio, end error %, demos scored):"
+table ""
+table '```'
+while IFS= read -r line; do table "$line"; done <"$rows"
+table '```'
+publish real

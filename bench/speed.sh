@@ -1,22 +1,36 @@
 #!/usr/bin/env bash
 # Speed of Quill against the peers on this machine: `quill-server learn` of 永 timed as a
 # process (hyperfine), the peer pipeline's in-process total_ms, and the EM alone against
-# scikit-learn on the same 7,000 points (see lfd/benches/). Needs hyperfine.
+# scikit-learn on the same 7,000 points (see lfd/benches/), in ROUNDS rounds (default 3);
+# writes its section of docs/benchmarks.md. Needs hyperfine.
 #   bash bench/speed.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source bench/common.sh
 json=$(mktemp)
-hyperfine -N -w 5 -r 50 --export-json "$json" \
-  "$bin learn data/u6c38_n3.json -q --model gmm --components 5 --out /dev/null" \
-  "$bin learn data/u6c38_n3.json -q --out /dev/null" >/dev/null
-$PY -c "
+# Rounds one after the other, Quill and the peer side by side in each: this shared machine's
+# speed drifts between minutes, so a ratio means something only within one round.
+table "| round | \`learn\` 永 3 demos, defaults (process, median of 50) | \`--model gmm --components 5\` | peer K=5 in-process \`total_ms\` (median of 10) | defaults / gmm speed-up |"
+table "|---|---|---|---|---|"
+for round in $(seq "${ROUNDS:-3}"); do
+  hyperfine -N -w 5 -r 50 --export-json "$json" \
+    "$bin learn data/u6c38_n3.json -q --out /dev/null" \
+    "$bin learn data/u6c38_n3.json -q --model gmm --components 5 --out /dev/null" >/dev/null
+  # Numpy runs slower with these set; the peers are measured at their best.
+  peer=$(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY bench/peers/peer_baseline.py data/u6c38_n3.json --components 5 --repeats 10 --out /dev/null)
+  table "$($PY -c "
 import json,sys
-for r in json.load(open(sys.argv[1]))['results']:
-    print(f\"quill process median {r['median']*1e3:.1f} ms: {r['command'].split('learn ')[1]}\")" "$json"
-# Numpy runs slower with these set; the peers are measured at their best.
-env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY bench/peers/peer_baseline.py data/u6c38_n3.json --components 5 --repeats 10 --out /dev/null | sed 's/^/peer K=5 stages (ms): /'
-env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 5 | sed 's/^/sklearn EM K=5, 100 iterations: /'
-env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --tol 1e-3 --iterations 200 | sed 's/^/sklearn EM K=4 (stretched, default tol): /'
-env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --iterations 10 | sed 's/^/sklearn EM K=4 (stretched), 10 iterations: /'
-cargo bench -q -p quill-lfd --bench learning 2>/dev/null | grep -E "^[a-z].*time:|^ +time:|^[a-z_/0-9]+$" || true
+q=[r['median']*1e3 for r in json.load(open(sys.argv[1]))['results']]
+p=json.loads(sys.argv[2])['total_ms']
+print(f'| {sys.argv[3]} | {q[0]:.1f} ms | {q[1]:.1f} ms | {p:.1f} ms | {p/q[0]:.1f}x / {p/q[1]:.1f}x |')" "$json" "$peer" "$round")"
+done
+table ""
+table "EM alone against scikit-learn on the same 7,000 points, and the criterion benchmarks of \`lfd/benches/\`:"
+table ""
+table '```'
+table "sklearn EM K=5, 100 iterations: $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 5)"
+table "sklearn EM K=4 (stretched, default tol): $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --tol 1e-3 --iterations 200)"
+table "sklearn EM K=4 (stretched), 10 iterations: $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --iterations 10)"
+while IFS= read -r line; do table "$line"; done < <(cargo bench -q --workspace --bench learning 2>/dev/null | grep -E "^[a-z].*time:|^ +time:|^[a-z_/0-9]+$" || true)
+table '```'
+publish speed
