@@ -48,9 +48,9 @@ def commit() -> str:
             capture_output=True, text=True, check=True,
         ).stdout.strip()
         dirty = subprocess.run(
-            # What the bench scripts write themselves does not make the tree dirty.
+            # Prose and what the bench scripts write themselves do not change a measurement.
             ["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
-             ".", ":!docs/benchmarks.md", ":!docs/figures"],
+             ".", ":!*.md", ":!docs/figures"],
             capture_output=True, text=True, check=True,
         ).stdout.strip()
         return head + (" with uncommitted changes" if dirty else "")
