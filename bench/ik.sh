@@ -10,5 +10,5 @@ out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 # `--workspace`, not `-p`: see bench/common.sh.
 cargo bench -q --workspace --bench ik 2>/dev/null | tee "$out"
-grep -E '^(TRAC-IK protocol|\|)' "$out" | sed 's/^TRAC-IK protocol/\nTRAC-IK protocol/' \
+grep -E '^(TRAC-IK protocol|\|)' "$out" | sed 's/^\(TRAC-IK protocol.*\)$/\n\1\n/' \
   | python3 bench/publish.py ik

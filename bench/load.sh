@@ -8,9 +8,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-10}
 connections=${2:-16}
-# The workspace's binaries, not `-p quill-server` (see bench/common.sh).
-cargo build --release -q --workspace --bins
-bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+# The workspace's binaries, not `-p quill-server`; QUILL_BIN: a prebuilt one (bench/common.sh).
+if [ -n "${QUILL_BIN:-}" ]; then
+  bin=$QUILL_BIN
+else
+  cargo build --release -q --workspace --bins
+  bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+fi
 dir=$(mktemp -d)
 free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 port=$(free_port)
