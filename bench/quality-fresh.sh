@@ -43,7 +43,7 @@ while IFS= read -r line; do table "$line"; done < <(awk '
     if ($6 <= $9) overgmm[g]++ }
   END {
     for (g = 3; g <= 7; g += 4)
-      printf "%d demos, %d sets: mean ratio ggmm %.3f, gmm %.3f, best peer K %.3f; ggmm <= best peer on %d, <= 0.9 x best peer on %d, <= gmm on %d; mean start/end %.2f/%.2f mm\n",
+      printf "- %d demos, %d sets: mean ratio ggmm %.3f, gmm %.3f, best peer K %.3f; ggmm <= best peer on %d, <= 0.9 x best peer on %d, <= gmm on %d; mean start/end %.2f/%.2f mm\n",
         g, n[g], q[g] / n[g], m[g] / n[g], peer[g] / n[g], win[g], win9[g], overgmm[g], s[g] / n[g], e[g] / n[g]
   }' "$rows")
 publish quality-fresh
