@@ -17,4 +17,6 @@ fi
 # `publish NAME` writes it into its section of docs/benchmarks.md (bench/publish.py).
 table_file=$(mktemp)
 table() { printf '%s\n' "$*" | tee -a "$table_file"; }
+# `table` of every line of standard input.
+table_lines() { while IFS= read -r line; do table "$line"; done; }
 publish() { "$PY" bench/publish.py "$1" <"$table_file"; rm -f "$table_file"; }

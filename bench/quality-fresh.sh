@@ -34,7 +34,7 @@ for seed in $seeds; do
   done
 done
 # Columns: seed set peer3 peer5 peer10 ggmm start end gmm start end
-while IFS= read -r line; do table "$line"; done < <(awk '
+table_lines < <(awk '
   { best = $3; if ($4 < best) best = $4; if ($5 < best) best = $5
     g = ($2 ~ /_n3$/) ? 3 : 7
     n[g]++; peer[g] += best; q[g] += $6; m[g] += $9; s[g] += $7; e[g] += $8

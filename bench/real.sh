@@ -46,7 +46,7 @@ done
 echo
 table "| sets | Quill spread ratio (mean / worst) | Quill end error | peer K=5 spread ratio (mean / worst) | peer end error |"
 table "|---|---|---|---|---|"
-while IFS= read -r line; do table "$line"; done < <(awk '
+table_lines < <(awk '
   { n[$1]++; q[$1] += $3; e[$1] += $4; p[$1] += $6; pe[$1] += $7
     if ($3 > qw[$1]) qw[$1] = $3; if ($6 > pw[$1]) pw[$1] = $6 }
   END { split("lasa mixed cursive fresh-cursive", order, " ")
@@ -59,6 +59,6 @@ table ""
 table "Per set (kind, set, Quill spread ratio, end error %, demos used, peer spread ratio, end error %, demos scored):"
 table ""
 table '```'
-while IFS= read -r line; do table "$line"; done <"$rows"
+table_lines <"$rows"
 table '```'
 publish real

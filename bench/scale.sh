@@ -47,10 +47,10 @@ for rate in 100 250 1000; do row rate "${rate}Hz" "$work/rate$rate.json"; done
 row rate-normalize 1000Hz "$work/rate1000.json" --align normalize
 table "| series | set | samples | Quill ms | Quill peak MB | peer K=5 ms | peer peak MB | speed-up |"
 table "|---|---|---|---|---|---|---|---|"
-while IFS= read -r line; do table "$line"; done < <(awk '{ qmb = $5 / 1024; if ($6 == "-") { printf "| %s | %s | %d | %d | %.0f | - | - | - |\n", $1, $2, $3, $4, qmb }
+table_lines < <(awk '{ qmb = $5 / 1024; if ($6 == "-") { printf "| %s | %s | %d | %d | %.0f | - | - | - |\n", $1, $2, $3, $4, qmb }
        else printf "| %s | %s | %d | %d | %.0f | %d | %.0f | %.1fx |\n", $1, $2, $3, $4, qmb, $6, $7 / 1024, $6 / $4 }' "$rows")
 table ""
-while IFS= read -r line; do table "$line"; done < <("$PY" bench/scale/plot.py "$rows" docs/figures/scale.png | grep -v '^wrote ' | sed 's/^/- /')
+table_lines < <("$PY" bench/scale/plot.py "$rows" docs/figures/scale.png | grep -v '^wrote ' | sed 's/^/- /')
 table ""
 table "$("$PY" bench/scale/server_job.py "$bin" "$work/u6c38_n100.json" --jobs 5 | tail -1 | sed 's/^/A job on the 100 demos through the server: /')"
 publish scale

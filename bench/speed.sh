@@ -31,6 +31,6 @@ table '```'
 table "sklearn EM K=5, 100 iterations: $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 5)"
 table "sklearn EM K=4 (stretched, default tol): $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --tol 1e-3 --iterations 200)"
 table "sklearn EM K=4 (stretched), 10 iterations: $(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $PY lfd/benches/sklearn_em.py --components 4 --stretch 3 --iterations 10)"
-while IFS= read -r line; do table "$line"; done < <(cargo bench -q --workspace --bench learning 2>/dev/null | grep -E "^[a-z].*time:|^ +time:|^[a-z_/0-9]+$" || true)
+table_lines < <(cargo bench -q --workspace --bench learning 2>/dev/null | grep -E "^[a-z].*time:|^ +time:|^[a-z_/0-9]+$" || true)
 table '```'
 publish speed
