@@ -509,15 +509,13 @@ impl EmRun {
             self.removed += dropped;
             // A removed component invalidates the monotonicity baseline for one iteration.
             let old = std::mem::replace(&mut self.mixture, next);
-            if dropped == 0
-                && self.step > 1.0
+            if dropped != 0 {
+                self.step = 1.0;
+            } else if self.step > 1.0
                 && let Some(further) = overrelax::extrapolate(&old, &self.mixture, self.step)
             {
                 let plain = std::mem::replace(&mut self.mixture, further);
                 self.plain = Some((plain, self.tubes.clone()));
-            }
-            if dropped != 0 {
-                self.step = 1.0;
             }
             self.previous = (dropped == 0).then_some((old, ll));
         }
