@@ -35,6 +35,9 @@ pub struct CapacitySettings {
     pub min_basis: usize,
     /// Most DMP basis functions.
     pub max_basis: usize,
+    /// Whether EM also starts from one component per piece (beside its k-means restarts;
+    /// the most likely start after screening is kept).
+    pub piece_start: bool,
 }
 
 impl Default for CapacitySettings {
@@ -46,6 +49,7 @@ impl Default for CapacitySettings {
             dmp_tolerance: 0.05,
             min_basis: 15,
             max_basis: 600,
+            piece_start: true,
         }
     }
 }
@@ -153,6 +157,14 @@ pub fn pointwise(stroke: &AlignedStroke, d: usize) -> PointwiseSpread {
 
 /// The number of components coordinate `d` of `stroke` supports (see the module docs).
 pub fn components_for(stroke: &AlignedStroke, d: usize, settings: &CapacitySettings) -> usize {
+    (piece_breaks(stroke, d, settings).len() + 1)
+        .clamp(settings.min_components, settings.max_components)
+}
+
+/// The times (s) where the pieces behind [`components_for`] meet, in order: as many as
+/// the components less one. EM starts from one component per piece (see
+/// `em::EmSettings::time_breaks`), so that components meet where the mean turns.
+pub fn piece_breaks(stroke: &AlignedStroke, d: usize, settings: &CapacitySettings) -> Vec<f64> {
     let curve = pointwise(stroke, d);
     let se = &curve.standard_error;
     let rms_se = (se.iter().map(|s| s * s).sum::<f64>() / se.len().max(1) as f64).sqrt();
@@ -165,21 +177,36 @@ pub fn components_for(stroke: &AlignedStroke, d: usize, settings: &CapacitySetti
             (a.min(x), b.max(x))
         });
     let tolerance = (settings.tolerance * rms_se).max(1e-6 * (hi - lo).abs());
-    pieces(&curve.t, &curve.mean, tolerance, settings.max_components)
-        .clamp(settings.min_components, settings.max_components)
+    splits(
+        &curve.t,
+        &curve.mean,
+        tolerance,
+        settings.min_components,
+        settings.max_components,
+    )
+    .into_iter()
+    .map(|i| curve.t[i])
+    .collect()
 }
 
 /// The fewest chords (Douglas–Peucker, splitting the worst piece first) that follow
 /// `(t, x)` within `tolerance` in x, at most `max`.
 pub fn pieces(t: &[f64], x: &[f64], tolerance: f64, max: usize) -> usize {
+    splits(t, x, tolerance, 1, max).len() + 1
+}
+
+/// The sample indices where the chords of [`pieces`] meet, in order, for between `min` and
+/// `max` chords (below `min`, the worst chord is split even when it is within tolerance).
+fn splits(t: &[f64], x: &[f64], tolerance: f64, min: usize, max: usize) -> Vec<usize> {
     if t.len() < 3 {
-        return 1;
+        return Vec::new();
     }
     // (worst deviation, its index, start, end) of each piece.
     let worst = |a: usize, b: usize| {
         let (ta, tb, xa, xb) = (t[a], t[b], x[a], x[b]);
         let slope = if tb > ta { (xb - xa) / (tb - ta) } else { 0.0 };
-        let mut best = (0.0, a);
+        // A piece that is a straight line splits in the middle (where `min` asks for more).
+        let mut best = (0.0, (a + b) / 2);
         for i in a + 1..b {
             let dev = (x[i] - (xa + slope * (t[i] - ta))).abs();
             if dev > best.0 {
@@ -189,24 +216,31 @@ pub fn pieces(t: &[f64], x: &[f64], tolerance: f64, max: usize) -> usize {
         (best.0, best.1, a, b)
     };
     let mut open = vec![worst(0, t.len() - 1)];
-    let mut count = 1;
-    while count < max {
+    let mut breaks = Vec::new();
+    while breaks.len() + 1 < max {
+        // A piece too short to split (its worst point is its start) is never chosen.
         let Some((k, &(deviation, split, a, b))) = open
             .iter()
             .enumerate()
-            .max_by(|p, q| p.1.0.total_cmp(&q.1.0))
+            .filter(|(_, p)| p.1 > p.2)
+            .max_by(|p, q| {
+                p.1.0
+                    .total_cmp(&q.1.0)
+                    .then((p.1.3 - p.1.2).cmp(&(q.1.3 - q.1.2)))
+            })
         else {
             break;
         };
-        if deviation <= tolerance {
+        if deviation <= tolerance && breaks.len() + 1 >= min {
             break;
         }
         open.swap_remove(k);
         open.push(worst(a, split));
         open.push(worst(split, b));
-        count += 1;
+        breaks.push(split);
     }
-    count
+    breaks.sort_unstable();
+    breaks
 }
 
 /// The RMS over time of the demonstrations' spread about their pointwise mean, all
@@ -259,6 +293,29 @@ mod tests {
             .collect();
         assert_eq!(pieces(&t, &zigzag, 0.01, 50), 4);
         assert_eq!(pieces(&t, &zigzag, 0.01, 3), 3, "the cap holds");
+    }
+
+    #[test]
+    fn pieces_break_where_the_mean_turns() {
+        let t: Vec<f64> = (0..=40).map(|i| i as f64 / 40.0).collect();
+        // Up until t = 0.25, down until 0.75, up again: breaks at samples 10 and 30.
+        let zigzag: Vec<f64> = t
+            .iter()
+            .map(|&x| {
+                if x < 0.25 {
+                    x
+                } else if x < 0.75 {
+                    0.5 - x
+                } else {
+                    x - 1.0
+                }
+            })
+            .collect();
+        assert_eq!(splits(&t, &zigzag, 1e-9, 1, 50), vec![10, 30]);
+        // Below `min`, pieces within tolerance are split too, never into nothing.
+        assert_eq!(splits(&t, &zigzag, 1e-9, 5, 50).len(), 4);
+        let two = [0.0, 1.0];
+        assert!(splits(&two, &two, 0.0, 4, 50).is_empty());
     }
 
     #[test]

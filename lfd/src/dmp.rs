@@ -88,6 +88,20 @@ pub struct DmpSettings {
     pub phase_end: f64,
     /// Start rollouts at rest instead of with the demonstration's start velocity.
     pub start_at_rest: bool,
+    /// How the forcing weights are fitted.
+    pub fit: WeightFit,
+}
+
+/// How a DMP's forcing weights are fitted to the target's forcing term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightFit {
+    /// One least-squares problem over all weights of a dimension (the default; a deviation
+    /// from acag-spec §13, see [`Dmp::fit_with_basis`]).
+    #[default]
+    LeastSquares,
+    /// Locally weighted regression, one weight at a time (acag-spec §13, Ijspeert et al.).
+    LocallyWeighted,
 }
 
 impl Default for DmpSettings {
@@ -99,6 +113,7 @@ impl Default for DmpSettings {
             damping: 25.0,
             phase_end: 0.01,
             start_at_rest: false,
+            fit: WeightFit::LeastSquares,
         }
     }
 }
@@ -254,8 +269,8 @@ impl Dmp {
                     ),
                 });
             }
-            let mut numerator = vec![0.0; n];
-            let mut denominator = vec![0.0; n];
+            let mut regressors = Vec::with_capacity(p);
+            let mut targets = Vec::with_capacity(p);
             for i in 0..p {
                 let s = phases[i];
                 let drive = tau * tau * acceleration[i] + d * tau * velocity[i];
@@ -263,19 +278,17 @@ impl Dmp {
                     DmpForm::Pastor => (drive / k - (g - x[i]) + (g - x0) * s, s),
                     DmpForm::Ijspeert => (drive - k * (g - x[i]), s * (g - x0)),
                 };
-                let row = &activations[i * n..(i + 1) * n];
-                for ((num, den), &psi) in numerator.iter_mut().zip(&mut denominator).zip(row) {
-                    *num += psi * regressor * target;
-                    *den += psi * regressor * regressor;
-                }
+                regressors.push(regressor);
+                targets.push(target);
             }
-            weights.push(
-                numerator
-                    .iter()
-                    .zip(&denominator)
-                    .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
-                    .collect(),
-            );
+            weights.push(match settings.fit {
+                WeightFit::LeastSquares => {
+                    least_squares_weights(&activations, n, &regressors, &targets)
+                }
+                WeightFit::LocallyWeighted => {
+                    locally_weighted_weights(&activations, n, &regressors, &targets)
+                }
+            });
         }
         Ok(Dmp {
             form: settings.form,
@@ -457,6 +470,117 @@ fn derivatives(t: &[f64], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
     (v, a)
 }
 
+/// Locally weighted regression: each weight on its own, `Σ ψ r f / Σ ψ r²` over the
+/// samples (acag-spec §13).
+fn locally_weighted_weights(
+    activations: &[f64],
+    n: usize,
+    regressors: &[f64],
+    targets: &[f64],
+) -> Vec<f64> {
+    let mut numerator = vec![0.0; n];
+    let mut denominator = vec![0.0; n];
+    for (i, (&regressor, &target)) in regressors.iter().zip(targets).enumerate() {
+        let row = &activations[i * n..(i + 1) * n];
+        for ((num, den), &psi) in numerator.iter_mut().zip(&mut denominator).zip(row) {
+            *num += psi * regressor * target;
+            *den += psi * regressor * regressor;
+        }
+    }
+    numerator
+        .iter()
+        .zip(&denominator)
+        .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
+        .collect()
+}
+
+/// Neighbouring basis functions (on each side) whose overlap the least-squares fit keeps: at
+/// half-maximum spacing, the activation of a basis this many centres away is below 1e-20.
+const BAND: usize = 8;
+
+/// The weights that make the forcing term the rollout evaluates, `Σ ψ w / Σ ψ · r`, closest
+/// to `targets` in least squares, with a ridge of 1e-9 of the largest normal-matrix diagonal
+/// so that a basis few samples reach stays defined. Locally weighted regression fits each
+/// weight as if its basis were alone, which blurs the forcing term wherever it changes
+/// within a basis width (a hook, a corner): the reproduction then leaves its target. The
+/// normal matrix is banded (`BAND`), solved by a banded Cholesky factorisation.
+fn least_squares_weights(
+    activations: &[f64],
+    n: usize,
+    regressors: &[f64],
+    targets: &[f64],
+) -> Vec<f64> {
+    let width = BAND.min(n.saturating_sub(1));
+    // Row j holds the normal matrix's entries (j, j..=j + width).
+    let mut normal = vec![0.0; n * (width + 1)];
+    let mut right = vec![0.0; n];
+    let mut phi = vec![0.0; n];
+    for (i, (&regressor, &target)) in regressors.iter().zip(targets).enumerate() {
+        let row = &activations[i * n..(i + 1) * n];
+        let sum: f64 = row.iter().sum();
+        if !(sum > 0.0) {
+            continue;
+        }
+        for (f, &psi) in phi.iter_mut().zip(row) {
+            *f = psi / sum * regressor;
+        }
+        for j in 0..n {
+            if phi[j] == 0.0 {
+                continue;
+            }
+            right[j] += phi[j] * target;
+            for l in j..(j + width + 1).min(n) {
+                normal[j * (width + 1) + (l - j)] += phi[j] * phi[l];
+            }
+        }
+    }
+    let largest = (0..n).map(|j| normal[j * (width + 1)]).fold(0.0, f64::max);
+    let ridge = 1e-9 * largest.max(f64::MIN_POSITIVE);
+    for j in 0..n {
+        normal[j * (width + 1)] += ridge;
+    }
+    banded_cholesky_solve(&mut normal, n, width, &mut right);
+    right
+}
+
+/// Solves `A x = b` in place (`b` becomes `x`) for a symmetric positive definite band matrix
+/// stored as rows of its upper band (`a[j * (width + 1) + k]` is `A[j][j + k]`).
+fn banded_cholesky_solve(a: &mut [f64], n: usize, width: usize, b: &mut [f64]) {
+    let stride = width + 1;
+    // Factor A = Uᵀ U, U upper triangular with the same band, overwriting a.
+    for j in 0..n {
+        let mut diagonal = a[j * stride];
+        for i in j.saturating_sub(width)..j {
+            let u = a[i * stride + (j - i)];
+            diagonal -= u * u;
+        }
+        let diagonal = diagonal.max(f64::MIN_POSITIVE).sqrt();
+        a[j * stride] = diagonal;
+        for l in j + 1..(j + width + 1).min(n) {
+            let mut value = a[j * stride + (l - j)];
+            for i in l.saturating_sub(width)..j {
+                value -= a[i * stride + (j - i)] * a[i * stride + (l - i)];
+            }
+            a[j * stride + (l - j)] = value / diagonal;
+        }
+    }
+    // Uᵀ y = b, then U x = y.
+    for j in 0..n {
+        let mut value = b[j];
+        for i in j.saturating_sub(width)..j {
+            value -= a[i * stride + (j - i)] * b[i];
+        }
+        b[j] = value / a[j * stride];
+    }
+    for j in (0..n).rev() {
+        let mut value = b[j];
+        for l in j + 1..(j + width + 1).min(n) {
+            value -= a[j * stride + (l - j)] * b[l];
+        }
+        b[j] = value / a[j * stride];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -531,8 +655,36 @@ mod tests {
                 .zip(&xi)
                 .map(|(a, b)| (a[0] - b[0]).abs())
                 .fold(0.0, f64::max);
-            assert!(diff < 1e-9, "forms differ by {diff}");
+            // The same least-squares problem up to the factor g − x0 of every regressor:
+            // equal up to the rounding of the solve.
+            assert!(diff < 1e-6, "forms differ by {diff}");
         }
+    }
+
+    #[test]
+    fn least_squares_weights_follow_a_fast_turn_closer_than_locally_weighted() {
+        // A hook: a quick reversal in the last fifth, where one weight's basis spans it.
+        let t = grid(1.0, 1e-2);
+        let y: Vec<Vec<f64>> = t
+            .iter()
+            .map(|&ti| vec![ti - 0.6 * (-((ti - 0.9) / 0.04).powi(2)).exp()])
+            .collect();
+        let fit = |fit| {
+            let settings = DmpSettings {
+                fit,
+                ..settings(DmpForm::Pastor, 30)
+            };
+            let dmp = Dmp::fit(&t, &y, &settings).expect("fits");
+            rms(&dmp.reproduce(1e-2).1, &y)
+        };
+        let (least_squares, locally_weighted) = (
+            fit(WeightFit::LeastSquares),
+            fit(WeightFit::LocallyWeighted),
+        );
+        assert!(
+            least_squares < 0.5 * locally_weighted,
+            "least squares {least_squares}, locally weighted {locally_weighted}"
+        );
     }
 
     #[test]

@@ -33,6 +33,12 @@ pub struct EmSettings {
     pub acag: AcagSettings,
     /// Over-relaxed steps where EM crawls (see [`crate::overrelax`]); `false` is plain EM.
     pub overrelax: bool,
+    /// Where in time (z-space, increasing) the first EM run's components meet: one
+    /// component starts from the points of each time piece instead of from k-means, and the
+    /// k-means restarts compete with it. Empty: k-means only. (An extension of acag-spec §7:
+    /// the capacity's pieces end where the mean turns, and a component across a corner
+    /// rounds it off.)
+    pub time_breaks: Vec<f64>,
 }
 
 impl Default for EmSettings {
@@ -48,6 +54,7 @@ impl Default for EmSettings {
             model: ModelKind::Gmm,
             acag: AcagSettings::default(),
             overrelax: true,
+            time_breaks: Vec::new(),
         }
     }
 }
@@ -119,12 +126,21 @@ pub fn fit_weighted(
     let floor = variance_floor_weighted(points, weights, settings.regularization);
     // Every restart runs a few iterations; only the most likely one runs to convergence
     // ("short EM" screening: the restarts cost little more than one fit).
-    let mut runs = Vec::with_capacity(settings.restarts.max(1));
-    for restart in 0..settings.restarts.max(1) {
-        let seed = settings.seed.wrapping_add(restart as u64);
-        if let Some(initial) = initialise(&data, settings, seed, floor) {
+    let pieces = !settings.time_breaks.is_empty();
+    let candidates = settings.restarts.max(1) + usize::from(pieces);
+    let mut runs = Vec::with_capacity(candidates);
+    for restart in 0..candidates {
+        // The k-means restarts keep their seeds `seed + r` whether or not pieces come first.
+        let labels = match restart.checked_sub(usize::from(pieces)) {
+            None => time_piece_labels(points, &settings.time_breaks),
+            Some(r) => {
+                let seed = settings.seed.wrapping_add(r as u64);
+                kmeans_weighted(points, weights, settings.components, seed, 100).labels
+            }
+        };
+        if let Some(initial) = initialise(&data, &labels, settings, floor) {
             let mut run = EmRun::new(initial, restart);
-            let screen = if settings.restarts > 1 {
+            let screen = if candidates > 1 {
                 SCREENING_ITERATIONS
             } else {
                 usize::MAX
@@ -201,24 +217,35 @@ fn variance_floor_weighted(
 /// k-means++ clusters to initial components (acag-spec §7): clusters with fewer than 3
 /// points are dropped; with the generalized model each cluster becomes an AcaG when its
 /// PCA frame and parabola pass the curvature test (eqs. 13–14 for the variances).
+/// The time piece of every point: piece `j` holds the points with
+/// `breaks[j - 1] <= t < breaks[j]`.
+fn time_piece_labels(points: &[[f64; 2]], breaks: &[f64]) -> Vec<usize> {
+    points
+        .iter()
+        .map(|p| breaks.partition_point(|&b| b <= p[0]))
+        .collect()
+}
+
+/// The mixture EM starts from: one component fitted to each label's points (labels
+/// `0..components`), with the clusters too small to fit dropped and counted.
 fn initialise(
     data: &Weighted<'_>,
+    labels: &[usize],
     settings: &EmSettings,
-    seed: u64,
     floor: f64,
 ) -> Option<(Mixture, usize, Vec<TubeCache>)> {
     let points = data.points;
-    let clustering = kmeans_weighted(points, data.weights, settings.components, seed, 100);
+    let clusters = labels.iter().max().map_or(0, |&l| l + 1);
     let n = data.total;
     let mut weights = Vec::new();
     let mut components = Vec::new();
     let mut tubes = Vec::new();
     let mut removed = 0;
     let mut mask = vec![0.0; points.len()];
-    for j in 0..clustering.centres.len() {
+    for j in 0..clusters {
         // The cluster's weight (its point count when every weight is one).
         let mut count = 0.0;
-        for (i, (m, &l)) in mask.iter_mut().zip(&clustering.labels).enumerate() {
+        for (i, (m, &l)) in mask.iter_mut().zip(labels).enumerate() {
             let w = data.weights.map_or(1.0, |w| w[i]);
             *m = if l == j { w } else { 0.0 };
             count += if l == j { w } else { 0.0 };
@@ -716,6 +743,39 @@ mod tests {
         assert!(fit.mixture.len() < 6);
         assert_eq!(fit.mixture.len() + fit.removed_components, 6);
         assert!(fit.log_likelihood.is_finite());
+    }
+
+    #[test]
+    fn pieces_of_time_start_one_component_each() {
+        let points: Vec<[f64; 2]> = (0..90)
+            .map(|i| {
+                let t = i as f64 / 30.0 - 1.5;
+                [
+                    t,
+                    if t < -0.5 {
+                        t
+                    } else if t < 0.5 {
+                        -t
+                    } else {
+                        t - 1.0
+                    },
+                ]
+            })
+            .collect();
+        let breaks = [-0.5, 0.5];
+        let labels = time_piece_labels(&points, &breaks);
+        assert_eq!(labels[0], 0);
+        assert_eq!(labels[45], 1);
+        assert_eq!(labels[89], 2);
+        assert_eq!(labels.iter().filter(|&&l| l == 1).count(), 30);
+        let settings = EmSettings {
+            components: 3,
+            restarts: 1,
+            time_breaks: breaks.to_vec(),
+            ..EmSettings::default()
+        };
+        let fit = fit(&points, &settings, &mut |_, _, _| true).expect("fits");
+        assert_eq!(fit.mixture.len(), 3);
     }
 
     #[test]

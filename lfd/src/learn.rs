@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
-use crate::capacity::{components_for, pointwise, rms_spread};
+use crate::capacity::{piece_breaks, pointwise, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::coreset;
 use crate::demo::{DemoSet, Limits};
@@ -393,8 +393,9 @@ fn fit_coordinate(
         Some(c) => (c.points.as_slice(), Some(c.weights.as_slice())),
         None => (points.as_slice(), None),
     };
-    let settings = |components| EmSettings {
+    let settings = |components, time_breaks| EmSettings {
         components,
+        time_breaks,
         max_iterations: config.iterations,
         tolerance_abs: config.tolerance_abs,
         tolerance_rel: config.tolerance_rel,
@@ -405,7 +406,7 @@ fn fit_coordinate(
         acag: config.acag,
         overrelax: config.overrelaxed_em,
     };
-    let run = |components: usize| -> Result<MixtureFit, LearnError> {
+    let run = |components: usize, time_breaks: Vec<f64>| -> Result<MixtureFit, LearnError> {
         let mut hook = |restart, iteration, log_likelihood| {
             observer.event(&Event::EmIteration {
                 stroke: k,
@@ -417,24 +418,40 @@ fn fit_coordinate(
             });
             !observer.cancelled()
         };
-        em::fit_weighted(fit_points, fit_weights, &settings(components), &mut hook).map_err(|e| {
-            match e {
-                LearnError::Mixture { reason, .. } => LearnError::Mixture {
-                    stroke: k,
-                    dim: d,
-                    reason,
-                },
-                other => other,
-            }
+        em::fit_weighted(
+            fit_points,
+            fit_weights,
+            &settings(components, time_breaks),
+            &mut hook,
+        )
+        .map_err(|e| match e {
+            LearnError::Mixture { reason, .. } => LearnError::Mixture {
+                stroke: k,
+                dim: d,
+                reason,
+            },
+            other => other,
         })
     };
     let fit = match config.components {
-        ComponentCount::Fixed(c) => run(c)?,
-        ComponentCount::Data => run(components_for(stroke, d, &config.capacity))?,
+        ComponentCount::Fixed(c) => run(c, Vec::new())?,
+        ComponentCount::Data => {
+            let breaks = piece_breaks(stroke, d, &config.capacity);
+            let components = (breaks.len() + 1).clamp(
+                config.capacity.min_components,
+                config.capacity.max_components,
+            );
+            let time_breaks = if config.capacity.piece_start && breaks.len() + 1 == components {
+                breaks.iter().map(|&t| scaling.time_to_z(t)).collect()
+            } else {
+                Vec::new()
+            };
+            run(components, time_breaks)?
+        }
         ComponentCount::Auto => {
             let mut best: Option<(f64, MixtureFit)> = None;
             for c in 1..=config.max_components.min(points.len() / 3).max(1) {
-                let fit = run(c)?;
+                let fit = run(c, Vec::new())?;
                 let bic = fit.mixture.bic(fit.log_likelihood, points.len());
                 if best.as_ref().is_none_or(|(b, _)| bic < *b) {
                     best = Some((bic, fit));

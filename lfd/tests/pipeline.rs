@@ -79,38 +79,43 @@ fn is_deterministic_for_a_seed() {
 #[test]
 fn over_relaxed_em_reaches_as_likely_mixtures_in_fewer_iterations() {
     // Where plain EM crawls, over-relaxed steps get as far in fewer E- and M-steps; its
-    // stopping rule is judged on plain steps, so it stops no earlier on a plateau.
+    // stopping rule is judged on plain steps, so it stops no earlier on a plateau. EM
+    // crawls most from k-means starts; from the capacity's pieces (the default) it has less
+    // to gain, and must still gain.
     for name in ["u6c38_n3.json", "u4eba_n3.json"] {
         let set = common::demos(name);
-        let totals = |overrelaxed_em: bool| {
-            let config = LearnConfig {
-                overrelaxed_em,
-                ..LearnConfig::default()
+        for (piece_start, most) in [(false, 0.7), (true, 0.9)] {
+            let totals = |overrelaxed_em: bool| {
+                let mut config = LearnConfig {
+                    overrelaxed_em,
+                    ..LearnConfig::default()
+                };
+                config.capacity.piece_start = piece_start;
+                let skill = lfd::learn(&set, &config).expect("learns");
+                let mixtures = skill.strokes.iter().flat_map(|s| &s.mixtures);
+                mixtures.fold((0, 0.0), |(i, ll), m| {
+                    assert!(
+                        m.converged,
+                        "{name}: stroke mixture {} did not converge",
+                        m.dim
+                    );
+                    (i + m.iterations, ll + m.log_likelihood)
+                })
             };
-            let skill = lfd::learn(&set, &config).expect("learns");
-            let mixtures = skill.strokes.iter().flat_map(|s| &s.mixtures);
-            mixtures.fold((0, 0.0), |(i, ll), m| {
-                assert!(
-                    m.converged,
-                    "{name}: stroke mixture {} did not converge",
-                    m.dim
-                );
-                (i + m.iterations, ll + m.log_likelihood)
-            })
-        };
-        let (fast, plain) = (totals(true), totals(false));
-        assert!(
-            (fast.0 as f64) < 0.7 * plain.0 as f64,
-            "{name}: {} iterations over-relaxed, {} plain",
-            fast.0,
-            plain.0
-        );
-        assert!(
-            fast.1 >= plain.1 - 1e-9 * plain.1.abs(),
-            "{name}: log-likelihood {} over-relaxed, {} plain",
-            fast.1,
-            plain.1
-        );
+            let (fast, plain) = (totals(true), totals(false));
+            assert!(
+                (fast.0 as f64) < most * plain.0 as f64,
+                "{name}, piece starts {piece_start}: {} iterations over-relaxed, {} plain",
+                fast.0,
+                plain.0
+            );
+            assert!(
+                fast.1 >= plain.1 - 1e-9 * plain.1.abs(),
+                "{name}, piece starts {piece_start}: log-likelihood {} over-relaxed, {} plain",
+                fast.1,
+                plain.1
+            );
+        }
     }
 }
 
