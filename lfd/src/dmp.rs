@@ -90,6 +90,30 @@ pub struct DmpSettings {
     pub start_at_rest: bool,
     /// How the forcing weights are fitted.
     pub fit: WeightFit,
+    /// How rollouts integrate the transformation system.
+    pub integration: Integration,
+}
+
+/// How a rollout integrates the transformation system over a substep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integration {
+    /// Exactly for the spring and damper, with the forcing term linear over the substep
+    /// (the default; a deviation from acag-spec §13.6). Semi-implicit Euler lags the
+    /// forcing by about half a substep, which at 10 ms pulls a fast hook or corner off the
+    /// path the DMP was fitted to; this integrator has no such lag, at the same cost.
+    #[default]
+    Exact,
+    /// Semi-implicit Euler (acag-spec §13.6); what skills written before this setting
+    /// existed use.
+    SemiImplicitEuler,
+}
+
+impl Integration {
+    /// The integration of a skill file that does not name one (written before it existed).
+    fn of_older_skills() -> Self {
+        Integration::SemiImplicitEuler
+    }
 }
 
 /// How a DMP's forcing weights are fitted to the target's forcing term.
@@ -114,6 +138,7 @@ impl Default for DmpSettings {
             phase_end: 0.01,
             start_at_rest: false,
             fit: WeightFit::LeastSquares,
+            integration: Integration::Exact,
         }
     }
 }
@@ -173,12 +198,15 @@ pub struct Dmp {
     pub widths: Vec<f64>,
     /// Weights, one row per dimension.
     pub weights: Vec<Vec<f64>>,
+    /// How rollouts integrate it.
+    #[serde(default = "Integration::of_older_skills")]
+    pub integration: Integration,
 }
 
 impl Dmp {
     /// Fits a DMP to a trajectory sampled at times `t` (uniformly spaced, increasing) with
-    /// positions `y[i]` (one row per sample) by locally weighted regression (acag-spec
-    /// §13.2–13.5). Derivatives come from central differences, one-sided at the ends.
+    /// positions `y[i]` (one row per sample): acag-spec §13.2–13.5, the weights by
+    /// `settings.fit`. Derivatives come from central differences, one-sided at the ends.
     /// A `data` basis count fits [`DEFAULT_BASIS`] functions here; `learn` chooses the count
     /// itself and calls [`Dmp::fit_with_basis`].
     pub fn fit(t: &[f64], y: &[Vec<f64>], settings: &DmpSettings) -> Result<Dmp, LearnError> {
@@ -302,6 +330,7 @@ impl Dmp {
             centres,
             widths,
             weights,
+            integration: settings.integration,
         })
     }
 
@@ -327,6 +356,10 @@ impl Dmp {
                 .map(|j| self.start_velocity.get(j).copied().unwrap_or(0.0) * self.tau)
                 .collect(),
             psi: vec![0.0; self.centres.len()],
+            forcing: Vec::with_capacity(start.len()),
+            next_forcing: Vec::with_capacity(start.len()),
+            forcing_phase: f64::NAN,
+            transition: None,
         }
     }
 
@@ -373,6 +406,13 @@ pub struct DmpRunner<'a> {
     position: Vec<f64>,
     velocity: Vec<f64>,
     psi: Vec<f64>,
+    /// The forcing term of every dimension at `forcing_phase` (the phase a substep ended
+    /// at is the next one's start), and room for the next one.
+    forcing: Vec<f64>,
+    next_forcing: Vec<f64>,
+    forcing_phase: f64,
+    /// The exact substep's transition for a substep length: `(h, E)`, see [`transition`].
+    transition: Option<(f64, [[f64; 4]; 2])>,
 }
 
 impl DmpRunner<'_> {
@@ -411,7 +451,10 @@ impl DmpRunner<'_> {
         let h = dt / substeps as f64;
         let decay = (-self.dmp.alpha * h / self.tau).exp();
         for _ in 0..substeps {
-            self.substep(h);
+            match self.dmp.integration {
+                Integration::Exact => self.exact_substep(h, decay),
+                Integration::SemiImplicitEuler => self.substep(h),
+            }
             self.phase *= decay;
         }
         self.time += dt;
@@ -453,6 +496,124 @@ impl DmpRunner<'_> {
             self.position[j] += h / self.tau * self.velocity[j];
         }
     }
+
+    /// One substep of length `h` (s) integrated exactly: the system `τ ẋ = v`,
+    /// `τ v̇ = −k x − d v + u(t)` is linear, and its input `u` (the goal's pull and the
+    /// forcing term) is taken linear between the substep's start and end phases.
+    fn exact_substep(&mut self, h: f64, decay: f64) {
+        let dmp = self.dmp;
+        let (s0, s1) = (self.phase, self.phase * decay);
+        let e = match self.transition {
+            Some((length, e)) if length == h => e,
+            _ => {
+                let e = transition(dmp.stiffness, dmp.damping, self.tau, h);
+                self.transition = Some((h, e));
+                e
+            }
+        };
+        if self.forcing_phase.to_bits() != s0.to_bits() {
+            forcing_at(dmp, s0, &mut self.psi, &mut self.forcing);
+        }
+        forcing_at(dmp, s1, &mut self.psi, &mut self.next_forcing);
+        let k = dmp.stiffness;
+        let dims = self.position.iter_mut().zip(&mut self.velocity);
+        let inputs = self.goal.iter().zip(&self.start);
+        let forcing = self.forcing.iter().zip(&self.next_forcing);
+        for (((x, v), (&g, &x0)), (&f0, &f1)) in dims.zip(inputs).zip(forcing) {
+            let input = |s: f64, f: f64| match dmp.form {
+                DmpForm::Pastor => k * g - k * (g - x0) * s + k * f,
+                DmpForm::Ijspeert => k * g + f * (g - x0),
+            };
+            let u0 = input(s0, f0);
+            let rate = (input(s1, f1) - u0) / h;
+            let (x_start, v_start) = (*x, *v);
+            *x = e[0][0] * x_start + e[0][1] * v_start + e[0][2] * u0 + e[0][3] * rate;
+            *v = e[1][0] * x_start + e[1][1] * v_start + e[1][2] * u0 + e[1][3] * rate;
+        }
+        // The substep's end phase is the next one's start.
+        std::mem::swap(&mut self.forcing, &mut self.next_forcing);
+        self.forcing_phase = s1;
+    }
+}
+
+/// The forcing term `Σ ψ w / Σ ψ · s` of every dimension of `dmp` at phase `s`, into
+/// `forcing` (`psi` is scratch space, one entry per basis function).
+fn forcing_at(dmp: &Dmp, s: f64, psi: &mut [f64], forcing: &mut Vec<f64>) {
+    let mut psi_sum = 0.0;
+    for (p, (c, w)) in psi.iter_mut().zip(dmp.centres.iter().zip(&dmp.widths)) {
+        *p = (-w * (s - c).powi(2)).exp();
+        psi_sum += *p;
+    }
+    forcing.clear();
+    for weights in &dmp.weights {
+        let weighted: f64 = psi.iter().zip(weights).map(|(p, w)| p * w).sum();
+        forcing.push(if psi_sum > 0.0 {
+            weighted / psi_sum * s
+        } else {
+            0.0
+        });
+    }
+}
+
+/// The first two rows of `exp(M h)` for the system augmented with its input and the input's
+/// rate, `M = [[0, 1/τ, 0, 0], [−k/τ, −d/τ, 1/τ, 0], [0, 0, 0, 1], [0, 0, 0, 0]]`: over a
+/// substep with input `u0 + r σ`, `(x, v)` becomes `E · (x, v, u0, r)`. Scaling and
+/// squaring with a Taylor series (‖M h‖ is scaled below 1/4, where 14 terms are exact to
+/// rounding).
+fn transition(stiffness: f64, damping: f64, tau: f64, h: f64) -> [[f64; 4]; 2] {
+    let mut m = [[0.0; 4]; 4];
+    m[0][1] = h / tau;
+    m[1][0] = -stiffness * h / tau;
+    m[1][1] = -damping * h / tau;
+    m[1][2] = h / tau;
+    m[2][3] = h;
+    let norm = m
+        .iter()
+        .map(|row| row.iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut squarings = 0;
+    let mut scale = 1.0;
+    while norm * scale > 0.25 && squarings < 64 {
+        scale *= 0.5;
+        squarings += 1;
+    }
+    for row in &mut m {
+        for x in row.iter_mut() {
+            *x *= scale;
+        }
+    }
+    let multiply = |a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]| {
+        let mut c = [[0.0; 4]; 4];
+        for i in 0..4 {
+            for l in 0..4 {
+                c[i][l] = (0..4).map(|j| a[i][j] * b[j][l]).sum();
+            }
+        }
+        c
+    };
+    let mut e = [[0.0; 4]; 4];
+    let mut term = [[0.0; 4]; 4];
+    for i in 0..4 {
+        e[i][i] = 1.0;
+        term[i][i] = 1.0;
+    }
+    for n in 1..=14 {
+        term = multiply(&term, &m);
+        for row in &mut term {
+            for x in row.iter_mut() {
+                *x /= n as f64;
+            }
+        }
+        for i in 0..4 {
+            for l in 0..4 {
+                e[i][l] += term[i][l];
+            }
+        }
+    }
+    for _ in 0..squarings {
+        e = multiply(&e, &e);
+    }
+    [e[0], e[1]]
 }
 
 /// Velocity and acceleration by central differences (one-sided at the ends).
@@ -626,6 +787,49 @@ mod tests {
         assert!((end - 1.0).abs() < 1e-6, "{end}");
         let (peak, _) = run(DmpForm::Pastor);
         assert!(peak <= 1.0 + 1e-9, "overshoot {peak}");
+    }
+
+    #[test]
+    fn exact_integration_is_the_spring_and_dampers_own_solution() {
+        // Without forcing, the critically damped spring from rest at 0 to the goal 1 is
+        // x(t) = 1 − (1 + ω t) e^{−ω t}, ω = sqrt(k)/τ; the exact substep has it to
+        // rounding at any step length, where Euler at 10 ms is off in the third digit.
+        let dmp = zero_weight_dmp(DmpForm::Ijspeert, 1.0);
+        let omega = dmp.stiffness.sqrt() / dmp.tau;
+        let truth = |t: f64| 1.0 - (1.0 + omega * t) * (-omega * t).exp();
+        let error = |integration| {
+            let dmp = Dmp {
+                integration,
+                ..dmp.clone()
+            };
+            let (t, x) = dmp.rollout(&[0.0], &[1.0], 1.0, 1e-2);
+            t.iter()
+                .zip(&x)
+                .map(|(&t, x)| (x[0] - truth(t)).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            error(Integration::Exact) < 1e-12,
+            "{}",
+            error(Integration::Exact)
+        );
+        assert!(
+            error(Integration::SemiImplicitEuler) > 1e-3,
+            "{}",
+            error(Integration::SemiImplicitEuler)
+        );
+    }
+
+    #[test]
+    fn a_skill_file_without_integration_keeps_euler() {
+        let dmp = zero_weight_dmp(DmpForm::Pastor, 1.0);
+        assert_eq!(dmp.integration, Integration::Exact);
+        let mut json = serde_json::to_value(&dmp).expect("serialises");
+        json.as_object_mut()
+            .expect("an object")
+            .remove("integration");
+        let older: Dmp = serde_json::from_value(json).expect("reads");
+        assert_eq!(older.integration, Integration::SemiImplicitEuler);
     }
 
     fn demo_curve(t: f64) -> f64 {

@@ -48,7 +48,7 @@ mod vectorised;
 pub use align::Alignment;
 pub use config::{CheckedConfig, ComponentCount, LearnConfig, ModelKind};
 pub use demo::{Demo, DemoSet, Limits, Stroke, demos_from_json};
-pub use dmp::{BasisCount, Dmp, DmpForm, DmpRunner, DmpSettings, WeightFit};
+pub use dmp::{BasisCount, Dmp, DmpForm, DmpRunner, DmpSettings, Integration, WeightFit};
 pub use error::{DemoError, LearnError, SkillError};
 pub use learn::{learn, learn_with, learn_with_threads};
 pub use progress::{Event, Observer, Stage};

@@ -189,8 +189,8 @@ fn a_multi_stroke_demo_is_used_or_excluded_whole() {
 #[test]
 fn selection_all_with_the_old_capacity_reproduces_the_skill_from_before_selection() {
     // The skill `learn` gave for u6c38_n3 before selection and data-driven capacity (commit
-    // 08308b0, K = 5, 30 basis functions, plain EM, locally weighted DMP weights): the sum
-    // of its rollout coordinates, bit for bit.
+    // 08308b0, K = 5, 30 basis functions, plain EM, locally weighted DMP weights,
+    // semi-implicit Euler): the sum of its rollout coordinates, bit for bit.
     let demos = common::demos("u6c38_n3.json");
     let config = LearnConfig {
         selection: SelectionMode::All,
@@ -199,6 +199,7 @@ fn selection_all_with_the_old_capacity_reproduces_the_skill_from_before_selectio
         dmp: lfd::DmpSettings {
             basis: BasisCount::Fixed(30),
             fit: lfd::WeightFit::LocallyWeighted,
+            integration: lfd::Integration::SemiImplicitEuler,
             ..lfd::DmpSettings::default()
         },
         ..LearnConfig::default()
