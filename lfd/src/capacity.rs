@@ -157,13 +157,20 @@ pub fn pointwise(stroke: &AlignedStroke, d: usize) -> PointwiseSpread {
 
 /// The number of components coordinate `d` of `stroke` supports (see the module docs).
 pub fn components_for(stroke: &AlignedStroke, d: usize, settings: &CapacitySettings) -> usize {
-    (piece_breaks(stroke, d, settings).len() + 1)
-        .clamp(settings.min_components, settings.max_components)
+    components_of(&piece_breaks(stroke, d, settings), settings)
+}
+
+/// The component count of the pieces that meet at `breaks` (see [`piece_breaks`]): one per
+/// piece, within the settings' bounds (a stroke too short to split still gets
+/// `min_components`).
+pub fn components_of(breaks: &[f64], settings: &CapacitySettings) -> usize {
+    (breaks.len() + 1).clamp(settings.min_components, settings.max_components)
 }
 
 /// The times (s) where the pieces behind [`components_for`] meet, in order: as many as
-/// the components less one. EM starts from one component per piece (see
-/// `em::EmSettings::time_breaks`), so that components meet where the mean turns.
+/// the components less one, unless the stroke is too short to split. EM starts from one
+/// component per piece (see `em::EmSettings::time_breaks`), so that components meet where
+/// the mean turns.
 pub fn piece_breaks(stroke: &AlignedStroke, d: usize, settings: &CapacitySettings) -> Vec<f64> {
     let curve = pointwise(stroke, d);
     let se = &curve.standard_error;

@@ -406,8 +406,8 @@ pub struct DmpRunner<'a> {
     position: Vec<f64>,
     velocity: Vec<f64>,
     psi: Vec<f64>,
-    /// The forcing term of every dimension at `forcing_phase` (the phase a substep ended
-    /// at is the next one's start), and room for the next one.
+    /// The forcing term of every dimension at `forcing_phase` (for the exact substep, the
+    /// phase a substep ended at is the next one's start), and room for the next one.
     forcing: Vec<f64>,
     next_forcing: Vec<f64>,
     forcing_phase: f64,
@@ -464,36 +464,17 @@ impl DmpRunner<'_> {
     fn substep(&mut self, h: f64) {
         let dmp = self.dmp;
         let s = self.phase;
-        let mut psi_sum = 0.0;
-        for (p, (c, w)) in self.psi.iter_mut().zip(dmp.centres.iter().zip(&dmp.widths)) {
-            *p = (-w * (s - c).powi(2)).exp();
-            psi_sum += *p;
-        }
+        forcing_at(dmp, s, &mut self.psi, &mut self.forcing);
         let (k, d) = (dmp.stiffness, dmp.damping);
-        for j in 0..self.position.len() {
-            let weighted: f64 = self
-                .psi
-                .iter()
-                .zip(&dmp.weights[j])
-                .map(|(p, w)| p * w)
-                .sum();
-            let f = if psi_sum > 0.0 {
-                weighted / psi_sum * s
-            } else {
-                0.0
-            };
-            let (g, x0, x, v) = (
-                self.goal[j],
-                self.start[j],
-                self.position[j],
-                self.velocity[j],
-            );
+        let dims = self.position.iter_mut().zip(&mut self.velocity);
+        let inputs = self.goal.iter().zip(&self.start);
+        for (((x, v), (&g, &x0)), &f) in dims.zip(inputs).zip(&self.forcing) {
             let accel = match dmp.form {
-                DmpForm::Pastor => k * (g - x) - d * v - k * (g - x0) * s + k * f,
-                DmpForm::Ijspeert => k * (g - x) - d * v + f * (g - x0),
+                DmpForm::Pastor => k * (g - *x) - d * *v - k * (g - x0) * s + k * f,
+                DmpForm::Ijspeert => k * (g - *x) - d * *v + f * (g - x0),
             };
-            self.velocity[j] += h / self.tau * accel;
-            self.position[j] += h / self.tau * self.velocity[j];
+            *v += h / self.tau * accel;
+            *x += h / self.tau * *v;
         }
     }
 

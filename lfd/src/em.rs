@@ -214,9 +214,6 @@ fn variance_floor_weighted(
         .max(f64::MIN_POSITIVE)
 }
 
-/// k-means++ clusters to initial components (acag-spec §7): clusters with fewer than 3
-/// points are dropped; with the generalized model each cluster becomes an AcaG when its
-/// PCA frame and parabola pass the curvature test (eqs. 13–14 for the variances).
 /// The time piece of every point: piece `j` holds the points with
 /// `breaks[j - 1] <= t < breaks[j]`.
 fn time_piece_labels(points: &[[f64; 2]], breaks: &[f64]) -> Vec<usize> {
@@ -226,8 +223,10 @@ fn time_piece_labels(points: &[[f64; 2]], breaks: &[f64]) -> Vec<usize> {
         .collect()
 }
 
-/// The mixture EM starts from: one component fitted to each label's points (labels
-/// `0..components`), with the clusters too small to fit dropped and counted.
+/// Clusters (k-means++ labels, or time pieces) to initial components (acag-spec §7): one
+/// component fitted to each label's points; clusters with fewer than 3 points are dropped
+/// and counted; with the generalized model each cluster becomes an AcaG when its PCA frame
+/// and parabola pass the curvature test (eqs. 13–14 for the variances).
 fn initialise(
     data: &Weighted<'_>,
     labels: &[usize],

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
-use crate::capacity::{piece_breaks, pointwise, rms_spread};
+use crate::capacity::{components_of, piece_breaks, pointwise, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::coreset;
 use crate::demo::{DemoSet, Limits};
@@ -437,10 +437,7 @@ fn fit_coordinate(
         ComponentCount::Fixed(c) => run(c, Vec::new())?,
         ComponentCount::Data => {
             let breaks = piece_breaks(stroke, d, &config.capacity);
-            let components = (breaks.len() + 1).clamp(
-                config.capacity.min_components,
-                config.capacity.max_components,
-            );
+            let components = components_of(&breaks, &config.capacity);
             let time_breaks = if config.capacity.piece_start && breaks.len() + 1 == components {
                 breaks.iter().map(|&t| scaling.time_to_z(t)).collect()
             } else {
