@@ -4,10 +4,10 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ModelError;
+use crate::error::{BridgeError, ModelError};
 use crate::model::{Arm, Chain};
 use crate::plan::PlanSettings;
-use crate::plane::{PenTool, WritingPlane};
+use crate::plane::{PenTool, PlaneFrame, WritingPlane};
 
 /// Zenoh configuration for a single machine: a peer that connects to the server (or a
 /// router) on 127.0.0.1:7447, listens on loopback only, no scouting.
@@ -272,6 +272,19 @@ impl BridgeConfig {
     /// The arm's chain with the pen as its tool.
     pub fn pen_chain(&self) -> Result<Chain, ModelError> {
         Ok(self.model.chain()?.with_tool(self.pen.tool_frame()))
+    }
+
+    /// The pen chain and the writing plane's frame, each checked, as the bridge, the
+    /// simulator and teaching all need them; a failure is a configuration error.
+    pub fn pen_chain_and_plane(&self) -> Result<(Chain, PlaneFrame), BridgeError> {
+        let chain = self
+            .pen_chain()
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let plane = self
+            .plane
+            .frame()
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        Ok((chain, plane))
     }
 
     /// The Zenoh configuration: the file if given, else the loopback default.

@@ -22,6 +22,7 @@ pub mod ros2;
 pub mod runtime;
 pub mod safety;
 pub mod sim;
+mod stoppable;
 pub mod teach;
 pub mod trajectory;
 

@@ -9,16 +9,14 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
-use quill_bridge::trajectory::JOINTS_FORMAT;
 use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, Simulator, paper_trajectory, plan};
 
 /// Quill's robot bridge.
 #[derive(Debug, Parser)]
 #[command(name = "quill-bridge", version, about)]
 struct Cli {
-    /// Log format on standard error.
-    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
-    log_format: String,
+    #[command(flatten)]
+    log: quill_bridge::process::LogArgs,
     #[command(subcommand)]
     command: Command,
 }
@@ -161,7 +159,7 @@ struct TeachArgs {
 
 fn main() {
     let cli = Cli::parse();
-    quill_bridge::process::init_logging("info", cli.log_format == "json");
+    cli.log.init("info");
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Ik(args) => ik(args),
@@ -272,17 +270,7 @@ fn ik(args: IkArgs) -> Result<()> {
         plan.report.slowdown,
         plan.report.max_ik_error_m
     );
-    let joints = JointTrajectory {
-        format: JOINTS_FORMAT.into(),
-        robot: config.model.name.clone(),
-        arm: config.model.arm.name().into(),
-        names: plan.names.clone(),
-        t: (0..plan.positions.len())
-            .map(|k| k as f64 * plan.period_s)
-            .collect(),
-        positions: plan.positions,
-        pen_down: plan.pen_down,
-    };
+    let joints = JointTrajectory::from_plan(&config.model.name, config.model.arm.name(), plan);
     let text = serde_json::to_string(&joints)?;
     match args.out {
         Some(path) => {

@@ -2,6 +2,21 @@
 //! processes: log set-up and the stop signals. It lives in this crate because every program
 //! links it.
 
+/// The `--log-format` option every program takes (flattened into its command line).
+#[derive(Debug, Clone, clap::Args)]
+pub struct LogArgs {
+    /// Log format on standard error.
+    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
+    pub log_format: String,
+}
+
+impl LogArgs {
+    /// Starts logging in the chosen format; see [`init_logging`].
+    pub fn init(&self, default_filter: &str) {
+        init_logging(default_filter, self.log_format == "json");
+    }
+}
+
 /// Logs to standard error, filtered by `QUILL_LOG` (an `EnvFilter` directive) or else by
 /// `default_filter`; one JSON object per line with `json`.
 pub fn init_logging(default_filter: &str, json: bool) {

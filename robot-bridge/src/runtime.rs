@@ -25,6 +25,7 @@ use crate::ros2::link::Listeners;
 use crate::ros2::{
     Follower, JointStateMessage, Outcome, Ros2Link, hold_message, trajectory_message,
 };
+use crate::stoppable::Stoppable;
 use crate::trajectory::{Trajectory, paper_trajectory};
 
 /// The robot's latest joint state as the bridge saw it.
@@ -36,8 +37,7 @@ struct Latest {
 
 /// A running bridge; [`Bridge::shutdown`] stops it (holding position first if moving).
 pub struct Bridge {
-    shutdown: watch::Sender<bool>,
-    task: tokio::task::JoinHandle<Result<(), BridgeError>>,
+    running: Stoppable,
 }
 
 impl Bridge {
@@ -49,13 +49,7 @@ impl Bridge {
             .plan
             .validate()
             .map_err(|e| BridgeError::Config(e.to_string()))?;
-        let chain = config
-            .pen_chain()
-            .map_err(|e| BridgeError::Config(e.to_string()))?;
-        let plane = config
-            .plane
-            .frame()
-            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let (chain, plane) = config.pen_chain_and_plane()?;
         if !(config.state_timeout_s.is_finite() && config.state_timeout_s > 0.0) {
             return Err(BridgeError::Config(
                 "state_timeout_s must be positive".into(),
@@ -79,27 +73,23 @@ impl Bridge {
             wiring,
             stop_rx,
         ));
-        Ok(Self { shutdown, task })
+        let running = Stoppable::new(shutdown, task);
+        Ok(Self { running })
     }
 
     /// Stops the bridge and waits for it.
     pub async fn shutdown(self) -> Result<(), BridgeError> {
-        let _ = self.shutdown.send(true);
-        self.task
-            .await
-            .map_err(|e| BridgeError::Zenoh(e.to_string()))?
+        self.running.stop().await
     }
 
     /// Waits until the bridge stops by itself (it only does on a failure).
     pub async fn join(self) -> Result<(), BridgeError> {
-        self.task
-            .await
-            .map_err(|e| BridgeError::Zenoh(e.to_string()))?
+        self.running.join().await
     }
 
     /// A sender that shuts the bridge down (for signal handlers).
     pub fn shutdown_handle(&self) -> watch::Sender<bool> {
-        self.shutdown.clone()
+        self.running.handle()
     }
 }
 

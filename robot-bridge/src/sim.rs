@@ -14,6 +14,7 @@ use crate::config::BridgeConfig;
 use crate::error::BridgeError;
 use crate::model::Chain;
 use crate::plane::PlaneFrame;
+use crate::stoppable::Stoppable;
 
 /// Baxter's neutral posture (the arm raised in front of the body), rad: where the simulated
 /// arm starts.
@@ -39,8 +40,7 @@ pub fn follow(chain: &Chain, q: &mut [f64], target: &[f64], period_s: f64) {
 
 /// A running simulator.
 pub struct Simulator {
-    shutdown: watch::Sender<bool>,
-    task: tokio::task::JoinHandle<Result<(), BridgeError>>,
+    running: Stoppable,
 }
 
 impl Simulator {
@@ -51,13 +51,7 @@ impl Simulator {
         session: zenoh::Session,
         initial: Option<Vec<f64>>,
     ) -> Result<Self, BridgeError> {
-        let chain = config
-            .pen_chain()
-            .map_err(|e| BridgeError::Config(e.to_string()))?;
-        let plane = config
-            .plane
-            .frame()
-            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        let (chain, plane) = config.pen_chain_and_plane()?;
         let initial = match initial {
             Some(q) => q,
             None if chain.dof() == BAXTER_NEUTRAL.len() => config.model.arm.neutral().to_vec(),
@@ -118,20 +112,18 @@ impl Simulator {
             drop(commands);
             Ok(())
         });
-        Ok(Self { shutdown, task })
+        let running = Stoppable::new(shutdown, task);
+        Ok(Self { running })
     }
 
     /// Stops the simulator.
     pub async fn shutdown(self) -> Result<(), BridgeError> {
-        let _ = self.shutdown.send(true);
-        self.task
-            .await
-            .map_err(|e| BridgeError::Zenoh(e.to_string()))?
+        self.running.stop().await
     }
 
     /// A sender that shuts the simulator down.
     pub fn shutdown_handle(&self) -> watch::Sender<bool> {
-        self.shutdown.clone()
+        self.running.handle()
     }
 }
 

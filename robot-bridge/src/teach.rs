@@ -140,13 +140,7 @@ pub async fn teach(
     settings: &TeachSettings,
     mut stop: watch::Receiver<bool>,
 ) -> Result<TeachOutcome, BridgeError> {
-    let chain = config
-        .pen_chain()
-        .map_err(|e| BridgeError::Config(e.to_string()))?;
-    let plane = config
-        .plane
-        .frame()
-        .map_err(|e| BridgeError::Config(e.to_string()))?;
+    let (chain, plane) = config.pen_chain_and_plane()?;
     let keys = config.keys();
     let session = zenoh::open(zenoh_config)
         .await

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use common::{Received, Rig, circle, distance_to_path};
 use quill_bridge::Chain;
 use quill_bridge::command::ros1_joint_command_key;
+use quill_testkit::nearest_distance;
 
 fn check_commands_within_limits(commands: &[Received], period: f64) {
     let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
@@ -72,10 +73,7 @@ async fn a_circle_is_executed_and_the_pen_trace_stays_within_a_millimetre() {
     assert!(worst < 1e-3, "pen trace strays {worst} m from the path");
     // And the whole path was written: every requested point has the trace near it.
     for point in &trajectory.p {
-        let nearest = trace
-            .iter()
-            .map(|q| ((q[0] - point[0]).powi(2) + (q[1] - point[1]).powi(2)).sqrt())
-            .fold(f64::INFINITY, f64::min);
+        let nearest = nearest_distance([point[0], point[1]], &trace);
         assert!(
             nearest < 1e-3,
             "requested point {point:?} is {nearest} m from the trace"
@@ -148,38 +146,27 @@ async fn rejected_trajectories_move_nothing_and_say_why() {
     let mut far = circle(101, 0.03, 2.0);
     far.p[60] = vec![1.5, 1.5];
     rig.send(&far).await;
-    let seen = status
-        .until_state(&["rejected", "done"], Duration::from_secs(20))
+    let reason = status
+        .reason_on(&["rejected", "done"], Duration::from_secs(20))
         .await;
-    let reason = seen.last().unwrap()["reason"].as_str().unwrap().to_string();
     assert!(reason.contains("unreachable"), "{reason}");
 
     rig.client
         .put(keys.trajectory(), "{\"format\": \"nope\"}")
         .await
         .unwrap();
-    let seen = status
-        .until_state(&["rejected"], Duration::from_secs(5))
+    let reason = status
+        .reason_on(&["rejected"], Duration::from_secs(5))
         .await;
-    assert!(
-        seen.last().unwrap()["reason"]
-            .as_str()
-            .unwrap()
-            .contains("bad input")
-    );
+    assert!(reason.contains("bad input"), "{reason}");
 
     let mut nan_time = circle(11, 0.03, 1.0);
     nan_time.t[4] = nan_time.t[3];
     rig.send(&nan_time).await;
-    let seen = status
-        .until_state(&["rejected"], Duration::from_secs(5))
+    let reason = status
+        .reason_on(&["rejected"], Duration::from_secs(5))
         .await;
-    assert!(
-        seen.last().unwrap()["reason"]
-            .as_str()
-            .unwrap()
-            .contains("t[4]")
-    );
+    assert!(reason.contains("t[4]"), "{reason}");
 
     tokio::time::sleep(Duration::from_millis(200)).await;
     assert!(commands.drain().is_empty(), "nothing moved");

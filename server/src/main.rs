@@ -9,9 +9,8 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "quill-server", version, about)]
 struct Cli {
-    /// Log format on standard error.
-    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
-    log_format: String,
+    #[command(flatten)]
+    log: quill_bridge::process::LogArgs,
     #[command(subcommand)]
     command: Command,
 }
@@ -36,7 +35,7 @@ fn main() {
         Command::Demo(_) => "warn,zenoh=error",
         Command::Learn(_) | Command::Rollout(_) => "warn",
     };
-    quill_bridge::process::init_logging(default_level, cli.log_format == "json");
+    cli.log.init(default_level);
     let result = match cli.command {
         Command::Learn(args) => cmd::learn::run(args),
         Command::Demo(args) => cmd::demo::run(args),

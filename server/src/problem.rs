@@ -42,6 +42,11 @@ impl ApiError {
         Self::new(StatusCode::NOT_FOUND, format!("no {what} with id `{id}`"))
     }
 
+    /// The stored `record`, or a 404 naming the `what` with `id` that is not there.
+    pub fn found<T>(record: Option<T>, what: &str, id: &str) -> Result<T, Self> {
+        record.ok_or_else(|| Self::not_found(what, id))
+    }
+
     /// 422: the request is well-formed but its content is invalid.
     pub fn invalid(detail: impl Into<String>) -> Self {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, detail)

@@ -13,7 +13,7 @@ use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{Harness, TempDir};
+use common::{Harness, TempDir, docs_page};
 use serde_json::Value;
 
 async fn server(tag: &str, tokens: &[&str]) -> Harness {
@@ -222,15 +222,7 @@ async fn the_reference_page_renders_every_route_offline_in_chromium() {
     };
     let h = server("docs-offline", &[]).await;
     // The page itself names no other host.
-    let page = h
-        .client
-        .get(h.url("/docs"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let page = docs_page(&h).await;
     assert!(
         !page.contains("http://") && !page.contains("https://"),
         "the page names another host"

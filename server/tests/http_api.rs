@@ -7,7 +7,10 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
+use common::{
+    Harness, TempDir, assert_problem, demo_count, docs_page, get, post, skill_with_demos,
+    wait_for_job,
+};
 use futures_util::StreamExt;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -457,15 +460,7 @@ async fn deleting_a_skill_removes_its_demos_jobs_and_models() {
         .await
         .unwrap();
     assert_eq!(r.status().as_u16(), 204);
-    assert_eq!(
-        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
-            .await
-            .1
-            .as_array()
-            .unwrap()
-            .len(),
-        2
-    );
+    assert_eq!(demo_count(&h, &id).await, 2);
     let r = c
         .delete(h.url(&format!("/v1/skills/{id}")))
         .send()
@@ -504,15 +499,7 @@ async fn everything_survives_a_graceful_restart() {
     let h = Harness::with_config(Some(dir), config).await;
     let (status, skill) = get(&h.client, &h.url(&format!("/v1/skills/{id}"))).await;
     assert_eq!(status, 200, "{skill}");
-    assert_eq!(
-        get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
-            .await
-            .1
-            .as_array()
-            .unwrap()
-            .len(),
-        3
-    );
+    assert_eq!(demo_count(&h, &id).await, 3);
     assert_eq!(
         get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"],
         "succeeded"
@@ -591,15 +578,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
             "{method} {path}: {text}"
         );
     }
-    let page = h
-        .client
-        .get(h.url("/docs"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let page = docs_page(&h).await;
     assert!(
         page.contains("\"openapi\":\"3.1"),
         "the docs page embeds the document"

@@ -22,6 +22,16 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
     dir
 }
 
+/// The skill a successful `learn` wrote on standard output.
+fn skill_on_stdout(output: &std::process::Output) -> lfd::Skill {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("a skill on stdout")
+}
+
 #[test]
 fn learns_the_shipped_demos_to_a_file_and_to_stdout() {
     let dir = temp_dir("ok");
@@ -68,13 +78,7 @@ fn learns_the_shipped_demos_to_a_file_and_to_stdout() {
         ])
         .output()
         .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let skill =
-        lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("a skill on stdout");
+    let skill = skill_on_stdout(&output);
     assert_eq!(skill.config.components, lfd::ComponentCount::Auto);
     assert_eq!(skill.strokes[0].dmp.weights[0].len(), 12);
     let _ = std::fs::remove_dir_all(dir);
@@ -102,12 +106,7 @@ fn learns_from_csv() {
         .arg(&csv)
         .output()
         .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let skill = lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("skill");
+    let skill = skill_on_stdout(&output);
     assert_eq!(skill.name, "line");
     let _ = std::fs::remove_dir_all(dir);
 }

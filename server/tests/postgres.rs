@@ -7,7 +7,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, get, post, skill_with_demos, wait_for_job};
+use common::{Harness, TempDir, demo_count, get, post, skill_with_demos, wait_for_job};
 
 async fn server_on(url: &str, tag: &str) -> Harness {
     let dir = TempDir::new(tag);
@@ -20,10 +20,9 @@ async fn server_on(url: &str, tag: &str) -> Harness {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_whole_flow_on_postgresql_survives_a_restart() {
-    let Some(admin) = common::postgres_admin_url() else {
+    let Some(url) = common::fresh_postgres().await else {
         return;
     };
-    let url = common::fresh_postgres_database(&admin).await;
     let h = server_on(&url, "pg-flow").await;
     let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
     let (status, job) = post(
@@ -45,15 +44,7 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
     assert_eq!(status, 200, "{trajectory}");
     h.stop().await;
     let h = server_on(&url, "pg-flow-2").await;
-    assert_eq!(
-        get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
-            .await
-            .1
-            .as_array()
-            .unwrap()
-            .len(),
-        3
-    );
+    assert_eq!(demo_count(&h, &id).await, 3);
     assert_eq!(
         get(&h.client, &h.url(&format!("/v1/skills/{id}/model")))
             .await
@@ -76,10 +67,9 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_servers_share_one_queue_and_run_each_job_once() {
-    let Some(admin) = common::postgres_admin_url() else {
+    let Some(url) = common::fresh_postgres().await else {
         return;
     };
-    let url = common::fresh_postgres_database(&admin).await;
     let a = server_on(&url, "pg-a").await;
     let b = server_on(&url, "pg-b").await;
     let id = skill_with_demos(&a.client, &a.base, "u6c38_n3.json").await;

@@ -9,7 +9,9 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
+use common::{
+    Harness, TempDir, assert_problem, demo_count, get, post, skill_with_demos, wait_for_job,
+};
 
 fn peer_config(listen: Option<u16>, connect: Option<u16>) -> String {
     let listen = listen.map_or(String::new(), |p| {
@@ -31,6 +33,29 @@ async fn recv_json(
         .expect("a sample within 10 s")
         .expect("subscriber open");
     serde_json::from_slice(&sample.payload().to_bytes()).expect("JSON payload")
+}
+
+/// The first reply of the queryable at `key` to `payload` (none: no payload) within 10 s:
+/// `Ok` with an answer's bytes, `Err` with a refusal's.
+async fn query(
+    session: &zenoh::Session,
+    key: String,
+    payload: Option<&str>,
+) -> Result<Vec<u8>, Vec<u8>> {
+    let request = session.get(key);
+    let replies = match payload {
+        Some(p) => request.payload(p.to_string()).await,
+        None => request.await,
+    }
+    .unwrap();
+    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
+        .await
+        .unwrap()
+        .unwrap();
+    match reply.result() {
+        Ok(sample) => Ok(sample.payload().to_bytes().to_vec()),
+        Err(error) => Err(error.payload().to_bytes().to_vec()),
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -132,69 +157,33 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     assert_eq!(recv_json(&robot).await, trajectory);
 
     // The model queryable.
-    let replies = session
-        .get(format!("quill/skills/{id}/model"))
+    let model = query(&session, format!("quill/skills/{id}/model"), None)
         .await
-        .unwrap();
-    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
-        .await
-        .unwrap()
-        .unwrap();
-    let model = reply.result().expect("a model");
-    let skill = lfd::Skill::from_json(&model.payload().try_to_string().unwrap()).unwrap();
+        .expect("a model");
+    let skill = lfd::Skill::from_json(std::str::from_utf8(&model).unwrap()).unwrap();
     assert_eq!(skill.strokes.len(), 5);
 
     // Uploading a demonstration through the demos queryable.
     let set: serde_json::Value = serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
     let one = set["demos"][0].to_string();
-    let replies = session
-        .get(format!("quill/skills/{id}/demos"))
-        .payload(one)
+    let answer = query(&session, format!("quill/skills/{id}/demos"), Some(&one))
         .await
-        .unwrap();
-    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
-        .await
-        .unwrap()
-        .unwrap();
-    let answer: serde_json::Value =
-        serde_json::from_slice(&reply.result().expect("accepted").payload().to_bytes()).unwrap();
+        .expect("accepted");
+    let answer: serde_json::Value = serde_json::from_slice(&answer).unwrap();
     assert_eq!(answer["demos"].as_array().unwrap().len(), 1);
-    assert_eq!(
-        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
-            .await
-            .1
-            .as_array()
-            .unwrap()
-            .len(),
-        4
-    );
+    assert_eq!(demo_count(&h, &id).await, 4);
     // A bad one is refused with the reason.
     let bad = r#"{"strokes": [{"t": [0, 1], "p": [[0, 0], [1, 1]]}]}"#;
-    let replies = session
-        .get(format!("quill/skills/{id}/demos"))
-        .payload(bad)
+    let refusal = query(&session, format!("quill/skills/{id}/demos"), Some(bad))
         .await
-        .unwrap();
-    let reply = tokio::time::timeout(Duration::from_secs(10), replies.recv_async())
-        .await
-        .unwrap()
-        .unwrap();
-    let refusal = reply.result().expect_err("refused");
-    let refusal: serde_json::Value = serde_json::from_slice(&refusal.payload().to_bytes()).unwrap();
+        .expect_err("refused");
+    let refusal: serde_json::Value = serde_json::from_slice(&refusal).unwrap();
     assert_eq!(refusal["status"], 422);
     assert!(
         refusal["detail"].as_str().unwrap().contains("at least 8"),
         "{refusal}"
     );
-    assert_eq!(
-        get(c, &h.url(&format!("/v1/skills/{id}/demos")))
-            .await
-            .1
-            .as_array()
-            .unwrap()
-            .len(),
-        4
-    );
+    assert_eq!(demo_count(&h, &id).await, 4);
 
     drop((progress, rollouts, robot));
     session.close().await.unwrap();

@@ -173,6 +173,24 @@ impl Collector {
             }
         }
     }
+
+    /// Waits as [`Collector::until_state`] does; returns the `reason` of the payload that
+    /// ended the wait (empty when it gives none).
+    pub async fn reason_on(&mut self, states: &[&str], timeout: Duration) -> String {
+        let seen = self.until_state(states, timeout).await;
+        let last = seen
+            .last()
+            .map(|v| v["reason"].as_str().unwrap_or_default());
+        last.unwrap_or_default().to_string()
+    }
+}
+
+/// Distance from `point` to the nearest of `points`, m.
+pub fn nearest_distance(point: [f64; 2], points: &[[f64; 2]]) -> f64 {
+    points
+        .iter()
+        .map(|q| ((q[0] - point[0]).powi(2) + (q[1] - point[1]).powi(2)).sqrt())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Distance from `point` to the polyline through consecutive points of `path` for which

@@ -10,8 +10,8 @@ use quill_bridge::{Bridge, BridgeConfig, Simulator};
 use quill_server::RunningServer;
 use quill_server::config::ServerConfig;
 pub use quill_testkit::{
-    Collector, TempDir, client_config, data, distance_to_polyline, free_port, open,
-    rerun_read_back, router_config, workspace_root,
+    Collector, TempDir, client_config, data, distance_to_polyline, free_port, nearest_distance,
+    open, rerun_read_back, router_config, workspace_root,
 };
 
 /// Router, server, optional bridge + simulator, and a test client session.

@@ -197,6 +197,19 @@ impl Child {
         }
     }
 
+    /// Sends SIGTERM and waits up to `timeout` for a clean exit; fails the test, showing
+    /// the log, on any other ending.
+    pub fn terminate_cleanly(&mut self, timeout: Duration) {
+        self.signal("TERM");
+        let status = self.wait(timeout);
+        assert!(
+            status.success(),
+            "{} ended with {status}; its log:\n{}",
+            self.name,
+            self.log()
+        );
+    }
+
     /// Fails the test, showing this process's log, unless it is still running.
     pub fn assert_running(&mut self) {
         if let Some(status) = self.exited() {

@@ -79,20 +79,10 @@ async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_
         );
     }
 
-    bridge.signal("TERM");
-    assert!(
-        bridge.wait(Duration::from_secs(20)).success(),
-        "{}",
-        bridge.log()
-    );
+    bridge.terminate_cleanly(Duration::from_secs(20));
     api.wait_robot("baxter-left", false, Duration::from_secs(10))
         .await;
-    server.signal("TERM");
-    assert!(
-        server.wait(Duration::from_secs(30)).success(),
-        "{}",
-        server.log()
-    );
+    server.terminate_cleanly(Duration::from_secs(30));
     site.stop().await;
 }
 
@@ -191,11 +181,6 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
     assert!(presence["gone_ms"].as_i64().is_some(), "{presence}");
     assert_eq!(presence["status"]["state"], "executing", "{presence}");
 
-    server.signal("TERM");
-    assert!(
-        server.wait(Duration::from_secs(30)).success(),
-        "{}",
-        server.log()
-    );
+    server.terminate_cleanly(Duration::from_secs(30));
     site.stop().await;
 }

@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use quill_e2e::{World, data, pen_trace, worst_distance};
+use quill_e2e::{World, data, nearest_distance, pen_trace, worst_distance};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_millimetre() {
@@ -40,10 +40,7 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
     let worst = worst_distance(&trace, &rollout);
     assert!(worst < 1e-3, "the pen strays {worst} m from the rollout");
     for (point, _) in path.iter().zip(&down).filter(|(_, d)| **d) {
-        let nearest = trace
-            .iter()
-            .map(|q| ((q[0] - point[0]).powi(2) + (q[1] - point[1]).powi(2)).sqrt())
-            .fold(f64::INFINITY, f64::min);
+        let nearest = nearest_distance(*point, &trace);
         assert!(
             nearest < 1e-3,
             "rollout point {point:?} left unwritten ({nearest} m)"

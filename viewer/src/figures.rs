@@ -186,21 +186,9 @@ fn draw_components(
                     line(chart, vec![ellipse[0], ellipse[2]], BLACK.stroke_width(1))?;
                 }
             }
-            ComponentReport::Acag {
-                frame,
-                a,
-                b,
-                sigma1,
-                sigma2,
-                ..
-            } => {
-                let shape = AcagShape {
-                    frame,
-                    a: *a,
-                    b: *b,
-                    sigma1: *sigma1,
-                    sigma2: *sigma2,
-                    scaling: &mixture.scaling,
+            ComponentReport::Acag { .. } => {
+                let Some(shape) = AcagShape::of(component, &mixture.scaling) else {
+                    continue;
                 };
                 line(chart, shape.outline(1.0, 72), ACAG.stroke_width(2))?;
                 line(chart, shape.outline(2.0, 72), ACAG.mix(0.5).stroke_width(1))?;
@@ -226,20 +214,34 @@ fn draw_points(chart: &mut Chart, points: &[[f64; 2]]) -> Result<(), ViewerError
     Ok(())
 }
 
+/// A white `size` (px) PNG canvas at `path`, with the labels' font registered.
+fn canvas(
+    path: &Path,
+    size: (u32, u32),
+) -> Result<DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, ViewerError> {
+    register_font();
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(figure_error)?;
+    Ok(root)
+}
+
+/// The square around every demo's strokes on the paper.
+fn paper_range(demos: &DemoSet) -> ((f64, f64), (f64, f64)) {
+    let all = demos
+        .demos
+        .iter()
+        .flat_map(|d| d.strokes.iter())
+        .flat_map(|s| (0..s.len()).map(move |i| [s.point(i)[0], s.point(i)[1]]));
+    square(bounds(all))
+}
+
 fn save(root: &DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<(), ViewerError> {
     root.present().map_err(figure_error)
 }
 
 /// `demos.png`: every demo's strokes on the paper, one colour per demo.
 pub fn demos_figure(demos: &DemoSet, path: &Path) -> Result<(), ViewerError> {
-    register_font();
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(figure_error)?;
-    let all = demos
-        .demos
-        .iter()
-        .flat_map(|d| d.strokes.iter())
-        .flat_map(|s| (0..s.len()).map(move |i| [s.point(i)[0], s.point(i)[1]]));
+    let root = canvas(path, (800, 800))?;
     let mut chart = chart(
         &root,
         &format!(
@@ -247,7 +249,7 @@ pub fn demos_figure(demos: &DemoSet, path: &Path) -> Result<(), ViewerError> {
             printable(&demos.name),
             demos.demos.len()
         ),
-        square(bounds(all)),
+        paper_range(demos),
         "x (m)",
         "y (m)",
     )?;
@@ -293,7 +295,6 @@ pub fn mixtures_figure(
     skill: &Skill,
     path: &Path,
 ) -> Result<(usize, usize), ViewerError> {
-    register_font();
     let (stroke, dim) = most_curved(skill);
     let points = aligned_points(demos, skill, stroke, dim);
     let variants = [
@@ -302,8 +303,7 @@ pub fn mixtures_figure(
         (ModelKind::Gmm, 10),
         (ModelKind::Ggmm, 2),
     ];
-    let root = BitMapBackend::new(path, (1600, 440)).into_drawing_area();
-    root.fill(&WHITE).map_err(figure_error)?;
+    let root = canvas(path, (1600, 440))?;
     let panels = root.split_evenly((1, 4));
     let range = bounds(points.iter().copied());
     for ((model, k), area) in variants.iter().zip(panels.iter()) {
@@ -337,11 +337,9 @@ pub fn mixtures_figure(
 
 /// `components.png`: every mixture of the skill with its components' principal axes.
 pub fn components_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<(), ViewerError> {
-    register_font();
     let rows = skill.strokes.len().max(1);
     let cols = skill.dims.max(1);
-    let root = BitMapBackend::new(path, (500 * cols as u32, 300 * rows as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(figure_error)?;
+    let root = canvas(path, (500 * cols as u32, 300 * rows as u32))?;
     let panels = root.split_evenly((rows, cols));
     for (s, stroke) in skill.strokes.iter().enumerate() {
         for mixture in &stroke.mixtures {
@@ -370,14 +368,7 @@ pub fn components_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<
 /// `gmr_dmp.png`: the demos (light grey; those the selection set aside in light red), the
 /// GMR mean of every stroke, and the DMP rollout.
 pub fn gmr_dmp_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<(), ViewerError> {
-    register_font();
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(figure_error)?;
-    let all = demos
-        .demos
-        .iter()
-        .flat_map(|d| d.strokes.iter())
-        .flat_map(|s| (0..s.len()).map(move |i| [s.point(i)[0], s.point(i)[1]]));
+    let root = canvas(path, (800, 800))?;
     let mut chart = chart(
         &root,
         &format!(
@@ -389,7 +380,7 @@ pub fn gmr_dmp_figure(demos: &DemoSet, skill: &Skill, path: &Path) -> Result<(),
                 ", set aside (red)"
             }
         ),
-        square(bounds(all)),
+        paper_range(demos),
         "x (m)",
         "y (m)",
     )?;
@@ -431,9 +422,7 @@ pub fn pen_trace_figure(
     written: &[Vec<[f64; 2]>],
     path: &Path,
 ) -> Result<(), ViewerError> {
-    register_font();
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(figure_error)?;
+    let root = canvas(path, (800, 800))?;
     let all = requested.iter().chain(written).flatten().copied();
     let mut chart = chart(
         &root,

@@ -152,22 +152,9 @@ pub fn log_skill(rec: &RecordingStream, skill: &Skill) -> Result<usize, ViewerEr
                         format!("gaussian w={weight:.2}"),
                         0x4E79A7FF,
                     ),
-                    ComponentReport::Acag {
-                        weight,
-                        frame,
-                        a,
-                        b,
-                        sigma1,
-                        sigma2,
-                        ..
-                    } => {
-                        let shape = AcagShape {
-                            frame,
-                            a: *a,
-                            b: *b,
-                            sigma1: *sigma1,
-                            sigma2: *sigma2,
-                            scaling: &mixture.scaling,
+                    ComponentReport::Acag { weight, .. } => {
+                        let Some(shape) = AcagShape::of(component, &mixture.scaling) else {
+                            continue;
                         };
                         (
                             vec![

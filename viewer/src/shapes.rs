@@ -5,7 +5,7 @@
 
 use lfd::parabola::inverse_arc_length;
 use lfd::preprocess::Scaling;
-use lfd::skill::AcagFrame;
+use lfd::skill::{AcagFrame, ComponentReport};
 
 /// The k-σ ellipse of a 2-D Gaussian, `n` points, closed (the first point repeated).
 pub fn gaussian_ellipse(
@@ -50,7 +50,29 @@ pub struct AcagShape<'a> {
     pub scaling: &'a Scaling,
 }
 
-impl AcagShape<'_> {
+impl<'a> AcagShape<'a> {
+    /// The shape of `component` when it is an AcaG of a mixture fitted through `scaling`.
+    pub fn of(component: &'a ComponentReport, scaling: &'a Scaling) -> Option<Self> {
+        match component {
+            ComponentReport::Acag {
+                frame,
+                a,
+                b,
+                sigma1,
+                sigma2,
+                ..
+            } => Some(AcagShape {
+                frame,
+                a: *a,
+                b: *b,
+                sigma1: *sigma1,
+                sigma2: *sigma2,
+                scaling,
+            }),
+            ComponentReport::Gaussian { .. } => None,
+        }
+    }
+
     /// The point at arc length `s` and normal offset `d` (fitted space), in data units.
     pub fn tube_point(&self, s: f64, d: f64) -> [f64; 2] {
         let (a, q, origin) = (self.a, self.frame.axes, self.frame.origin);
@@ -99,8 +121,8 @@ mod tests {
         assert_eq!(points.len(), 5);
     }
 
-    #[test]
-    fn a_straight_acag_outline_is_a_rectangle_around_its_axis() {
+    /// The identity frame and scaling: fitted space is data space.
+    fn unit_frame_and_scaling() -> (AcagFrame, Scaling) {
         let frame = AcagFrame {
             origin: [0.0, 0.0],
             axes: [[1.0, 0.0], [0.0, 1.0]],
@@ -112,6 +134,12 @@ mod tests {
             x_std: 1.0,
             time_stretch: 1.0,
         };
+        (frame, scaling)
+    }
+
+    #[test]
+    fn a_straight_acag_outline_is_a_rectangle_around_its_axis() {
+        let (frame, scaling) = unit_frame_and_scaling();
         let shape = AcagShape {
             frame: &frame,
             a: 1e-12,
@@ -128,17 +156,7 @@ mod tests {
 
     #[test]
     fn a_bent_acag_axis_follows_the_parabola() {
-        let frame = AcagFrame {
-            origin: [0.0, 0.0],
-            axes: [[1.0, 0.0], [0.0, 1.0]],
-        };
-        let scaling = Scaling {
-            t_mean: 0.0,
-            t_std: 1.0,
-            x_mean: 0.0,
-            x_std: 1.0,
-            time_stretch: 1.0,
-        };
+        let (frame, scaling) = unit_frame_and_scaling();
         let shape = AcagShape {
             frame: &frame,
             a: 0.5,

@@ -9,7 +9,6 @@ use std::path::Path;
 use std::time::Duration;
 
 use lfd::{DemoSet, LearnConfig, RolloutRequest, Skill, learn};
-use quill_bridge::trajectory::JOINTS_FORMAT;
 use quill_bridge::{BridgeConfig, JointTrajectory, paper_trajectory};
 use quill_testkit::{TempDir, client_config, free_port, open, router_config};
 
@@ -52,17 +51,7 @@ fn joints_for(skill: &Skill) -> JointTrajectory {
         &config.plan,
     )
     .unwrap();
-    JointTrajectory {
-        format: JOINTS_FORMAT.into(),
-        robot: "baxter".into(),
-        arm: "left".into(),
-        names: plan.names.clone(),
-        t: (0..plan.positions.len())
-            .map(|k| k as f64 * plan.period_s)
-            .collect(),
-        positions: plan.positions,
-        pen_down: plan.pen_down,
-    }
+    JointTrajectory::from_plan("baxter", "left", plan)
 }
 
 #[test]

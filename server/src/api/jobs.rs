@@ -21,7 +21,7 @@ use crate::jobs::JobEvent;
 use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
-use crate::store::JobState;
+use crate::store::{JobRecord, JobState};
 
 #[utoipa::path(post, path = "/v1/skills/{id}/jobs", tag = "jobs", params(("id" = String, Path, description = "skill id")),
     request_body(content = Object, description = "Learning settings over the skill's (any field of LearnConfig)"),
@@ -81,15 +81,8 @@ pub(crate) async fn start_job(
         .into_response())
 }
 
-pub(crate) async fn job_or_404(
-    state: &AppState,
-    id: &str,
-) -> Result<crate::store::JobRecord, ApiError> {
-    state
-        .store
-        .get_job(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("job", id))
+pub(crate) async fn job_or_404(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
+    ApiError::found(state.store.get_job(id).await?, "job", id)
 }
 
 #[utoipa::path(get, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),

@@ -16,6 +16,7 @@ use super::request::{body, parse_json, require_json};
 use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
+use crate::store::SkillRecord;
 
 /// A new skill.
 #[derive(Deserialize, utoipa::ToSchema)]
@@ -67,15 +68,8 @@ pub(crate) async fn list_skills(State(state): Shared) -> Result<Response, ApiErr
     Ok(Json(state.store.list_skills().await?).into_response())
 }
 
-pub(crate) async fn skill_or_404(
-    state: &AppState,
-    id: &str,
-) -> Result<crate::store::SkillRecord, ApiError> {
-    state
-        .store
-        .get_skill(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("skill", id))
+pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillRecord, ApiError> {
+    ApiError::found(state.store.get_skill(id).await?, "skill", id)
 }
 
 #[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),

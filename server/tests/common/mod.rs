@@ -86,6 +86,22 @@ pub async fn get(client: &reqwest::Client, url: &str) -> (u16, serde_json::Value
     )
 }
 
+/// The HTML of the server's API reference page, `/docs`.
+pub async fn docs_page(h: &Harness) -> String {
+    match get(&h.client, &h.url("/docs")).await {
+        (200, serde_json::Value::String(page)) => page,
+        (status, body) => panic!("/docs answered {status}: {body}"),
+    }
+}
+
+/// How many demonstrations the skill `id` holds, read over HTTP.
+pub async fn demo_count(h: &Harness, id: &str) -> usize {
+    let demos = get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
+        .await
+        .1;
+    demos.as_array().map_or(0, Vec::len)
+}
+
 /// Asserts that a response is an RFC 9457 problem with `status` whose `detail` names `word`.
 pub fn assert_problem(response: &(u16, serde_json::Value), status: u16, word: &str) {
     let (got, body) = response;
@@ -146,6 +162,13 @@ pub fn postgres_admin_url() -> Option<String> {
             None
         }
     }
+}
+
+/// A fresh database on the test PostgreSQL, when there is one (see
+/// [`postgres_admin_url`]); returns its URL.
+pub async fn fresh_postgres() -> Option<String> {
+    let admin = postgres_admin_url()?;
+    Some(fresh_postgres_database(&admin).await)
 }
 
 /// A fresh database on the test server; returns its URL.
