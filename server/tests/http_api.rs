@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use common::{
     Harness, TempDir, assert_problem, demo_count, docs_page, get, post, skill_with_demos,
-    wait_for_job,
+    submit_job, wait_for_job,
 };
 use futures_util::StreamExt;
 
@@ -446,8 +446,7 @@ async fn deleting_a_skill_removes_its_demos_jobs_and_models() {
     let h = Harness::start("delete").await;
     let c = &h.client;
     let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
-    let (_, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, "{}").await;
     assert_eq!(
         wait_for_job(c, &h.base, &job, Duration::from_secs(30)).await["state"],
         "succeeded"
@@ -492,8 +491,7 @@ async fn everything_survives_a_graceful_restart() {
     let config = common::config(&dir);
     let h = Harness::with_config(None, config.clone()).await;
     let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
-    let (_, job) = post(&h.client, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, "{}").await;
     wait_for_job(&h.client, &h.base, &job, Duration::from_secs(30)).await;
     h.stop().await;
     let h = Harness::with_config(Some(dir), config).await;
@@ -592,13 +590,7 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
     let config = common::config(&dir);
     let h = Harness::with_config(None, config.clone()).await;
     let id = skill_with_demos(&h.client, &h.base, "u6c38_n7.json").await;
-    let (_, job) = post(
-        &h.client,
-        &h.url(&format!("/v1/skills/{id}/jobs")),
-        r#"{"components": "auto", "restarts": 4}"#,
-    )
-    .await;
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, r#"{"components": "auto", "restarts": 4}"#).await;
     for _ in 0..500 {
         if get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"] == "running" {
             break;

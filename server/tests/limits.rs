@@ -9,7 +9,9 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Harness, TempDir, assert_problem, get, post, skill_with_demos, wait_for_job};
+use common::{
+    Harness, TempDir, assert_problem, get, post, skill_with_demos, submit_job, wait_for_job,
+};
 
 /// One demonstration of one stroke with `n` samples.
 fn demo(n: usize) -> String {
@@ -135,14 +137,12 @@ async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
     assert_eq!(stored, 600_000);
     // Every demo, linear alignment and a fixed capacity keep the job short; the set's size,
     // not the method, is what is under test.
-    let (status, job) = post(
-        &h.client,
-        &h.url(&format!("/v1/skills/{id}/jobs")),
+    let job = submit_job(
+        &h,
+        &id,
         r#"{"selection": "all", "align": "normalize", "components": 3, "dmp": {"basis": 30}}"#,
     )
     .await;
-    assert_eq!(status, 202, "{job}");
-    let job = job["id"].as_str().unwrap().to_string();
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(300)).await;
     assert_eq!(done["state"], "succeeded", "{done}");
     let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;

@@ -7,7 +7,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, TempDir, demo_count, get, post, skill_with_demos, wait_for_job};
+use common::{Harness, TempDir, demo_count, get, post, skill_with_demos, submit_job, wait_for_job};
 
 async fn server_on(url: &str, tag: &str) -> Harness {
     let dir = TempDir::new(tag);
@@ -25,14 +25,7 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
     };
     let h = server_on(&url, "pg-flow").await;
     let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
-    let (status, job) = post(
-        &h.client,
-        &h.url(&format!("/v1/skills/{id}/jobs")),
-        r#"{"components": 3}"#,
-    )
-    .await;
-    assert_eq!(status, 202, "{job}");
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(60)).await;
     assert_eq!(done["state"], "succeeded", "{done}");
     let (status, trajectory) = post(
@@ -77,14 +70,7 @@ async fn two_servers_share_one_queue_and_run_each_job_once() {
     for i in 0..8 {
         // Submitted through both servers.
         let h = if i % 2 == 0 { &a } else { &b };
-        let (status, job) = post(
-            &h.client,
-            &h.url(&format!("/v1/skills/{id}/jobs")),
-            r#"{"components": 3}"#,
-        )
-        .await;
-        assert_eq!(status, 202, "{job}");
-        jobs.push(job["id"].as_str().unwrap().to_string());
+        jobs.push(submit_job(h, &id, r#"{"components": 3}"#).await);
     }
     for job in &jobs {
         let done = wait_for_job(&a.client, &a.base, job, Duration::from_secs(120)).await;

@@ -10,7 +10,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{Harness, assert_problem, data, get, post, wait_for_job};
+use common::{Harness, assert_problem, data, get, post, submit_job, wait_for_job};
 use serde_json::{Value, json};
 
 /// `count` demonstrations of 永: the shipped 7, each repeated with its pen moved by a few
@@ -96,9 +96,7 @@ async fn a_hundred_demos_in_one_request_are_stored_and_learned_from() {
     assert_eq!(status, 201, "{created}");
     assert_eq!(stored_demos(&h, &id).await, 100);
 
-    let (status, job) = post(&h.client, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
-    assert_eq!(status, 202, "{job}");
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, "{}").await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
     assert_eq!(done["state"], "succeeded", "{done}");
     let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;

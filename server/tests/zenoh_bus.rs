@@ -10,7 +10,8 @@ mod common;
 use std::time::Duration;
 
 use common::{
-    Harness, TempDir, assert_problem, demo_count, get, post, skill_with_demos, wait_for_job,
+    Harness, TempDir, assert_problem, demo_count, get, post, skill_with_demos, submit_job,
+    wait_for_job,
 };
 
 fn peer_config(listen: Option<u16>, connect: Option<u16>) -> String {
@@ -109,13 +110,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     // Declarations take a moment to reach the server's session.
     tokio::time::sleep(Duration::from_millis(1000)).await;
 
-    let (_, job) = post(
-        c,
-        &h.url(&format!("/v1/skills/{id}/jobs")),
-        r#"{"components": 3}"#,
-    )
-    .await;
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     assert_eq!(
         wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
         "succeeded"

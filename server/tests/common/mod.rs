@@ -94,6 +94,14 @@ pub async fn docs_page(h: &Harness) -> String {
     }
 }
 
+/// Submits a learning job with `body` on the skill `id`; asserts the 202 and returns the
+/// job's id.
+pub async fn submit_job(h: &Harness, id: &str, body: &str) -> String {
+    let (status, job) = post(&h.client, &h.url(&format!("/v1/skills/{id}/jobs")), body).await;
+    assert_eq!(status, 202, "{job}");
+    job["id"].as_str().expect("a job id").to_string()
+}
+
 /// How many demonstrations the skill `id` holds, read over HTTP.
 pub async fn demo_count(h: &Harness, id: &str) -> usize {
     let demos = get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
