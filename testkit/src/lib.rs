@@ -178,10 +178,8 @@ impl Collector {
     /// ended the wait (empty when it gives none).
     pub async fn reason_on(&mut self, states: &[&str], timeout: Duration) -> String {
         let seen = self.until_state(states, timeout).await;
-        let last = seen
-            .last()
-            .map(|v| v["reason"].as_str().unwrap_or_default());
-        last.unwrap_or_default().to_string()
+        let reason = seen.last().and_then(|v| v["reason"].as_str());
+        reason.unwrap_or_default().to_string()
     }
 }
 

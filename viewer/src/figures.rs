@@ -13,7 +13,7 @@ use lfd::{DemoSet, LearnConfig, ModelKind, Skill};
 use plotters::prelude::*;
 
 use crate::error::ViewerError;
-use crate::shapes::{AcagShape, gaussian_ellipse};
+use crate::shapes::{ComponentShape, gaussian_ellipse};
 
 static FONT: Once = Once::new();
 
@@ -166,30 +166,25 @@ fn draw_components(
     axes: bool,
 ) -> Result<(), ViewerError> {
     for component in &mixture.components {
-        match component {
-            ComponentReport::Gaussian {
-                mean, covariance, ..
-            } => {
+        match ComponentShape::of(component, &mixture.scaling) {
+            ComponentShape::Gaussian { mean, covariance } => {
                 line(
                     chart,
-                    gaussian_ellipse(*mean, *covariance, 1.0, 72),
+                    gaussian_ellipse(mean, covariance, 1.0, 72),
                     GAUSSIAN.stroke_width(2),
                 )?;
                 line(
                     chart,
-                    gaussian_ellipse(*mean, *covariance, 2.0, 72),
+                    gaussian_ellipse(mean, covariance, 2.0, 72),
                     GAUSSIAN.mix(0.5).stroke_width(1),
                 )?;
                 if axes {
                     // The principal axis: the major axis of the 2σ ellipse.
-                    let ellipse = gaussian_ellipse(*mean, *covariance, 2.0, 4);
+                    let ellipse = gaussian_ellipse(mean, covariance, 2.0, 4);
                     line(chart, vec![ellipse[0], ellipse[2]], BLACK.stroke_width(1))?;
                 }
             }
-            ComponentReport::Acag { .. } => {
-                let Some(shape) = AcagShape::of(component, &mixture.scaling) else {
-                    continue;
-                };
+            ComponentShape::Acag(shape) => {
                 line(chart, shape.outline(1.0, 72), ACAG.stroke_width(2))?;
                 line(chart, shape.outline(2.0, 72), ACAG.mix(0.5).stroke_width(1))?;
                 line(

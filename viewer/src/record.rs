@@ -24,7 +24,7 @@ use quill_bridge::{Chain, JointTrajectory, PlaneFrame};
 use rerun::{LineStrips2D, LineStrips3D, RecordingStream, Scalars, TimeColumn};
 
 use crate::error::ViewerError;
-use crate::shapes::{AcagShape, gaussian_ellipse};
+use crate::shapes::{ComponentShape, gaussian_ellipse};
 
 /// What a render wrote, for the CLI summary and tests.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -139,24 +139,19 @@ pub fn log_skill(rec: &RecordingStream, skill: &Skill) -> Result<usize, ViewerEr
         for mixture in &stroke.mixtures {
             let base = format!("mixtures/stroke_{s}/{}", dim_name(mixture.dim));
             for (k, component) in mixture.components.iter().enumerate() {
-                let (strips, label, color): (Vec<Vec<[f32; 2]>>, String, u32) = match component {
-                    ComponentReport::Gaussian {
-                        weight,
-                        mean,
-                        covariance,
-                    } => (
-                        vec![
-                            strip2(gaussian_ellipse(*mean, *covariance, 1.0, 64)),
-                            strip2(gaussian_ellipse(*mean, *covariance, 2.0, 64)),
-                        ],
-                        format!("gaussian w={weight:.2}"),
-                        0x4E79A7FF,
-                    ),
-                    ComponentReport::Acag { weight, .. } => {
-                        let Some(shape) = AcagShape::of(component, &mixture.scaling) else {
-                            continue;
-                        };
-                        (
+                let (ComponentReport::Gaussian { weight, .. }
+                | ComponentReport::Acag { weight, .. }) = component;
+                let (strips, label, color): (Vec<Vec<[f32; 2]>>, String, u32) =
+                    match ComponentShape::of(component, &mixture.scaling) {
+                        ComponentShape::Gaussian { mean, covariance } => (
+                            vec![
+                                strip2(gaussian_ellipse(mean, covariance, 1.0, 64)),
+                                strip2(gaussian_ellipse(mean, covariance, 2.0, 64)),
+                            ],
+                            format!("gaussian w={weight:.2}"),
+                            0x4E79A7FF,
+                        ),
+                        ComponentShape::Acag(shape) => (
                             vec![
                                 strip2(shape.axis(2.0, 64)),
                                 strip2(shape.outline(1.0, 64)),
@@ -164,9 +159,8 @@ pub fn log_skill(rec: &RecordingStream, skill: &Skill) -> Result<usize, ViewerEr
                             ],
                             format!("acag w={weight:.2}"),
                             0xE15759FF,
-                        )
-                    }
-                };
+                        ),
+                    };
                 let n = strips.len();
                 rec.log_static(
                     format!("{base}/component_{k}"),

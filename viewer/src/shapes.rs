@@ -50,10 +50,30 @@ pub struct AcagShape<'a> {
     pub scaling: &'a Scaling,
 }
 
-impl<'a> AcagShape<'a> {
-    /// The shape of `component` when it is an AcaG of a mixture fitted through `scaling`.
-    pub fn of(component: &'a ComponentReport, scaling: &'a Scaling) -> Option<Self> {
+/// A mixture component's geometry, as the figures and recordings draw it.
+#[derive(Debug, Clone, Copy)]
+pub enum ComponentShape<'a> {
+    /// A conventional Gaussian: mean and covariance in data units.
+    Gaussian {
+        /// Mean `[t, x]`.
+        mean: [f64; 2],
+        /// Covariance.
+        covariance: [[f64; 2]; 2],
+    },
+    /// An AcaG.
+    Acag(AcagShape<'a>),
+}
+
+impl<'a> ComponentShape<'a> {
+    /// The geometry of `component`, of a mixture fitted through `scaling`.
+    pub fn of(component: &'a ComponentReport, scaling: &'a Scaling) -> Self {
         match component {
+            ComponentReport::Gaussian {
+                mean, covariance, ..
+            } => ComponentShape::Gaussian {
+                mean: *mean,
+                covariance: *covariance,
+            },
             ComponentReport::Acag {
                 frame,
                 a,
@@ -61,7 +81,7 @@ impl<'a> AcagShape<'a> {
                 sigma1,
                 sigma2,
                 ..
-            } => Some(AcagShape {
+            } => ComponentShape::Acag(AcagShape {
                 frame,
                 a: *a,
                 b: *b,
@@ -69,10 +89,11 @@ impl<'a> AcagShape<'a> {
                 sigma2: *sigma2,
                 scaling,
             }),
-            ComponentReport::Gaussian { .. } => None,
         }
     }
+}
 
+impl AcagShape<'_> {
     /// The point at arc length `s` and normal offset `d` (fitted space), in data units.
     pub fn tube_point(&self, s: f64, d: f64) -> [f64; 2] {
         let (a, q, origin) = (self.a, self.frame.axes, self.frame.origin);

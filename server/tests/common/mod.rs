@@ -107,7 +107,10 @@ pub async fn demo_count(h: &Harness, id: &str) -> usize {
     let demos = get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
         .await
         .1;
-    demos.as_array().map_or(0, Vec::len)
+    match demos.as_array() {
+        Some(demos) => demos.len(),
+        None => panic!("the demos of skill {id} are not a list: {demos}"),
+    }
 }
 
 /// Asserts that a response is an RFC 9457 problem with `status` whose `detail` names `word`.
