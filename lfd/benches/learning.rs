@@ -6,6 +6,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use lfd::em::{self, EmSettings};
 use lfd::gmr::{VarianceMode, regress};
+use lfd::mixture::Mixture;
 use lfd::{DemoSet, Dmp, DmpSettings, LearnConfig, ModelKind};
 
 #[path = "em_points.rs"]
@@ -57,6 +58,21 @@ fn ggmm_k4_fit(points: &[[f64; 2]]) -> lfd::em::MixtureFit {
     em::fit(points, &settings, &mut |_, _, _| true).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// GMR at 1000 times evenly spread over `span`.
+fn bench_1000_queries(c: &mut Criterion, name: &str, mixture: &Mixture, span: (f64, f64)) {
+    let queries: Vec<f64> = (0..1000)
+        .map(|i| span.0 + (span.1 - span.0) * i as f64 / 999.0)
+        .collect();
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            queries
+                .iter()
+                .map(|&t| regress(mixture, t, VarianceMode::Total).mean)
+                .sum::<f64>()
+        })
+    });
+}
+
 fn gmr_acag_1000(c: &mut Criterion) {
     let fit = ggmm_k4_fit(&em_points::stretched());
     let acags = fit
@@ -66,15 +82,7 @@ fn gmr_acag_1000(c: &mut Criterion) {
         .filter(|c| matches!(c, lfd::mixture::Component::AcaG(_)))
         .count();
     assert!(acags > 0, "the benchmark mixture should hold AcaGs");
-    let queries: Vec<f64> = (0..1000).map(|i| -5.0 + 10.0 * i as f64 / 999.0).collect();
-    c.bench_function("gmr/ggmm_k4_1000_queries", |b| {
-        b.iter(|| {
-            queries
-                .iter()
-                .map(|&t| regress(&fit.mixture, t, VarianceMode::Total).mean)
-                .sum::<f64>()
-        })
-    });
+    bench_1000_queries(c, "gmr/ggmm_k4_1000_queries", &fit.mixture, (-5.0, 5.0));
 }
 
 fn projection_7000(c: &mut Criterion) {
@@ -110,15 +118,7 @@ fn gmr_1000(c: &mut Criterion) {
     let points = em_points::points();
     let fit = em::fit(&points, &EmSettings::default(), &mut |_, _, _| true)
         .unwrap_or_else(|e| panic!("{e}"));
-    let queries: Vec<f64> = (0..1000).map(|i| -3.0 + 6.0 * i as f64 / 999.0).collect();
-    c.bench_function("gmr/gmm_k5_1000_queries", |b| {
-        b.iter(|| {
-            queries
-                .iter()
-                .map(|&t| regress(&fit.mixture, t, VarianceMode::Total).mean)
-                .sum::<f64>()
-        })
-    });
+    bench_1000_queries(c, "gmr/gmm_k5_1000_queries", &fit.mixture, (-3.0, 3.0));
 }
 
 fn dmp_fit_rollout(c: &mut Criterion) {

@@ -593,13 +593,19 @@ mod tests {
         Stroke::new(times.to_vec(), p).expect("valid stroke")
     }
 
+    /// The curve sampled every `dt` s, and the same path warped in time (smoothstep) over
+    /// `samples.1` samples.
+    fn warped_pair(samples: (usize, usize), dt: f64) -> (Stroke, Stroke) {
+        let times = |n: usize| (0..n).map(|i| i as f64 * dt).collect::<Vec<f64>>();
+        let original = stroke(&times(samples.0), |u| u);
+        let warped = stroke(&times(samples.1), |u| u * u * (3.0 - 2.0 * u));
+        (original, warped)
+    }
+
     #[test]
     fn dtw_aligns_a_time_warped_copy_back_onto_the_original() {
-        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
-        let original = stroke(&t, |u| u);
-        // Same path, warped in time and 30 % longer.
-        let t2: Vec<f64> = (0..260).map(|i| i as f64 * 0.01).collect();
-        let warped = stroke(&t2, |u| u * u * (3.0 - 2.0 * u));
+        // The warped copy is 30 % longer.
+        let (original, warped) = warped_pair((200, 260), 0.01);
         let aligned = align(&[&original, &warped], Alignment::Dtw, 0.3);
         // After alignment both demonstrations sit on the same points at the same times.
         let a = &aligned.demos[0];
@@ -642,10 +648,7 @@ mod tests {
     #[test]
     fn long_pairs_warped_in_two_passes_find_the_exact_warping() {
         // 1,500 and 1,900 samples: past MULTISCALE_FROM, so warped coarse first.
-        let t: Vec<f64> = (0..1500).map(|i| i as f64 * 0.002).collect();
-        let a = stroke(&t, |u| u);
-        let t2: Vec<f64> = (0..1900).map(|i| i as f64 * 0.002).collect();
-        let b = stroke(&t2, |u| u * u * (3.0 - 2.0 * u));
+        let (a, b) = warped_pair((1500, 1900), 0.002);
         let (fa, fb) = (shape_features(&a), shape_features(&b));
         let (distance, path) = dtw(&fa, &fb, 2, 0.2);
         // The exact warping: the whole band at full rate.

@@ -57,37 +57,37 @@ impl Default for CapacitySettings {
 impl CapacitySettings {
     /// Checks ranges, naming the setting at fault.
     pub fn check(&self) -> Result<(), LearnError> {
-        let bad = |setting, reason: &str| {
-            Err(LearnError::Config {
-                setting,
-                reason: reason.to_string(),
-            })
-        };
-        if !(self.tolerance > 0.0 && self.tolerance <= 100.0) {
-            return bad("capacity.tolerance", "must lie in (0, 100]");
+        use crate::error::bad_setting;
+        /// `value` in (0, `top`].
+        fn up_to(setting: &'static str, value: f64, top: f64) -> Result<(), LearnError> {
+            if value > 0.0 && value <= top {
+                Ok(())
+            } else {
+                bad_setting(setting, &format!("must lie in (0, {top}]"))
+            }
         }
-        if !(1..=64).contains(&self.min_components) {
-            return bad("capacity.min_components", "must be between 1 and 64");
+        /// `value` in `low..=high`, where the message calls `low` `low_name`.
+        fn between(
+            setting: &'static str,
+            value: usize,
+            (low, low_name): (usize, &str),
+            high: usize,
+        ) -> Result<(), LearnError> {
+            if (low..=high).contains(&value) {
+                Ok(())
+            } else {
+                bad_setting(setting, &format!("must be between {low_name} and {high}"))
+            }
         }
-        if !(self.min_components..=64).contains(&self.max_components) {
-            return bad(
-                "capacity.max_components",
-                "must be between capacity.min_components and 64",
-            );
-        }
-        if !(self.dmp_tolerance > 0.0 && self.dmp_tolerance <= 10.0) {
-            return bad("capacity.dmp_tolerance", "must lie in (0, 10]");
-        }
-        if !(2..=1000).contains(&self.min_basis) {
-            return bad("capacity.min_basis", "must be between 2 and 1000");
-        }
-        if !(self.min_basis..=1000).contains(&self.max_basis) {
-            return bad(
-                "capacity.max_basis",
-                "must be between capacity.min_basis and 1000",
-            );
-        }
-        Ok(())
+        let (min_components, min_basis) = (self.min_components, self.min_basis);
+        up_to("capacity.tolerance", self.tolerance, 100.0)?;
+        between("capacity.min_components", min_components, (1, "1"), 64)?;
+        let named = (min_components, "capacity.min_components");
+        between("capacity.max_components", self.max_components, named, 64)?;
+        up_to("capacity.dmp_tolerance", self.dmp_tolerance, 10.0)?;
+        between("capacity.min_basis", min_basis, (2, "2"), 1000)?;
+        let named = (min_basis, "capacity.min_basis");
+        between("capacity.max_basis", self.max_basis, named, 1000)
     }
 }
 

@@ -198,12 +198,7 @@ impl Default for LearnConfig {
 impl LearnConfig {
     /// Checks every range, naming the setting at fault.
     pub fn check(&self) -> Result<(), LearnError> {
-        fn bad(setting: &'static str, reason: &str) -> Result<(), LearnError> {
-            Err(LearnError::Config {
-                setting,
-                reason: reason.to_string(),
-            })
-        }
+        use crate::error::bad_setting as bad;
         let positive = |x: f64| x.is_finite() && x > 0.0;
         match self.components {
             ComponentCount::Fixed(k) if !(1..=64).contains(&k) => {

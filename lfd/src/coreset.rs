@@ -45,12 +45,7 @@ impl Default for CoresetSettings {
 impl CoresetSettings {
     /// Checks ranges, naming the setting at fault.
     pub fn check(&self) -> Result<(), LearnError> {
-        let bad = |setting, reason: &str| {
-            Err(LearnError::Config {
-                setting,
-                reason: reason.to_string(),
-            })
-        };
+        use crate::error::bad_setting as bad;
         if !(self.cell_spread > 0.0 && self.cell_spread <= 10.0) {
             return bad("coreset.cell_spread", "must lie in (0, 10]");
         }

@@ -577,6 +577,13 @@ mod tests {
         format!(r#"{{"name": "test", "demos": [{}]}}"#, d.join(","))
     }
 
+    /// `assert!(matches!(error, pattern))` that prints the error when it does not match.
+    macro_rules! assert_error {
+        ($error:expr, $pattern:pat) => {
+            assert!(matches!($error, $pattern), "{}", $error)
+        };
+    }
+
     fn error(text: &str) -> DemoError {
         DemoSet::from_json(text).expect_err("should be rejected")
     }
@@ -679,7 +686,7 @@ mod tests {
     #[test]
     fn rejects_invalid_json_with_its_position() {
         let e = error("{\n  \"demos\": [ oops ] }");
-        assert!(matches!(e, DemoError::Json { line: 2, .. }), "{e}");
+        assert_error!(e, DemoError::Json { line: 2, .. });
         assert!(matches!(
             error(r#"{"demos": [{"strokes": [{"t": [0, null]}]}]}"#),
             DemoError::Json { .. }
@@ -699,55 +706,36 @@ mod tests {
     }
 
     #[test]
-    fn rejects_stroke_count_mismatch() {
-        let text = set_json(&[
+    fn rejects_mismatched_and_short_strokes_saying_where() {
+        let two_and_one = set_json(&[
             vec![stroke_json(10, 0.0), stroke_json(10, 1.0)],
             vec![stroke_json(10, 0.0)],
         ]);
-        let e = error(&text);
-        assert!(
-            matches!(
-                e,
-                DemoError::StrokeCountMismatch {
-                    expected: 2,
-                    found: 1,
-                    ..
-                }
+        let nine_times_eight_positions = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7,8], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#;
+        let seven_samples = set_json(&[vec![stroke_json(7, 0.0)]]);
+        type Kind = fn(&DemoError) -> bool;
+        let cases: [(&str, Kind, &str); 3] = [
+            (
+                &two_and_one,
+                |e| matches!(e, DemoError::StrokeCountMismatch { .. }),
+                "demos[1].strokes: has 1 strokes but demos[0] has 2; every demo of a set must have the same strokes",
             ),
-            "{e}"
-        );
-        assert!(e.to_string().starts_with("demos[1].strokes:"), "{e}");
-    }
-
-    #[test]
-    fn rejects_length_mismatch_and_short_strokes() {
-        let e = error(
-            r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7,8], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#,
-        );
-        assert!(
-            matches!(
-                e,
-                DemoError::LengthMismatch {
-                    times: 9,
-                    positions: 8,
-                    ..
-                }
+            (
+                nine_times_eight_positions,
+                |e| matches!(e, DemoError::LengthMismatch { .. }),
+                "demos[0].strokes[0]: 9 time stamps but 8 positions; `t` and `p` must have one entry per sample",
             ),
-            "{e}"
-        );
-        let e = error(&set_json(&[vec![stroke_json(7, 0.0)]]));
-        assert!(
-            matches!(
-                e,
-                DemoError::TooFewSamples {
-                    found: 7,
-                    minimum: 8,
-                    ..
-                }
+            (
+                &seven_samples,
+                |e| matches!(e, DemoError::TooFewSamples { .. }),
+                "demos[0].strokes[0]: 7 samples, at least 8 are needed per stroke",
             ),
-            "{e}"
-        );
-        assert!(e.to_string().contains("demos[0].strokes[0]"), "{e}");
+        ];
+        for (text, kind, said) in cases {
+            let e = error(text);
+            assert!(kind(&e), "{e:?}");
+            assert_eq!(e.to_string(), said);
+        }
     }
 
     #[test]
@@ -771,7 +759,7 @@ mod tests {
         t[2] = f64::INFINITY;
         let p: Vec<Vec<f64>> = (0..8).map(|i| vec![i as f64]).collect();
         let e = Stroke::new(t, p).expect_err("inf");
-        assert!(matches!(e, DemoError::NonFinite { .. }), "{e}");
+        assert_error!(e, DemoError::NonFinite { .. });
     }
 
     #[test]
@@ -779,27 +767,19 @@ mod tests {
         let e = error(
             r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3],[4,0],[5,0],[6,0],[7,0]]}]}]}"#,
         );
-        assert!(
-            matches!(
-                e,
-                DemoError::DimensionMismatch {
-                    expected: 2,
-                    found: 1,
-                    ..
-                }
-            ),
-            "{e}"
-        );
-        assert!(e.to_string().starts_with("demos[0].strokes[0].p[3]"), "{e}");
+        assert_error!(e, DemoError::DimensionMismatch { .. });
+        let said =
+            "demos[0].strokes[0].p[3]: position has 1 coordinates but the set's positions have 2";
+        assert_eq!(e.to_string(), said);
         let e = error(
             r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[],[],[],[],[],[],[],[]]}]}]}"#,
         );
-        assert!(matches!(e, DemoError::EmptyPosition { .. }), "{e}");
+        assert_error!(e, DemoError::EmptyPosition { .. });
         // Across demos too.
         let a = stroke_json(10, 0.0);
         let b = r#"{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}"#.to_string();
         let e = error(&set_json(&[vec![a], vec![b]]));
-        assert!(matches!(e, DemoError::DimensionMismatch { .. }), "{e}");
+        assert_error!(e, DemoError::DimensionMismatch { .. });
     }
 
     #[test]
@@ -810,30 +790,22 @@ mod tests {
         };
         let e = DemoSet::from_json_with_limits(&set_json(&[vec![stroke_json(10, 0.0)]]), &limits)
             .expect_err("too long");
-        assert!(
-            matches!(
-                e,
-                DemoError::TooLarge {
-                    limit: 9,
-                    found: 10,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert_error!(e, DemoError::TooLarge { .. });
+        let said = "samples in demos[0].strokes[0]: 10 exceeds the limit of 9";
+        assert_eq!(e.to_string(), said);
         let limits = Limits {
             max_demos: 1,
             ..Limits::default()
         };
         let text = set_json(&[vec![stroke_json(10, 0.0)], vec![stroke_json(10, 0.0)]]);
         let e = DemoSet::from_json_with_limits(&text, &limits).expect_err("too many");
-        assert!(matches!(e, DemoError::TooLarge { .. }), "{e}");
+        assert_error!(e, DemoError::TooLarge { .. });
         let limits = Limits {
             max_total_samples: 15,
             ..Limits::default()
         };
         let e = DemoSet::from_json_with_limits(&text, &limits).expect_err("too many samples");
-        assert!(matches!(e, DemoError::TooLarge { .. }), "{e}");
+        assert_error!(e, DemoError::TooLarge { .. });
     }
 
     #[test]
@@ -883,7 +855,7 @@ mod tests {
             "invalid CSV at line 5: column `x`: `abc` is not a number"
         );
         let e = DemoSet::from_csv("c", "demo,stroke,t,x\na,0,0\n").expect_err("short row");
-        assert!(matches!(e, DemoError::Csv { line: 2, .. }), "{e}");
+        assert_error!(e, DemoError::Csv { line: 2, .. });
         let e = DemoSet::from_csv("c", "demo,stroke,t,x\na,0,0,NaN\n").expect_err("NaN");
         assert!(e.to_string().contains("not finite"), "{e}");
         let mut gap = String::from("demo,stroke,t,x\n");
@@ -897,6 +869,6 @@ mod tests {
             backwards += &format!("a,0,{i},{i}\n");
         }
         let e = DemoSet::from_csv("c", &backwards).expect_err("time");
-        assert!(matches!(e, DemoError::NonIncreasingTime { .. }), "{e}");
+        assert_error!(e, DemoError::NonIncreasingTime { .. });
     }
 }

@@ -146,12 +146,7 @@ impl Default for DmpSettings {
 impl DmpSettings {
     /// Checks ranges.
     pub fn check(&self) -> Result<(), LearnError> {
-        let bad = |setting, reason: &str| {
-            Err(LearnError::Config {
-                setting,
-                reason: reason.to_string(),
-            })
-        };
+        use crate::error::bad_setting as bad;
         if let BasisCount::Fixed(n) = self.basis
             && !(2..=1000).contains(&n)
         {
@@ -727,6 +722,14 @@ fn banded_cholesky_solve(a: &mut [f64], n: usize, width: usize, b: &mut [f64]) {
 mod tests {
     use super::*;
 
+    /// The largest difference between the first coordinates of two rollouts.
+    fn largest_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a[0] - b[0]).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// The spec's prototype started every rollout at rest.
     fn settings(form: DmpForm, basis: usize) -> DmpSettings {
         DmpSettings {
@@ -835,11 +838,7 @@ mod tests {
             assert!(e < bound, "N = {basis}: RMS {e}");
             let ijspeert = Dmp::fit(&t, &y, &settings(DmpForm::Ijspeert, basis)).expect("fits");
             let (_, xi) = ijspeert.reproduce(1e-3);
-            let diff = x
-                .iter()
-                .zip(&xi)
-                .map(|(a, b)| (a[0] - b[0]).abs())
-                .fold(0.0, f64::max);
+            let diff = largest_difference(&x, &xi);
             // The same least-squares problem up to the factor g − x0 of every regressor:
             // equal up to the rounding of the solve.
             assert!(diff < 1e-6, "forms differ by {diff}");
@@ -898,11 +897,7 @@ mod tests {
         let dmp = Dmp::fit(&t, &y, &settings(DmpForm::Pastor, 30)).expect("fits");
         let (_, fast) = dmp.rollout(&[0.0], &[y[y.len() - 1][0]], 2.0, 1e-3);
         let (_, slow) = dmp.rollout(&[0.0], &[y[y.len() - 1][0]], 4.0, 2e-3);
-        let diff = fast
-            .iter()
-            .zip(&slow)
-            .map(|(a, b)| (a[0] - b[0]).abs())
-            .fold(0.0, f64::max);
+        let diff = largest_difference(&fast, &slow);
         assert!(diff < 1e-2, "{diff}");
     }
 

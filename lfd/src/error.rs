@@ -142,6 +142,15 @@ pub enum DemoError {
     },
 }
 
+/// `Err(LearnError::Config)` for `setting`, saying `reason`: what every settings check
+/// returns for a value out of range.
+pub(crate) fn bad_setting<T>(setting: &'static str, reason: &str) -> Result<T, LearnError> {
+    Err(LearnError::Config {
+        setting,
+        reason: reason.to_string(),
+    })
+}
+
 /// Why learning (or a rollout) failed.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]

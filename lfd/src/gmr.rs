@@ -138,19 +138,24 @@ mod tests {
     use crate::gaussian::{Covariance2, Gaussian};
     use crate::mixture::Component;
 
+    /// A mixture of Gaussians of `(weight, mean)` sharing the covariance `[tt, tx, xx]`.
+    fn gaussians(parts: &[(f64, [f64; 2])], [tt, tx, xx]: [f64; 3]) -> Mixture {
+        let covariance = Covariance2 { tt, tx, xx };
+        Mixture {
+            weights: parts.iter().map(|part| part.0).collect(),
+            components: parts
+                .iter()
+                .map(|&(_, mean)| {
+                    Component::Gaussian(Gaussian::new(mean, covariance).expect("valid"))
+                })
+                .collect(),
+            density: Default::default(),
+        }
+    }
+
     #[test]
     fn single_gaussian_gives_its_regression_line_and_constant_variance() {
-        let c = Covariance2 {
-            tt: 2.0,
-            tx: 0.6,
-            xx: 0.5,
-        };
-        let g = Gaussian::new([1.0, 3.0], c).expect("valid");
-        let mixture = Mixture {
-            weights: vec![1.0],
-            components: vec![Component::Gaussian(g)],
-            density: Default::default(),
-        };
+        let mixture = gaussians(&[(1.0, [1.0, 3.0])], [2.0, 0.6, 0.5]);
         for t in [-3.0, 0.0, 1.0, 2.5, 10.0] {
             let p = regress(&mixture, t, VarianceMode::Total);
             assert!((p.mean - (3.0 + 0.3 * (t - 1.0))).abs() < 1e-12);
@@ -172,18 +177,7 @@ mod tests {
     #[test]
     fn mixing_weights_enter_beta() {
         // Two components with the same time marginal but unequal weights.
-        let c = Covariance2 {
-            tt: 1.0,
-            tx: 0.0,
-            xx: 1.0,
-        };
-        let a = Gaussian::new([0.0, 0.0], c).expect("valid");
-        let b = Gaussian::new([0.0, 4.0], c).expect("valid");
-        let mixture = Mixture {
-            weights: vec![0.75, 0.25],
-            components: vec![Component::Gaussian(a), Component::Gaussian(b)],
-            density: Default::default(),
-        };
+        let mixture = gaussians(&[(0.75, [0.0, 0.0]), (0.25, [0.0, 4.0])], [1.0, 0.0, 1.0]);
         let p = regress(&mixture, 0.3, VarianceMode::Total);
         assert!((p.mean - 1.0).abs() < 1e-12);
     }

@@ -278,17 +278,11 @@ mod tests {
         Clustering { centres, labels }
     }
 
+    /// The nearest centre, the first of equals (`min_by` keeps the first minimum).
     fn nearest_centre(p: &[f64; 2], centres: &[[f64; 2]]) -> usize {
-        let mut best = 0;
-        let mut best_d = f64::INFINITY;
-        for (j, c) in centres.iter().enumerate() {
-            let d = dist2(p, c);
-            if d < best_d {
-                best_d = d;
-                best = j;
-            }
-        }
-        best
+        (0..centres.len())
+            .min_by(|&a, &b| dist2(p, &centres[a]).total_cmp(&dist2(p, &centres[b])))
+            .unwrap_or(0)
     }
 
     #[test]

@@ -29,6 +29,7 @@ pub mod end_pin;
 pub mod error;
 mod fastmath;
 pub mod gaussian;
+pub mod geometry;
 pub mod gmr;
 pub mod kmeans;
 pub mod learn;

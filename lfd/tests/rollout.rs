@@ -11,6 +11,13 @@ fn skill() -> Skill {
     lfd::learn(&common::demos("u53e3_n3.json"), &LearnConfig::default()).expect("learns")
 }
 
+/// The skill's rollout at its demonstrated start, goal and speed.
+fn default_rollout(skill: &Skill) -> lfd::Trajectory {
+    skill
+        .rollout(&RolloutRequest::default())
+        .expect("rolls out")
+}
+
 fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
 }
@@ -18,9 +25,7 @@ fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
 #[test]
 fn default_rollout_joins_the_strokes_with_pen_up_moves() {
     let skill = skill();
-    let traj = skill
-        .rollout(&RolloutRequest::default())
-        .expect("rolls out");
+    let traj = default_rollout(&skill);
     assert_eq!(traj.format, "quill.trajectory/1");
     assert_eq!(traj.frame, "paper");
     assert_eq!(traj.t.len(), traj.p.len());
@@ -51,9 +56,7 @@ fn default_rollout_joins_the_strokes_with_pen_up_moves() {
 #[test]
 fn similarity_transform_moves_scales_and_rotates_the_path() {
     let skill = skill();
-    let base = skill
-        .rollout(&RolloutRequest::default())
-        .expect("rolls out");
+    let base = default_rollout(&skill);
     let (scale, angle) = (1.5, 0.3f64);
     let request = RolloutRequest {
         origin: Some(vec![0.2, -0.1]),
@@ -75,9 +78,7 @@ fn similarity_transform_moves_scales_and_rotates_the_path() {
 #[test]
 fn duration_factor_slows_the_same_path() {
     let skill = skill();
-    let base = skill
-        .rollout(&RolloutRequest::default())
-        .expect("rolls out");
+    let base = default_rollout(&skill);
     let slow = skill
         .rollout(&RolloutRequest {
             duration: Some(2.0),
@@ -103,9 +104,7 @@ fn duration_factor_slows_the_same_path() {
 #[test]
 fn explicit_start_and_goal_are_reached() {
     let skill = skill();
-    let base = skill
-        .rollout(&RolloutRequest::default())
-        .expect("rolls out");
+    let base = default_rollout(&skill);
     let n = skill.strokes.len();
     let mut start = vec![None; n];
     let mut goal = vec![None; n];
@@ -174,12 +173,7 @@ fn bad_requests_are_rejected_with_a_reason() {
 fn a_skill_read_from_json_rolls_out_identically_and_bad_skills_are_refused() {
     let skill = skill();
     let back = Skill::from_json(&skill.to_json()).expect("reads back");
-    assert_eq!(
-        back.rollout(&RolloutRequest::default()).expect("rolls out"),
-        skill
-            .rollout(&RolloutRequest::default())
-            .expect("rolls out")
-    );
+    assert_eq!(default_rollout(&back), default_rollout(&skill));
     let mut broken: serde_json::Value = serde_json::from_str(&skill.to_json()).expect("JSON");
     broken["strokes"][0]["dmp"]["weights"][0] = serde_json::json!([1.0]);
     assert!(Skill::from_json(&broken.to_string()).is_err());
@@ -191,7 +185,7 @@ fn a_skill_read_from_json_rolls_out_identically_and_bad_skills_are_refused() {
 #[test]
 fn pen_up_moves_join_the_strokes_at_their_own_velocity() {
     let skill = skill();
-    let trajectory = skill.rollout(&RolloutRequest::default()).unwrap();
+    let trajectory = default_rollout(&skill);
     let velocity = |i: usize| -> Vec<f64> {
         let h = trajectory.t[i + 1] - trajectory.t[i];
         (0..2)

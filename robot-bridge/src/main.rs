@@ -7,19 +7,10 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Subcommand};
+use quill_bridge::process::CommandLine;
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, Simulator, paper_trajectory, plan};
-
-/// Quill's robot bridge.
-#[derive(Debug, Parser)]
-#[command(name = "quill-bridge", version, about)]
-struct Cli {
-    #[command(flatten)]
-    log: quill_bridge::process::LogArgs,
-    #[command(subcommand)]
-    command: Command,
-}
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -158,7 +149,11 @@ struct TeachArgs {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = CommandLine::<Command>::parse_as(
+        "quill-bridge",
+        env!("CARGO_PKG_VERSION"),
+        env!("CARGO_PKG_DESCRIPTION"),
+    );
     cli.log.init("info");
     let result = match cli.command {
         Command::Run(args) => run(args),
@@ -194,13 +189,12 @@ fn run(args: RunArgs) -> Result<()> {
         let session = zenoh::open(zenoh_config)
             .await
             .map_err(anyhow::Error::msg)?;
-        // The simulator shares the bridge's session, so commands reach it in any topology.
-        let simulator = if args.sim {
-            Some(Simulator::start(&config, session.clone(), None).await?)
+        let (simulator, bridge) = if args.sim {
+            let (simulator, bridge) = Simulator::with_bridge(&config, session.clone()).await?;
+            (Some(simulator), bridge)
         } else {
-            None
+            (None, Bridge::start(config.clone(), session.clone()).await?)
         };
-        let bridge = Bridge::start(config.clone(), session.clone()).await?;
         let keys = config.keys();
         tracing::info!(
             trajectory = %keys.trajectory(),
@@ -272,12 +266,7 @@ fn ik(args: IkArgs) -> Result<()> {
     );
     let joints = JointTrajectory::from_plan(&config.model.name, config.model.arm.name(), plan);
     let text = serde_json::to_string(&joints)?;
-    match args.out {
-        Some(path) => {
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?
-        }
-        None => println!("{text}"),
-    }
+    quill_bridge::process::write_output(args.out.as_deref(), &text)?;
     Ok(())
 }
 

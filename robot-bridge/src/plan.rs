@@ -597,29 +597,7 @@ mod tests {
     use super::*;
     use crate::model::Arm;
     use crate::plane::{PenTool, WritingPlane};
-    use quill_wire::TRAJECTORY_FORMAT;
-
-    fn circle(samples: usize, radius: f64, duration: f64) -> Trajectory {
-        let t: Vec<f64> = (0..samples)
-            .map(|i| duration * i as f64 / (samples - 1) as f64)
-            .collect();
-        let p = t
-            .iter()
-            .map(|&t| {
-                let a = std::f64::consts::TAU * t / duration;
-                vec![0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
-            })
-            .collect();
-        Trajectory {
-            format: TRAJECTORY_FORMAT.into(),
-            skill: "s".into(),
-            rollout: "r".into(),
-            frame: "paper".into(),
-            pen_down: vec![true; samples],
-            t,
-            p,
-        }
-    }
+    use quill_testkit::circle;
 
     fn setup() -> (Chain, PlaneFrame, Vec<f64>) {
         let chain = Chain::baxter(Arm::Left)

@@ -1,6 +1,33 @@
 //! What Quill's three programs (`quill-server`, `quill-bridge`, `quill-viewer`) share as
-//! processes: log set-up and the stop signals. It lives in this crate because every program
-//! links it.
+//! processes: log set-up, where a command's output goes, and the stop signals. It lives in
+//! this crate because every program links it.
+
+/// A program's command line: the logging options and one of its subcommands `C`.
+#[derive(Debug, clap::Parser)]
+pub struct CommandLine<C: clap::Subcommand> {
+    /// The logging options.
+    #[command(flatten)]
+    pub log: LogArgs,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: C,
+}
+
+impl<C: clap::Subcommand> CommandLine<C> {
+    /// Parses the process's arguments for the program `name` at `version`, which `--help`
+    /// describes as `about`; with a bad argument (or `--help`, `--version`) it prints clap's
+    /// message and exits.
+    pub fn parse_as(name: &'static str, version: &'static str, about: &'static str) -> Self {
+        use clap::{CommandFactory, FromArgMatches};
+        let mut command = Self::command()
+            .name(name)
+            .bin_name(name)
+            .version(version)
+            .about(about);
+        let matches = command.get_matches_mut();
+        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut command).exit())
+    }
+}
 
 /// The `--log-format` option every program takes (flattened into its command line).
 #[derive(Debug, Clone, clap::Args)]
@@ -29,6 +56,19 @@ pub fn init_logging(default_filter: &str, json: bool) {
         logs.json().init();
     } else {
         logs.init();
+    }
+}
+
+/// Writes a command's output `text` to the file `out`, or to standard output when there is
+/// none; an error names the file.
+pub fn write_output(out: Option<&std::path::Path>, text: &str) -> std::io::Result<()> {
+    match out {
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("writing {}: {e}", path.display()))),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
     }
 }
 

@@ -14,6 +14,7 @@ use crate::config::BridgeConfig;
 use crate::error::BridgeError;
 use crate::model::Chain;
 use crate::plane::PlaneFrame;
+use crate::runtime::Bridge;
 use crate::stoppable::Stoppable;
 
 /// Baxter's neutral posture (the arm raised in front of the body), rad: where the simulated
@@ -44,6 +45,18 @@ pub struct Simulator {
 }
 
 impl Simulator {
+    /// A simulated arm for the robot of `config` at the neutral posture, and a bridge driving
+    /// it, both on `session` (the caller closes it). Sharing the bridge's session, the
+    /// commands reach the simulator whatever the Zenoh topology.
+    pub async fn with_bridge(
+        config: &BridgeConfig,
+        session: zenoh::Session,
+    ) -> Result<(Simulator, Bridge), BridgeError> {
+        let simulator = Simulator::start(config, session.clone(), None).await?;
+        let bridge = Bridge::start(config.clone(), session).await?;
+        Ok((simulator, bridge))
+    }
+
     /// Starts a simulated arm for the robot of `config` on `session` (the caller closes it),
     /// at `initial` (or the neutral posture).
     pub async fn start(
@@ -147,22 +160,14 @@ mod tests {
     #[test]
     fn the_simulated_arm_moves_at_most_its_velocity_limit() {
         let chain = Chain::baxter(Arm::Left).unwrap();
+        // Far beyond one step in the first joint, and past the upper limit in the last.
+        let target = [1.0, -0.55, 0.0, 0.75, 0.0, 1.26, 5.0];
         let mut q = BAXTER_NEUTRAL.to_vec();
-        follow(
-            &chain,
-            &mut q,
-            &[1.0, -0.55, 0.0, 0.75, 0.0, 1.26, 5.0],
-            0.01,
-        );
+        follow(&chain, &mut q, &target, 0.01);
         assert!((q[0] - 0.015).abs() < 1e-12);
         assert!((q[6] - 0.04).abs() < 1e-12);
         for _ in 0..1000 {
-            follow(
-                &chain,
-                &mut q,
-                &[1.0, -0.55, 0.0, 0.75, 0.0, 1.26, 5.0],
-                0.01,
-            );
+            follow(&chain, &mut q, &target, 0.01);
         }
         assert!((q[0] - 1.0).abs() < 1e-12);
         assert_eq!(q[6], 3.059, "stays inside the limit");

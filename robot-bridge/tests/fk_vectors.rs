@@ -6,12 +6,10 @@ use quill_bridge::{Arm, Chain};
 
 #[test]
 fn forward_kinematics_matches_the_reference_vectors_to_1e6() {
-    let text = std::fs::read_to_string(format!(
-        "{}/tests/data/baxter_fk_vectors.json",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    ))
-    .unwrap();
-    let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let reference = quill_testkit::json_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/baxter_fk_vectors.json"
+    ));
     let chain = Chain::baxter(Arm::Left).unwrap();
     let vectors = reference["vectors"].as_array().unwrap();
     assert!(vectors.len() >= 10);

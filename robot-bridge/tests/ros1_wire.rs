@@ -6,12 +6,10 @@ use quill_bridge::command::{JOINT_COMMAND_MD5, JointCommand, ros1_joint_command_
 
 #[test]
 fn sample_command_serializes_to_the_reference_bytes() {
-    let text = std::fs::read_to_string(format!(
-        "{}/tests/data/baxter_jointcommand_wire.json",
-        std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())
-    ))
-    .unwrap();
-    let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let reference = quill_testkit::json_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/baxter_jointcommand_wire.json"
+    ));
     let message = &reference["message"];
     let command = JointCommand {
         seq: 0,

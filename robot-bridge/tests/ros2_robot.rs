@@ -143,6 +143,9 @@ async fn bridge(port: u16, ros2: Ros2Output) -> (Bridge, zenoh::Session, Keys, C
     (bridge, client, keys, status)
 }
 
+/// The states in which the bridge is done with a trajectory.
+const ENDED: &[&str] = &["done", "rejected", "stopped"];
+
 /// Sends a circle of `samples` and waits for one of `states`.
 async fn send_circle(
     client: &zenoh::Session,
@@ -176,14 +179,7 @@ async fn positions_stream_to_a_forward_position_controller() {
         ..Ros2Output::default()
     };
     let (bridge, client, keys, mut status) = bridge(port, ros2).await;
-    let last = send_circle(
-        &client,
-        &keys,
-        &mut status,
-        201,
-        &["done", "rejected", "stopped"],
-    )
-    .await;
+    let last = send_circle(&client, &keys, &mut status, 201, ENDED).await;
     assert_eq!(last["state"], "done", "{last}");
     let commands = robot.received();
     assert!(commands.len() > 200, "{} position commands", commands.len());
@@ -208,14 +204,7 @@ async fn positions_stream_to_a_forward_position_controller() {
     drop(robot.token.take());
     tokio::time::sleep(Duration::from_millis(500)).await;
     let before = robot.received().len();
-    let last = send_circle(
-        &client,
-        &keys,
-        &mut status,
-        101,
-        &["done", "rejected", "stopped"],
-    )
-    .await;
+    let last = send_circle(&client, &keys, &mut status, 101, ENDED).await;
     assert_eq!(last["state"], "rejected", "{last}");
     assert!(
         last["reason"]

@@ -22,6 +22,18 @@ fn golden(name: &str) -> Vec<u8> {
         .collect()
 }
 
+/// `message`'s `bytes` are the golden ones of `name`, and `read` makes them `message` again.
+fn assert_golden<M: PartialEq + std::fmt::Debug, E: std::fmt::Debug>(
+    name: &str,
+    message: &M,
+    bytes: Vec<u8>,
+    read: fn(&[u8]) -> Result<M, E>,
+) {
+    let golden = golden(name);
+    assert_eq!(bytes, golden, "{name}");
+    assert_eq!(&read(&golden).unwrap(), message, "{name}");
+}
+
 #[test]
 fn joint_states_are_the_bytes_rosbags_writes() {
     let message = JointStateMessage {
@@ -37,9 +49,12 @@ fn joint_states_are_the_bytes_rosbags_writes() {
         velocity: vec![],
         effort: vec![0.0, 1.5, -2.5],
     };
-    let bytes = golden("joint_state");
-    assert_eq!(message.to_cdr(), bytes);
-    assert_eq!(JointStateMessage::from_cdr(&bytes).unwrap(), message);
+    assert_golden(
+        "joint_state",
+        &message,
+        message.to_cdr(),
+        JointStateMessage::from_cdr,
+    );
 }
 
 #[test]
@@ -64,9 +79,12 @@ fn joint_trajectories_are_the_bytes_rosbags_writes() {
             })
             .collect(),
     };
-    let bytes = golden("joint_trajectory");
-    assert_eq!(message.to_cdr(), bytes);
-    assert_eq!(JointTrajectoryMessage::from_cdr(&bytes).unwrap(), message);
+    assert_golden(
+        "joint_trajectory",
+        &message,
+        message.to_cdr(),
+        JointTrajectoryMessage::from_cdr,
+    );
 }
 
 #[test]
@@ -74,9 +92,12 @@ fn position_arrays_are_the_bytes_rosbags_writes() {
     let message = Float64MultiArrayMessage {
         data: vec![0.5, -0.25, 3.0],
     };
-    let bytes = golden("float64_multi_array");
-    assert_eq!(message.to_cdr(), bytes);
-    assert_eq!(Float64MultiArrayMessage::from_cdr(&bytes).unwrap(), message);
+    assert_golden(
+        "float64_multi_array",
+        &message,
+        message.to_cdr(),
+        Float64MultiArrayMessage::from_cdr,
+    );
 }
 
 #[test]

@@ -36,8 +36,8 @@ fn check_commands_within_limits(commands: &[Received], period: f64) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_circle_is_executed_and_the_pen_trace_stays_within_a_millimetre() {
-    let rig = Rig::start(|_| {}).await;
-    let keys = rig.config.keys();
+    let rig = Rig::robot(|_| {}).await;
+    let keys = rig.bridge_config.keys();
     let mut status = rig.collect(&keys.status()).await;
     let mut pen = rig.collect(&keys.pen()).await;
     let mut commands = rig.collect(&keys.joint_command()).await;
@@ -87,18 +87,17 @@ async fn a_circle_is_executed_and_the_pen_trace_stays_within_a_millimetre() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stop_holds_position_within_one_control_period() {
-    let rig = Rig::start(|_| {}).await;
-    let keys = rig.config.keys();
-    let mut status = rig.collect(&keys.status()).await;
-    let mut commands = rig.collect(&keys.joint_command()).await;
-    rig.settle().await;
+    let (rig, mut status, mut commands) = Rig::watched().await;
     rig.send(&circle(1001, 0.03, 10.0)).await;
     status
         .until_state(&["executing"], Duration::from_secs(20))
         .await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let sent_stop = Instant::now();
-    rig.client.put(keys.stop(), "").await.unwrap();
+    rig.client
+        .put(rig.bridge_config.keys().stop(), "")
+        .await
+        .unwrap();
     let seen = status
         .until_state(&["stopped"], Duration::from_secs(5))
         .await;
@@ -137,11 +136,7 @@ async fn stop_holds_position_within_one_control_period() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rejected_trajectories_move_nothing_and_say_why() {
-    let rig = Rig::start(|_| {}).await;
-    let keys = rig.config.keys();
-    let mut status = rig.collect(&keys.status()).await;
-    let mut commands = rig.collect(&keys.joint_command()).await;
-    rig.settle().await;
+    let (rig, mut status, mut commands) = Rig::watched().await;
 
     let mut far = circle(101, 0.03, 2.0);
     far.p[60] = vec![1.5, 1.5];
@@ -152,7 +147,10 @@ async fn rejected_trajectories_move_nothing_and_say_why() {
     assert!(reason.contains("unreachable"), "{reason}");
 
     rig.client
-        .put(keys.trajectory(), "{\"format\": \"nope\"}")
+        .put(
+            rig.bridge_config.keys().trajectory(),
+            "{\"format\": \"nope\"}",
+        )
         .await
         .unwrap();
     let reason = status
@@ -190,12 +188,12 @@ async fn rejected_trajectories_move_nothing_and_say_why() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn liveliness_and_ros1_bytes_when_enabled() {
-    let rig = Rig::start(|c| {
+    let rig = Rig::robot(|c| {
         c.ros1.enabled = true;
         c.ros1.namespace = "baxter_bridge".into();
     })
     .await;
-    let keys = rig.config.keys();
+    let keys = rig.bridge_config.keys();
     let mut ros1 = rig.collect(&ros1_joint_command_key("*", "left")).await;
     let mut status = rig.collect(&keys.status()).await;
     rig.settle().await;

@@ -3,17 +3,8 @@
 
 mod cmd;
 
-use clap::{Parser, Subcommand};
-
-/// Quill: learn robot skills from several demonstrations and serve them.
-#[derive(Debug, Parser)]
-#[command(name = "quill-server", version, about)]
-struct Cli {
-    #[command(flatten)]
-    log: quill_bridge::process::LogArgs,
-    #[command(subcommand)]
-    command: Command,
-}
+use clap::Subcommand;
+use quill_bridge::process::CommandLine;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -28,7 +19,11 @@ enum Command {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = CommandLine::<Command>::parse_as(
+        "quill-server",
+        env!("CARGO_PKG_VERSION"),
+        env!("CARGO_PKG_DESCRIPTION"),
+    );
     let default_level = match cli.command {
         Command::Serve(_) => "info",
         // Zenoh warns about gossip being off, which is on purpose on loopback.

@@ -602,33 +602,39 @@ impl Store {
 
     /// The newest learned model of a skill (skill JSON).
     pub async fn latest_model(&self, skill: &str) -> Result<Option<String>, StoreError> {
-        let row = sqlx::query(
+        self.text_by_key(
             "SELECT body FROM models WHERE skill_id = $1 ORDER BY created_at DESC, id DESC LIMIT 1",
+            skill,
         )
-        .bind(skill)
-        .fetch_optional(&self.pool)
-        .await?;
-        Ok(row.map(|r| r.try_get("body")).transpose()?)
+        .await
     }
 
     /// The id of the newest learned model of a skill.
     pub async fn latest_model_id(&self, skill: &str) -> Result<Option<String>, StoreError> {
-        let row = sqlx::query(
+        self.text_by_key(
             "SELECT id FROM models WHERE skill_id = $1 ORDER BY created_at DESC, id DESC LIMIT 1",
+            skill,
         )
-        .bind(skill)
-        .fetch_optional(&self.pool)
-        .await?;
-        Ok(row.map(|r| r.try_get("id")).transpose()?)
+        .await
     }
 
     /// A model's skill JSON.
     pub async fn model_body(&self, id: &str) -> Result<Option<String>, StoreError> {
-        let row = sqlx::query("SELECT body FROM models WHERE id = $1")
-            .bind(id)
+        self.text_by_key("SELECT body FROM models WHERE id = $1", id)
+            .await
+    }
+
+    /// The one text column of the row that `sql` selects by its one parameter `key`.
+    async fn text_by_key(
+        &self,
+        sql: &'static str,
+        key: &str,
+    ) -> Result<Option<String>, StoreError> {
+        let row = sqlx::query(sql)
+            .bind(key)
             .fetch_optional(&self.pool)
             .await?;
-        Ok(row.map(|r| r.try_get("body")).transpose()?)
+        Ok(row.map(|r| r.try_get(0)).transpose()?)
     }
 
     /// Counts of jobs per state (for metrics and tests).

@@ -14,6 +14,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::{Harness, TempDir, docs_page};
+use reqwest::Method;
 use serde_json::Value;
 
 async fn server(tag: &str, tokens: &[&str]) -> Harness {
@@ -70,22 +71,12 @@ async fn an_open_server_documents_no_security_and_a_guarded_one_documents_it_eve
         }
     }
     // What the open document promises holds: a /v1 route answers without a token.
-    let listed = open
-        .client
-        .get(open.url("/v1/skills"))
-        .send()
-        .await
-        .unwrap();
+    let listed = open.send(Method::GET, "/v1/skills").await;
     assert_eq!(listed.status(), 200);
     open.stop().await;
 
     let guarded = server("openapi-guarded", &["rw:guarded-secret-1"]).await;
-    let unauthorised = guarded
-        .client
-        .get(guarded.url("/openapi.json"))
-        .send()
-        .await
-        .unwrap();
+    let unauthorised = guarded.send(Method::GET, "/openapi.json").await;
     assert_eq!(unauthorised.status(), 401);
     let document_guarded = document(&guarded, Some("guarded-secret-1")).await;
     assert_eq!(

@@ -12,6 +12,7 @@ use common::{
     submit_job, wait_for_job,
 };
 use futures_util::StreamExt;
+use reqwest::Method;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn upload_learn_follow_fetch_and_roll_out() {
@@ -64,13 +65,8 @@ async fn upload_learn_follow_fetch_and_roll_out() {
         }
     }
     assert!(text.contains("\"state\":\"succeeded\""), "events: {text}");
-    let done = wait_for_job(
-        c,
-        &h.base,
-        job["id"].as_str().unwrap(),
-        Duration::from_secs(10),
-    )
-    .await;
+    let job_id = job["id"].as_str().unwrap();
+    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(10)).await;
     assert_eq!(done["state"], "succeeded", "{done}");
     assert_eq!(done["attempts"], 1);
 
@@ -319,38 +315,24 @@ async fn tokens_guard_every_route_but_the_operational_ones() {
     let r = c.get(&skills).send().await.unwrap();
     assert_eq!(r.status().as_u16(), 401);
     assert_eq!(r.headers()["www-authenticate"], "Bearer");
-    let r = c
-        .get(&skills)
-        .bearer_auth("wrong-secret-0")
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 401);
-    let r = c
-        .get(&skills)
-        .bearer_auth("reader-secret-1")
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 200);
-    let r = c
-        .post(&skills)
-        .bearer_auth("reader-secret-1")
-        .header("content-type", "application/json")
-        .body(r#"{"name": "x"}"#)
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 403);
-    let r = c
-        .post(&skills)
-        .bearer_auth("writer-secret-1")
-        .header("content-type", "application/json")
-        .body(r#"{"name": "x"}"#)
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201);
+    // (method, token, status): a wrong token, a reader and a writer.
+    let attempts = [
+        (Method::GET, "wrong-secret-0", 401),
+        (Method::GET, "reader-secret-1", 200),
+        (Method::POST, "reader-secret-1", 403),
+        (Method::POST, "writer-secret-1", 201),
+    ];
+    for (method, token, status) in attempts {
+        let r = c
+            .request(method.clone(), &skills)
+            .bearer_auth(token)
+            .header("content-type", "application/json")
+            .body(r#"{"name": "x"}"#)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status().as_u16(), status, "{method} with {token}");
+    }
     for open in ["/healthz", "/readyz", "/metrics"] {
         assert_eq!(
             c.get(h.url(open)).send().await.unwrap().status().as_u16(),

@@ -265,13 +265,8 @@ async fn rollouts_are_bounded_in_length() {
         r#"{"model": "gmm", "components": 3}"#,
     )
     .await;
-    let record = wait_for_job(
-        c,
-        &h.base,
-        job["id"].as_str().unwrap(),
-        Duration::from_secs(60),
-    )
-    .await;
+    let job = job["id"].as_str().unwrap();
+    let record = wait_for_job(c, &h.base, job, Duration::from_secs(60)).await;
     assert_eq!(record["state"], "succeeded", "{record}");
     let rollouts = h.url(&format!("/v1/skills/{id}/rollouts"));
     assert_problem(

@@ -8,6 +8,7 @@ mod common;
 use std::time::Duration;
 
 use common::{Harness, TempDir, demo_count, get, post, skill_with_demos, submit_job, wait_for_job};
+use reqwest::Method;
 
 async fn server_on(url: &str, tag: &str) -> Harness {
     let dir = TempDir::new(tag);
@@ -44,12 +45,7 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
             .0,
         200
     );
-    let r = h
-        .client
-        .delete(h.url(&format!("/v1/skills/{id}")))
-        .send()
-        .await
-        .unwrap();
+    let r = h.send(Method::DELETE, &format!("/v1/skills/{id}")).await;
     assert_eq!(r.status().as_u16(), 204);
     assert_eq!(
         get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.0,

@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use common::{Harness, get, post, skill_with_demos, wait_for_job};
 use futures_util::StreamExt;
+use reqwest::Method;
 
 /// Starts a job with `overrides` and returns its final state and the text of its events.
 async fn run_job(h: &Harness, skill: &str, overrides: &str) -> (serde_json::Value, String) {
@@ -24,12 +25,7 @@ async fn run_job(h: &Harness, skill: &str, overrides: &str) -> (serde_json::Valu
     let id = job["id"].as_str().unwrap().to_string();
     let done = wait_for_job(&h.client, &h.base, &id, Duration::from_secs(60)).await;
     // The events of an ended job: its final state, with what the job's record keeps.
-    let events = h
-        .client
-        .get(h.url(&format!("/v1/jobs/{id}/events")))
-        .send()
-        .await
-        .unwrap();
+    let events = h.send(Method::GET, &format!("/v1/jobs/{id}/events")).await;
     let mut stream = events.bytes_stream();
     let mut text = String::new();
     let deadline = tokio::time::Instant::now() + Duration::from_secs(20);

@@ -13,6 +13,7 @@ use common::{
     Harness, TempDir, assert_problem, demo_count, get, post, skill_with_demos, submit_job,
     wait_for_job,
 };
+use zenoh::liveliness::LivelinessToken;
 
 fn peer_config(listen: Option<u16>, connect: Option<u16>) -> String {
     let listen = listen.map_or(String::new(), |p| {
@@ -204,18 +205,22 @@ async fn robot_until(
     panic!("{robot} never matched; last seen {last}");
 }
 
+/// A session on `json5` that says, as a bridge does, that `robot` is alive.
+async fn bridge_peer(json5: &str, robot: &str) -> (zenoh::Session, LivelinessToken) {
+    let session = quill_testkit::open(json5).await;
+    let token = session
+        .liveliness()
+        .declare_token(format!("quill/alive/bridge/{robot}"))
+        .await
+        .unwrap();
+    (session, token)
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_server_tracks_bridges_by_liveliness_and_status() {
     let port = common::free_port();
     // A bridge that was there before the server: it listens, the server connects to it.
-    let early = zenoh::open(zenoh::Config::from_json5(&peer_config(Some(port), None)).unwrap())
-        .await
-        .unwrap();
-    let early_token = early
-        .liveliness()
-        .declare_token("quill/alive/bridge/baxter-right")
-        .await
-        .unwrap();
+    let (early, early_token) = bridge_peer(&peer_config(Some(port), None), "baxter-right").await;
     let dir = TempDir::new("robots");
     // Peers do not forward for each other, so the later bridge connects to the server's own
     // listener.
@@ -230,15 +235,7 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
     assert!(right["since_ms"].as_i64().is_some(), "{right}");
 
     // One that comes later, reports, and goes away.
-    let late =
-        zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(server_port))).unwrap())
-            .await
-            .unwrap();
-    let token = late
-        .liveliness()
-        .declare_token("quill/alive/bridge/baxter-left")
-        .await
-        .unwrap();
+    let (late, token) = bridge_peer(&peer_config(None, Some(server_port)), "baxter-left").await;
     robot_until(c, &h, "baxter-left", |p| p["alive"] == true).await;
     late.put(
         "quill/robots/baxter-left/status",

@@ -1,9 +1,15 @@
 //! What Quill's tests share, so that every test site sets up the same real parts the same
 //! way: free loopback ports, Zenoh router and client configurations (explicit `127.0.0.1`
 //! endpoints, multicast and gossip scouting off), sessions, temporary directories removed on
-//! drop, the shipped data files, a collector of JSON payloads on a key, path distances, and
-//! reading a rerun recording back with rerun's own tools.
+//! drop, the shipped data files, a collector of JSON payloads on a key, a test circle, path
+//! distances, and reading a rerun recording back with rerun's own tools; the in-process
+//! [`rig`] (router, server, bridge and simulated Baxter, torn down in order); Quill's programs
+//! as child processes ([`process`]) and a loopback site of them ([`site`]).
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
+
+pub mod process;
+pub mod rig;
+pub mod site;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -59,6 +65,13 @@ pub fn workspace_root() -> PathBuf {
 pub fn data(name: &str) -> String {
     let path = workspace_root().join("data").join(name);
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The JSON file at `path`, read and parsed (a panic names the file).
+pub fn json_file(path: impl AsRef<std::path::Path>) -> serde_json::Value {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// A temporary directory removed on drop.
@@ -183,6 +196,30 @@ impl Collector {
     }
 }
 
+/// A circle of `radius` m around (0.05, 0.05) on the paper, pen down, `samples` over
+/// `duration` s.
+pub fn circle(samples: usize, radius: f64, duration: f64) -> quill_wire::Trajectory {
+    let t: Vec<f64> = (0..samples)
+        .map(|i| duration * i as f64 / (samples - 1) as f64)
+        .collect();
+    let p = t
+        .iter()
+        .map(|&t| {
+            let a = std::f64::consts::TAU * t / duration;
+            vec![0.05 + radius * a.cos(), 0.05 + radius * a.sin()]
+        })
+        .collect();
+    quill_wire::Trajectory {
+        format: quill_wire::TRAJECTORY_FORMAT.into(),
+        skill: "test".into(),
+        rollout: format!("circle-{samples}"),
+        frame: "paper".into(),
+        pen_down: vec![true; samples],
+        t,
+        p,
+    }
+}
+
 /// Distance from `point` to the nearest of `points`, m.
 pub fn nearest_distance(point: [f64; 2], points: &[[f64; 2]]) -> f64 {
     points
@@ -194,23 +231,22 @@ pub fn nearest_distance(point: [f64; 2], points: &[[f64; 2]]) -> f64 {
 /// Distance from `point` to the polyline through consecutive points of `path` for which
 /// `keep` holds at both ends, m.
 pub fn distance_to_polyline(point: [f64; 2], path: &[[f64; 2]], keep: &[bool]) -> f64 {
-    let mut best = f64::INFINITY;
-    for i in 1..path.len() {
-        if !(keep[i] && keep[i - 1]) {
-            continue;
-        }
-        let (a, b) = (path[i - 1], path[i]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let length2 = dx * dx + dy * dy;
-        let u = if length2 > 0.0 {
-            (((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (x, y) = (a[0] + u * dx, a[1] + u * dy);
-        best = best.min(((point[0] - x).powi(2) + (point[1] - y).powi(2)).sqrt());
-    }
-    best
+    (1..path.len())
+        .filter(|&i| keep[i] && keep[i - 1])
+        .map(|i| lfd::geometry::distance_to_segment(point, path[i - 1], path[i]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Runs `command` to its end and returns its output, asserting that it succeeded (a failure
+/// shows the command and its standard error).
+pub fn run_to_success(command: &mut std::process::Command) -> std::process::Output {
+    let output = command.output().unwrap();
+    assert!(
+        output.status.success(),
+        "{command:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
 }
 
 /// `rerun rrd verify` on `file`, then its entity summary (`{path: {rows, static,
@@ -228,29 +264,13 @@ pub fn rerun_read_back(file: &std::path::Path) -> Option<serde_json::Value> {
             return None;
         }
     };
-    let verify = std::process::Command::new(python.with_file_name("rerun"))
-        .args(["rrd", "verify"])
-        .arg(file)
-        .output()
-        .unwrap();
-    assert!(
-        verify.status.success(),
-        "rerun rrd verify: {}",
-        String::from_utf8_lossy(&verify.stderr)
+    run_to_success(
+        std::process::Command::new(python.with_file_name("rerun"))
+            .args(["rrd", "verify"])
+            .arg(file),
     );
-    let out = std::process::Command::new(&python)
-        .arg(format!(
-            "{}/scripts/rrd-summary.py",
-            workspace_root().display()
-        ))
-        .arg(file)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "rrd-summary: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let script = workspace_root().join("scripts/rrd-summary.py");
+    let out = run_to_success(std::process::Command::new(&python).arg(script).arg(file));
     Some(serde_json::from_slice(&out.stdout).unwrap())
 }
 

@@ -6,9 +6,10 @@
 
 use std::time::{Duration, Instant};
 
-use quill_e2e::process::Child;
-use quill_e2e::site::Site;
-use quill_e2e::{pen_trace, rerun_read_back, worst_distance};
+use quill_testkit::process::Child;
+use quill_testkit::rerun_read_back;
+use quill_testkit::rig::{pen_trace, worst_distance};
+use quill_testkit::site::Site;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_server() {
@@ -34,9 +35,7 @@ async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_
         ],
         site.dir(),
     );
-    let seen_after = api
-        .wait_robot("baxter-left", true, Duration::from_secs(30))
-        .await;
+    let seen_after = api.wait_bridge().await;
     eprintln!("the server saw the bridge after {seen_after:?}");
     bridge.assert_running();
     recorder.assert_running();
@@ -93,8 +92,7 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
     let mut bridge = site.bridge();
     api.wait_up(&mut server).await;
     let skill = api.learned_yong().await;
-    api.wait_robot("baxter-left", true, Duration::from_secs(30))
-        .await;
+    api.wait_bridge().await;
 
     // The router goes away and comes back on the same port: the server reports the robot
     // gone, then back once the clients have reconnected.

@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use quill_e2e::free_port;
+use quill_testkit::free_port;
 
 fn deploy(path: &str) -> PathBuf {
     PathBuf::from(format!(

@@ -9,53 +9,29 @@
 use std::process::Command;
 
 use quill_bridge::WritingPlane;
-use quill_e2e::process::binary;
-use quill_e2e::{TempDir, distance_to_polyline, workspace_root};
+use quill_testkit::process::binary;
+use quill_testkit::{TempDir, distance_to_polyline, run_to_success, workspace_root};
 
 fn run(program: &str, args: &[&str]) {
-    let output = Command::new(binary(program)).args(args).output().unwrap();
-    assert!(
-        output.status.success(),
-        "{program} {args:?}: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    run_to_success(Command::new(binary(program)).args(args));
 }
 
 #[test]
 fn a_learned_yong_planned_for_the_panda_writes_the_rollout_within_half_a_millimetre() {
     let dir = TempDir::new("panda-ik");
-    let skill = dir.join("skill.json");
-    let rollout = dir.join("rollout.json");
-    let joints = dir.join("joints.json");
+    let file = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let (skill, rollout, joints) = (
+        file("skill.json"),
+        file("rollout.json"),
+        file("joints.json"),
+    );
     let data = workspace_root().join("data/u6c38_n3.json");
-    run(
-        "quill-server",
-        &[
-            "learn",
-            data.to_str().unwrap(),
-            "--out",
-            skill.to_str().unwrap(),
-        ],
-    );
-    run(
-        "quill-server",
-        &[
-            "rollout",
-            skill.to_str().unwrap(),
-            "--out",
-            rollout.to_str().unwrap(),
-        ],
-    );
+    let data = data.to_str().unwrap();
+    run("quill-server", &["learn", data, "--out", &skill]);
+    run("quill-server", &["rollout", &skill, "--out", &rollout]);
     run(
         "quill-bridge",
-        &[
-            "ik",
-            rollout.to_str().unwrap(),
-            "--arm",
-            "panda",
-            "--out",
-            joints.to_str().unwrap(),
-        ],
+        &["ik", &rollout, "--arm", "panda", "--out", &joints],
     );
     let rollout: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&rollout).unwrap()).unwrap();

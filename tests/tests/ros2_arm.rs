@@ -21,8 +21,11 @@ use std::time::{Duration, Instant};
 
 use quill_bridge::config::Ros2Output;
 use quill_bridge::{Bridge, BridgeConfig, Chain};
-use quill_e2e::process::{Child, binary};
-use quill_e2e::{Collector, TempDir, World, client_config, open, workspace_root};
+use quill_testkit::process::{Child, binary};
+use quill_testkit::rig::Rig;
+use quill_testkit::{
+    Collector, TempDir, circle, client_config, open, run_to_success, workspace_root,
+};
 
 fn sdk_python() -> Option<PathBuf> {
     match std::env::var("QUILL_ROS2_PYTHON") {
@@ -174,7 +177,7 @@ fn distance_to_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
     let Some(python) = sdk_python() else { return };
-    let world = World::start(false).await;
+    let world = Rig::start(false).await;
     let dir = TempDir::new("ros2-arm");
     let (mut arm, out) = fake_arm(&python, world.port, &dir, &[]);
     let config = ros2_bridge_config(world.port);
@@ -207,10 +210,10 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
         "{tokens:#?}"
     );
 
-    let skill = world.api.learned_yong().await;
+    let skill = world.api().learned_yong().await;
     let sent = Instant::now();
     let (rollout, seen) = world
-        .api
+        .api()
         .roll_out_done(&skill, "baxter-left", &mut status)
         .await;
     assert!(seen.iter().any(|s| s["state"] == "executing"), "{seen:?}");
@@ -266,17 +269,12 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
     let rollout_file = dir.join("rollout.json");
     std::fs::write(&rollout_file, serde_json::to_vec(&rollout).unwrap()).unwrap();
     let joints_file = dir.join("joints.json");
-    let ik = std::process::Command::new(binary("quill-bridge"))
-        .arg("ik")
-        .arg(&rollout_file)
-        .arg("--out")
-        .arg(&joints_file)
-        .output()
-        .unwrap();
-    assert!(
-        ik.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ik.stderr)
+    run_to_success(
+        std::process::Command::new(binary("quill-bridge"))
+            .arg("ik")
+            .arg(&rollout_file)
+            .arg("--out")
+            .arg(&joints_file),
     );
     let offline: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&joints_file).unwrap()).unwrap();
@@ -311,55 +309,75 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
     world.stop().await;
 }
 
-/// Sends a small circle to the bridge and returns the final status.
-async fn circle_outcome(world: &World, config: &BridgeConfig) -> serde_json::Value {
-    let keys = config.keys();
-    let mut status = Collector::subscribe(&world.client, &keys.status()).await;
-    tokio::time::sleep(Duration::from_millis(1500)).await;
-    let samples = 201;
-    let t: Vec<f64> = (0..samples).map(|i| 3.0 * i as f64 / 200.0).collect();
-    let p: Vec<[f64; 2]> = t
-        .iter()
-        .map(|&t| {
-            let a = std::f64::consts::TAU * t / 3.0;
-            [0.05 + 0.03 * a.cos(), 0.05 + 0.03 * a.sin()]
-        })
-        .collect();
-    let body = serde_json::json!({
-        "format": "quill.trajectory/1", "skill": "test", "rollout": "circle", "frame": "paper",
-        "t": t, "p": p, "pen_down": vec![true; samples],
-    });
-    world
-        .client
-        .put(keys.trajectory(), body.to_string())
-        .await
-        .unwrap();
-    let seen = status
-        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(60))
-        .await;
-    seen.last().cloned().unwrap()
+/// A world without a simulated robot, the fake arm started with `extra` options, and a bridge
+/// driving it over ROS 2.
+struct FaultyArm {
+    world: Rig,
+    _arm: Child,
+    /// What the arm received.
+    out: PathBuf,
+    bridge: Bridge,
+    config: BridgeConfig,
+    _dir: TempDir,
+}
+
+impl FaultyArm {
+    async fn start(python: &Path, tag: &str, extra: &[&str]) -> FaultyArm {
+        let world = Rig::start(false).await;
+        let dir = TempDir::new(tag);
+        let (arm, out) = fake_arm(python, world.port, &dir, extra);
+        let config = ros2_bridge_config(world.port);
+        let session = open(&client_config(world.port)).await;
+        let bridge = Bridge::start(config.clone(), session).await.unwrap();
+        FaultyArm {
+            world,
+            _arm: arm,
+            out,
+            bridge,
+            config,
+            _dir: dir,
+        }
+    }
+
+    /// Sends a small circle to the bridge, asserts that it ends in `state`, and returns the
+    /// reason the bridge gives.
+    async fn circle_ends_in(&self, state: &str) -> String {
+        let keys = self.config.keys();
+        let mut status = Collector::subscribe(&self.world.client, &keys.status()).await;
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        let body = serde_json::to_string(&circle(201, 0.03, 3.0)).unwrap();
+        self.world
+            .client
+            .put(keys.trajectory(), body)
+            .await
+            .unwrap();
+        let seen = status
+            .until_state(&["done", "rejected", "stopped"], Duration::from_secs(60))
+            .await;
+        let last = seen.last().unwrap();
+        assert_eq!(last["state"], state, "{last}");
+        last["reason"].as_str().unwrap().to_string()
+    }
+
+    async fn stop(self) {
+        self.bridge.shutdown().await.unwrap();
+        self.world.stop().await;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn joint_states_that_stop_stop_the_arm_where_it_is() {
     let Some(python) = sdk_python() else { return };
-    let world = World::start(false).await;
-    let dir = TempDir::new("ros2-stale");
-    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--stale-after", "1.5"]);
-    let config = ros2_bridge_config(world.port);
-    let session = open(&client_config(world.port)).await;
-    let bridge = Bridge::start(config.clone(), session).await.unwrap();
-    let last = circle_outcome(&world, &config).await;
-    assert_eq!(last["state"], "stopped", "{last}");
-    let reason = last["reason"].as_str().unwrap();
+    let arm = FaultyArm::start(&python, "ros2-stale", &["--stale-after", "1.5"]).await;
+    let reason = arm.circle_ends_in("stopped").await;
     assert!(reason.contains("older than"), "{reason}");
     // The plan, then the hold: one point where the states last put the arm, at rest. The
     // status may come before the arm has read the hold.
     let started = Instant::now();
-    while received(&out).len() < 2 && started.elapsed() < Duration::from_secs(5) {
+    while received(&arm.out).len() < 2 && started.elapsed() < Duration::from_secs(5) {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let trajectories = received(&out);
+    let trajectories = received(&arm.out);
     assert_eq!(trajectories.len(), 2, "the plan and the hold");
     let hold = &trajectories[1];
     assert_eq!(hold["positions"].as_array().unwrap().len(), 1);
@@ -370,50 +388,33 @@ async fn joint_states_that_stop_stop_the_arm_where_it_is() {
             .iter()
             .all(|v| v.as_f64() == Some(0.0))
     );
-    bridge.shutdown().await.unwrap();
-    world.stop().await;
+    arm.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_joint_missing_from_the_states_is_refused_by_name() {
     let Some(python) = sdk_python() else { return };
-    let world = World::start(false).await;
-    let dir = TempDir::new("ros2-missing");
-    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--missing", "left_w2"]);
-    let config = ros2_bridge_config(world.port);
-    let session = open(&client_config(world.port)).await;
-    let bridge = Bridge::start(config.clone(), session).await.unwrap();
-    let last = circle_outcome(&world, &config).await;
-    assert_eq!(last["state"], "rejected", "{last}");
-    let reason = last["reason"].as_str().unwrap();
+    let arm = FaultyArm::start(&python, "ros2-missing", &["--missing", "left_w2"]).await;
+    let reason = arm.circle_ends_in("rejected").await;
     assert!(
         reason.contains("/joint_states") && reason.contains("left_w2 is missing"),
         "{reason}"
     );
-    assert!(received(&out).is_empty(), "nothing was sent");
-    bridge.shutdown().await.unwrap();
-    world.stop().await;
+    assert!(received(&arm.out).is_empty(), "nothing was sent");
+    arm.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_controller_nobody_runs_is_reported_not_waited_for() {
     let Some(python) = sdk_python() else { return };
-    let world = World::start(false).await;
-    let dir = TempDir::new("ros2-no-controller");
-    let (_arm, out) = fake_arm(&python, world.port, &dir, &["--no-controller"]);
-    let config = ros2_bridge_config(world.port);
-    let session = open(&client_config(world.port)).await;
-    let bridge = Bridge::start(config.clone(), session).await.unwrap();
+    let arm = FaultyArm::start(&python, "ros2-no-controller", &["--no-controller"]).await;
     let started = Instant::now();
-    let last = circle_outcome(&world, &config).await;
-    assert_eq!(last["state"], "rejected", "{last}");
-    let reason = last["reason"].as_str().unwrap();
+    let reason = arm.circle_ends_in("rejected").await;
     assert!(
         reason.contains("nobody subscribes to /joint_trajectory_controller/joint_trajectory"),
         "{reason}"
     );
     assert!(started.elapsed() < Duration::from_secs(20));
-    assert!(received(&out).is_empty());
-    bridge.shutdown().await.unwrap();
-    world.stop().await;
+    assert!(received(&arm.out).is_empty());
+    arm.stop().await;
 }

@@ -10,11 +10,12 @@ use std::time::Duration;
 use quill_bridge::command::{JointState, now_s};
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::{IkSettings, IkSolver, Orientation};
-use quill_e2e::{World, data, distance_to_polyline};
+use quill_testkit::rig::Rig;
+use quill_testkit::{data, distance_to_polyline};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_dragged_demo_comes_back_from_the_server_within_half_a_millimetre() {
-    let world = World::start(false).await;
+    let world = Rig::start(false).await;
     let skill = world.skill("永 taught").await;
     let config = world.bridge_config.clone();
     let chain = config.pen_chain().unwrap();

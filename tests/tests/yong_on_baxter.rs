@@ -6,11 +6,12 @@
 
 use std::time::Duration;
 
-use quill_e2e::{World, data, nearest_distance, pen_trace, worst_distance};
+use quill_testkit::rig::{Rig, pen_trace, worst_distance};
+use quill_testkit::{data, nearest_distance};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_millimetre() {
-    let world = World::start(true).await;
+    let world = Rig::start(true).await;
     let skill = world.skill("永").await;
     let (status, body) = world
         .post(&format!("/v1/skills/{skill}/demos"), &data("u6c38_n3.json"))
@@ -25,7 +26,7 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
     tokio::time::sleep(Duration::from_millis(1200)).await;
 
     let (rollout, seen) = world
-        .api
+        .api()
         .roll_out_done(&skill, "baxter-left", &mut status)
         .await;
     let accepted = seen.iter().find(|s| s["state"] == "accepted").unwrap();

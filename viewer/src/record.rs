@@ -58,6 +58,17 @@ fn strip2(points: impl IntoIterator<Item = [f64; 2]>) -> Vec<[f32; 2]> {
         .collect()
 }
 
+/// One line on the paper through `points`, in `color` (RGBA), `radius_m` thick.
+fn paper_line(
+    points: impl IntoIterator<Item = [f64; 2]>,
+    color: u32,
+    radius_m: f32,
+) -> LineStrips2D {
+    LineStrips2D::new([strip2(points)])
+        .with_colors([color])
+        .with_radii([radius_m])
+}
+
 fn series(
     rec: &RecordingStream,
     path: &str,
@@ -104,9 +115,7 @@ pub fn log_demos(
             });
             rec.log_static(
                 format!("{path}/demo_{d}/stroke_{s}"),
-                &LineStrips2D::new([strip2(points)])
-                    .with_colors([color])
-                    .with_radii([0.0004])
+                &paper_line(points, color, 0.0004)
                     .with_labels([format!("demo {d} stroke {s}{note}")]),
             )?;
             for dim in 0..stroke.dims() {
@@ -193,16 +202,12 @@ pub fn log_skill(rec: &RecordingStream, skill: &Skill) -> Result<usize, ViewerEr
             let path = gmr.mean.iter().map(|m| [m[0], m[1]]);
             rec.log_static(
                 format!("paper/gmr/stroke_{s}"),
-                &LineStrips2D::new([strip2(path)])
-                    .with_colors([0x59A14FFF])
-                    .with_radii([0.0005]),
+                &paper_line(path, 0x59A14FFF, 0.0005),
             )?;
             let rollout = stroke.rollout.p.iter().map(|p| [p[0], p[1]]);
             rec.log_static(
                 format!("paper/rollout/stroke_{s}"),
-                &LineStrips2D::new([strip2(rollout)])
-                    .with_colors([0x000000FF])
-                    .with_radii([0.0006]),
+                &paper_line(rollout, 0x000000FF, 0.0006),
             )?;
         }
     }

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use lfd::{DemoSet, LearnConfig, RolloutRequest, Skill, learn};
-use quill_bridge::{BridgeConfig, JointTrajectory, paper_trajectory};
+use quill_bridge::{BridgeConfig, Chain, JointTrajectory, PlaneFrame, paper_trajectory};
 use quill_testkit::{TempDir, client_config, free_port, open, router_config};
 
 #[derive(Debug, serde::Deserialize)]
@@ -30,36 +30,25 @@ fn data(name: &str) -> DemoSet {
     DemoSet::from_json(&quill_testkit::data(name)).unwrap()
 }
 
-fn yong() -> (DemoSet, Skill) {
+/// 永 ×3 and the skill learned from it; its rollout planned for Baxter's left arm as
+/// `quill-bridge ik` would write it, with the pen chain and the writing plane it was planned
+/// on.
+fn yong() -> (DemoSet, Skill, JointTrajectory, Chain, PlaneFrame) {
     let demos = data("u6c38_n3.json");
     let skill = learn(&demos, &LearnConfig::default()).unwrap();
-    (demos, skill)
-}
-
-/// The skill's rollout planned for Baxter's left arm, as `quill-bridge ik` would write it.
-fn joints_for(skill: &Skill) -> JointTrajectory {
     let trajectory = skill.rollout(&RolloutRequest::default()).unwrap();
     let paper = paper_trajectory(serde_json::to_string(&trajectory).unwrap().as_bytes()).unwrap();
     let config = BridgeConfig::default();
-    let chain = config.pen_chain().unwrap();
-    let plane = config.plane.frame().unwrap();
-    let plan = quill_bridge::plan(
-        &chain,
-        &plane,
-        &paper,
-        &quill_bridge::sim::BAXTER_NEUTRAL,
-        &config.plan,
-    )
-    .unwrap();
-    JointTrajectory::from_plan("baxter", "left", plan)
+    let (chain, plane) = config.pen_chain_and_plane().unwrap();
+    let neutral = &quill_bridge::sim::BAXTER_NEUTRAL;
+    let plan = quill_bridge::plan(&chain, &plane, &paper, neutral, &config.plan).unwrap();
+    let joints = JointTrajectory::from_plan("baxter", "left", plan);
+    (demos, skill, joints, chain, plane)
 }
 
 #[test]
 fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
-    let (demos, skill) = yong();
-    let joints = joints_for(&skill);
-    let config = BridgeConfig::default();
-    let (chain, plane) = (config.pen_chain().unwrap(), config.plane.frame().unwrap());
+    let (demos, skill, joints, chain, plane) = yong();
     let dir = TempDir::new("viewer-render");
     let file = dir.join("yong.rrd");
     let rec = rerun::RecordingStreamBuilder::new("quill")
@@ -173,10 +162,7 @@ fn pixel_stats(file: &Path) -> (u32, u32, f64, usize) {
 
 #[test]
 fn figures_have_the_expected_sizes_and_are_not_blank() {
-    let (demos, skill) = yong();
-    let joints = joints_for(&skill);
-    let config = BridgeConfig::default();
-    let (chain, plane) = (config.pen_chain().unwrap(), config.plane.frame().unwrap());
+    let (demos, skill, joints, chain, plane) = yong();
     let requested = quill_viewer::record::requested_runs(&skill);
     let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
     assert_eq!(requested.len(), 5);
@@ -235,38 +221,21 @@ async fn the_live_recorder_captures_the_key_space() {
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let rollout = serde_json::json!({"format": "quill.trajectory/1", "skill": "s1", "rollout": "r1", "frame": "paper",
         "t": [0.0, 0.01, 0.02, 0.03], "p": [[0.0, 0.0], [0.001, 0.0], [0.002, 0.0], [0.003, 0.001]], "pen_down": [true, true, false, true]});
-    publisher
-        .put("quill/skills/s1/rollouts", rollout.to_string())
-        .await
-        .unwrap();
-    publisher
-        .put(
-            "quill/jobs/j1/progress",
-            r#"{"job": "j1", "state": "running", "iteration": 3, "log_likelihood": -12.5}"#,
-        )
-        .await
-        .unwrap();
+    let put = |key: &'static str, body: String| {
+        let publisher = &publisher;
+        async move { publisher.put(key, body).await.unwrap() }
+    };
+    put("quill/skills/s1/rollouts", rollout.to_string()).await;
+    let progress = r#"{"job": "j1", "state": "running", "iteration": 3, "log_likelihood": -12.5}"#;
+    put("quill/jobs/j1/progress", progress.to_string()).await;
+    let pen = r#"{"stamp": 1.0, "xy": [0.01, 0.02], "height_m": 0.0, "down": true}"#;
     for k in 0..10 {
         let state = serde_json::json!({"stamp": k as f64 * 0.01, "names": ["left_s0", "left_s1"], "positions": [0.1 * k as f64, -0.5]});
-        publisher
-            .put("quill/robots/baxter-left/joint_states", state.to_string())
-            .await
-            .unwrap();
-        publisher
-            .put(
-                "quill/robots/baxter-left/pen",
-                r#"{"stamp": 1.0, "xy": [0.01, 0.02], "height_m": 0.0, "down": true}"#,
-            )
-            .await
-            .unwrap();
+        put("quill/robots/baxter-left/joint_states", state.to_string()).await;
+        put("quill/robots/baxter-left/pen", pen.to_string()).await;
     }
-    publisher
-        .put(
-            "quill/robots/baxter-left/status",
-            r#"{"state": "done", "trajectory": "r1", "progress": 1.0}"#,
-        )
-        .await
-        .unwrap();
+    let done = r#"{"state": "done", "trajectory": "r1", "progress": 1.0}"#;
+    put("quill/robots/baxter-left/status", done.to_string()).await;
     let counts = recorder.await.unwrap().unwrap();
     assert_eq!(counts.get("rollouts"), Some(&1), "{counts:?}");
     assert_eq!(counts.get("progress"), Some(&1));

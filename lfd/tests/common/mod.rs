@@ -37,23 +37,13 @@ pub fn reference(name: &str) -> Vec<Vec<[f64; 2]>> {
         .collect()
 }
 
-fn point_to_polyline(p: [f64; 2], poly: &[[f64; 2]]) -> f64 {
-    let mut best = f64::INFINITY;
-    for w in poly.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let ab = [b[0] - a[0], b[1] - a[1]];
-        let denom = (ab[0] * ab[0] + ab[1] * ab[1]).max(1e-300);
-        let u = (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / denom).clamp(0.0, 1.0);
-        let q = [a[0] + u * ab[0], a[1] + u * ab[1]];
-        best = best.min((p[0] - q[0]).hypot(p[1] - q[1]));
-    }
-    best
-}
-
 /// Symmetric mean closest-point distance between two polylines (m), as `score.py` computes.
 pub fn symmetric_distance(path: &[[f64; 2]], reference: &[[f64; 2]]) -> f64 {
     let one = |a: &[[f64; 2]], b: &[[f64; 2]]| {
-        a.iter().map(|&p| point_to_polyline(p, b)).sum::<f64>() / a.len() as f64
+        a.iter()
+            .map(|&p| lfd::geometry::distance_to_polyline(p, b))
+            .sum::<f64>()
+            / a.len() as f64
     };
     0.5 * (one(path, reference) + one(reference, path))
 }

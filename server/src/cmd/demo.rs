@@ -13,7 +13,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use quill_bridge::trajectory::JOINTS_FORMAT;
-use quill_bridge::{Bridge, BridgeConfig, JointTrajectory, Simulator};
+use quill_bridge::{BridgeConfig, JointTrajectory, Simulator};
 use quill_server::config::ServerConfig;
 use quill_server::store::{JobRecord, JobState, SkillRecord};
 use quill_wire::{BridgeState, JointState, PenSample, StatusEvent, Trajectory};
@@ -63,25 +63,32 @@ fn free_port() -> Result<u16> {
         .port())
 }
 
+/// Subscribes `session` to `key`, pushing onto `sink` what `read` makes of each payload
+/// (payloads it cannot read are passed over).
+async fn gather<T: Send + 'static>(
+    session: &zenoh::Session,
+    key: String,
+    sink: &Shared<T>,
+    read: impl Fn(&[u8]) -> Option<T> + Send + Sync + 'static,
+) -> Result<zenoh::pubsub::Subscriber<()>> {
+    let sink = Arc::clone(sink);
+    session
+        .declare_subscriber(key)
+        .callback(move |sample| {
+            if let (Some(item), Ok(mut all)) = (read(&sample.payload().to_bytes()), sink.lock()) {
+                all.push(item);
+            }
+        })
+        .await
+        .map_err(|e| anyhow!("zenoh: {e}"))
+}
+
 /// Distance from a point to a set of polylines, m.
 fn distance_to(point: [f64; 2], paths: &[Vec<[f64; 2]>]) -> f64 {
-    let mut best = f64::INFINITY;
-    for path in paths {
-        for pair in path.windows(2) {
-            let (a, b) = (pair[0], pair[1]);
-            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-            let length2 = dx * dx + dy * dy;
-            let u = if length2 > 0.0 {
-                (((point[0] - a[0]) * dx + (point[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            best = best.min(
-                ((point[0] - a[0] - u * dx).powi(2) + (point[1] - a[1] - u * dy).powi(2)).sqrt(),
-            );
-        }
-    }
-    best
+    paths
+        .iter()
+        .map(|path| lfd::geometry::distance_to_polyline(point, path))
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn mean_distance(points: &[[f64; 2]], paths: &[Vec<[f64; 2]>]) -> f64 {
@@ -193,8 +200,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let robot_session = zenoh::open(bridge_config.zenoh_config().map_err(|e| anyhow!(e))?)
         .await
         .map_err(|e| anyhow!("zenoh: {e}"))?;
-    let simulator = Simulator::start(&bridge_config, robot_session.clone(), None).await?;
-    let bridge = Bridge::start(bridge_config.clone(), robot_session.clone()).await?;
+    let (simulator, bridge) = Simulator::with_bridge(&bridge_config, robot_session.clone()).await?;
     let keys = bridge_config.keys();
 
     // Watch the robot: status events, joint states and the pen.
@@ -203,45 +209,23 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let pen: Shared<(f64, bool)> = Arc::default();
     // Peers do not route for each other: the watcher shares the robot's session.
     let watcher = robot_session.clone();
-    let sink = Arc::clone(&statuses);
-    let status_sub = watcher
-        .declare_subscriber(keys.status())
-        .callback(move |s| {
-            if let (Some(event), Ok(mut all)) = (
-                StatusEvent::from_payload(&s.payload().to_bytes()),
-                sink.lock(),
-            ) {
-                all.push(event);
-            }
-        })
-        .await
-        .map_err(|e| anyhow!("zenoh: {e}"))?;
-    let sink = Arc::clone(&states);
-    let state_sub = watcher
-        .declare_subscriber(keys.joint_states())
-        .callback(move |s| {
-            if let (Ok(state), Ok(mut all)) = (
-                serde_json::from_slice::<JointState>(&s.payload().to_bytes()),
-                sink.lock(),
-            ) {
-                all.push((state.stamp, state.positions));
-            }
-        })
-        .await
-        .map_err(|e| anyhow!("zenoh: {e}"))?;
-    let sink = Arc::clone(&pen);
-    let pen_sub = watcher
-        .declare_subscriber(keys.pen())
-        .callback(move |s| {
-            if let (Ok(sample), Ok(mut all)) = (
-                serde_json::from_slice::<PenSample>(&s.payload().to_bytes()),
-                sink.lock(),
-            ) {
-                all.push((sample.stamp, sample.down));
-            }
-        })
-        .await
-        .map_err(|e| anyhow!("zenoh: {e}"))?;
+    let status_sub = gather(
+        &watcher,
+        keys.status(),
+        &statuses,
+        StatusEvent::from_payload,
+    )
+    .await?;
+    let state_sub = gather(&watcher, keys.joint_states(), &states, |bytes| {
+        let state = serde_json::from_slice::<JointState>(bytes).ok()?;
+        Some((state.stamp, state.positions))
+    })
+    .await?;
+    let pen_sub = gather(&watcher, keys.pen(), &pen, |bytes| {
+        let sample = serde_json::from_slice::<PenSample>(bytes).ok()?;
+        Some((sample.stamp, sample.down))
+    })
+    .await?;
 
     // Upload and learn through the real HTTP API.
     let http = reqwest::Client::new();

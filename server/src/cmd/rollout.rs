@@ -48,11 +48,6 @@ pub fn run(args: RolloutArgs) -> Result<()> {
     let mut trajectory = skill.rollout(&request)?;
     trajectory.rollout = "offline".into();
     let body = serde_json::to_string(&trajectory)?;
-    match args.out {
-        Some(path) => {
-            std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))?
-        }
-        None => println!("{body}"),
-    }
+    quill_bridge::process::write_output(args.out.as_deref(), &body)?;
     Ok(())
 }

@@ -52,6 +52,12 @@ impl Harness {
         format!("{}{path}", self.base)
     }
 
+    /// Sends `method` to `path` without a body or a token.
+    pub async fn send(&self, method: reqwest::Method, path: &str) -> reqwest::Response {
+        let url = self.url(path);
+        self.client.request(method, url).send().await.unwrap()
+    }
+
     pub async fn stop(mut self) {
         if let Some(server) = self.server.take() {
             server.shutdown().await;

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail, ensure};
 use clap::{Parser, Subcommand};
-use quill_e2e::site::Site;
-use quill_e2e::{data, free_port, open, router_config};
+use quill_testkit::site::Site;
+use quill_testkit::{data, free_port, open, router_config};
 
 mod soak;
 
@@ -316,8 +316,7 @@ async fn restart_router(cycles: usize, seed: u64) -> Result<()> {
     let mut bridge = site.bridge();
     api.wait_up(&mut server).await;
     let skill = api.learned_ren().await;
-    api.wait_robot("baxter-left", true, Duration::from_secs(30))
-        .await;
+    api.wait_bridge().await;
     let mut random = lfd::random::Rng::new(seed);
     let mut back_after = Vec::new();
     let mut written_after = Vec::new();
@@ -411,7 +410,7 @@ async fn stale_robot(cycles: usize, seed: u64) -> Result<()> {
         .to_vec();
     // The robot: follows every command at once and reports its posture at 100 Hz while
     // `publishing` is set.
-    let robot = open(&quill_e2e::client_config(site.port)).await;
+    let robot = open(&quill_testkit::client_config(site.port)).await;
     let posture = Arc::new(std::sync::Mutex::new(BAXTER_NEUTRAL.to_vec()));
     let commands = Arc::new(std::sync::Mutex::new(Vec::<(Instant, Vec<f64>)>::new()));
     let (sink, log) = (Arc::clone(&posture), Arc::clone(&commands));

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, ensure};
-use quill_e2e::site::Site;
+use quill_testkit::site::Site;
 
 use crate::{JOB_SETTINGS, between, single_demos};
 

@@ -169,6 +169,13 @@ impl Api {
         (rollout, seen)
     }
 
+    /// Waits (30 s at most) until the server reports the site's bridge, `baxter-left`, alive;
+    /// returns the time that took.
+    pub async fn wait_bridge(&self) -> Duration {
+        self.wait_robot("baxter-left", true, Duration::from_secs(30))
+            .await
+    }
+
     /// Waits until the server reports `robot` alive (`true`) or gone (`false`); returns the
     /// time that took.
     pub async fn wait_robot(&self, robot: &str, alive: bool, timeout: Duration) -> Duration {
