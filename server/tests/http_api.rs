@@ -323,14 +323,13 @@ async fn tokens_guard_every_route_but_the_operational_ones() {
         (Method::POST, "writer-secret-1", 201),
     ];
     for (method, token, status) in attempts {
-        let r = c
-            .request(method.clone(), &skills)
-            .bearer_auth(token)
-            .header("content-type", "application/json")
-            .body(r#"{"name": "x"}"#)
-            .send()
-            .await
-            .unwrap();
+        let mut request = c.request(method.clone(), &skills).bearer_auth(token);
+        if method == Method::POST {
+            request = request
+                .header("content-type", "application/json")
+                .body(r#"{"name": "x"}"#);
+        }
+        let r = request.send().await.unwrap();
         assert_eq!(r.status().as_u16(), status, "{method} with {token}");
     }
     for open in ["/healthz", "/readyz", "/metrics"] {

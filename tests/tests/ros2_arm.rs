@@ -309,7 +309,7 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
     world.stop().await;
 }
 
-/// A world without a simulated robot, the fake arm started with `extra` options, and a bridge
+/// A rig without a simulated robot, the fake arm started with `extra` options, and a bridge
 /// driving it over ROS 2.
 struct FaultyArm {
     world: Rig,

@@ -40,35 +40,41 @@ pub(crate) async fn ready(State(state): Shared) -> Response {
 
 #[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text format", body = String)))]
 pub(crate) async fn metrics(State(state): Shared) -> Response {
-    /// The counters, by name and help, in the order of their values below.
-    const COUNTERS: [(&str, &str); 6] = [
-        ("quill_http_requests_total", "HTTP requests served."),
-        ("quill_rollouts_total", "Rollouts computed."),
-        (
-            "quill_jobs_succeeded_total",
-            "Learning jobs that succeeded here.",
-        ),
-        ("quill_jobs_failed_total", "Learning jobs that failed here."),
-        (
-            "quill_jobs_cancelled_total",
-            "Learning jobs cancelled while running here.",
-        ),
-        ("quill_learn_seconds_total", "Time spent learning."),
-    ];
     let m = &state.runner.metrics;
-    let count = |counter: &std::sync::atomic::AtomicU64| counter.load(Ordering::Relaxed);
-    let values = [
-        count(&state.requests).to_string(),
-        count(&state.rollouts).to_string(),
-        count(&m.succeeded).to_string(),
-        count(&m.failed).to_string(),
-        count(&m.cancelled).to_string(),
-        format!("{:.3}", count(&m.learn_ms) as f64 / 1e3),
-    ];
     let mut text = String::new();
-    for ((name, help), value) in COUNTERS.iter().zip(values) {
+    let mut counter = |name: &str, help: &str, value: String| {
         text += &format!("# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}\n");
-    }
+    };
+    counter(
+        "quill_http_requests_total",
+        "HTTP requests served.",
+        state.requests.load(Ordering::Relaxed).to_string(),
+    );
+    counter(
+        "quill_rollouts_total",
+        "Rollouts computed.",
+        state.rollouts.load(Ordering::Relaxed).to_string(),
+    );
+    counter(
+        "quill_jobs_succeeded_total",
+        "Learning jobs that succeeded here.",
+        m.succeeded.load(Ordering::Relaxed).to_string(),
+    );
+    counter(
+        "quill_jobs_failed_total",
+        "Learning jobs that failed here.",
+        m.failed.load(Ordering::Relaxed).to_string(),
+    );
+    counter(
+        "quill_jobs_cancelled_total",
+        "Learning jobs cancelled while running here.",
+        m.cancelled.load(Ordering::Relaxed).to_string(),
+    );
+    counter(
+        "quill_learn_seconds_total",
+        "Time spent learning.",
+        format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
+    );
     if let Ok(counts) = state.store.job_counts().await {
         text += "# HELP quill_jobs Jobs in the store by state.\n# TYPE quill_jobs gauge\n";
         for (s, n) in counts {
