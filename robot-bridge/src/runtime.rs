@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
 
 use crate::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::config::{BridgeConfig, BusyPolicy, Keys, Ros2Mode};
@@ -229,9 +230,16 @@ async fn publish_status(session: &zenoh::Session, keys: &Keys, event: &StatusEve
         State::Executing => {}
         _ => tracing::info!(state = ?event.state, trajectory = %event.trajectory, "status"),
     }
+    // Progress repeats every tick, so a lost one is replaced; any other state is said once
+    // and ends or changes what the caller waits for, so it waits for room rather than drop.
+    let congestion = match event.state {
+        State::Executing => CongestionControl::Drop,
+        _ => CongestionControl::Block,
+    };
     if let Err(e) = session
         .put(keys.status(), body)
         .encoding(Encoding::APPLICATION_JSON)
+        .congestion_control(congestion)
         .await
     {
         tracing::warn!(error = %e, "status not published");

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use thiserror::Error;
 use tokio::sync::mpsc;
 use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 use crate::intake::Intake;
@@ -210,14 +211,19 @@ impl Bus {
         robot: Option<&str>,
         body: &str,
     ) -> Result<(), BusError> {
-        let mut keys = vec![self.keys.rollouts(skill)];
+        // The robot's copy goes first. A rollout is often larger than Zenoh's transmit queue
+        // (two 64 KB batches): two of them back to back under `Drop` can lose the second on a
+        // busy machine, so both wait for room instead.
+        let mut keys = Vec::new();
         if let Some(robot) = robot {
             keys.push(self.keys.robot(robot).trajectory());
         }
+        keys.push(self.keys.rollouts(skill));
         for key in keys {
             self.session
                 .put(key, body.to_string())
                 .encoding(Encoding::APPLICATION_JSON)
+                .congestion_control(CongestionControl::Block)
                 .await
                 .map_err(err)?;
         }

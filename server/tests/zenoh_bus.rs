@@ -186,6 +186,66 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     h.stop().await;
 }
 
+/// A rollout (73 KB for 永) is larger than one batch of Zenoh's transmit queue, and the
+/// server sends it twice, to the robot and to the skill's key. Published under `Drop`, a
+/// burst of them lost most of the copies; every one must arrive, on both keys.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_burst_of_rollouts_reaches_the_robot_whole() {
+    let port = common::free_port();
+    let dir = TempDir::new("zenoh-burst");
+    let config = quill_server::config::ServerConfig {
+        zenoh_json5: Some(peer_config(Some(port), None)),
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let session = quill_testkit::open(&peer_config(None, Some(port))).await;
+    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
+    assert_eq!(
+        wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
+        "succeeded"
+    );
+    let robot = session
+        .declare_subscriber("quill/robots/baxter-left/trajectory")
+        .await
+        .unwrap();
+    let rollouts = session
+        .declare_subscriber(format!("quill/skills/{id}/rollouts"))
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+
+    let burst = 30;
+    let url = h.url(&format!("/v1/skills/{id}/rollouts"));
+    let requests = (0..burst).map(|_| post(c, &url, r#"{"robot": "baxter-left"}"#));
+    let mut sent = std::collections::BTreeSet::new();
+    for (status, rollout) in futures_util::future::join_all(requests).await {
+        assert_eq!(status, 200, "{rollout}");
+        assert!(rollout.to_string().len() > 65_535, "one batch holds it");
+        sent.insert(rollout["rollout"].as_str().unwrap().to_string());
+    }
+    assert_eq!(sent.len(), burst, "every rollout has its own id");
+    for (name, subscriber) in [("robot", &robot), ("skill", &rollouts)] {
+        let mut received = std::collections::BTreeSet::new();
+        while received.len() < burst {
+            match tokio::time::timeout(Duration::from_secs(10), subscriber.recv_async()).await {
+                Ok(Ok(sample)) => {
+                    let value: serde_json::Value =
+                        serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+                    received.insert(value["rollout"].as_str().unwrap().to_string());
+                }
+                _ => break,
+            }
+        }
+        assert_eq!(received, sent, "the {name} key missed rollouts");
+    }
+
+    drop((robot, rollouts));
+    session.close().await.unwrap();
+    h.stop().await;
+}
+
 /// Polls `GET /v1/robots/{robot}` until `check` holds, for up to 10 s.
 async fn robot_until(
     c: &reqwest::Client,

@@ -6,6 +6,7 @@
 use std::time::Duration;
 
 use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
 
 use crate::config::{Ros2Mode, Ros2Output};
 use crate::error::BridgeError;
@@ -162,6 +163,7 @@ impl Ros2Link {
         &mut self,
         session: &zenoh::Session,
         payload: Vec<u8>,
+        congestion: CongestionControl,
     ) -> Result<(), BridgeError> {
         self.sequence += 1;
         let now_ns = std::time::SystemTime::now()
@@ -172,6 +174,7 @@ impl Ros2Link {
             .put(self.output.key(&self.node), payload)
             .encoding(Encoding::from("application/cdr"))
             .attachment(attachment(self.sequence, now_ns, &self.output_gid))
+            .congestion_control(congestion)
             .await
             .map_err(BridgeError::zenoh)
     }
@@ -184,7 +187,10 @@ impl Ros2Link {
         message: &JointTrajectoryMessage,
     ) -> Result<(), BridgeError> {
         self.expect_output(JOINT_TRAJECTORY)?;
-        self.publish(session, message.to_cdr()).await
+        // A whole plan is sent once and is often larger than Zenoh's transmit queue (two
+        // 64 KB batches): under `Drop` a busy link would lose it silently, so wait for room.
+        self.publish(session, message.to_cdr(), CongestionControl::Block)
+            .await
     }
 
     /// Refuses to publish one message type on a topic declared with another.
@@ -209,7 +215,9 @@ impl Ros2Link {
         let message = Float64MultiArrayMessage {
             data: positions.to_vec(),
         };
-        self.publish(session, message.to_cdr()).await
+        // A stream command is stale by the next tick: dropping one beats delaying the rest.
+        self.publish(session, message.to_cdr(), CongestionControl::Drop)
+            .await
     }
 }
 
