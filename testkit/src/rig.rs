@@ -143,11 +143,13 @@ impl Rig {
         tokio::time::sleep(Duration::from_millis(1200)).await;
     }
 
-    /// Puts `trajectory` on the bridge's trajectory key.
+    /// Puts `trajectory` on the bridge's trajectory key, as the server does (waiting for room
+    /// in the transmit queue rather than dropping it).
     pub async fn send(&self, trajectory: &Trajectory) {
         let body = serde_json::to_string(trajectory).unwrap();
         self.client
             .put(self.bridge_config.keys().trajectory(), body)
+            .congestion_control(zenoh::qos::CongestionControl::Block)
             .await
             .unwrap();
     }

@@ -349,6 +349,7 @@ impl FaultyArm {
         self.world
             .client
             .put(keys.trajectory(), body)
+            .congestion_control(zenoh::qos::CongestionControl::Block)
             .await
             .unwrap();
         let seen = status
