@@ -60,19 +60,24 @@ async fn query(
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
+/// A server whose Zenoh session listens on a free loopback port, and a session connected to
+/// it.
+async fn server_on_zenoh(tag: &str) -> (Harness, zenoh::Session) {
     let port = common::free_port();
-    let dir = TempDir::new("zenoh");
+    let dir = TempDir::new(tag);
     let config = quill_server::config::ServerConfig {
         zenoh_json5: Some(peer_config(Some(port), None)),
         ..common::config(&dir)
     };
     let h = Harness::with_config(Some(dir), config).await;
+    let session = quill_testkit::open(&peer_config(None, Some(port))).await;
+    (h, session)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
+    let (h, session) = server_on_zenoh("zenoh").await;
     let c = &h.client;
-    let session = zenoh::open(zenoh::Config::from_json5(&peer_config(None, Some(port))).unwrap())
-        .await
-        .unwrap();
 
     // Liveliness: the server announces itself.
     let mut alive = Vec::new();
@@ -188,18 +193,12 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
 
 /// A rollout (73 KB for 永) is larger than one batch of Zenoh's transmit queue, and the
 /// server sends it twice, to the robot and to the skill's key. Published under `Drop`, a
-/// burst of them lost most of the copies; every one must arrive, on both keys.
+/// burst of them lost copies (2 of 30 on the robot's key in a run on an idle machine); every
+/// one must arrive, on both keys.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_burst_of_rollouts_reaches_the_robot_whole() {
-    let port = common::free_port();
-    let dir = TempDir::new("zenoh-burst");
-    let config = quill_server::config::ServerConfig {
-        zenoh_json5: Some(peer_config(Some(port), None)),
-        ..common::config(&dir)
-    };
-    let h = Harness::with_config(Some(dir), config).await;
+    let (h, session) = server_on_zenoh("zenoh-burst").await;
     let c = &h.client;
-    let session = quill_testkit::open(&peer_config(None, Some(port))).await;
     let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
     let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     assert_eq!(
