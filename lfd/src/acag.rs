@@ -49,6 +49,13 @@ pub enum CurvatureTest {
     Bic,
 }
 
+impl CurvatureTest {
+    /// Whether the test reads the fitted variances (else the frame and curvature decide).
+    pub fn needs_variances(self) -> bool {
+        matches!(self, CurvatureTest::Bic)
+    }
+}
+
 impl Default for CurvatureTest {
     fn default() -> Self {
         CurvatureTest::ScaleFree { epsilon: 0.05 }
@@ -352,6 +359,33 @@ impl AcaG {
         tube.clear();
         let moments = shape.tube_moments(points, tube, weights);
         Some((shape.with_moments(&moments, floor)?, frame, moments))
+    }
+
+    /// [`AcaG::fit_with_tube`] when its result passes the curvature `test` (judged on
+    /// `points` points), else `None`. A test that needs only the geometry (the scale-free
+    /// and raw ones) is decided before the points are projected onto the axis, which is
+    /// most of a fit's cost: most fresh fits of a component that stays a Gaussian fail it,
+    /// and their projections were thrown away. The result is the same either way.
+    pub fn fit_passing(
+        points: &[[f64; 2]],
+        weights: &[f64],
+        floor: f64,
+        tube: &mut Vec<(f64, f64)>,
+        test: CurvatureTest,
+        point_count: usize,
+    ) -> Option<(AcaG, Frame, TubeMoments)> {
+        let frame = Frame::fit(points, weights)?;
+        let (a, b) = fit_parabola(&frame, points, weights)?;
+        let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
+        if test.needs_variances() || shape.passes(test, &frame, point_count) {
+            tube.clear();
+            let moments = shape.tube_moments(points, tube, weights);
+            let acag = shape.with_moments(&moments, floor)?;
+            acag.passes(test, &frame, point_count)
+                .then_some((acag, frame, moments))
+        } else {
+            None
+        }
     }
 
     /// The same geometry with Σ1, Σ2 re-estimated from weighted squared arc lengths and
@@ -833,6 +867,40 @@ mod tests {
         let s = g.var_arc.sqrt() * rng.normal();
         let d = g.var_normal.sqrt() * rng.normal();
         g.tube_point(s, d)
+    }
+
+    #[test]
+    fn fit_passing_is_the_fit_the_test_keeps() {
+        // Curved and straight clouds, under every test: the early answer of the geometric
+        // tests must be the one the full fit and the test give.
+        let mut rng = Rng::new(77);
+        let tests = [
+            CurvatureTest::default(),
+            CurvatureTest::Raw { epsilon: 0.2 },
+            CurvatureTest::Bic,
+        ];
+        let mut outcomes = [[false; 2]; 3];
+        for a in [0.0, 0.02, 0.1, 0.4, 1.5] {
+            let truth = AcaG::new(&frame_at([0.5, -1.0], 0.3), a, 0.0, 1.0, 0.02).expect("valid");
+            let points: Vec<[f64; 2]> = (0..400).map(|_| sample(&truth, &mut rng)).collect();
+            let weights: Vec<f64> = (0..400).map(|i| ((i % 7) as f64 + 0.5) / 7.0).collect();
+            for (k, test) in tests.into_iter().enumerate() {
+                let mut full_tube = Vec::new();
+                let full = AcaG::fit_with_tube(&points, &weights, 1e-9, &mut full_tube)
+                    .filter(|(g, frame, _)| g.passes(test, frame, 400));
+                let mut tube = Vec::new();
+                let early = AcaG::fit_passing(&points, &weights, 1e-9, &mut tube, test, 400);
+                assert_eq!(early.map(|f| f.0), full.map(|f| f.0), "a {a}, {test:?}");
+                if early.is_some() {
+                    assert_eq!(tube.len(), full_tube.len());
+                }
+                outcomes[k][usize::from(early.is_some())] = true;
+            }
+        }
+        assert_eq!(
+            outcomes, [[true; 2]; 3],
+            "every test both keeps and rejects a fit"
+        );
     }
 
     #[test]

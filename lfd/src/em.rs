@@ -291,8 +291,9 @@ fn fit_component(
     let points = data.points;
     if settings.model == ModelKind::Ggmm {
         let mut tube = Vec::new();
-        if let Some((acag, frame, _)) = AcaG::fit_with_tube(points, weights, floor, &mut tube)
-            && acag.passes(settings.acag.curvature_test, &frame, data.point_count())
+        let test = settings.acag.curvature_test;
+        if let Some((acag, _, _)) =
+            AcaG::fit_passing(points, weights, floor, &mut tube, test, data.point_count())
         {
             return Some((Component::AcaG(acag), TubeCache::new(&acag, tube)));
         }
@@ -324,8 +325,16 @@ fn update_component(
     let nearest = density == DensityMode::Nearest;
     let mut fresh_tube = Vec::new();
     // The fresh fit: an AcaG if the curvature test passes, else a Gaussian.
-    let fresh = match AcaG::fit_with_tube(points, weights, floor, &mut fresh_tube) {
-        Some((acag, frame, moments)) if acag.passes(test, &frame, data.point_count()) => {
+    let fitted = AcaG::fit_passing(
+        points,
+        weights,
+        floor,
+        &mut fresh_tube,
+        test,
+        data.point_count(),
+    );
+    let fresh = match fitted {
+        Some((acag, _, moments)) => {
             let ll = if nearest {
                 acag.weighted_log_likelihood_of(&moments)
             } else {
