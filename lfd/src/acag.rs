@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::gaussian::{Conditional, weighted_moments};
+use crate::gaussian::{Conditional, Moments, weighted_moments};
 use crate::parabola::{
     arc_length, foot_points, inverse_arc_length, nearest_foot_point, tube_coordinates,
     tube_coordinates_many,
@@ -129,7 +129,12 @@ impl Frame {
     /// The weighted PCA frame, or `None` when the weights vanish or the scatter is isotropic
     /// (direction undefined).
     pub fn fit(points: &[[f64; 2]], weights: &[f64]) -> Option<Frame> {
-        let (weight, origin, s) = weighted_moments(points, weights)?;
+        Frame::from_moments(&weighted_moments(points, weights)?)
+    }
+
+    /// [`Frame::fit`] from the points' [`weighted_moments`].
+    pub fn from_moments(moments: &Moments) -> Option<Frame> {
+        let (weight, origin, s) = *moments;
         let theta = 0.5 * (2.0 * s.tx).atan2(s.tt - s.xx);
         let (mut e1, mut e2) = ([theta.cos(), theta.sin()], [-theta.sin(), theta.cos()]);
         if e1[0] < 0.0 || (e1[0] == 0.0 && e1[1] < 0.0) {
@@ -362,19 +367,20 @@ impl AcaG {
     }
 
     /// [`AcaG::fit_with_tube`] when its result passes the curvature `test` (judged on
-    /// `points` points), else `None`. A test that needs only the geometry (the scale-free
-    /// and raw ones) is decided before the points are projected onto the axis, which is
-    /// most of a fit's cost: most fresh fits of a component that stays a Gaussian fail it,
-    /// and their projections were thrown away. The result is the same either way.
+    /// `point_count` points), else `None`; `moments` are the points' [`weighted_moments`]
+    /// under `weights`. A test that needs only the geometry (the scale-free and raw ones)
+    /// is decided before the points are projected onto the axis, which is most of a fit's
+    /// cost: most fresh fits of a component that stays a Gaussian fail it, and their
+    /// projections were thrown away. The result is the same either way.
     pub fn fit_passing(
         points: &[[f64; 2]],
         weights: &[f64],
+        moments: &Moments,
         floor: f64,
         tube: &mut Vec<(f64, f64)>,
-        test: CurvatureTest,
-        point_count: usize,
+        (test, point_count): (CurvatureTest, usize),
     ) -> Option<(AcaG, Frame, TubeMoments)> {
-        let frame = Frame::fit(points, weights)?;
+        let frame = Frame::from_moments(moments)?;
         let (a, b) = fit_parabola(&frame, points, weights)?;
         let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
         if test.needs_variances() || shape.passes(test, &frame, point_count) {
@@ -889,7 +895,9 @@ mod tests {
                 let full = AcaG::fit_with_tube(&points, &weights, 1e-9, &mut full_tube)
                     .filter(|(g, frame, _)| g.passes(test, frame, 400));
                 let mut tube = Vec::new();
-                let early = AcaG::fit_passing(&points, &weights, 1e-9, &mut tube, test, 400);
+                let moments = weighted_moments(&points, &weights).expect("weights");
+                let judged = (test, 400);
+                let early = AcaG::fit_passing(&points, &weights, &moments, 1e-9, &mut tube, judged);
                 assert_eq!(early.map(|f| f.0), full.map(|f| f.0), "a {a}, {test:?}");
                 if early.is_some() {
                     assert_eq!(tube.len(), full_tube.len());

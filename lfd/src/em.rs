@@ -5,9 +5,9 @@
 use crate::acag::{AcaG, AcagSettings, DensityMode};
 use crate::config::ModelKind;
 use crate::error::LearnError;
-use crate::gaussian::Gaussian;
+use crate::gaussian::{Gaussian, weighted_moments};
 use crate::kmeans::kmeans_weighted;
-use crate::mixture::{Component, Mixture, TubeCache};
+use crate::mixture::{Component, Mixture, TubeCache, ordered_sum};
 use crate::overrelax;
 
 /// Settings of one mixture fit.
@@ -207,7 +207,7 @@ fn variance_floor_weighted(
             &ones
         }
     };
-    crate::gaussian::weighted_moments(points, weights)
+    weighted_moments(points, weights)
         .map_or(regularization, |(_, _, s)| {
             regularization * 0.5 * (s.tt + s.xx)
         })
@@ -289,17 +289,17 @@ fn fit_component(
     settings: &EmSettings,
 ) -> Option<(Component, TubeCache)> {
     let points = data.points;
+    let moments = weighted_moments(points, weights)?;
     if settings.model == ModelKind::Ggmm {
         let mut tube = Vec::new();
-        let test = settings.acag.curvature_test;
+        let test = (settings.acag.curvature_test, data.point_count());
         if let Some((acag, _, _)) =
-            AcaG::fit_passing(points, weights, floor, &mut tube, test, data.point_count())
+            AcaG::fit_passing(points, weights, &moments, floor, &mut tube, test)
         {
             return Some((Component::AcaG(acag), TubeCache::new(&acag, tube)));
         }
     }
-    Gaussian::fit_weighted(points, weights, floor)
-        .map(|g| (Component::Gaussian(g), TubeCache::default()))
+    Gaussian::from_moments(&moments, floor).map(|g| (Component::Gaussian(g), TubeCache::default()))
 }
 
 /// The new parameters of one component (acag-spec §8.3–8.4). With the safeguard, the fresh
@@ -324,15 +324,14 @@ fn update_component(
     let test = settings.acag.curvature_test;
     let nearest = density == DensityMode::Nearest;
     let mut fresh_tube = Vec::new();
+    // One pass for the weighted moments, which the fresh AcaG's frame and every Gaussian
+    // fitted below share.
+    let moments = weighted_moments(points, weights);
+    let gaussian = || moments.and_then(|m| Gaussian::from_moments(&m, floor));
     // The fresh fit: an AcaG if the curvature test passes, else a Gaussian.
-    let fitted = AcaG::fit_passing(
-        points,
-        weights,
-        floor,
-        &mut fresh_tube,
-        test,
-        data.point_count(),
-    );
+    let judged = (test, data.point_count());
+    let fitted = moments
+        .and_then(|m| AcaG::fit_passing(points, weights, &m, floor, &mut fresh_tube, judged));
     let fresh = match fitted {
         Some((acag, _, moments)) => {
             let ll = if nearest {
@@ -343,7 +342,7 @@ fn update_component(
             let tube = TubeCache::new(&acag, fresh_tube);
             Some((ll, Component::AcaG(acag), tube))
         }
-        _ => Gaussian::fit_weighted(points, weights, floor).map(|g| {
+        _ => gaussian().map(|g| {
             let c = Component::Gaussian(g);
             (
                 c.weighted_log_likelihood(points, weights, density),
@@ -379,10 +378,7 @@ fn update_component(
             .as_ref()
             .filter(|(_, c, _)| matches!(c, Component::Gaussian(_)))
             .map(|(ll, c, _)| (*ll, c.clone()))
-            .or_else(|| {
-                Gaussian::fit_weighted(points, weights, floor)
-                    .map(|g| score(Component::Gaussian(g)))
-            }),
+            .or_else(|| gaussian().map(|g| score(Component::Gaussian(g)))),
         Component::AcaG(g) => match &old_moments {
             Some(m) => g.with_moments(m, floor),
             None => g.with_variances(points, weights, floor),
@@ -591,7 +587,7 @@ fn m_step(
     old_tubes.resize_with(current.len(), TubeCache::default);
     for (j, (component, tube)) in current.components.iter().zip(old_tubes).enumerate() {
         let r = &responsibilities[j * n..(j + 1) * n];
-        let mass: f64 = r.iter().sum();
+        let mass = ordered_sum(r);
         let fitted = if mass < dead_mass {
             None
         } else if mass < 5.0 && matches!(component, Component::AcaG(_)) {

@@ -66,8 +66,13 @@ impl Gaussian {
     /// `floor` on the diagonal (acag-spec §7 regularisation). `None` if the weights sum to
     /// zero or the result is degenerate.
     pub fn fit_weighted(points: &[[f64; 2]], weights: &[f64], floor: f64) -> Option<Self> {
-        let (total, mean, scatter) = weighted_moments(points, weights)?;
-        let _ = total;
+        Gaussian::from_moments(&weighted_moments(points, weights)?, floor)
+    }
+
+    /// [`Gaussian::fit_weighted`] from the points' [`weighted_moments`] (which a caller
+    /// fitting an AcaG to the same weights has already computed).
+    pub fn from_moments(moments: &Moments, floor: f64) -> Option<Self> {
+        let (_, mean, scatter) = *moments;
         Gaussian::new(
             mean,
             Covariance2 {
@@ -126,13 +131,14 @@ pub struct Conditional {
     pub variance: f64,
 }
 
+/// Weighted total, mean and (biased) scatter of 2-D points, as [`weighted_moments`] gives
+/// them.
+pub type Moments = (f64, [f64; 2], Covariance2);
+
 /// Weighted total, mean and (biased) scatter of 2-D points; `None` if the weights sum to
 /// zero. One pass over the data, accumulating about the first point so that the running
 /// sums stay small whatever the data's offset.
-pub fn weighted_moments(
-    points: &[[f64; 2]],
-    weights: &[f64],
-) -> Option<(f64, [f64; 2], Covariance2)> {
+pub fn weighted_moments(points: &[[f64; 2]], weights: &[f64]) -> Option<Moments> {
     let origin = *points.first()?;
     // Two independent lanes of accumulators break the add dependency chain (so the loop
     // runs at the machine's throughput, not its latency) without spilling registers.

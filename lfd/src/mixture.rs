@@ -26,18 +26,21 @@ impl Component {
     }
 
     /// `Σ_n w_n log p(ξ_n)` over the points with positive weight.
+    ///
+    /// Out of line and specialised per kind: inlined into the M-step, the running sum was
+    /// kept on the stack (a store and a load per point), which profiles showed as most of
+    /// the M-step's own time. The sum is the same, in the same order.
+    #[inline(never)]
     pub fn weighted_log_likelihood(
         &self,
         points: &[[f64; 2]],
         weights: &[f64],
         density: DensityMode,
     ) -> f64 {
-        points
-            .iter()
-            .zip(weights)
-            .filter(|(_, w)| **w > 0.0)
-            .map(|(p, w)| w * self.log_density(p, density))
-            .sum()
+        match self {
+            Component::Gaussian(g) => weighted_sum(points, weights, |p| g.log_density(p)),
+            Component::AcaG(g) => weighted_sum(points, weights, |p| g.log_density(p, density)),
+        }
     }
 
     /// Writes `offset + log p(ξ_n)` for every point into `out` (one dispatch per call, so
@@ -200,6 +203,25 @@ impl Mixture {
     ) -> f64 {
         e_step_kernel(self, points, weights, responsibilities, tubes)
     }
+}
+
+/// `Σ w f(p)` over the points of positive weight, in their order (from −0, as `sum` starts).
+#[inline(always)]
+fn weighted_sum(points: &[[f64; 2]], weights: &[f64], f: impl Fn(&[f64; 2]) -> f64) -> f64 {
+    let mut total = -0.0;
+    for (p, &w) in points.iter().zip(weights) {
+        if w > 0.0 {
+            total += w * f(p);
+        }
+    }
+    total
+}
+
+/// `Σ r` in order (out of line for the reason given at
+/// [`Component::weighted_log_likelihood`]).
+#[inline(never)]
+pub(crate) fn ordered_sum(values: &[f64]) -> f64 {
+    values.iter().sum()
 }
 
 vectorised! {
