@@ -332,6 +332,7 @@ fn update_component(
     let judged = (test, data.point_count());
     let fitted = moments
         .and_then(|m| AcaG::fit_passing(points, weights, &m, floor, &mut fresh_tube, judged));
+    let mut current_ll = None;
     let fresh = match fitted {
         Some((acag, _, moments)) => {
             let ll = if nearest {
@@ -343,12 +344,16 @@ fn update_component(
             Some((ll, Component::AcaG(acag), tube))
         }
         _ => gaussian().map(|g| {
-            let c = Component::Gaussian(g);
-            (
-                c.weighted_log_likelihood(points, weights, density),
-                c,
-                TubeCache::default(),
-            )
+            // A Gaussian that stays one is scored with its old parameters in the same pass.
+            let ll = match current {
+                Component::Gaussian(old) if settings.acag.safeguard => {
+                    let (fresh_ll, old_ll) = g.weighted_log_likelihood_beside(old, points, weights);
+                    current_ll = Some(old_ll);
+                    fresh_ll
+                }
+                _ => Component::Gaussian(g).weighted_log_likelihood(points, weights, density),
+            };
+            (ll, Component::Gaussian(g), TubeCache::default())
         }),
     };
     if !settings.acag.safeguard {
@@ -385,7 +390,11 @@ fn update_component(
         }
         .map(|g| score(Component::AcaG(g))),
     };
-    let old = [kept, Some(score(current.clone()))]
+    let unchanged = match current_ll {
+        Some(ll) => (ll, current.clone()),
+        None => score(current.clone()),
+    };
+    let old = [kept, Some(unchanged)]
         .into_iter()
         .flatten()
         .filter(|(ll, _)| !ll.is_nan())

@@ -104,6 +104,27 @@ impl Gaussian {
         self.log_normaliser - 0.5 * q
     }
 
+    /// `Σ_n w_n log p(ξ_n)` over the points of positive weight under this Gaussian and
+    /// under `other`, in one pass: each sum is the one
+    /// [`crate::mixture::Component::weighted_log_likelihood`] gives, in the same order, but
+    /// the two running sums advance side by side instead of one pass after the other.
+    #[inline(never)]
+    pub fn weighted_log_likelihood_beside(
+        &self,
+        other: &Gaussian,
+        points: &[[f64; 2]],
+        weights: &[f64],
+    ) -> (f64, f64) {
+        let (mut mine, mut theirs) = (-0.0, -0.0);
+        for (p, &w) in points.iter().zip(weights) {
+            if w > 0.0 {
+                mine += w * self.log_density(p);
+                theirs += w * other.log_density(p);
+            }
+        }
+        (mine, theirs)
+    }
+
     /// GMR conditional given the first coordinate (acag-spec §9.1): `(log p(t), E[x|t],
     /// Var[x|t])`.
     pub fn condition_on_time(&self, t: f64) -> Conditional {
@@ -185,6 +206,33 @@ pub fn weighted_moments(points: &[[f64; 2]], weights: &[f64]) -> Option<Moments>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_log_likelihoods_in_one_pass_are_the_two_passes_to_the_bit() {
+        use crate::acag::DensityMode;
+        use crate::mixture::Component;
+        let points: Vec<[f64; 2]> = (0..301)
+            .map(|i| [i as f64 * 0.01, (i as f64 * 0.37).sin()])
+            .collect();
+        // Zero weights are skipped by both.
+        let weights: Vec<f64> = (0..301).map(|i| ((i % 5) as f64) * 0.3).collect();
+        let a = Gaussian::fit_weighted(&points, &weights, 1e-6).expect("fits");
+        let b = Gaussian::new(
+            [1.0, 0.2],
+            Covariance2 {
+                tt: 0.4,
+                tx: -0.1,
+                xx: 0.9,
+            },
+        )
+        .expect("valid");
+        let (mine, theirs) = a.weighted_log_likelihood_beside(&b, &points, &weights);
+        let one = |g: Gaussian| {
+            Component::Gaussian(g).weighted_log_likelihood(&points, &weights, DensityMode::Nearest)
+        };
+        assert_eq!(mine.to_bits(), one(a).to_bits());
+        assert_eq!(theirs.to_bits(), one(b).to_bits());
+    }
 
     #[test]
     fn density_integrates_to_one_and_matches_closed_form() {

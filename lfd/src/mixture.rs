@@ -253,13 +253,11 @@ vectorised! {
                     }
                     // Exact values where the cache has them, bounds elsewhere (made exact
                     // below where they can matter).
+                    // Both are computed and one selected, so that the loop vectorises.
                     for ((o, p), &(s, d)) in row.iter_mut().zip(points).zip(&cache.coords) {
-                        *o = offset
-                            + if s.is_nan() {
-                                g.log_density_bound(p)
-                            } else {
-                                g.log_density_at(s, d)
-                            };
+                        let bound = g.log_density_bound(p);
+                        let exact = g.log_density_at(s, d);
+                        *o = offset + if s.is_nan() { bound } else { exact };
                     }
                     acags.push((j, g));
                 }
@@ -278,10 +276,15 @@ vectorised! {
             const PRUNE: f64 = 40.0;
             let mut best = vec![f64::NEG_INFINITY; n];
             for (j, row) in responsibilities.chunks_exact(n).enumerate() {
-                let cached = &tubes[j].coords;
-                let is_acag = acags.iter().any(|(a, _)| *a == j);
-                for (i, (b, &value)) in best.iter_mut().zip(row).enumerate() {
-                    if !is_acag || !cached[i].0.is_nan() {
+                if acags.iter().any(|(a, _)| *a == j) {
+                    // Bounds do not count: a point not projected adds −∞, which `max` skips
+                    // (`best` is never NaN), so that the loop has no branch.
+                    let cached = &tubes[j].coords;
+                    for ((b, &value), &(s, _)) in best.iter_mut().zip(row).zip(cached) {
+                        *b = b.max(if s.is_nan() { f64::NEG_INFINITY } else { value });
+                    }
+                } else {
+                    for (b, &value) in best.iter_mut().zip(row) {
                         *b = b.max(value);
                     }
                 }
