@@ -74,6 +74,26 @@ async fn server_on_zenoh(tag: &str) -> (Harness, zenoh::Session) {
     (h, session)
 }
 
+/// A subscriber on the robot `baxter-left`'s trajectory key and one on skill `id`'s
+/// rollouts: the two keys every rollout is published on.
+async fn rollout_subscribers(
+    session: &zenoh::Session,
+    id: &str,
+) -> (RolloutSubscriber, RolloutSubscriber) {
+    let robot = session
+        .declare_subscriber("quill/robots/baxter-left/trajectory")
+        .await
+        .unwrap();
+    let rollouts = session
+        .declare_subscriber(format!("quill/skills/{id}/rollouts"))
+        .await
+        .unwrap();
+    (robot, rollouts)
+}
+
+type RolloutSubscriber =
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     let (h, session) = server_on_zenoh("zenoh").await;
@@ -105,14 +125,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
         .declare_subscriber("quill/jobs/*/progress")
         .await
         .unwrap();
-    let rollouts = session
-        .declare_subscriber(format!("quill/skills/{id}/rollouts"))
-        .await
-        .unwrap();
-    let robot = session
-        .declare_subscriber("quill/robots/baxter-left/trajectory")
-        .await
-        .unwrap();
+    let (robot, rollouts) = rollout_subscribers(&session, &id).await;
     // Declarations take a moment to reach the server's session.
     tokio::time::sleep(Duration::from_millis(1000)).await;
 
@@ -205,14 +218,7 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
         wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
         "succeeded"
     );
-    let robot = session
-        .declare_subscriber("quill/robots/baxter-left/trajectory")
-        .await
-        .unwrap();
-    let rollouts = session
-        .declare_subscriber(format!("quill/skills/{id}/rollouts"))
-        .await
-        .unwrap();
+    let (robot, rollouts) = rollout_subscribers(&session, &id).await;
     tokio::time::sleep(Duration::from_millis(1000)).await;
 
     let burst = 30;
@@ -221,7 +227,10 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
     let mut sent = std::collections::BTreeSet::new();
     for (status, rollout) in futures_util::future::join_all(requests).await {
         assert_eq!(status, 200, "{rollout}");
-        assert!(rollout.to_string().len() > 65_535, "one batch holds it");
+        assert!(
+            rollout.to_string().len() > 65_535,
+            "a rollout this small fits in one 64 KB batch and does not test the queue"
+        );
         sent.insert(rollout["rollout"].as_str().unwrap().to_string());
     }
     assert_eq!(sent.len(), burst, "every rollout has its own id");

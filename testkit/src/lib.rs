@@ -56,6 +56,16 @@ pub async fn open(json5: &str) -> zenoh::Session {
         .unwrap()
 }
 
+/// Puts `body` on `key` as the server publishes rollouts: waiting for room in the transmit
+/// queue (`CongestionControl::Block`) instead of dropping it, since a trajectory is often
+/// larger than the queue (docs/architecture.md, §Zenoh).
+pub async fn put_whole(session: &zenoh::Session, key: &str, body: String) -> zenoh::Result<()> {
+    session
+        .put(key, body)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+}
+
 /// The workspace's root directory.
 pub fn workspace_root() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))

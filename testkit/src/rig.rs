@@ -147,11 +147,8 @@ impl Rig {
     /// in the transmit queue rather than dropping it).
     pub async fn send(&self, trajectory: &Trajectory) {
         let body = serde_json::to_string(trajectory).unwrap();
-        self.client
-            .put(self.bridge_config.keys().trajectory(), body)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .await
-            .unwrap();
+        let key = self.bridge_config.keys().trajectory();
+        crate::put_whole(&self.client, &key, body).await.unwrap();
     }
 
     pub async fn stop(mut self) {

@@ -346,10 +346,7 @@ impl FaultyArm {
         let mut status = Collector::subscribe(&self.world.client, &keys.status()).await;
         tokio::time::sleep(Duration::from_millis(1500)).await;
         let body = serde_json::to_string(&circle(201, 0.03, 3.0)).unwrap();
-        self.world
-            .client
-            .put(keys.trajectory(), body)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
+        quill_testkit::put_whole(&self.world.client, &keys.trajectory(), body)
             .await
             .unwrap();
         let seen = status

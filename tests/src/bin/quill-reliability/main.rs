@@ -487,9 +487,7 @@ async fn stale_robot(cycles: usize, seed: u64) -> Result<()> {
             })
             .collect();
         let body = serde_json::json!({"format": "quill.trajectory/1", "rollout": id, "frame": "paper", "t": t, "p": p});
-        site.client
-            .put(keys.trajectory(), body.to_string())
-            .congestion_control(zenoh::qos::CongestionControl::Block)
+        quill_testkit::put_whole(&site.client, &keys.trajectory(), body.to_string())
             .await
             .map_err(anyhow::Error::msg)?;
         let seen = status
