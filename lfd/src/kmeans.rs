@@ -67,6 +67,12 @@ pub fn kmeans_weighted(
                 .fold(f64::INFINITY, f64::min);
         }
         sums.fill([0.0; 3]);
+        // The sums of the cluster whose run of points is being added (consecutive points of
+        // a stroke mostly share one) are held here and written back when the cluster
+        // changes: the same additions in the same order as adding into `sums` directly,
+        // without a store and a reload per point, which made each point wait for the last.
+        let mut run_label = usize::MAX;
+        let mut run = [0.0; 3];
         let mut changed = false;
         let per_point = points
             .iter()
@@ -97,7 +103,17 @@ pub fn kmeans_weighted(
                 *upper = first;
                 *lower = second;
             }
-            add_to_sums(&mut sums[*label], p, weights.map_or(1.0, |w| w[i]));
+            if *label != run_label {
+                if let Some(done) = sums.get_mut(run_label) {
+                    *done = run;
+                }
+                run = sums[*label];
+                run_label = *label;
+            }
+            add_to_sums(&mut run, p, weights.map_or(1.0, |w| w[i]));
+        }
+        if let Some(done) = sums.get_mut(run_label) {
+            *done = run;
         }
         if !changed {
             break;
