@@ -359,11 +359,7 @@ impl AcaG {
         tube: &mut Vec<(f64, f64)>,
     ) -> Option<(AcaG, Frame, TubeMoments)> {
         let frame = Frame::fit(points, weights)?;
-        let (a, b) = fit_parabola(&frame, points, weights)?;
-        let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
-        tube.clear();
-        let moments = shape.tube_moments(points, tube, weights);
-        Some((shape.with_moments(&moments, floor)?, frame, moments))
+        AcaG::axis_in(&frame, points, weights)?.with_tube(frame, points, weights, floor, tube)
     }
 
     /// [`AcaG::fit_with_tube`] when its result passes the curvature `test` (judged on
@@ -381,17 +377,34 @@ impl AcaG {
         (test, point_count): (CurvatureTest, usize),
     ) -> Option<(AcaG, Frame, TubeMoments)> {
         let frame = Frame::from_moments(moments)?;
-        let (a, b) = fit_parabola(&frame, points, weights)?;
-        let shape = AcaG::new(&frame, a, b, 1.0, 1.0)?;
-        if test.needs_variances() || shape.passes(test, &frame, point_count) {
-            tube.clear();
-            let moments = shape.tube_moments(points, tube, weights);
-            let acag = shape.with_moments(&moments, floor)?;
-            acag.passes(test, &frame, point_count)
-                .then_some((acag, frame, moments))
-        } else {
-            None
+        let axis = AcaG::axis_in(&frame, points, weights)?;
+        if !test.needs_variances() && !axis.passes(test, &frame, point_count) {
+            return None;
         }
+        axis.with_tube(frame, points, weights, floor, tube)
+            .filter(|(acag, frame, _)| acag.passes(test, frame, point_count))
+    }
+
+    /// The weighted least-squares parabola axis in `frame` (acag-spec §8.3), with unit
+    /// variances until [`AcaG::with_tube`] estimates them.
+    fn axis_in(frame: &Frame, points: &[[f64; 2]], weights: &[f64]) -> Option<AcaG> {
+        let (a, b) = fit_parabola(frame, points, weights)?;
+        AcaG::new(frame, a, b, 1.0, 1.0)
+    }
+
+    /// This axis with the variances of the points' tube coordinates under it (left in
+    /// `tube`), its frame and those coordinates' moments.
+    fn with_tube(
+        self,
+        frame: Frame,
+        points: &[[f64; 2]],
+        weights: &[f64],
+        floor: f64,
+        tube: &mut Vec<(f64, f64)>,
+    ) -> Option<(AcaG, Frame, TubeMoments)> {
+        tube.clear();
+        let moments = self.tube_moments(points, tube, weights);
+        Some((self.with_moments(&moments, floor)?, frame, moments))
     }
 
     /// The same geometry with Σ1, Σ2 re-estimated from weighted squared arc lengths and

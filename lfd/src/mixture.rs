@@ -252,8 +252,8 @@ vectorised! {
                         cache.reset(g, n);
                     }
                     // Exact values where the cache has them, bounds elsewhere (made exact
-                    // below where they can matter).
-                    // Both are computed and one selected, so that the loop vectorises.
+                    // below where they can matter); both are computed and one selected, so
+                    // that the loop vectorises.
                     for ((o, p), &(s, d)) in row.iter_mut().zip(points).zip(&cache.coords) {
                         let bound = g.log_density_bound(p);
                         let exact = g.log_density_at(s, d);
