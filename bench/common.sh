@@ -1,17 +1,21 @@
 # Sourced by the bench scripts that compare against the peers (from the repository root):
-# sets PY to the peers' Python (making its virtualenv on first use) and bin to a freshly
-# built release quill-server; `table` and `publish` write docs/benchmarks.md.
+# sets PY to the peers' Python (making its virtualenv on first use), bin to a freshly
+# built release quill-server and learner to the lean `quill` binary beside it (what the
+# learning benchmarks time); `table` and `publish` write docs/benchmarks.md.
 venv=${PEERS_VENV:-$HOME/.cache/quill-peers-venv}
 [ -x "$venv/bin/python" ] || bash bench/peers/setup.sh >/dev/null
 PY=$venv/bin/python
 # The whole workspace's binaries, not `-p quill-server`: a build of one package unifies
 # features differently and rebuilds shared dependencies in place, twice over with `cargo test`.
-# QUILL_BIN benchmarks a binary already built (another commit's, say) instead.
+# QUILL_BIN (the server) and QUILL_LEARN_BIN (`quill`, or any binary with its `learn`, such as
+# an older quill-server) benchmark binaries already built (another commit's, say) instead.
 if [ -n "${QUILL_BIN:-}" ]; then
   bin=$QUILL_BIN
+  learner=${QUILL_LEARN_BIN:-$QUILL_BIN}
 else
   cargo build --release -q --workspace --bins
   bin=${CARGO_TARGET_DIR:-target}/release/quill-server
+  learner=${QUILL_LEARN_BIN:-${CARGO_TARGET_DIR:-target}/release/quill}
 fi
 # What a script prints with `table` goes to its standard output and, at the end,
 # `publish NAME` writes it into its section of docs/benchmarks.md (bench/publish.py).

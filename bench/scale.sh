@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Learning at scale: `quill-server learn` (defaults, the whole process: median of hyperfine
+# Learning at scale: `quill learn` (defaults, the whole process: median of hyperfine
 # runs) and its peak RSS, beside the peer pipeline at K = 5 (its in-process total_ms, median
 # of 3, and its process's peak RSS), against the number of demos (3, 10, 30, 100, 300 of 永,
 # bench/hanzi/generate.py --seed 4242) and against the sampling rate (the 10-demo set
@@ -28,8 +28,8 @@ peer() { # file -> "total_ms peak_kb"
 }
 quill() { # file [options] -> "median_ms peak_kb"
   local f=$1; shift
-  hyperfine -N -w 1 -r "${RUNS:-10}" --export-json "$work/h.json" "$bin learn $f -q --out /dev/null $*" >/dev/null
-  /usr/bin/time -f "%M" -o "$work/quill.rss" "$bin" learn "$f" -q --out /dev/null "$@"
+  hyperfine -N -w 1 -r "${RUNS:-10}" --export-json "$work/h.json" "$learner learn $f -q --out /dev/null $*" >/dev/null
+  /usr/bin/time -f "%M" -o "$work/quill.rss" "$learner" learn "$f" -q --out /dev/null "$@"
   echo "$("$PY" -c "import json,sys; print(f\"{json.load(open(sys.argv[1]))['results'][0]['median']*1e3:.0f}\")" "$work/h.json") $(cat "$work/quill.rss")"
 }
 rows="$work/rows"

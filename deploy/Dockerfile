@@ -1,10 +1,10 @@
-# Multi-stage build of quill-server, quill-bridge and quill-viewer.
+# Multi-stage build of quill-server, quill-bridge, quill-viewer and quill (offline learn).
 #   docker build -f deploy/Dockerfile -t quill .
 FROM rust:1.95-bookworm AS build
 WORKDIR /src
 COPY . .
-RUN cargo build --release --locked -p quill-server -p quill-robot-bridge -p quill-viewer \
- && mkdir /out && cp target/release/quill-server target/release/quill-bridge target/release/quill-viewer /out/
+RUN cargo build --release --locked -p quill-server -p quill-robot-bridge -p quill-viewer -p quill-cli \
+ && mkdir /out && cp target/release/quill-server target/release/quill-bridge target/release/quill-viewer target/release/quill /out/
 
 FROM debian:bookworm-slim
 RUN useradd --system --create-home --home-dir /var/lib/quill quill \

@@ -1,76 +1,7 @@
-//! What Quill's three programs (`quill-server`, `quill-bridge`, `quill-viewer`) share as
-//! processes: log set-up, where a command's output goes, and the stop signals. It lives in
-//! this crate because every program links it.
+//! What Quill's programs share as processes: the command line, logging and output (from
+//! `quill_cli::process`, re-exported here), and the stop signals, which need tokio.
 
-/// A program's command line: the logging options and one of its subcommands `C`.
-#[derive(Debug, clap::Parser)]
-pub struct CommandLine<C: clap::Subcommand> {
-    /// The logging options.
-    #[command(flatten)]
-    pub log: LogArgs,
-    /// What to do.
-    #[command(subcommand)]
-    pub command: C,
-}
-
-impl<C: clap::Subcommand> CommandLine<C> {
-    /// Parses the process's arguments for the program `name` at `version`, which `--help`
-    /// describes as `about`; with a bad argument (or `--help`, `--version`) it prints clap's
-    /// message and exits.
-    pub fn parse_as(name: &'static str, version: &'static str, about: &'static str) -> Self {
-        use clap::{CommandFactory, FromArgMatches};
-        let mut command = Self::command()
-            .name(name)
-            .bin_name(name)
-            .version(version)
-            .about(about);
-        let matches = command.get_matches_mut();
-        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut command).exit())
-    }
-}
-
-/// The `--log-format` option every program takes (flattened into its command line).
-#[derive(Debug, Clone, clap::Args)]
-pub struct LogArgs {
-    /// Log format on standard error.
-    #[arg(long, global = true, value_parser = ["text", "json"], default_value = "text")]
-    pub log_format: String,
-}
-
-impl LogArgs {
-    /// Starts logging in the chosen format; see [`init_logging`].
-    pub fn init(&self, default_filter: &str) {
-        init_logging(default_filter, self.log_format == "json");
-    }
-}
-
-/// Logs to standard error, filtered by `QUILL_LOG` (an `EnvFilter` directive) or else by
-/// `default_filter`; one JSON object per line with `json`.
-pub fn init_logging(default_filter: &str, json: bool) {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("QUILL_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter));
-    let logs = tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(filter);
-    if json {
-        logs.json().init();
-    } else {
-        logs.init();
-    }
-}
-
-/// Writes a command's output `text` to the file `out`, or to standard output when there is
-/// none; an error names the file.
-pub fn write_output(out: Option<&std::path::Path>, text: &str) -> std::io::Result<()> {
-    match out {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("writing {}: {e}", path.display()))),
-        None => {
-            println!("{text}");
-            Ok(())
-        }
-    }
-}
+pub use quill_cli::process::{CommandLine, LogArgs, init_logging, write_output};
 
 /// Returns at SIGINT, or at SIGTERM (what systemd and `docker stop` send).
 pub async fn shutdown_signal() {

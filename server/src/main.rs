@@ -1,5 +1,6 @@
 //! `quill-server`: Quill's skill server. This binary is a thin shell over the library
-//! crates; each subcommand lives in its own module under `cmd/`.
+//! crates: `serve` and `demo` live in their own modules under `cmd/`, `learn` and `rollout`
+//! in `quill_cli` (which the lean `quill` binary runs too).
 
 mod cmd;
 
@@ -11,11 +12,11 @@ enum Command {
     /// The whole loop on embedded defaults: server, simulated Baxter, recording and figures.
     Demo(cmd::demo::DemoArgs),
     /// Learn a skill from a demonstration set (JSON or CSV) and write the skill JSON.
-    Learn(cmd::learn::LearnArgs),
+    Learn(quill_cli::learn::LearnArgs),
     /// Serve the HTTP API, storage and learning jobs until SIGINT or SIGTERM.
     Serve(cmd::serve::ServeArgs),
     /// Roll a skill file out to a trajectory file (what the server publishes on Zenoh).
-    Rollout(cmd::rollout::RolloutArgs),
+    Rollout(quill_cli::rollout::RolloutArgs),
 }
 
 fn main() {
@@ -32,10 +33,10 @@ fn main() {
     };
     cli.log.init(default_level);
     let result = match cli.command {
-        Command::Learn(args) => cmd::learn::run(args),
+        Command::Learn(args) => quill_cli::learn::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Serve(args) => cmd::serve::run(args),
-        Command::Rollout(args) => cmd::rollout::run(args),
+        Command::Rollout(args) => quill_cli::rollout::run(args),
     };
     if let Err(error) = result {
         // One line, as architecture.md §3 promises.

@@ -20,13 +20,15 @@ fn profile_dir() -> PathBuf {
 }
 
 /// Quill's programs, by file name.
-const PROGRAMS: [&str; 3] = ["quill-server", "quill-bridge", "quill-viewer"];
+const PROGRAMS: [&str; 4] = ["quill", "quill-server", "quill-bridge", "quill-viewer"];
 
 /// What the programs are built from, relative to the workspace root.
-const SOURCES: [&str; 12] = [
+const SOURCES: [&str; 14] = [
     "Cargo.lock",
     "Cargo.toml",
     "lfd",
+    "cli/src",
+    "cli/Cargo.toml",
     "wire/src",
     "wire/Cargo.toml",
     "server",

@@ -1,6 +1,4 @@
-//! One module per subcommand.
+//! One module per server subcommand (`learn` and `rollout` are `quill_cli`'s).
 
 pub mod demo;
-pub mod learn;
-pub mod rollout;
 pub mod serve;

@@ -1,5 +1,6 @@
-//! `quill-server rollout`: a skill file rolled out offline to a trajectory file (the same
-//! payload the server publishes on Zenoh), for `quill-bridge ik` and the viewer.
+//! `rollout SKILL.json` (`quill rollout`, `quill-server rollout`): a skill file rolled out
+//! offline to a trajectory file (the same payload the server publishes on Zenoh), for
+//! `quill-bridge ik` and the viewer.
 
 use std::path::PathBuf;
 
@@ -48,6 +49,6 @@ pub fn run(args: RolloutArgs) -> Result<()> {
     let mut trajectory = skill.rollout(&request)?;
     trajectory.rollout = "offline".into();
     let body = serde_json::to_string(&trajectory)?;
-    quill_bridge::process::write_output(args.out.as_deref(), &body)?;
+    crate::process::write_output(args.out.as_deref(), &body)?;
     Ok(())
 }

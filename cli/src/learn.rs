@@ -1,4 +1,5 @@
-//! `quill-server learn DEMOS.json`: learn a skill offline and write its JSON.
+//! `learn DEMOS.json` (`quill learn`, `quill-server learn`): learn a skill offline and write
+//! its JSON.
 
 use std::io::Write;
 use std::path::PathBuf;

@@ -1,12 +1,13 @@
-//! `quill-server learn` as a user runs it: a real process, real files, exit codes and the
-//! one-line errors.
+//! `quill learn` and `quill rollout` as a user runs them: a real process, real files, exit
+//! codes and the one-line errors. (`quill-server learn` runs the same code; the server's
+//! tests check that it is wired to it.)
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use std::process::Command;
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_quill-server"))
+    Command::new(env!("CARGO_BIN_EXE_quill"))
 }
 
 fn data(name: &str) -> String {
@@ -145,5 +146,70 @@ fn bad_input_fails_with_one_line_naming_the_sample() {
         .expect("runs");
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("time_stretch"));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn learns_what_the_library_learns_and_rolls_it_out() {
+    let dir = temp_dir("rollout");
+    let skill_path = dir.join("skill.json");
+    let status = bin()
+        .args(["learn", &data("u4eba_n3.json"), "-q", "--out"])
+        .arg(&skill_path)
+        .status()
+        .expect("runs");
+    assert!(status.success());
+    let written = lfd::Skill::from_json(&std::fs::read_to_string(&skill_path).expect("written"))
+        .expect("a skill");
+    let set =
+        lfd::DemoSet::from_json(&std::fs::read_to_string(data("u4eba_n3.json")).expect("data"))
+            .expect("demos");
+    let mut learned = lfd::learn(&set, &lfd::LearnConfig::default()).expect("learns");
+    learned.stats.learn_ms = written.stats.learn_ms;
+    assert_eq!(
+        written.to_json(),
+        learned.to_json(),
+        "the binary learns what the library does"
+    );
+
+    let output = bin()
+        .args(["rollout"])
+        .arg(&skill_path)
+        .args(["--scale", "2", "--dt", "0.02"])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let trajectory: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("a trajectory on stdout");
+    assert_eq!(trajectory["rollout"], "offline");
+    let expected = learned
+        .rollout(&lfd::RolloutRequest {
+            scale: Some(2.0),
+            dt: Some(0.02),
+            ..lfd::RolloutRequest::default()
+        })
+        .expect("rolls out");
+    assert_eq!(trajectory["t"], serde_json::json!(expected.t));
+    assert_eq!(trajectory["p"], serde_json::json!(expected.p));
+
+    let output = bin()
+        .args(["rollout", "/nonexistent/skill.json"])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.starts_with("quill: ") && stderr.contains("/nonexistent/skill.json"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+
+    // The lean binary has the offline commands only.
+    let output = bin().args(["serve"]).output().expect("runs");
+    assert!(!output.status.success());
     let _ = std::fs::remove_dir_all(dir);
 }
