@@ -5,7 +5,6 @@
 //! plus the pen-up transitions.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
@@ -23,6 +22,7 @@ use crate::preprocess::Scaling;
 use crate::progress::{Event, Observer, Silent, Stage};
 use crate::rate::to_working_rate;
 use crate::rest::trim_rests;
+use crate::schedule::{StrokeSteps, parallel_map, stroke_pipeline};
 use crate::selection::{DemoDistances, Selection, SelectionMode, StrokePairs, select, take_pair};
 use crate::skill::{
     AcagFrame, AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT,
@@ -108,85 +108,63 @@ pub fn learn_with_threads(
     let pairs: Vec<Mutex<StrokePairs>> = pairs.into_iter().map(Mutex::new).collect();
 
     // Strokes align independently, (stroke, coordinate) mixtures fit independently, and
-    // strokes turn into DMPs independently: each phase runs on all cores.
-    let stroke_indices: Vec<usize> = (0..strokes).collect();
-    let aligned = parallel_map(&stroke_indices, threads, |&k| {
-        observer.event(&Event::Stage {
-            stroke: k,
-            stage: Stage::Align,
-        });
-        let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
-        let mut known = |a: usize, b: usize| {
-            let mut cache = pairs[k].lock().ok()?;
-            take_pair(&mut cache, used[a], used[b])
-        };
-        let mut stroke = align_with(&parts, config.align, config.dtw_band, &mut known);
-        stroke.reference = stroke.reference.map(|r| used[r]);
-        stroke
-    });
-    drop(pairs);
-    let aligned: Vec<AlignedStroke> = aligned
-        .into_iter()
-        .enumerate()
-        .map(|(k, a)| a.ok_or_else(|| stopped(k, 0)))
-        .collect::<Result<_, _>>()?;
-    if observer.cancelled() {
-        return Err(LearnError::Cancelled);
-    }
-
-    let mut tasks: Vec<(usize, usize)> = (0..strokes)
-        .flat_map(|k| (0..dims).map(move |d| (k, d)))
-        .collect();
-    // Largest first, so that the last task to start is a small one (balanced cores).
-    let size = |k: usize| aligned[k].demos.iter().map(|d| d.t.len()).sum::<usize>();
-    tasks.sort_by_key(|&(k, _)| std::cmp::Reverse(size(k)));
-    let results = parallel_map(&tasks, threads, |&(k, d)| {
-        fit_coordinate(&aligned[k], k, d, config, observer)
-    });
-    let mut fitted: Vec<Option<FittedMixture>> = (0..tasks.len()).map(|_| None).collect();
-    for (result, &(k, d)) in results.into_iter().zip(&tasks) {
-        fitted[k * dims + d] = Some(result.ok_or_else(|| stopped(k, d))??);
-    }
-    let fitted: Vec<FittedMixture> = fitted.into_iter().flatten().collect();
-
-    let strokes_done = parallel_map(&stroke_indices, threads, |&k| {
-        let stroke = &aligned[k];
-        let mixtures = &fitted[k * dims..(k + 1) * dims];
-        observer.event(&Event::Stage {
-            stroke: k,
-            stage: Stage::Regression,
-        });
-        let gmr = regression_curve(mixtures, stroke.duration, config);
-        observer.event(&Event::Stage {
-            stroke: k,
-            stage: Stage::Dmp,
-        });
-        let (start, end) = stroke.mean_endpoints();
-        let target = pin_ends(
-            &gmr.t,
-            &gmr.mean,
-            &start,
-            &end,
-            stroke.duration,
-            config.end_pin,
-        );
-        let (dmp, (t, p)) = fit_dmp(&gmr.t, &target, stroke, config)?;
-        Ok::<_, LearnError>(SkillStroke {
-            duration: stroke.duration,
-            alignment: AlignmentReport {
-                method: config.align,
-                reference_demo: stroke.reference,
-            },
-            mixtures: mixtures.iter().map(|m| m.report.clone()).collect(),
-            gmr,
-            dmp,
-            rollout: Path { t, p },
-        })
-    });
-    let mut skill_strokes = Vec::with_capacity(strokes);
-    for (k, stroke) in strokes_done.into_iter().enumerate() {
-        skill_strokes.push(stroke.ok_or_else(|| stopped(k, 0))??);
-    }
+    // strokes turn into DMPs independently: each step runs as soon as what it needs is done,
+    // on all cores.
+    let steps = StrokeSteps {
+        align: |k: usize| {
+            observer.event(&Event::Stage {
+                stroke: k,
+                stage: Stage::Align,
+            });
+            let parts: Vec<_> = set.demos.iter().map(|d| &d.strokes[k]).collect();
+            let mut known = |a: usize, b: usize| {
+                let mut cache = pairs[k].lock().ok()?;
+                take_pair(&mut cache, used[a], used[b])
+            };
+            let mut stroke = align_with(&parts, config.align, config.dtw_band, &mut known);
+            stroke.reference = stroke.reference.map(|r| used[r]);
+            Ok(stroke)
+        },
+        fit: |stroke: &AlignedStroke, k: usize, d: usize| {
+            fit_coordinate(stroke, k, d, config, observer)
+        },
+        finish: |stroke: &AlignedStroke, mixtures: &[&FittedMixture], k: usize| {
+            observer.event(&Event::Stage {
+                stroke: k,
+                stage: Stage::Regression,
+            });
+            let gmr = regression_curve(mixtures, stroke.duration, config);
+            observer.event(&Event::Stage {
+                stroke: k,
+                stage: Stage::Dmp,
+            });
+            let (start, end) = stroke.mean_endpoints();
+            let target = pin_ends(
+                &gmr.t,
+                &gmr.mean,
+                &start,
+                &end,
+                stroke.duration,
+                config.end_pin,
+            );
+            let (dmp, (t, p)) = fit_dmp(&gmr.t, &target, stroke, config)?;
+            Ok(SkillStroke {
+                duration: stroke.duration,
+                alignment: AlignmentReport {
+                    method: config.align,
+                    reference_demo: stroke.reference,
+                },
+                mixtures: mixtures.iter().map(|m| m.report.clone()).collect(),
+                gmr,
+                dmp,
+                rollout: Path { t, p },
+            })
+        },
+        size: |stroke: &AlignedStroke, _k: usize| {
+            stroke.demos.iter().map(|d| d.t.len()).sum::<usize>()
+        },
+    };
+    let skill_strokes = stroke_pipeline(strokes, dims, threads, steps, || observer.cancelled())?;
     if observer.cancelled() {
         return Err(LearnError::Cancelled);
     }
@@ -306,47 +284,6 @@ pub(crate) fn rms_deviation(path: &Reproduction, target_t: &[f64], target: &[Vec
         .map(|(pi, qi)| pi.iter().zip(qi).map(|(x, y)| (x - y).powi(2)).sum::<f64>())
         .sum();
     (sum / t.len() as f64).sqrt()
-}
-
-/// `f` of every item on up to `threads` threads (scoped, taking items in order from a
-/// shared counter), results in the items' order; `None` where a worker stopped before
-/// storing its result.
-fn parallel_map<T: Sync, R: Send>(
-    items: &[T],
-    threads: usize,
-    f: impl Fn(&T) -> R + Sync,
-) -> Vec<Option<R>> {
-    let results: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
-    let work = || {
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(item) = items.get(i) else { break };
-            let result = f(item);
-            if let Ok(mut slot) = results[i].lock() {
-                *slot = Some(result);
-            }
-        }
-    };
-    std::thread::scope(|scope| {
-        for _ in 1..threads.min(items.len()).max(1) {
-            scope.spawn(work);
-        }
-        work();
-    });
-    results
-        .into_iter()
-        .map(|slot| slot.into_inner().ok().flatten())
-        .collect()
-}
-
-/// The error for a result a worker thread never stored.
-fn stopped(stroke: usize, dim: usize) -> LearnError {
-    LearnError::Mixture {
-        stroke,
-        dim,
-        reason: "a worker thread stopped unexpectedly".into(),
-    }
 }
 
 /// A fitted mixture's report and regression.
@@ -530,7 +467,7 @@ pub(crate) fn component_reports(mixture: &Mixture, scaling: &Scaling) -> Vec<Com
 }
 
 /// GMR of every coordinate on a uniform grid over `[0, duration]`.
-fn regression_curve(mixtures: &[FittedMixture], duration: f64, config: &LearnConfig) -> GmrCurve {
+fn regression_curve(mixtures: &[&FittedMixture], duration: f64, config: &LearnConfig) -> GmrCurve {
     let t = regression_grid(duration, config);
     let mean = (0..t.len())
         .map(|i| mixtures.iter().map(|f| f.regression[i].0).collect())

@@ -42,6 +42,7 @@ pub mod random;
 pub mod rate;
 pub mod rest;
 pub mod rollout;
+mod schedule;
 pub mod selection;
 pub mod skill;
 mod vectorised;

@@ -77,6 +77,24 @@ fn is_deterministic_for_a_seed() {
 }
 
 #[test]
+fn the_skill_does_not_depend_on_the_number_of_threads() {
+    // 永 has five strokes of different lengths, so the steps of the stroke pipeline finish in
+    // a different order on every thread count.
+    let set = common::demos("u6c38_n3.json");
+    let config = LearnConfig::default();
+    let learn = |threads| {
+        let mut skill = lfd::learn_with_threads(&set, &config, &lfd::progress::Silent, threads)
+            .expect("learns");
+        skill.stats.learn_ms = 0.0;
+        skill
+    };
+    let one = learn(1);
+    for threads in [2, 3, 7] {
+        assert_eq!(learn(threads), one, "{threads} threads");
+    }
+}
+
+#[test]
 fn over_relaxed_em_reaches_as_likely_mixtures_in_fewer_iterations() {
     // Where plain EM crawls, over-relaxed steps get as far in fewer E- and M-steps; its
     // stopping rule is judged on plain steps, so it stops no earlier on a plateau. EM
