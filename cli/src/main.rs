@@ -24,9 +24,5 @@ fn main() {
         Command::Learn(args) => quill_cli::learn::run(args),
         Command::Rollout(args) => quill_cli::rollout::run(args),
     };
-    if let Err(error) = result {
-        // One line, as architecture.md §3 promises.
-        eprintln!("quill: {}", format!("{error:#}").replace('\n', " "));
-        std::process::exit(1);
-    }
+    quill_cli::process::exit_on_error("quill", result);
 }

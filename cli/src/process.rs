@@ -72,3 +72,13 @@ pub fn write_output(out: Option<&std::path::Path>, text: &str) -> std::io::Resul
         }
     }
 }
+
+/// Ends the program `name` after its command: on an error, prints it with its causes on one
+/// line of standard error (`name: reason: cause`, as architecture.md §3 promises) and exits
+/// with status 1; on success, returns (and the program exits with 0).
+pub fn exit_on_error(name: &str, result: anyhow::Result<()>) {
+    if let Err(error) = result {
+        eprintln!("{name}: {}", format!("{error:#}").replace('\n', " "));
+        std::process::exit(1);
+    }
+}

@@ -223,7 +223,12 @@ where
                 changed.notify_all();
                 return;
             }
+            let unwinding = StopOnUnwind {
+                board: &board,
+                changed: &changed,
+            };
             done = Some(run(step));
+            std::mem::forget(unwinding);
         }
     };
     std::thread::scope(|scope| {
@@ -254,6 +259,25 @@ where
         );
     }
     Ok(results)
+}
+
+/// Stops the pipeline if a step panics: the other workers would otherwise wait for its
+/// result forever instead of returning, and the panic reach the caller when the threads are
+/// joined.
+struct StopOnUnwind<'a> {
+    board: &'a Mutex<Board>,
+    changed: &'a Condvar,
+}
+
+impl Drop for StopOnUnwind<'_> {
+    fn drop(&mut self) {
+        let mut board = self
+            .board
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        board.stop = true;
+        self.changed.notify_all();
+    }
 }
 
 /// The error for a step whose worker stopped before storing its result.
@@ -376,6 +400,30 @@ mod tests {
                 let finishes = &runs[5 * 3..];
                 assert_eq!(finishes, &[1, 0, 1, 0, 1], "threads {threads}");
             }
+        }
+    }
+
+    #[test]
+    fn a_panicking_step_reaches_the_caller_instead_of_hanging_the_others() {
+        for threads in [1, 2, 4] {
+            let caught = std::panic::catch_unwind(|| {
+                stroke_pipeline(
+                    4,
+                    2,
+                    threads,
+                    StrokeSteps {
+                        align: |k: usize| Ok(k),
+                        fit: |_: &usize, k: usize, d: usize| {
+                            assert!((k, d) != (2, 1), "a step that panics");
+                            Ok(())
+                        },
+                        finish: |_: &usize, _: &[&()], _: usize| Ok(()),
+                        size: |_: &usize, _: usize| 0,
+                    },
+                    || false,
+                )
+            });
+            assert!(caught.is_err(), "threads {threads}");
         }
     }
 

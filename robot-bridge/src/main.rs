@@ -160,10 +160,7 @@ fn main() {
         Command::Ik(args) => ik(args),
         Command::Teach(args) => teach_command(args),
     };
-    if let Err(error) = result {
-        eprintln!("quill-bridge: {}", format!("{error:#}").replace('\n', " "));
-        std::process::exit(1);
-    }
+    quill_bridge::process::exit_on_error("quill-bridge", result);
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime> {

@@ -38,9 +38,5 @@ fn main() {
         Command::Serve(args) => cmd::serve::run(args),
         Command::Rollout(args) => quill_cli::rollout::run(args),
     };
-    if let Err(error) = result {
-        // One line, as architecture.md §3 promises.
-        eprintln!("quill-server: {}", format!("{error:#}").replace('\n', " "));
-        std::process::exit(1);
-    }
+    quill_cli::process::exit_on_error("quill-server", result);
 }

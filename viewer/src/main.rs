@@ -76,10 +76,7 @@ fn main() {
             duration,
         } => record(zenoh, prefix, out, duration),
     };
-    if let Err(error) = result {
-        eprintln!("quill-viewer: {}", format!("{error:#}").replace('\n', " "));
-        std::process::exit(1);
-    }
+    quill_bridge::process::exit_on_error("quill-viewer", result);
 }
 
 fn render(
