@@ -13,6 +13,9 @@ pub use quill_wire::{TRAJECTORY_FORMAT, Trajectory};
 /// The most samples a rollout may produce: what a robot bridge accepts in one trajectory.
 pub const MAX_ROLLOUT_SAMPLES: usize = quill_wire::MAX_TRAJECTORY_SAMPLES;
 
+/// The longest rollout (s): what a bridge accepts ([`quill_wire::MAX_TRAJECTORY_DURATION_S`]).
+pub const MAX_ROLLOUT_DURATION_S: f64 = quill_wire::MAX_TRAJECTORY_DURATION_S;
+
 /// How to roll a skill out. Every field is optional.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -136,6 +139,13 @@ impl Skill {
         if samples > MAX_ROLLOUT_SAMPLES as f64 {
             return Err(rollout_error(format!(
                 "about {samples:.0} samples exceed the limit of {MAX_ROLLOUT_SAMPLES}; raise `dt` or lower `duration`"
+            )));
+        }
+        // Each pause between strokes lasts at least one step.
+        let longest = total * factor + n as f64 * dt;
+        if !(longest <= MAX_ROLLOUT_DURATION_S) {
+            return Err(rollout_error(format!(
+                "the rollout would last about {longest:.0} s, over the limit of {MAX_ROLLOUT_DURATION_S} s; lower `duration`"
             )));
         }
         let similarity = Similarity {

@@ -170,6 +170,37 @@ fn bad_requests_are_rejected_with_a_reason() {
 }
 
 #[test]
+fn rollouts_longer_than_a_bridge_accepts_are_refused_with_the_duration() {
+    // A skill of 60 s strokes, slowed 20 times, would last 1,200 s in about 1,200 samples
+    // at dt = 1 s: within the sample limit, over the duration limit.
+    let mut slow = skill();
+    let strokes = slow.strokes.len() as f64;
+    for stroke in &mut slow.strokes {
+        stroke.dmp.tau = 60.0 / strokes;
+    }
+    let request = RolloutRequest {
+        duration: Some(20.0),
+        dt: Some(1.0),
+        ..RolloutRequest::default()
+    };
+    let err = slow.rollout(&request).expect_err("too long").to_string();
+    assert!(err.contains("over the limit of 1000 s"), "{err}");
+    assert!(err.contains("lower `duration`"), "{err}");
+    // Half as slow is within the limit, and what it makes the bridge's contract accepts.
+    let within = RolloutRequest {
+        duration: Some(10.0),
+        ..request
+    };
+    let trajectory = slow.rollout(&within).expect("rolls out");
+    assert!(
+        trajectory.duration_s() > 600.0,
+        "{}",
+        trajectory.duration_s()
+    );
+    trajectory.validate().expect("a bridge accepts it");
+}
+
+#[test]
 fn a_skill_read_from_json_rolls_out_identically_and_bad_skills_are_refused() {
     let skill = skill();
     let back = Skill::from_json(&skill.to_json()).expect("reads back");

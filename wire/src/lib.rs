@@ -25,4 +25,7 @@ pub use joints::{JointCommand, JointState};
 pub use keys::{Key, KeySpace, RobotKeys};
 pub use pen::PenSample;
 pub use status::{BridgeState, PlanReport, StatusEvent};
-pub use trajectory::{MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_SAMPLES, TRAJECTORY_FORMAT, Trajectory};
+pub use trajectory::{
+    MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_DURATION_S, MAX_TRAJECTORY_SAMPLES, TRAJECTORY_FORMAT,
+    Trajectory,
+};

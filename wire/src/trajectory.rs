@@ -12,6 +12,12 @@ pub const TRAJECTORY_FORMAT: &str = "quill.trajectory/1";
 /// is refused where it is made, and a received one where it arrives.
 pub const MAX_TRAJECTORY_SAMPLES: usize = 100_000;
 
+/// The longest trajectory, first to last sample (s): the sample limit at the bridge's default
+/// 100 Hz control rate. A bridge resamples a trajectory on its control grid, so its work and
+/// memory follow the duration, not the sample count: without this bound, two samples a
+/// lifetime apart would ask it for more commands than it can hold.
+pub const MAX_TRAJECTORY_DURATION_S: f64 = 1000.0;
+
 /// The largest trajectory payload a reader takes, bytes.
 pub const MAX_PAYLOAD_BYTES: usize = 16 * 1024 * 1024;
 
@@ -40,7 +46,8 @@ pub struct Trajectory {
 impl Trajectory {
     /// Parses a received payload and checks it: size, format, at least 2 and at most
     /// [`MAX_TRAJECTORY_SAMPLES`] samples, matching lengths, finite values, increasing
-    /// times, one dimension throughout. The error names the sample.
+    /// times over at most [`MAX_TRAJECTORY_DURATION_S`], one dimension throughout. The error
+    /// names the sample.
     pub fn from_payload(bytes: &[u8]) -> Result<Self, PayloadError> {
         if bytes.len() > MAX_PAYLOAD_BYTES {
             return Err(PayloadError(format!(
@@ -105,6 +112,13 @@ impl Trajectory {
             if let Some(d) = self.p[i].iter().position(|v| !v.is_finite()) {
                 return Err(PayloadError(format!("p[{i}][{d}] is not finite")));
             }
+        }
+        let duration = self.duration_s();
+        if !(duration <= MAX_TRAJECTORY_DURATION_S) {
+            return Err(PayloadError(format!(
+                "t[{}] - t[0] = {duration:.4e} s is over the limit of {MAX_TRAJECTORY_DURATION_S} s",
+                n - 1
+            )));
         }
         Ok(())
     }
@@ -180,5 +194,24 @@ mod tests {
         );
         let error = Trajectory::from_payload(long.as_bytes()).unwrap_err();
         assert!(error.to_string().contains("over the limit"), "{error}");
+    }
+
+    #[test]
+    fn a_trajectory_longer_than_the_duration_limit_is_refused() {
+        // Found by the trajectory_payload fuzz target: two samples 8.9e86 s apart made the
+        // bridge's planner try to allocate a command per control step.
+        let error = Trajectory::from_payload(
+            payload("[0,0.18,8.9e86]", "[[0,0],[0.1,0],[0.1,0.1]]", "").as_bytes(),
+        )
+        .unwrap_err();
+        let message = error.to_string();
+        assert!(message.contains("t[2] - t[0] = 8.9"), "{message}");
+        assert!(message.contains("limit of 1000 s"), "{message}");
+        let at_the_limit = format!("[0,{MAX_TRAJECTORY_DURATION_S}]");
+        let text = payload(&at_the_limit, "[[0,0],[0.1,0]]", "");
+        assert!(Trajectory::from_payload(text.as_bytes()).is_ok());
+        let over = format!("[0,{}]", MAX_TRAJECTORY_DURATION_S * (1.0 + 1e-12));
+        let text = payload(&over, "[[0,0],[0.1,0]]", "");
+        assert!(Trajectory::from_payload(text.as_bytes()).is_err());
     }
 }
