@@ -177,3 +177,29 @@ impl BridgeError {
         Self::Zenoh(error.to_string())
     }
 }
+
+/// `value` as a message shows it: plainly between 1e-4 and 1e9, in exponent form beyond, so
+/// that an absurd setting reads `1e300`, not three hundred digits.
+pub(crate) fn readable(value: f64) -> String {
+    let size = value.abs();
+    if size == 0.0 || !size.is_finite() || (1e-4..1e9).contains(&size) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
+#[cfg(test)]
+mod readable_tests {
+    #[test]
+    fn absurd_numbers_read_in_exponent_form_and_ordinary_ones_plainly() {
+        use super::readable;
+        assert_eq!(readable(1e300), "1e300");
+        assert_eq!(readable(-1e-300), "-1e-300");
+        assert_eq!(readable(0.005), "0.005");
+        assert_eq!(readable(1e9), "1e9");
+        assert_eq!(readable(123456.5), "123456.5");
+        assert_eq!(readable(0.0), "0");
+        assert_eq!(readable(f64::NAN), "NaN");
+    }
+}

@@ -277,13 +277,13 @@ fn teach_command(args: TeachArgs) -> Result<()> {
             Err(anyhow::anyhow!("--{name} must be positive, got {v}"))
         }
     };
+    let seconds = |name: &str, v: f64| {
+        Duration::try_from_secs_f64(positive(name, v)?)
+            .map_err(|_| anyhow::anyhow!("--{name} must be a finite number of seconds, got {v:e}"))
+    };
     let limits = RecordingLimits {
-        duration: args
-            .duration
-            .map(|d| positive("duration", d))
-            .transpose()?
-            .map(Duration::from_secs_f64),
-        idle: Duration::from_secs_f64(positive("idle", args.idle)?),
+        duration: args.duration.map(|d| seconds("duration", d)).transpose()?,
+        idle: seconds("idle", args.idle)?,
     };
     let settings = TeachSettings {
         contact_height_m: positive("contact-height", args.contact_height)?,

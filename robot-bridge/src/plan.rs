@@ -71,25 +71,43 @@ impl Default for PlanSettings {
     }
 }
 
+/// The most joint commands one plan streams: 2,000,000 is over half an hour at the highest
+/// control rate (1 kHz), five and a half hours at the default 100 Hz, and a few hundred MB of
+/// positions, so that no accepted trajectory and settings can exhaust the bridge's memory.
+pub const MAX_PLAN_COMMANDS: usize = 2_000_000;
+
 impl PlanSettings {
-    /// Checks that every number is usable.
+    /// Checks that every number is usable: positive, and at most a bound that keeps a plan's
+    /// time and memory bounded (a plan's length is its trajectory's, stretched by the
+    /// slow-down, at the control rate; the IK budget becomes a `Duration`).
     pub fn validate(&self) -> Result<(), Rejection> {
         let positive = [
-            ("control_rate_hz", self.control_rate_hz),
-            ("velocity_fraction", self.velocity_fraction),
-            ("acceleration_limit_rad_s2", self.acceleration_limit_rad_s2),
-            ("max_slowdown", self.max_slowdown),
-            ("max_jump_rad", self.max_jump_rad),
-            ("ik_budget_ms", self.ik_budget_ms),
-            ("ik_tolerance_m", self.ik_tolerance_m),
-            ("min_move_duration_s", self.min_move_duration_s),
-            ("lift_duration_s", self.lift_duration_s),
-            ("ease_s", self.ease_s),
+            // These two have ranges of their own, below.
+            ("control_rate_hz", self.control_rate_hz, f64::INFINITY),
+            ("velocity_fraction", self.velocity_fraction, f64::INFINITY),
+            (
+                "acceleration_limit_rad_s2",
+                self.acceleration_limit_rad_s2,
+                1000.0,
+            ),
+            ("max_slowdown", self.max_slowdown, 100.0),
+            ("max_jump_rad", self.max_jump_rad, std::f64::consts::TAU),
+            ("ik_budget_ms", self.ik_budget_ms, 10_000.0),
+            ("ik_tolerance_m", self.ik_tolerance_m, 0.1),
+            ("min_move_duration_s", self.min_move_duration_s, 60.0),
+            ("lift_duration_s", self.lift_duration_s, 10.0),
+            ("ease_s", self.ease_s, 10.0),
         ];
-        for (name, value) in positive {
+        for (name, value, most) in positive {
             if !(value.is_finite() && value > 0.0) {
                 return Err(Rejection::Settings(format!(
                     "{name} must be positive, got {value}"
+                )));
+            }
+            if value > most {
+                return Err(Rejection::Settings(format!(
+                    "{name} is {}, over its limit of {most}",
+                    crate::error::readable(value)
                 )));
             }
         }
@@ -502,6 +520,15 @@ pub fn plan(
         0.0
     };
     let move_steps = (move_s / dt).ceil() as usize;
+    let commands = (move_s + (times[times.len() - 1] - times[0]) * slowdown) / dt;
+    if commands > MAX_PLAN_COMMANDS as f64 {
+        return Err(Rejection::Payload(format!(
+            "the plan would stream about {commands:.0} commands ({:.0} s at {} Hz), over the \
+             limit of {MAX_PLAN_COMMANDS}",
+            commands * dt,
+            settings.control_rate_hz
+        )));
+    }
 
     let mut positions =
         Vec::with_capacity(move_steps + (times[times.len() - 1] * slowdown / dt) as usize + 2);
@@ -689,6 +716,47 @@ mod tests {
                 assert!(first_point_m[0] > 0.5, "{first_point_m:?}");
             }
             other => panic!("expected Unreachable, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn settings_past_their_bounds_are_refused_before_anything_is_planned() {
+        let (chain, plane, current) = setup();
+        let trajectory = circle(31, 0.03, 1.0);
+        for (settings, expected) in [
+            (
+                PlanSettings {
+                    ik_budget_ms: 1e300,
+                    ..PlanSettings::default()
+                },
+                "ik_budget_ms is 1e300, over its limit of 10000",
+            ),
+            (
+                PlanSettings {
+                    max_slowdown: 1e9,
+                    ..PlanSettings::default()
+                },
+                "max_slowdown is 1e9, over its limit of 100",
+            ),
+            (
+                PlanSettings {
+                    min_move_duration_s: 1e300,
+                    ..PlanSettings::default()
+                },
+                "min_move_duration_s is 1e300, over its limit of 60",
+            ),
+            (
+                PlanSettings {
+                    ik_budget_ms: -1.0,
+                    ..PlanSettings::default()
+                },
+                "ik_budget_ms must be positive, got -1",
+            ),
+        ] {
+            let message = plan(&chain, &plane, &trajectory, &current, &settings)
+                .unwrap_err()
+                .to_string();
+            assert!(message.contains(expected), "{message}");
         }
     }
 

@@ -121,14 +121,22 @@ impl WritingPlane {
             .try_normalize(1e-9)
             .ok_or_else(|| PlaneError("y_axis is zero or parallel to x_axis".into()))?;
         let normal = x.cross(&y);
-        for (name, value) in [
-            ("lift_height_m", self.lift_height_m),
-            ("approach_height_m", self.approach_height_m),
-            ("approach_speed_m_s", self.approach_speed_m_s),
+        // The approach and retreat are sampled at the control rate over height / speed, so
+        // the bounds keep them to minutes, not to more samples than memory holds.
+        for (name, value, (least, most)) in [
+            ("lift_height_m", self.lift_height_m, (0.0, 0.5)),
+            ("approach_height_m", self.approach_height_m, (0.0, 1.0)),
+            ("approach_speed_m_s", self.approach_speed_m_s, (0.005, 2.0)),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(PlaneError(format!(
                     "{name} must be a positive number, got {value}"
+                )));
+            }
+            if !(least..=most).contains(&value) {
+                return Err(PlaneError(format!(
+                    "{name} is {}, outside {least}–{most}",
+                    crate::error::readable(value)
                 )));
             }
         }
@@ -229,5 +237,25 @@ mod tests {
             ..WritingPlane::default()
         };
         assert!(plane.frame().unwrap_err().to_string().contains("origin_m"));
+        // A crawl down from a great height would be more approach samples than memory holds.
+        for (plane, expected) in [
+            (
+                WritingPlane {
+                    approach_speed_m_s: 1e-300,
+                    ..WritingPlane::default()
+                },
+                "approach_speed_m_s is 1e-300, outside 0.005–2",
+            ),
+            (
+                WritingPlane {
+                    approach_height_m: 1e9,
+                    ..WritingPlane::default()
+                },
+                "approach_height_m is 1e9, outside 0–1",
+            ),
+        ] {
+            let message = plane.frame().unwrap_err().to_string();
+            assert!(message.contains(expected), "{message}");
+        }
     }
 }

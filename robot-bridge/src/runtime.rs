@@ -29,6 +29,9 @@ use crate::ros2::{
 use crate::stoppable::Stoppable;
 use crate::trajectory::{Trajectory, paper_trajectory};
 
+/// The longest `state_timeout_s` a bridge takes, s.
+pub const MAX_STATE_TIMEOUT_S: f64 = 60.0;
+
 /// The robot's latest joint state as the bridge saw it.
 #[derive(Debug, Clone)]
 struct Latest {
@@ -55,6 +58,13 @@ impl Bridge {
             return Err(BridgeError::Config(
                 "state_timeout_s must be positive".into(),
             ));
+        }
+        if config.state_timeout_s > MAX_STATE_TIMEOUT_S {
+            return Err(BridgeError::Config(format!(
+                "state_timeout_s is {}, over its limit of {MAX_STATE_TIMEOUT_S} s: a bridge \
+                 that waits longer for a joint state cannot tell a silent robot from a slow one",
+                crate::error::readable(config.state_timeout_s)
+            )));
         }
         // The ROS1 bytes go out from a session of their own, as zenoh-bridge-ros1 expects.
         let ros1_session = if config.ros1.enabled {

@@ -216,8 +216,11 @@ impl ServerConfig {
         if !(1..=64).contains(&self.workers) {
             return bad("workers", "must be between 1 and 64");
         }
-        if !(self.job_time_limit_s > 0.0 && self.job_time_limit_s.is_finite()) {
-            return bad("job_time_limit_s", "must be a positive number of seconds");
+        if !(self.job_time_limit_s > 0.0 && self.job_time_limit_s <= 1e6) {
+            return bad(
+                "job_time_limit_s",
+                "must be a positive number of seconds, at most 1000000 (11.6 days)",
+            );
         }
         if self.max_body_bytes < 1024 {
             return bad("max_body_bytes", "must be at least 1024");

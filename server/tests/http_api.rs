@@ -357,6 +357,24 @@ fn a_public_address_needs_tokens() {
     assert!(insecure.check().is_ok());
 }
 
+#[test]
+fn a_job_time_limit_past_what_a_timer_holds_is_refused() {
+    for limit in [1e300, f64::INFINITY, f64::NAN, 0.0, -1.0] {
+        let config = quill_server::config::ServerConfig {
+            job_time_limit_s: limit,
+            ..Default::default()
+        };
+        let err = config.check().expect_err("refused").to_string();
+        assert!(err.contains("job_time_limit_s"), "{limit}: {err}");
+        assert!(err.contains("at most 1000000"), "{limit}: {err}");
+    }
+    let config = quill_server::config::ServerConfig {
+        job_time_limit_s: 1e6,
+        ..Default::default()
+    };
+    assert!(config.check().is_ok());
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
     let dir = TempDir::new("cancel");

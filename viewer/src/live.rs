@@ -171,7 +171,8 @@ pub async fn record(
     drop(tx);
     tracing::info!(out = %out.display(), prefix, "recording the key space");
     let started = Instant::now();
-    let deadline = duration.map(|d| tokio::time::Instant::now() + d);
+    // A duration past the clock's range (centuries) records until stopped.
+    let deadline = duration.and_then(|d| tokio::time::Instant::now().checked_add(d));
     let mut counts = Counts::new();
     loop {
         let sleep = async {

@@ -156,7 +156,10 @@ fn record(
             .map_err(|e| anyhow::anyhow!("{e}"))?,
     };
     let duration = match duration {
-        Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
+        Some(d) if d > 0.0 => match Duration::try_from_secs_f64(d) {
+            Ok(duration) => Some(duration),
+            Err(_) => anyhow::bail!("--duration must be a finite number of seconds, got {d:e}"),
+        },
         Some(d) => anyhow::bail!("--duration must be positive, got {d}"),
         None => None,
     };

@@ -256,3 +256,29 @@ async fn the_live_recorder_captures_the_key_space() {
         assert_eq!(entities["/live/jobs/j1/log_likelihood"].rows, 1);
     }
 }
+
+#[test]
+fn record_refuses_a_duration_it_cannot_keep_before_connecting() {
+    let out =
+        std::env::temp_dir().join(format!("quill-viewer-duration-{}.rrd", std::process::id()));
+    for (duration, expected) in [
+        (
+            "1e300",
+            "--duration must be a finite number of seconds, got 1e300",
+        ),
+        ("-2", "--duration must be positive, got -2"),
+        ("NaN", "--duration must be positive, got NaN"),
+    ] {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_quill-viewer"))
+            .args(["record", "--out"])
+            .arg(&out)
+            .arg(format!("--duration={duration}"))
+            .output()
+            .expect("runs quill-viewer");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{duration}: {stderr}");
+        assert!(stderr.contains(expected), "{duration}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{duration}: {stderr}");
+        assert!(!out.exists(), "{duration}: nothing is recorded");
+    }
+}
