@@ -73,6 +73,18 @@ pub fn write_output(out: Option<&std::path::Path>, text: &str) -> std::io::Resul
     }
 }
 
+/// The command-line option `--{option}`, given in seconds, as a `Duration`: it must be
+/// positive, finite and within what a `Duration` holds (a value like 1e300 is not); the error
+/// names the option.
+pub fn seconds_option(option: &str, seconds: f64) -> anyhow::Result<std::time::Duration> {
+    if !(seconds.is_finite() && seconds > 0.0) {
+        anyhow::bail!("--{option} must be positive, got {seconds}");
+    }
+    std::time::Duration::try_from_secs_f64(seconds).map_err(|_| {
+        anyhow::anyhow!("--{option} must be a finite number of seconds, got {seconds:e}")
+    })
+}
+
 /// Ends the program `name` after its command: on an error, prints it with its causes on one
 /// line of standard error (`name: reason: cause`, as architecture.md §3 promises) and exits
 /// with status 1; on success, returns (and the program exits with 0).
@@ -80,5 +92,33 @@ pub fn exit_on_error(name: &str, result: anyhow::Result<()>) {
     if let Err(error) = result {
         eprintln!("{name}: {}", format!("{error:#}").replace('\n', " "));
         std::process::exit(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::seconds_option;
+
+    #[test]
+    fn a_seconds_option_is_a_duration_or_an_error_naming_the_option() {
+        assert_eq!(
+            seconds_option("idle", 2.5).ok(),
+            Some(std::time::Duration::from_millis(2500))
+        );
+        for (seconds, expected) in [
+            (0.0, "--idle must be positive, got 0"),
+            (-2.0, "--idle must be positive, got -2"),
+            (f64::NAN, "--idle must be positive, got NaN"),
+            (f64::INFINITY, "--idle must be positive, got inf"),
+            (
+                1e300,
+                "--idle must be a finite number of seconds, got 1e300",
+            ),
+        ] {
+            let message = seconds_option("idle", seconds)
+                .expect_err("refused")
+                .to_string();
+            assert_eq!(message, expected);
+        }
     }
 }

@@ -4,7 +4,6 @@
 //! and uploads it to the server.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
@@ -277,10 +276,7 @@ fn teach_command(args: TeachArgs) -> Result<()> {
             Err(anyhow::anyhow!("--{name} must be positive, got {v}"))
         }
     };
-    let seconds = |name: &str, v: f64| {
-        Duration::try_from_secs_f64(positive(name, v)?)
-            .map_err(|_| anyhow::anyhow!("--{name} must be a finite number of seconds, got {v:e}"))
-    };
+    let seconds = quill_bridge::process::seconds_option;
     let limits = RecordingLimits {
         duration: args.duration.map(|d| seconds("duration", d)).transpose()?,
         idle: seconds("idle", args.idle)?,

@@ -2,7 +2,6 @@
 //! a rerun recording and PNG figures; `record` records the live Zenoh key space.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -155,14 +154,9 @@ fn record(
         None => zenoh::Config::from_json5(quill_bridge::config::DEFAULT_ZENOH_CONFIG)
             .map_err(|e| anyhow::anyhow!("{e}"))?,
     };
-    let duration = match duration {
-        Some(d) if d > 0.0 => match Duration::try_from_secs_f64(d) {
-            Ok(duration) => Some(duration),
-            Err(_) => anyhow::bail!("--duration must be a finite number of seconds, got {d:e}"),
-        },
-        Some(d) => anyhow::bail!("--duration must be positive, got {d}"),
-        None => None,
-    };
+    let duration = duration
+        .map(|d| quill_bridge::process::seconds_option("duration", d))
+        .transpose()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?;
