@@ -7,9 +7,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::gaussian::{Conditional, Moments, weighted_moments};
 use crate::parabola::{
-    arc_length, foot_points, inverse_arc_length, nearest_foot_point, tube_coordinates,
+    arc_length, foot_points, inverse_arc_length, nearest_foot_point, scratch, tube_coordinates,
     tube_coordinates_many,
 };
+
+thread_local! {
+    /// The local coordinates and tube coordinates of [`AcaG::project_into`] and of the GMR
+    /// quadrature, kept between calls (projection runs for every AcaG in every EM
+    /// iteration; fresh zeroed buffers each time showed in profiles, about 2 % of a learn).
+    static PROJECTION: std::cell::RefCell<(Vec<[f64; 2]>, Vec<(f64, f64)>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
 
 const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
 
@@ -272,18 +280,18 @@ impl AcaG {
     /// all at once: the same values as [`AcaG::tube_coordinates`], computed by the
     /// vectorised [`crate::parabola::tube_coordinates_many`].
     pub fn project_into(&self, points: &[[f64; 2]], index: &[usize], tube: &mut [(f64, f64)]) {
-        let local: Vec<[f64; 2]> = index
-            .iter()
-            .map(|&i| {
+        PROJECTION.with_borrow_mut(|(local, found)| {
+            local.clear();
+            local.extend(index.iter().map(|&i| {
                 let (u0, v0) = self.frame_local(&points[i]);
                 [u0, v0]
-            })
-            .collect();
-        let mut found = vec![(0.0, 0.0); local.len()];
-        tube_coordinates_many(self.a, self.b, &local, &mut found);
-        for (&i, c) in index.iter().zip(found) {
-            tube[i] = c;
-        }
+            }));
+            let found = scratch(found, local.len(), (0.0, 0.0));
+            tube_coordinates_many(self.a, self.b, local, found);
+            for (&i, &c) in index.iter().zip(found.iter()) {
+                tube[i] = c;
+            }
+        });
     }
 
     #[inline]
@@ -630,18 +638,18 @@ impl AcaG {
             }
         }
         if mode == DensityMode::Nearest {
-            let local: Vec<[f64; 2]> = nodes
-                .iter()
-                .map(|n| {
+            PROJECTION.with_borrow_mut(|(local, tube)| {
+                local.clear();
+                local.extend(nodes.iter().map(|n| {
                     let (u0, v0) = self.frame_local(&[t_q, n.0]);
                     [u0, v0]
-                })
-                .collect();
-            let mut tube = vec![(0.0, 0.0); local.len()];
-            tube_coordinates_many(self.a, self.b, &local, &mut tube);
-            for (n, (s, d)) in nodes.iter_mut().zip(tube) {
-                n.1 = self.log_density_at(s, d);
-            }
+                }));
+                let tube = scratch(tube, local.len(), (0.0, 0.0));
+                tube_coordinates_many(self.a, self.b, local, tube);
+                for (n, &(s, d)) in nodes.iter_mut().zip(tube.iter()) {
+                    n.1 = self.log_density_at(s, d);
+                }
+            });
         } else {
             for n in &mut nodes {
                 n.1 = self.log_density(&[t_q, n.0], mode);
@@ -839,6 +847,36 @@ mod tests {
                     "vertex {v:?}"
                 );
                 assert!((g.var_normal - floor).abs() < 1e-12, "Σ2 {}", g.var_normal);
+            }
+        }
+    }
+
+    #[test]
+    fn projecting_a_subset_writes_exactly_its_tube_coordinates() {
+        // The projection's buffers are kept between calls: a shorter call after a longer
+        // one must neither read nor write what the longer one left.
+        let mut rng = Rng::new(31);
+        let points: Vec<[f64; 2]> = (0..400)
+            .map(|_| [2.0 * rng.normal(), 2.0 * rng.normal()])
+            .collect();
+        let subsets: [Vec<usize>; 4] = [
+            (0..400).collect(),
+            (0..400).step_by(7).collect(),
+            vec![399, 3],
+            (100..350).collect(),
+        ];
+        for (n, (a, index)) in [0.4, -1.3, 0.0, 2.5].into_iter().zip(&subsets).enumerate() {
+            let g = AcaG::new(&frame_at([0.2, -0.1], 0.3 * n as f64), a, 0.1, 1.0, 0.05)
+                .expect("valid");
+            let unset = (f64::NAN, f64::NAN);
+            let mut tube = vec![unset; points.len()];
+            g.project_into(&points, index, &mut tube);
+            for (i, got) in tube.iter().enumerate() {
+                if index.contains(&i) {
+                    assert_eq!(*got, g.tube_coordinates(&points[i]), "a = {a}, point {i}");
+                } else {
+                    assert!(got.0.is_nan() && got.1.is_nan(), "point {i} written");
+                }
             }
         }
     }

@@ -175,16 +175,35 @@ pub fn tube_coordinates_many(a: f64, b: f64, local: &[[f64; 2]], out: &mut [(f64
     }
     let a2x2 = 2.0 * a * a;
     let c1 = |v0: f64| 1.0 - 2.0 * a * (v0 - b);
-    // Three passes, so that the rare fourth Halley step does not slow the common case.
-    let mut roots = vec![0.0; local.len()];
-    outer_roots(a2x2, a, b, local, &mut roots);
-    for (u, &[u0, v0]) in roots.iter_mut().zip(local) {
-        let c1 = c1(v0);
-        if c1 < 0.0 {
-            *u = halley_step(a2x2, c1, u0.abs(), *u);
+    ROOTS.with_borrow_mut(|roots| {
+        let roots = scratch(roots, local.len(), 0.0);
+        // Three passes, so that the rare fourth Halley step does not slow the common case.
+        outer_roots(a2x2, a, b, local, roots);
+        for (u, &[u0, v0]) in roots.iter_mut().zip(local) {
+            let c1 = c1(v0);
+            if c1 < 0.0 {
+                *u = halley_step(a2x2, c1, u0.abs(), *u);
+            }
         }
+        tube_coordinates_at(a, b, local, roots, out);
+    });
+}
+
+thread_local! {
+    /// The mirrored roots of [`tube_coordinates_many`], kept between calls: EM projects
+    /// every point onto every AcaG in each iteration, and allocating and zeroing a fresh
+    /// buffer each time showed in profiles (about 1 % of a learn).
+    static ROOTS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The first `len` elements of a buffer kept between calls, grown with `fill` when too
+/// short. What they hold on return is left over from the last call: the caller overwrites
+/// them before reading.
+pub(crate) fn scratch<T: Copy>(buffer: &mut Vec<T>, len: usize, fill: T) -> &mut [T] {
+    if buffer.len() < len {
+        buffer.resize(len, fill);
     }
-    tube_coordinates_at(a, b, local, &roots, out);
+    &mut buffer[..len]
 }
 
 vectorised! {
@@ -371,9 +390,18 @@ mod tests {
     #[test]
     fn many_points_at_once_match_one_at_a_time() {
         let mut rng = Rng::new(17);
-        for a in [0.0, 1e-13, 0.02, -0.7, 3.0] {
+        // Lengths that fall and rise, so that the kept root buffer is reused with values of
+        // an earlier, longer call still in it.
+        for (a, len) in [
+            (0.0, 997),
+            (1e-13, 5),
+            (0.02, 997),
+            (-0.7, 300),
+            (3.0, 1),
+            (3.0, 64),
+        ] {
             let b = 0.3;
-            let local: Vec<[f64; 2]> = (0..997)
+            let local: Vec<[f64; 2]> = (0..len)
                 .map(|_| [3.0 * rng.normal(), 3.0 * rng.normal()])
                 .collect();
             let mut many = vec![(0.0, 0.0); local.len()];
