@@ -131,22 +131,46 @@ impl DemoDistances {
             })
             .collect();
         let pairs = compared_pairs(m);
-        let results = map(&pairs, &|&(i, j)| {
-            (0..strokes)
-                .map(|k| {
-                    let (distance, path) = dtw(&features[i][k], &features[j][k], dims, band);
-                    (distance, (!coarse).then_some(path))
-                })
-                .collect()
+        // One task per pair and stroke, the longest first: a few demos give a few pairs, and
+        // with one task per pair two cores idled while one warped the last pair's strokes.
+        let mut tasks: Vec<PairStroke> = pairs
+            .iter()
+            .flat_map(|&pair| (0..strokes).map(move |stroke| PairStroke { pair, stroke }))
+            .collect();
+        let cost = |t: &PairStroke| {
+            features[t.pair.0][t.stroke].len() * features[t.pair.1][t.stroke].len()
+        };
+        tasks.sort_by_key(|t| std::cmp::Reverse(cost(t)));
+        let results = map(&tasks, &|&PairStroke {
+                                        pair: (i, j),
+                                        stroke: k,
+                                    }| {
+            let (distance, path) = dtw(&features[i][k], &features[j][k], dims, band);
+            (distance, (!coarse).then_some(path))
         });
+        let mut per_pair: std::collections::HashMap<(usize, usize), Vec<Option<Warp>>> =
+            std::collections::HashMap::new();
+        for (task, warp) in tasks.iter().zip(results) {
+            per_pair
+                .entry(task.pair)
+                .or_insert_with(|| vec![None; strokes])[task.stroke] = Some(warp);
+        }
         let mut distance = vec![f64::NAN; m * m];
         let mut paths = vec![std::collections::HashMap::new(); strokes];
-        for (&(i, j), per_stroke) in pairs.iter().zip(results) {
-            let mean = per_stroke.iter().map(|(d, _)| d).sum::<f64>() / strokes.max(1) as f64;
+        for &(i, j) in &pairs {
+            let Some(per_stroke) = per_pair.remove(&(i, j)) else {
+                continue;
+            };
+            // Summed in stroke order, as when one task warped all of a pair's strokes.
+            let mean = per_stroke
+                .iter()
+                .map(|w| w.as_ref().map_or(0.0, |(d, _)| *d))
+                .sum::<f64>()
+                / strokes.max(1) as f64;
             distance[i * m + j] = mean;
             distance[j * m + i] = mean;
             for (k, warp) in per_stroke.into_iter().enumerate() {
-                paths[k].insert((i, j), warp);
+                paths[k].insert((i, j), warp.unwrap_or_default());
             }
         }
         for i in 0..m {
@@ -192,14 +216,19 @@ pub fn take_pair(pairs: &mut StrokePairs, a: usize, b: usize) -> Option<Warp> {
     })
 }
 
-/// Runs the per-pair work over the pairs given, in their order (the caller's thread pool).
-pub type PairMap<'a> = &'a dyn Fn(
-    &[(usize, usize)],
-    &(dyn Fn(&(usize, usize)) -> PairResult + Sync),
-) -> Vec<PairResult>;
+/// Runs the DTW of every pair and stroke given, results in their order (the caller's
+/// thread pool).
+pub type PairMap<'a> =
+    &'a dyn Fn(&[PairStroke], &(dyn Fn(&PairStroke) -> Warp + Sync)) -> Vec<Warp>;
 
-/// The per-stroke DTW results of one pair.
-pub type PairResult = Vec<Warp>;
+/// One stroke of one compared pair of demonstrations: a task of [`DemoDistances::compute`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PairStroke {
+    /// The demonstrations `(i, j)`, `i < j`.
+    pub pair: (usize, usize),
+    /// The stroke.
+    pub stroke: usize,
+}
 
 /// Shape distances below this always count as one motion: the DTW distance of shape
 /// features is a fraction of the path length, and two drawings of one shape by a steady
