@@ -15,9 +15,12 @@ thread_local! {
     /// The local coordinates and tube coordinates of [`AcaG::project_into`] and of the GMR
     /// quadrature, kept between calls (projection runs for every AcaG in every EM
     /// iteration; fresh zeroed buffers each time showed in profiles, about 2 % of a learn).
-    static PROJECTION: std::cell::RefCell<(Vec<[f64; 2]>, Vec<(f64, f64)>)> =
+    static PROJECTION: std::cell::RefCell<ProjectionBuffers> =
         const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
+
+/// Points in an AcaG's local frame, and their tube coordinates `(s, d)`.
+type ProjectionBuffers = (Vec<[f64; 2]>, Vec<(f64, f64)>);
 
 const LOG_TAU: f64 = 1.837_877_066_409_345_5; // ln(2π)
 
