@@ -7,10 +7,11 @@
 # `--align normalize`). Prints a table, the fitted growth exponents, and writes the log-log
 # plot docs/figures/scale.png; last, a job on the 100-demo set through `quill-server serve`
 # (SQLite, one worker), from submission to `succeeded` (bench/scale/server_job.py). Needs npm
-# (hanzi-writer-data 2.0.1) and hyperfine.
+# (hanzi-writer-data 2.0.1) and hyperfine (installed when missing, if run as root).
 #   bash bench/scale.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+needs="hyperfine npm"
 source bench/common.sh
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

@@ -3,10 +3,12 @@
 # binary) timed as a process (hyperfine), beside `quill-server learn` (the same code in the
 # server's binary), the peer pipeline's in-process total_ms, and the EM alone against
 # scikit-learn on the same 7,000 points (see lfd/benches/), in ROUNDS rounds (default 3);
-# writes its section of docs/benchmarks.md. Needs hyperfine.
+# writes its section of docs/benchmarks.md. Needs hyperfine (installed from Debian's packages
+# when missing, if run as root).
 #   bash bench/speed.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+needs="hyperfine"
 source bench/common.sh
 json=$(mktemp)
 # Rounds one after the other, Quill and the peer side by side in each: this shared machine's
