@@ -141,10 +141,8 @@ impl DemoDistances {
             features[t.pair.0][t.stroke].len() * features[t.pair.1][t.stroke].len()
         };
         tasks.sort_by_key(|t| std::cmp::Reverse(cost(t)));
-        let results = map(&tasks, &|&PairStroke {
-                                        pair: (i, j),
-                                        stroke: k,
-                                    }| {
+        let results = map(&tasks, &|task: &PairStroke| {
+            let ((i, j), k) = (task.pair, task.stroke);
             let (distance, path) = dtw(&features[i][k], &features[j][k], dims, band);
             (distance, (!coarse).then_some(path))
         });
@@ -158,9 +156,7 @@ impl DemoDistances {
         let mut distance = vec![f64::NAN; m * m];
         let mut paths = vec![std::collections::HashMap::new(); strokes];
         for &(i, j) in &pairs {
-            let Some(per_stroke) = per_pair.remove(&(i, j)) else {
-                continue;
-            };
+            let per_stroke = per_pair.remove(&(i, j)).unwrap_or_default();
             // Summed in stroke order, as when one task warped all of a pair's strokes.
             let mean = per_stroke
                 .iter()

@@ -6,7 +6,7 @@
 
 mod common;
 
-use lfd::selection::ExclusionReason;
+use lfd::selection::{DemoDistances, ExclusionReason};
 use lfd::{
     BasisCount, ComponentCount, Demo, DemoSet, LearnConfig, LearnError, SelectionMode, Stroke,
 };
@@ -294,4 +294,38 @@ fn beyond_sixteen_demos_the_coarse_comparison_still_finds_the_motions_and_an_out
     let end = skill.strokes[0].rollout.p.last().unwrap().clone();
     let [x, y] = arc(1.0);
     assert!((end[0] - x).hypot(end[1] - y) < 0.006, "end {end:?}");
+}
+
+#[test]
+fn the_comparison_does_not_depend_on_the_order_its_tasks_run_in() {
+    // Two strokes of different lengths per demo, so that the tasks (one per pair and stroke,
+    // the longest first) interleave the pairs.
+    let demos = (0..4)
+        .map(|i| Demo {
+            strokes: vec![drawing(arc, i), drawing(zigzag, i + 1)],
+        })
+        .collect();
+    let set = DemoSet::new("two strokes", demos).expect("valid set");
+    let forwards = DemoDistances::compute(&set, 0.2, &|tasks, f| tasks.iter().map(f).collect());
+    let backwards = DemoDistances::compute(&set, 0.2, &|tasks, f| {
+        let mut results: Vec<_> = tasks.iter().rev().map(f).collect();
+        results.reverse();
+        results
+    });
+    let strokes = forwards.clone().into_strokes();
+    assert_eq!(strokes.len(), 2);
+    for i in 0..4 {
+        assert_eq!(forwards.get(i, i), Some(0.0));
+        for j in (i + 1)..4 {
+            assert_eq!(forwards.get(i, j), backwards.get(i, j), "pair ({i}, {j})");
+            assert_eq!(forwards.get(i, j), forwards.get(j, i));
+            // A pair's distance is the mean of its strokes' DTW distances, and with few
+            // demos every stroke keeps its warping path for the alignment.
+            let (first, second) = (&strokes[0][&(i, j)], &strokes[1][&(i, j)]);
+            assert!(first.0 > 0.0 && second.0 > 0.0, "pair ({i}, {j})");
+            assert_eq!(forwards.get(i, j), Some((first.0 + second.0) / 2.0));
+            assert!(first.1.is_some() && second.1.is_some(), "pair ({i}, {j})");
+        }
+    }
+    assert_eq!(strokes, backwards.into_strokes());
 }
