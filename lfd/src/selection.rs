@@ -104,7 +104,8 @@ pub fn compared_pairs(demos: usize) -> Vec<(usize, usize)> {
 
 impl DemoDistances {
     /// Compares the demonstrations of `set` pair by pair (see [`compared_pairs`]); `map`
-    /// runs the per-pair work (the caller's thread pool), in the order given.
+    /// runs the DTW tasks, one per pair and stroke (the caller's thread pool), and returns
+    /// their results in the order given.
     pub fn compute(set: &DemoSet, band: f64, map: PairMap<'_>) -> DemoDistances {
         let m = set.demos.len();
         let strokes = set.stroke_count();
@@ -132,7 +133,7 @@ impl DemoDistances {
             .collect();
         let pairs = compared_pairs(m);
         // One task per pair and stroke, the longest first: a few demos give a few pairs, and
-        // with one task per pair two cores idled while one warped the last pair's strokes.
+        // with one task per pair one core idled while the other warped the last pair.
         let mut tasks: Vec<PairStroke> = pairs
             .iter()
             .flat_map(|&pair| (0..strokes).map(move |stroke| PairStroke { pair, stroke }))
