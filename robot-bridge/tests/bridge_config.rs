@@ -50,13 +50,10 @@ fn teach_refuses_a_recording_limit_it_cannot_keep_before_connecting() {
         ("--idle=0", "--idle must be positive, got 0"),
         ("--idle=inf", "--idle must be positive, got inf"),
     ] {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_quill-bridge"))
-            .args(["teach", "--skill", "s", flag])
-            .output()
-            .expect("runs quill-bridge");
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(!run.status.success(), "{flag}: {stderr}");
+        let stderr = quill_testkit::run_to_failure(
+            std::process::Command::new(env!("CARGO_BIN_EXE_quill-bridge"))
+                .args(["teach", "--skill", "s", flag]),
+        );
         assert!(stderr.contains(expected), "{flag}: {stderr}");
-        assert!(!stderr.contains("panicked"), "{flag}: {stderr}");
     }
 }

@@ -259,6 +259,20 @@ pub fn run_to_success(command: &mut std::process::Command) -> std::process::Outp
     output
 }
 
+/// Runs `command` to its end and returns its standard error, asserting that it failed, and
+/// failed with an error of its own rather than a panic (a success or a panic shows the
+/// command and its standard error).
+pub fn run_to_failure(command: &mut std::process::Command) -> String {
+    let output = command.output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(!output.status.success(), "{command:?} succeeded: {stderr}");
+    assert!(
+        !stderr.contains("panicked"),
+        "{command:?} panicked: {stderr}"
+    );
+    stderr
+}
+
 /// `rerun rrd verify` on `file`, then its entity summary (`{path: {rows, static,
 /// timelines}}`) from rerun's own reader, with the rerun-sdk Python that `QUILL_RERUN_PYTHON`
 /// names (`.ci/run` installs it). `None` outside CI when it is not set.

@@ -269,16 +269,13 @@ fn record_refuses_a_duration_it_cannot_keep_before_connecting() {
         ("-2", "--duration must be positive, got -2"),
         ("NaN", "--duration must be positive, got NaN"),
     ] {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_quill-viewer"))
-            .args(["record", "--out"])
-            .arg(&out)
-            .arg(format!("--duration={duration}"))
-            .output()
-            .expect("runs quill-viewer");
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(!run.status.success(), "{duration}: {stderr}");
+        let stderr = quill_testkit::run_to_failure(
+            std::process::Command::new(env!("CARGO_BIN_EXE_quill-viewer"))
+                .args(["record", "--out"])
+                .arg(&out)
+                .arg(format!("--duration={duration}")),
+        );
         assert!(stderr.contains(expected), "{duration}: {stderr}");
-        assert!(!stderr.contains("panicked"), "{duration}: {stderr}");
         assert!(!out.exists(), "{duration}: nothing is recorded");
     }
 }
