@@ -3,16 +3,17 @@
 # (making its virtualenv on first use), bin to a freshly built release quill-server and
 # learner to the lean `quill` binary beside it (what the learning benchmarks time); `table`
 # and `publish` write docs/benchmarks.md.
-# `need COMMAND [PACKAGE]`: a tool the script runs, installed from Debian's packages when it is
-# missing and this shell may (root), or a clear stop before anything is built.
+# `need TOOL`: a tool the script runs (its Debian package has its name), installed from
+# Debian's packages when it is missing and this shell may (root), or a clear stop before
+# anything is built.
 need() {
   command -v "$1" >/dev/null && return
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "installing $1 (apt-get install ${2:-$1})" >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${2:-$1}" >/dev/null \
-      || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${2:-$1}" >/dev/null; }
+    echo "installing $1 (apt-get install $1)" >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$1" >/dev/null \
+      || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$1" >/dev/null; }
   fi
-  command -v "$1" >/dev/null || { echo "$0 needs $1: install it (Debian: apt-get install ${2:-$1})" >&2; exit 1; }
+  command -v "$1" >/dev/null || { echo "$0 needs $1: install it (Debian: apt-get install $1)" >&2; exit 1; }
 }
 # The tools the sourcing script names in `needs`, before anything is built.
 for tool in ${needs:-}; do need "$tool"; done
