@@ -471,9 +471,11 @@ async fn demo(args: DemoArgs) -> Result<()> {
         quill_bridge::process::shutdown_signal().await;
     }
     drop((status_sub, state_sub, pen_sub));
+    // The server goes first: the bridge leaving a running server is worth a warning in its
+    // log, and here it is only the demo ending.
+    server.shutdown().await;
     bridge.shutdown().await?;
     simulator.shutdown().await?;
     let _ = robot_session.close().await;
-    server.shutdown().await;
     Ok(())
 }
