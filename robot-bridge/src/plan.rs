@@ -378,6 +378,27 @@ pub fn plan(
     current: &[f64],
     settings: &PlanSettings,
 ) -> Result<JointPlan, Rejection> {
+    plan_within(
+        chain,
+        plane,
+        trajectory,
+        current,
+        settings,
+        MAX_PLAN_COMMANDS,
+    )
+}
+
+/// [`plan`] with at most `max_commands` commands (apart from tests, [`MAX_PLAN_COMMANDS`]:
+/// a plan that reaches that bound needs over a million IK solves first, so the tests check
+/// the bound's arithmetic on a small one).
+fn plan_within(
+    chain: &Chain,
+    plane: &PlaneFrame,
+    trajectory: &Trajectory,
+    current: &[f64],
+    settings: &PlanSettings,
+    max_commands: usize,
+) -> Result<JointPlan, Rejection> {
     settings.validate()?;
     trajectory
         .validate()
@@ -521,10 +542,10 @@ pub fn plan(
     };
     let move_steps = (move_s / dt).ceil() as usize;
     let commands = (move_s + (times[times.len() - 1] - times[0]) * slowdown) / dt;
-    if commands > MAX_PLAN_COMMANDS as f64 {
+    if commands > max_commands as f64 {
         return Err(Rejection::Payload(format!(
             "the plan would stream about {commands:.0} commands ({:.0} s at {} Hz), over the \
-             limit of {MAX_PLAN_COMMANDS}",
+             limit of {max_commands}",
             commands * dt,
             settings.control_rate_hz
         )));
@@ -633,6 +654,30 @@ mod tests {
         let plane = WritingPlane::default().frame().unwrap();
         let current = vec![-0.6, -0.5, -0.2, 1.3, 0.2, 0.9, 0.0];
         (chain, plane, current)
+    }
+
+    #[test]
+    fn a_plan_longer_than_the_command_limit_is_refused_before_it_is_built() {
+        let (chain, plane, current) = setup();
+        let trajectory = circle(301, 0.03, 3.0);
+        let settings = PlanSettings::default();
+        let full = plan(&chain, &plane, &trajectory, &current, &settings).unwrap();
+        let length = full.positions.len();
+        // The estimate the guard uses is the plan's length to within its rounding.
+        let within = plan_within(&chain, &plane, &trajectory, &current, &settings, length + 2)
+            .expect("a limit just above the plan's length lets it through");
+        assert_eq!(within.positions.len(), length);
+        let limit = length - length / 10;
+        match plan_within(&chain, &plane, &trajectory, &current, &settings, limit) {
+            Err(Rejection::Payload(message)) => {
+                assert!(
+                    message.contains(&format!("over the limit of {limit}"))
+                        && message.contains("100 Hz"),
+                    "{message}"
+                );
+            }
+            other => panic!("expected a payload rejection, got {other:?}"),
+        }
     }
 
     #[test]
