@@ -133,31 +133,31 @@ impl DemoDistances {
             .collect();
         let pairs = compared_pairs(m);
         // One task per pair and stroke, the longest first: a few demos give a few pairs, and
-        // with one task per pair one core idled while the other warped the last pair.
-        let mut tasks: Vec<PairStroke> = pairs
-            .iter()
-            .flat_map(|&pair| (0..strokes).map(move |stroke| PairStroke { pair, stroke }))
-            .collect();
+        // with one task per pair one core idled while the other warped the last pair. Task
+        // `f` is stroke `f % strokes` of pair `f / strokes`.
+        let task = |f: usize| PairStroke {
+            pair: pairs[f / strokes],
+            stroke: f % strokes,
+        };
         let cost = |t: &PairStroke| {
             features[t.pair.0][t.stroke].len() * features[t.pair.1][t.stroke].len()
         };
-        tasks.sort_by_key(|t| std::cmp::Reverse(cost(t)));
+        let mut order: Vec<usize> = (0..pairs.len() * strokes).collect();
+        order.sort_by_key(|&f| std::cmp::Reverse(cost(&task(f))));
+        let tasks: Vec<PairStroke> = order.iter().map(|&f| task(f)).collect();
         let results = map(&tasks, &|task: &PairStroke| {
             let ((i, j), k) = (task.pair, task.stroke);
             let (distance, path) = dtw(&features[i][k], &features[j][k], dims, band);
             (distance, (!coarse).then_some(path))
         });
-        let mut per_pair: std::collections::HashMap<(usize, usize), Vec<Option<Warp>>> =
-            std::collections::HashMap::new();
-        for (task, warp) in tasks.iter().zip(results) {
-            per_pair
-                .entry(task.pair)
-                .or_insert_with(|| vec![None; strokes])[task.stroke] = Some(warp);
+        let mut warps: Vec<Option<Warp>> = vec![None; order.len()];
+        for (&f, warp) in order.iter().zip(results) {
+            warps[f] = Some(warp);
         }
         let mut distance = vec![f64::NAN; m * m];
         let mut paths = vec![std::collections::HashMap::new(); strokes];
-        for &(i, j) in &pairs {
-            let per_stroke = per_pair.remove(&(i, j)).unwrap_or_default();
+        for (p, &(i, j)) in pairs.iter().enumerate() {
+            let per_stroke = &mut warps[p * strokes..(p + 1) * strokes];
             // Summed in stroke order, as when one task warped all of a pair's strokes.
             let mean = per_stroke
                 .iter()
@@ -166,8 +166,11 @@ impl DemoDistances {
                 / strokes.max(1) as f64;
             distance[i * m + j] = mean;
             distance[j * m + i] = mean;
-            for (k, warp) in per_stroke.into_iter().enumerate() {
-                paths[k].insert((i, j), warp.unwrap_or_default());
+            // A pair the map returned nothing for keeps no paths (the alignment warps it).
+            if per_stroke.iter().any(Option::is_some) {
+                for (k, warp) in per_stroke.iter_mut().enumerate() {
+                    paths[k].insert((i, j), warp.take().unwrap_or_default());
+                }
             }
         }
         for i in 0..m {
