@@ -32,6 +32,16 @@ else
   bin=${CARGO_TARGET_DIR:-target}/release/quill-server
   learner=${QUILL_LEARN_BIN:-${CARGO_TARGET_DIR:-target}/release/quill}
 fi
+# QUILL_LEARN_CONFIG (a `learn --config` JSON object) scores the learning scripts' Quill
+# columns with that configuration instead of the defaults, to try a change of settings on
+# every set the scripts score; such a run only prints, so that docs/benchmarks.md keeps the
+# defaults' figures.
+learn_config=()
+if [ -n "${QUILL_LEARN_CONFIG:-}" ]; then
+  learn_config=(--config "$QUILL_LEARN_CONFIG")
+  export BENCH_PUBLISH=0
+  echo "Quill learns with --config '$QUILL_LEARN_CONFIG' (not published)" >&2
+fi
 # What a script prints with `table` goes to its standard output and, at the end,
 # `publish NAME` writes it into its section of docs/benchmarks.md (bench/publish.py).
 table_file=$(mktemp)

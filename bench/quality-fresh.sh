@@ -31,7 +31,7 @@ for seed in $seeds; do
       row="$row $($PY bench/peers/score.py "$f" "$work/peer.json" | summary | cut -d' ' -f1)"
     done
     for model in ggmm gmm; do
-      "$learner" learn "$f" -q --model "$model" --out "$work/skill.json"
+      "$learner" learn "$f" -q "${learn_config[@]}" --model "$model" --out "$work/skill.json"
       row="$row $($PY bench/peers/score.py "$f" "$work/skill.json" | summary)"
     done
     "$aligned_mean" "$f" >"$work/mean.json"

@@ -15,8 +15,8 @@ for f in u6c38_n3 u53e3_n3 u4eba_n3 u6c38_n7 u53e3_n7 u4eba_n7; do
     $PY bench/peers/peer_baseline.py data/$f.json --components $k --repeats 1 --out $out/peer.json >/dev/null
     row="$row | $(score data/$f.json $out/peer.json)"
   done
-  $learner learn data/$f.json -q --model gmm --out $out/gmm.json
-  $learner learn data/$f.json -q --out $out/ggmm.json
+  $learner learn data/$f.json -q "${learn_config[@]}" --model gmm --out $out/gmm.json
+  $learner learn data/$f.json -q "${learn_config[@]}" --out $out/ggmm.json
   row="$row | $(score data/$f.json $out/gmm.json) | $(score data/$f.json $out/ggmm.json) |"
   table "$row"
 done

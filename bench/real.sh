@@ -27,7 +27,7 @@ rows="$work/rows"
 : >"$rows"
 score() { # kind name file
   local kind=$1 name=$2 f=$3
-  "$learner" learn "$f" -q --out "$work/quill.json"
+  "$learner" learn "$f" -q "${learn_config[@]}" --out "$work/quill.json"
   local quill used
   quill=$(spread "$f" "$work/quill.json")
   used=$("$PY" -c "import json,sys; print(','.join(map(str, json.load(open(sys.argv[1]))['selection']['used'])))" "$work/quill.json")
