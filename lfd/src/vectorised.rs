@@ -9,14 +9,19 @@
 //! so only these loops get a second copy compiled for AVX2 and FMA, chosen when the running
 //! CPU has both.
 //!
+//! Where the CPU also has AVX-512 (F, DQ, VL) a third copy runs them eight-wide: on this
+//! project's Xeon, interleaved runs of `quill learn data/u6c38_n3.json` (300 pairs) took a
+//! median of 25.3 ms of CPU against 26.7 ms with the AVX2 copy, with byte-identical skills on
+//! all 13 `data/` sets.
+//!
 //! The results do not depend on the copy taken: Rust never contracts `a * b + c` into a
-//! fused multiply-add or reorders a floating-point sum on its own, so both copies perform
+//! fused multiply-add or reorders a floating-point sum on its own, so every copy performs
 //! the same IEEE operations in the same order, only more of them per instruction (checked:
 //! skills byte-identical on the shipped sets, and a unit test below).
 
-/// Defines `fn $name` whose body is compiled twice, for the baseline target and (on
-/// x86-64) for AVX2 + FMA, and runs the AVX2 copy when the CPU supports it. The body is
-/// inlined into both copies, with whatever `#[inline]` functions it calls.
+/// Defines `fn $name` whose body is compiled three times, for the baseline target and (on
+/// x86-64) for AVX2 + FMA and for AVX-512, and runs the widest copy the CPU supports. The
+/// body is inlined into every copy, with whatever `#[inline]` functions it calls.
 macro_rules! vectorised {
     (
         $(#[$meta:meta])*
@@ -29,6 +34,21 @@ macro_rules! vectorised {
 
             #[cfg(target_arch = "x86_64")]
             {
+                #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+                fn wider($($arg: $type),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
+                if std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512dq")
+                    && std::is_x86_feature_detected!("avx512vl")
+                    && std::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: `wider` differs from `body` only in being compiled for AVX-512
+                    // (F, DQ, VL), AVX2 and FMA, and the running CPU has just been seen to
+                    // support all of them.
+                    #[allow(unsafe_code)]
+                    return unsafe { wider($($arg),*) };
+                }
                 #[target_feature(enable = "avx2,fma")]
                 fn wide($($arg: $type),*) $(-> $ret)? {
                     body($($arg),*)
