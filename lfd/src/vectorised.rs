@@ -17,11 +17,12 @@
 //! The results do not depend on the copy taken: Rust never contracts `a * b + c` into a
 //! fused multiply-add or reorders a floating-point sum on its own, so every copy performs
 //! the same IEEE operations in the same order, only more of them per instruction (checked:
-//! skills byte-identical on the shipped sets, and a unit test below).
+//! skills byte-identical on the shipped sets, and the unit tests below run every copy the CPU
+//! can, down to a whole learn of 永).
 
 /// Defines `fn $name` whose body is compiled three times, for the baseline target and (on
-/// x86-64) for AVX2 + FMA and for AVX-512, and runs the widest copy the CPU supports. The
-/// body is inlined into every copy, with whatever `#[inline]` functions it calls.
+/// x86-64) for AVX2 + FMA and for AVX-512, and runs the copy [`width`] names. The body is
+/// inlined into every copy, with whatever `#[inline]` functions it calls.
 macro_rules! vectorised {
     (
         $(#[$meta:meta])*
@@ -38,27 +39,21 @@ macro_rules! vectorised {
                 fn wider($($arg: $type),*) $(-> $ret)? {
                     body($($arg),*)
                 }
-                if std::is_x86_feature_detected!("avx512f")
-                    && std::is_x86_feature_detected!("avx512dq")
-                    && std::is_x86_feature_detected!("avx512vl")
-                    && std::is_x86_feature_detected!("fma")
-                {
-                    // SAFETY: `wider` differs from `body` only in being compiled for AVX-512
-                    // (F, DQ, VL), AVX2 and FMA, and the running CPU has just been seen to
-                    // support all of them.
-                    #[allow(unsafe_code)]
-                    return unsafe { wider($($arg),*) };
-                }
                 #[target_feature(enable = "avx2,fma")]
                 fn wide($($arg: $type),*) $(-> $ret)? {
                     body($($arg),*)
                 }
-                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
-                {
-                    // SAFETY: `wide` differs from `body` only in being compiled for AVX2 and
-                    // FMA, and the running CPU has just been seen to support both.
+                match $crate::vectorised::width() {
+                    // SAFETY: `wider` differs from `body` only in being compiled for AVX-512
+                    // (F, DQ, VL), AVX2 and FMA, and `width` names it only when the running
+                    // CPU supports all of them.
                     #[allow(unsafe_code)]
-                    return unsafe { wide($($arg),*) };
+                    $crate::vectorised::Width::Avx512 => return unsafe { wider($($arg),*) },
+                    // SAFETY: `wide` differs from `body` only in being compiled for AVX2 and
+                    // FMA, and `width` names it only when the running CPU supports both.
+                    #[allow(unsafe_code)]
+                    $crate::vectorised::Width::Avx2 => return unsafe { wide($($arg),*) },
+                    $crate::vectorised::Width::Baseline => {}
                 }
             }
             body($($arg),*)
@@ -66,10 +61,88 @@ macro_rules! vectorised {
     };
 }
 
+/// The copies [`vectorised!`] compiles, narrowest first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Width {
+    /// The build's own target (SSE2 on x86-64).
+    Baseline,
+    /// AVX2 and FMA.
+    Avx2,
+    /// AVX-512 F, DQ and VL, with AVX2 and FMA.
+    Avx512,
+}
+
+/// The widest copy the running CPU supports (the feature tests are cached by `std`). In this
+/// crate's unit tests, no wider than [`tests::with_width`] allows.
+#[inline]
+pub(crate) fn width() -> Width {
+    let widest = supported();
+    #[cfg(test)]
+    let widest = widest.min(tests::allowed());
+    widest
+}
+
+/// The widest copy the running CPU supports.
+#[inline]
+fn supported() -> Width {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        if avx2
+            && std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512dq")
+            && std::is_x86_feature_detected!("avx512vl")
+        {
+            return Width::Avx512;
+        }
+        if avx2 {
+            return Width::Avx2;
+        }
+    }
+    Width::Baseline
+}
+
 pub(crate) use vectorised;
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicU8, Ordering};
+
+    use super::{Width, supported};
+
+    /// The widest copy the unit tests allow now (`u8::MAX`: any).
+    static ALLOWED: AtomicU8 = AtomicU8::new(u8::MAX);
+    /// Held while a test narrows [`ALLOWED`], so that two such tests do not interleave.
+    static NARROWING: Mutex<()> = Mutex::new(());
+
+    pub(crate) fn allowed() -> Width {
+        match ALLOWED.load(Ordering::Relaxed) {
+            0 => Width::Baseline,
+            1 => Width::Avx2,
+            _ => Width::Avx512,
+        }
+    }
+
+    /// Runs `f` with every `vectorised!` function, on every thread, taking no copy wider
+    /// than `width`. Other tests running meanwhile take the narrower copies too, which by
+    /// the module's claim changes none of their results.
+    pub(crate) fn with_width<T>(width: Width, f: impl FnOnce() -> T) -> T {
+        let _only_one = NARROWING.lock().unwrap_or_else(|e| e.into_inner());
+        ALLOWED.store(width as u8, Ordering::Relaxed);
+        let result = f();
+        ALLOWED.store(u8::MAX, Ordering::Relaxed);
+        result
+    }
+
+    /// The copies this CPU can run, narrowest first.
+    pub(crate) fn runnable() -> Vec<Width> {
+        [Width::Baseline, Width::Avx2, Width::Avx512]
+            .into_iter()
+            .filter(|&w| w <= supported())
+            .collect()
+    }
+
     vectorised! {
         /// A loop of the kind the macro serves (elementwise, then an ordered sum).
         fn sum_of_scaled_roots(values: &[f64], scale: f64) -> f64 {
@@ -79,12 +152,33 @@ mod tests {
     }
 
     #[test]
-    fn both_copies_give_the_same_bits() {
+    fn every_copy_gives_the_same_bits() {
         let values: Vec<f64> = (0..1001).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
         let expected: f64 = values.iter().map(|v| (v * 1.7).sqrt() / 3.0).sum();
-        assert_eq!(
-            sum_of_scaled_roots(&values, 1.7).to_bits(),
-            expected.to_bits()
-        );
+        for width in runnable() {
+            let got = with_width(width, || sum_of_scaled_roots(&values, 1.7));
+            assert_eq!(got.to_bits(), expected.to_bits(), "{width:?} copy");
+        }
+    }
+
+    #[test]
+    fn a_whole_learn_is_byte_identical_with_every_copy() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/u6c38_n3.json");
+        let text = std::fs::read_to_string(path).expect("the shipped 永 set");
+        let set = crate::DemoSet::from_json(&text).expect("a valid set");
+        let skill_with = |width| {
+            let mut skill =
+                with_width(width, || crate::learn(&set, &Default::default())).expect("永 learns");
+            skill.stats.learn_ms = 0.0;
+            skill.to_json()
+        };
+        let copies = runnable();
+        let widest = skill_with(*copies.last().expect("the baseline always runs"));
+        for &width in &copies {
+            assert!(
+                skill_with(width) == widest,
+                "the {width:?} copy changed the skill"
+            );
+        }
     }
 }
