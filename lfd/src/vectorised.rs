@@ -173,8 +173,9 @@ pub(crate) mod tests {
             skill.to_json()
         };
         let copies = runnable();
-        let widest = skill_with(*copies.last().expect("the baseline always runs"));
-        for &width in &copies {
+        let (&widest_copy, narrower) = copies.split_last().expect("the baseline always runs");
+        let widest = skill_with(widest_copy);
+        for &width in narrower {
             assert!(
                 skill_with(width) == widest,
                 "the {width:?} copy changed the skill"
