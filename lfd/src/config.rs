@@ -159,6 +159,10 @@ pub struct LearnConfig {
     /// aligned demonstrations' mean start and end before the DMP fit (`end_pin`); 0 fits the
     /// DMP to the GMR mean as it is.
     pub end_pin: f64,
+    /// Weight of the demonstrations' time-aligned pointwise mean in the mean the DMP
+    /// follows (`lfd::aligned_mean`), in `[0, 1]`: 0 follows GMR's conditional mean alone,
+    /// as the paper does; 1 the aligned mean alone. `gmr.mean` reports the blend.
+    pub aligned_mean_weight: f64,
     /// DMP settings.
     pub dmp: DmpSettings,
     /// Sample step of rollouts (s).
@@ -189,6 +193,7 @@ impl Default for LearnConfig {
             variance: VarianceMode::Total,
             acag: AcagSettings::default(),
             end_pin: 0.2,
+            aligned_mean_weight: 0.5,
             dmp: DmpSettings::default(),
             rollout_dt: 0.01,
         }
@@ -244,6 +249,9 @@ impl LearnConfig {
                 "end_pin",
                 "must lie in [0, 0.5] (a fraction of the stroke's duration)",
             );
+        }
+        if !(self.aligned_mean_weight >= 0.0 && self.aligned_mean_weight <= 1.0) {
+            return bad("aligned_mean_weight", "must lie in [0, 1]");
         }
         if !(self.rollout_dt >= 1e-4 && self.rollout_dt <= 1.0) {
             return bad("rollout_dt", "must lie in [0.0001, 1] s");
@@ -415,6 +423,12 @@ mod tests {
             .with_overrides(&serde_json::json!({"time_stretch": -1.0}))
             .expect_err("negative");
         assert!(e.to_string().contains("time_stretch"), "{e}");
+        for weight in [-0.1, 1.5] {
+            let e = LearnConfig::default()
+                .with_overrides(&serde_json::json!({"aligned_mean_weight": weight}))
+                .expect_err("outside [0, 1]");
+            assert!(e.to_string().contains("aligned_mean_weight"), "{e}");
+        }
         let c = LearnConfig::default()
             .with_overrides(&serde_json::json!({"dmp": {"form": "ijspeert"}}))
             .expect("nested override");

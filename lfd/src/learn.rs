@@ -1,6 +1,7 @@
 //! The learning pipeline (`learn`): rests at stroke ends cut (`rest`) → demo selection
 //! (`selection`) → per stroke, align → per output coordinate a mixture on (t, x_d) with K
-//! from the data (`capacity`) → GMR on a uniform grid → ends pinned onto the demonstrated
+//! from the data (`capacity`) → GMR on a uniform grid, blended with the aligned demos' mean
+//! (`aligned_mean`) → ends pinned onto the demonstrated
 //! start and end (`end_pin`) → DMP fit with its basis count from the data → reproduction;
 //! plus the pen-up transitions.
 
@@ -8,6 +9,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
+use crate::aligned_mean::blend;
 use crate::capacity::{components_of, piece_breaks, pointwise, rms_spread};
 use crate::config::{ComponentCount, LearnConfig};
 use crate::coreset;
@@ -133,7 +135,8 @@ pub fn learn_with_threads(
                 stroke: k,
                 stage: Stage::Regression,
             });
-            let gmr = regression_curve(mixtures, stroke.duration, config);
+            let mut gmr = regression_curve(mixtures, stroke.duration, config);
+            gmr.mean = blend(&gmr.t, &gmr.mean, stroke, config.aligned_mean_weight);
             observer.event(&Event::Stage {
                 stroke: k,
                 stage: Stage::Dmp,

@@ -18,6 +18,7 @@
 
 pub mod acag;
 pub mod align;
+pub mod aligned_mean;
 pub mod capacity;
 pub mod config;
 pub mod coreset;

@@ -146,7 +146,8 @@ pub struct AcagFrame {
 pub struct GmrCurve {
     /// Query times (s, from the stroke's start).
     pub t: Vec<f64>,
-    /// Mean position at each time.
+    /// Mean position at each time: GMR's conditional mean, blended with the aligned
+    /// demonstrations' mean by `aligned_mean_weight` (`lfd::aligned_mean`).
     pub mean: Vec<Vec<f64>>,
     /// Variance of each coordinate at each time (m²).
     pub var: Vec<Vec<f64>>,

@@ -190,10 +190,12 @@ fn a_multi_stroke_demo_is_used_or_excluded_whole() {
 fn selection_all_with_the_old_capacity_reproduces_the_skill_from_before_selection() {
     // The skill `learn` gave for u6c38_n3 before selection and data-driven capacity (commit
     // 08308b0, K = 5, 30 basis functions, plain EM, locally weighted DMP weights,
-    // semi-implicit Euler): the sum of its rollout coordinates, bit for bit.
+    // semi-implicit Euler, the DMP fitted to the GMR mean alone): the sum of its rollout
+    // coordinates, bit for bit.
     let demos = common::demos("u6c38_n3.json");
     let config = LearnConfig {
         selection: SelectionMode::All,
+        aligned_mean_weight: 0.0,
         overrelaxed_em: false,
         components: ComponentCount::Fixed(5),
         dmp: lfd::DmpSettings {
