@@ -6,13 +6,15 @@
 //! smooth but biased wherever its few components cannot follow a turn or a hook; the aligned
 //! mean (one sample of every aligned demonstration per time bin, `capacity::pointwise`) has
 //! no such bias but carries the demonstrations' own jitter. Their errors are largely
-//! independent, so their average lies closer to the path than either. Measured with
-//! `bench/peers/score.py` against the generator's clean reference, weight 0 (GMR alone)
-//! against 0.5, on 84 fresh generator sets (seeds 2000–8000): 3 demos 0.586 → 0.580,
-//! 7 demos 0.385 → 0.379, better on 51 sets and worse on 24. On LASA (spread ratio, 26
-//! shapes) 0.664 → 0.662, the worst shape 0.697 → 0.691, the mixed sets 0.628 → 0.617.
-//! The shipped 7-demo sets come out below their demos' aligned mean (永 0.258 against
-//! 0.261), which neither estimator reaches alone. The GMR variance is left as it is.
+//! independent, so on average their mean lies closer to the path than either. Measured
+//! with `bench/peers/score.py` against the generator's clean reference on 84 fresh
+//! generator sets (seeds 2000–8000), weight 0 (GMR alone) / 0.5 / 1 (aligned mean alone):
+//! 3 demos 0.586 / 0.580 / 0.581, 7 demos 0.385 / 0.379 / 0.383; 0.5 is better than 0 on
+//! 51 sets and worse on 24. On LASA (spread ratio, 26 shapes) 0.664 → 0.662, the worst
+//! shape 0.697 → 0.691, the mixed sets 0.628 → 0.617. All six shipped hanzi sets come out
+//! below their demos' aligned mean (永, 7 demos: 0.258 against 0.261), which neither weight
+//! 0 (0.268 there) nor weight 1 (0.307 on 人, 7 demos, against 0.295) does. The GMR
+//! variance is left as it is.
 
 use crate::align::{AlignedStroke, resample};
 use crate::capacity::pointwise;

@@ -1,9 +1,8 @@
 //! The learning pipeline (`learn`): rests at stroke ends cut (`rest`) → demo selection
 //! (`selection`) → per stroke, align → per output coordinate a mixture on (t, x_d) with K
 //! from the data (`capacity`) → GMR on a uniform grid, blended with the aligned demos' mean
-//! (`aligned_mean`) → ends pinned onto the demonstrated
-//! start and end (`end_pin`) → DMP fit with its basis count from the data → reproduction;
-//! plus the pen-up transitions.
+//! (`aligned_mean`) → ends pinned onto the demonstrated start and end (`end_pin`) → DMP fit
+//! with its basis count from the data → reproduction; plus the pen-up transitions.
 
 use std::sync::Mutex;
 use std::time::Instant;
