@@ -19,13 +19,13 @@
 use crate::align::{AlignedStroke, resample};
 use crate::capacity::pointwise;
 
-/// `mean` (one row per time in `t`, s from the stroke's start) moved toward the aligned
-/// demonstrations' pointwise mean by `weight`: 0 returns `mean` unchanged, 1 gives the
-/// aligned mean at `t` (linear interpolation between its time bins, clamped at the ends).
-pub fn blend(t: &[f64], mean: &[Vec<f64>], stroke: &AlignedStroke, weight: f64) -> Vec<Vec<f64>> {
-    let mut blended = mean.to_vec();
+/// Moves `mean` (one row per time in `t`, s from the stroke's start) toward the aligned
+/// demonstrations' pointwise mean by `weight`, in place: 0 leaves `mean` as it is, 1 makes
+/// it the aligned mean at `t` (linear interpolation between its time bins, clamped at the
+/// ends).
+pub fn blend(t: &[f64], mean: &mut [Vec<f64>], stroke: &AlignedStroke, weight: f64) {
     if !(weight > 0.0) {
-        return blended;
+        return;
     }
     for d in 0..stroke.dims() {
         let aligned = pointwise(stroke, d);
@@ -33,13 +33,12 @@ pub fn blend(t: &[f64], mean: &[Vec<f64>], stroke: &AlignedStroke, weight: f64) 
             continue;
         }
         let at_t = resample(&aligned.t, &aligned.mean, 1, t);
-        for (row, m) in blended.iter_mut().zip(at_t) {
+        for (row, m) in mean.iter_mut().zip(at_t) {
             if let Some(x) = row.get_mut(d) {
                 *x += weight * (m - *x);
             }
         }
     }
-    blended
 }
 
 #[cfg(test)]
@@ -68,9 +67,14 @@ mod tests {
         let s = stroke(&[0.01, 0.02, 0.06]);
         let t: Vec<f64> = (0..=20).map(|i| s.duration * i as f64 / 20.0).collect();
         let mean: Vec<Vec<f64>> = t.iter().map(|&t| vec![0.1 * t, 0.0]).collect();
-        assert_eq!(blend(&t, &mean, &s, 0.0), mean);
-        let aligned = blend(&t, &mean, &s, 1.0);
-        let half = blend(&t, &mean, &s, 0.5);
+        let blended = |weight| {
+            let mut m = mean.clone();
+            blend(&t, &mut m, &s, weight);
+            m
+        };
+        assert_eq!(blended(0.0), mean);
+        let aligned = blended(1.0);
+        let half = blended(0.5);
         for ((a, h), m) in aligned.iter().zip(&half).zip(&mean) {
             assert!(
                 (a[1] - 0.03).abs() < 1e-12,

@@ -135,7 +135,7 @@ pub fn learn_with_threads(
                 stage: Stage::Regression,
             });
             let mut gmr = regression_curve(mixtures, stroke.duration, config);
-            gmr.mean = blend(&gmr.t, &gmr.mean, stroke, config.aligned_mean_weight);
+            blend(&gmr.t, &mut gmr.mean, stroke, config.aligned_mean_weight);
             observer.event(&Event::Stage {
                 stroke: k,
                 stage: Stage::Dmp,
