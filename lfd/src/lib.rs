@@ -37,6 +37,7 @@ pub mod learn;
 pub mod mixture;
 pub mod overrelax;
 pub mod parabola;
+mod placement;
 pub mod preprocess;
 pub mod progress;
 pub mod random;

@@ -4,11 +4,13 @@
 //! steps it needs are done. Run as three phases instead, the whole learn waited at each
 //! phase's end for its slowest task while the other cores idled, and paid a thread start
 //! per phase. Results never depend on the number of threads or on the order steps ran in.
+//! Workers start off their parent's core (`placement`).
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, OnceLock};
 
 use crate::error::LearnError;
+use crate::placement::spawn_placed;
 
 /// `f` of every item on up to `threads` threads (scoped, taking items in order from a
 /// shared counter), results in the items' order; `None` where a worker stopped before
@@ -31,9 +33,7 @@ pub(crate) fn parallel_map<T: Sync, R: Send>(
         }
     };
     std::thread::scope(|scope| {
-        for _ in 1..threads.min(items.len()).max(1) {
-            scope.spawn(work);
-        }
+        spawn_placed(scope, threads.min(items.len()).max(1) - 1, work);
         work();
     });
     results
@@ -232,9 +232,7 @@ where
         }
     };
     std::thread::scope(|scope| {
-        for _ in 1..threads.min(strokes * dims).max(1) {
-            scope.spawn(work);
-        }
+        spawn_placed(scope, threads.min(strokes * dims).max(1) - 1, work);
         work();
     });
     if cancelled.load(Ordering::Relaxed) {
