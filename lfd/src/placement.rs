@@ -1,46 +1,60 @@
 //! Where the learn's threads run. Linux mostly starts a new thread on its parent's core and
 //! leaves it there until the load balancer moves one of the two, up to a scheduler tick
-//! later (4 ms here): meanwhile the two share one core while the others idle. [`spawn_placed`]
-//! starts threads that first leave their parent's core, and waits (yielding its core) until
-//! they have, so that parent and children work side by side from the start.
+//! later (4 ms here): meanwhile the two share one core while the others idle.
+//! [`spawn_placed`] starts threads so that parent and children work on different cores from
+//! the start: the parent moves to another core if no child has started yet (a waiting child
+//! most likely waits on the parent's core), and a child that finds itself on the parent's
+//! core moves off it. Neither waits for the other.
 //!
 //! Measured on this repository's 2-core machine (2026-12-21) with a thread spawned beside a
 //! busy parent, both then running a 3 ms loop: left to the scheduler, 11 of 12 children
-//! started on the parent's core, and the two loops took 6.6 ms; moved off it, 3.7 ms.
+//! started on the parent's core, and the two loops took 6.6 ms; moved apart, 3.7 ms.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::thread::Scope;
-use std::time::{Duration, Instant};
 
-/// How long a parent waits for its children to leave its core: a child that has not even
-/// started by then is left where it is.
-const PLACEMENT_WAIT: Duration = Duration::from_millis(2);
+/// The parent's decision, which the first of it and its children to get there makes.
+const UNDECIDED: u8 = 0;
+/// A child started first: the parent stays on its core.
+const PARENT_STAYS: u8 = 1;
+/// No child had started: the parent moves to the core chosen before the spawn.
+const PARENT_MOVES: u8 = 2;
 
-/// `count` times `scope.spawn(work)`, each child first moving off the caller's core (when it
-/// may run on another). The caller then yields its core until every child has moved, or for
-/// at most [`PLACEMENT_WAIT`] in all.
+/// `count` times `scope.spawn(work)`, placed as the module says. Where the caller may run on
+/// one core only, or off Linux, plain spawns.
 pub(crate) fn spawn_placed<'scope>(
     scope: &'scope Scope<'scope, '_>,
     count: usize,
     work: impl Fn() + Send + Copy + 'scope,
 ) {
-    let parent = current_core();
-    let placed = Arc::new(AtomicUsize::new(0));
+    let cores = current_core().and_then(|here| Some((here, another_core(here)?)));
+    let decision = Arc::new(AtomicU8::new(UNDECIDED));
     for _ in 0..count {
-        let placed = Arc::clone(&placed);
+        let decision = Arc::clone(&decision);
         scope.spawn(move || {
-            if let Some(core) = parent {
-                leave_core(core);
+            if let Some((here, there)) = cores {
+                let parent = match decision.compare_exchange(
+                    UNDECIDED,
+                    PARENT_STAYS,
+                    Ordering::AcqRel,
+                    Ordering::Acquire,
+                ) {
+                    Err(PARENT_MOVES) => there,
+                    _ => here,
+                };
+                leave_core(parent);
             }
-            placed.fetch_add(1, Ordering::Release);
             work();
         });
     }
-    let waiting = Instant::now();
-    while placed.load(Ordering::Acquire) < count && waiting.elapsed() < PLACEMENT_WAIT {
-        // A child started on this core runs only when this thread lets it.
-        std::thread::yield_now();
+    if let Some((_, there)) = cores
+        && count > 0
+        && decision
+            .compare_exchange(UNDECIDED, PARENT_MOVES, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    {
+        move_to_core(there);
     }
 }
 
@@ -52,9 +66,18 @@ fn current_core() -> Option<usize> {
     None
 }
 
-/// Moves the calling thread off `core` if it runs there and may run elsewhere (the kernel
-/// migrates it before the call returns), then lets it run on all of its cores again; the
-/// scheduler keeps it on its new core until it has a reason to move it.
+/// A core other than `core` that the calling thread may run on (the next one up, wrapping).
+fn another_core(core: usize) -> Option<usize> {
+    #[cfg(target_os = "linux")]
+    return linux::another_core(core);
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = core;
+        None
+    }
+}
+
+/// Moves the calling thread off `core` if it runs there (to any other core it may run on).
 fn leave_core(core: usize) {
     #[cfg(target_os = "linux")]
     linux::leave_core(core);
@@ -62,29 +85,66 @@ fn leave_core(core: usize) {
     let _ = core;
 }
 
+/// Moves the calling thread to `core`.
+fn move_to_core(core: usize) {
+    #[cfg(target_os = "linux")]
+    linux::move_to_core(core);
+    #[cfg(not(target_os = "linux"))]
+    let _ = core;
+}
+
 #[cfg(target_os = "linux")]
 mod linux {
+    //! Each move narrows the thread's affinity mask, which makes the kernel migrate it before
+    //! the call returns, then restores the mask: the thread may run anywhere again, and the
+    //! scheduler keeps it on its new core until it has a reason to move it.
+
     use nix::sched::{CpuSet, sched_getaffinity, sched_getcpu, sched_setaffinity};
     use nix::unistd::Pid;
 
-    pub(super) fn leave_core(core: usize) {
+    fn allowed() -> Option<CpuSet> {
+        sched_getaffinity(Pid::from_raw(0)).ok()
+    }
+
+    fn cores_of(set: &CpuSet) -> impl Iterator<Item = usize> + '_ {
+        (0..CpuSet::count()).filter(|&c| set.is_set(c).unwrap_or(false))
+    }
+
+    /// Runs the calling thread on `within` only, then on `allowed` again.
+    fn move_within(within: &CpuSet, allowed: &CpuSet) {
         let this_thread = Pid::from_raw(0);
+        if sched_setaffinity(this_thread, within).is_ok() {
+            let _ = sched_setaffinity(this_thread, allowed);
+        }
+    }
+
+    pub(super) fn another_core(core: usize) -> Option<usize> {
+        let allowed = allowed()?;
+        let mut others = cores_of(&allowed).filter(|&c| c != core).peekable();
+        let lowest = *others.peek()?;
+        Some(others.find(|&c| c > core).unwrap_or(lowest))
+    }
+
+    pub(super) fn leave_core(core: usize) {
         if sched_getcpu().ok() != Some(core) {
             return;
         }
-        let Ok(allowed) = sched_getaffinity(this_thread) else {
-            return;
-        };
+        let Some(allowed) = allowed() else { return };
         let mut elsewhere = CpuSet::new();
         let mut any = false;
-        for cpu in (0..CpuSet::count()).filter(|&c| c != core) {
-            if allowed.is_set(cpu).unwrap_or(false) && elsewhere.set(cpu).is_ok() {
-                any = true;
-            }
+        for cpu in cores_of(&allowed).filter(|&c| c != core) {
+            any |= elsewhere.set(cpu).is_ok();
         }
-        // Restoring the mask does not move the thread back: its new core is in it.
-        if any && sched_setaffinity(this_thread, &elsewhere).is_ok() {
-            let _ = sched_setaffinity(this_thread, &allowed);
+        if any {
+            move_within(&elsewhere, &allowed);
+        }
+    }
+
+    pub(super) fn move_to_core(core: usize) {
+        let Some(allowed) = allowed() else { return };
+        let mut only = CpuSet::new();
+        if allowed.is_set(core).unwrap_or(false) && only.set(core).is_ok() {
+            move_within(&only, &allowed);
         }
     }
 }
@@ -95,61 +155,82 @@ mod tests {
     use super::*;
     use nix::sched::{CpuSet, sched_getaffinity};
     use nix::unistd::Pid;
+    use std::time::{Duration, Instant};
+
+    fn allowed() -> CpuSet {
+        sched_getaffinity(Pid::from_raw(0)).expect("affinity")
+    }
 
     fn cores() -> usize {
-        let allowed = sched_getaffinity(Pid::from_raw(0)).expect("affinity");
+        let allowed = allowed();
         (0..CpuSet::count())
             .filter(|&c| allowed.is_set(c).unwrap_or(false))
             .count()
     }
 
+    fn busy(time: Duration) {
+        let started = Instant::now();
+        while started.elapsed() < time {
+            std::hint::spin_loop();
+        }
+    }
+
+    // The scheduler may move a thread again between a move and the look at it: most moves
+    // must be seen in these tests, not all.
+
     #[test]
-    fn leaving_a_core_moves_off_it_and_keeps_the_threads_cores() {
-        let allowed = sched_getaffinity(Pid::from_raw(0)).expect("affinity");
-        // The scheduler may move the thread again between the move and the look: most
-        // moves must be seen, not all.
-        let mut moved = 0;
+    fn moves_keep_the_threads_cores() {
+        let before = allowed();
+        let mut left = 0;
+        let mut arrived = 0;
         for _ in 0..5 {
-            let before = current_core().expect("core");
-            leave_core(before);
-            moved += usize::from(current_core() != Some(before));
-            assert_eq!(
-                sched_getaffinity(Pid::from_raw(0)).expect("affinity"),
-                allowed
-            );
+            let here = current_core().expect("core");
+            leave_core(here);
+            left += usize::from(current_core() != Some(here));
+            assert_eq!(allowed(), before);
+            if let Some(there) = another_core(current_core().expect("core")) {
+                move_to_core(there);
+                arrived += usize::from(current_core() == Some(there));
+                assert_eq!(allowed(), before);
+            }
         }
         if cores() > 1 {
             assert!(
-                moved >= 3,
-                "left the core in {moved} of 5 moves, {} cores",
+                left >= 3,
+                "left the core in {left} of 5 moves, {} cores",
+                cores()
+            );
+            assert!(
+                arrived >= 3,
+                "arrived in {arrived} of 5 moves, {} cores",
                 cores()
             );
         } else {
-            assert_eq!(moved, 0);
+            assert_eq!((left, arrived), (0, 0));
+            assert_eq!(another_core(current_core().expect("core")), None);
         }
     }
 
     #[test]
-    fn a_placed_child_starts_off_its_parents_core() {
+    fn parent_and_child_work_on_different_cores() {
         let mut apart = 0;
         for _ in 0..5 {
-            let parent = current_core().expect("core");
             let child = std::sync::Mutex::new(None);
-            std::thread::scope(|scope| {
+            let parent = std::thread::scope(|scope| {
                 let child = &child;
                 spawn_placed(scope, 1, move || {
                     if let Ok(mut c) = child.lock() {
                         *c = current_core();
                     }
+                    busy(Duration::from_millis(1));
                 });
                 // Busy, as a learn's parent is: a child left on this core would wait.
-                let busy = Instant::now();
-                while busy.elapsed() < Duration::from_millis(1) {
-                    std::hint::spin_loop();
-                }
+                let parent = current_core();
+                busy(Duration::from_millis(1));
+                parent
             });
             let child = child.into_inner().expect("lock");
-            apart += usize::from(child.is_some_and(|c| c != parent));
+            apart += usize::from(child.is_some() && child != parent);
         }
         if cores() > 1 {
             assert!(
