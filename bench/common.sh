@@ -30,7 +30,7 @@ if [ -n "${QUILL_BIN:-}" ]; then
 else
   cargo build --release -q --workspace --bins
   # Then `quill` again, linked statically (`cargo build-quill`, see .cargo/config.toml): the
-  # binary the learning benchmarks time, as README's install section builds it.
+  # binary the learning benchmarks time, as README's "Running it" builds it.
   cargo -q build-quill
   bin=${CARGO_TARGET_DIR:-target}/release/quill-server
   learner=${QUILL_LEARN_BIN:-${CARGO_TARGET_DIR:-target}/release/quill}

@@ -28,6 +28,9 @@ pub(crate) fn spawn_placed<'scope>(
     count: usize,
     work: impl Fn() + Send + Copy + 'scope,
 ) {
+    if count == 0 {
+        return;
+    }
     let cores = current_core().and_then(|here| Some((here, another_core(here)?)));
     let decision = Arc::new(AtomicU8::new(UNDECIDED));
     for _ in 0..count {
@@ -49,7 +52,6 @@ pub(crate) fn spawn_placed<'scope>(
         });
     }
     if let Some((_, there)) = cores
-        && count > 0
         && decision
             .compare_exchange(UNDECIDED, PARENT_MOVES, Ordering::AcqRel, Ordering::Acquire)
             .is_ok()
@@ -102,11 +104,11 @@ mod linux {
     use nix::sched::{CpuSet, sched_getaffinity, sched_getcpu, sched_setaffinity};
     use nix::unistd::Pid;
 
-    fn allowed() -> Option<CpuSet> {
+    pub(super) fn allowed() -> Option<CpuSet> {
         sched_getaffinity(Pid::from_raw(0)).ok()
     }
 
-    fn cores_of(set: &CpuSet) -> impl Iterator<Item = usize> + '_ {
+    pub(super) fn cores_of(set: &CpuSet) -> impl Iterator<Item = usize> + '_ {
         (0..CpuSet::count()).filter(|&c| set.is_set(c).unwrap_or(false))
     }
 
@@ -130,12 +132,8 @@ mod linux {
             return;
         }
         let Some(allowed) = allowed() else { return };
-        let mut elsewhere = CpuSet::new();
-        let mut any = false;
-        for cpu in cores_of(&allowed).filter(|&c| c != core) {
-            any |= elsewhere.set(cpu).is_ok();
-        }
-        if any {
+        let mut elsewhere = allowed;
+        if elsewhere.unset(core).is_ok() && cores_of(&elsewhere).next().is_some() {
             move_within(&elsewhere, &allowed);
         }
     }
@@ -153,19 +151,14 @@ mod linux {
 #[cfg(target_os = "linux")]
 mod tests {
     use super::*;
-    use nix::sched::{CpuSet, sched_getaffinity};
-    use nix::unistd::Pid;
     use std::time::{Duration, Instant};
 
-    fn allowed() -> CpuSet {
-        sched_getaffinity(Pid::from_raw(0)).expect("affinity")
+    fn allowed() -> nix::sched::CpuSet {
+        linux::allowed().expect("affinity")
     }
 
     fn cores() -> usize {
-        let allowed = allowed();
-        (0..CpuSet::count())
-            .filter(|&c| allowed.is_set(c).unwrap_or(false))
-            .count()
+        linux::cores_of(&allowed()).count()
     }
 
     fn busy(time: Duration) {
