@@ -439,11 +439,11 @@ impl AcaG {
             tube.clear();
             tube.resize(points.len(), (f64::NAN, f64::NAN));
         }
-        // Sized once: collecting a filter grows the vector by doubling, and the copies
-        // showed in profiles.
         let n = points.len().min(weights.len());
-        let mut missing = Vec::with_capacity(n);
-        missing.extend((0..n).filter(|&i| weights[i] > NEGLIGIBLE_WEIGHT && tube[i].0.is_nan()));
+        let mut missing = Vec::new();
+        crate::mixture::indices_where(n, &mut missing, |i| {
+            (weights[i] > NEGLIGIBLE_WEIGHT) & tube[i].0.is_nan()
+        });
         self.project_into(points, &missing, tube);
         let mut moments = TubeMoments::default();
         for (&w, &(s, d)) in weights.iter().zip(tube.iter()) {

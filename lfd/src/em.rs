@@ -5,7 +5,7 @@
 use crate::acag::{AcaG, AcagSettings, DensityMode};
 use crate::config::ModelKind;
 use crate::error::LearnError;
-use crate::gaussian::{Gaussian, weighted_moments};
+use crate::gaussian::{Gaussian, weighted_moments, weighted_moments_of};
 use crate::kmeans::kmeans_weighted;
 use crate::mixture::{Component, Mixture, TubeCache, ordered_sum};
 use crate::overrelax;
@@ -240,17 +240,33 @@ fn initialise(
     let mut components = Vec::new();
     let mut tubes = Vec::new();
     let mut removed = 0;
-    let mut mask = vec![0.0; points.len()];
-    for j in 0..clusters {
-        // The cluster's weight (its point count when every weight is one).
-        let mut count = 0.0;
-        for (i, (m, &l)) in mask.iter_mut().zip(labels).enumerate() {
-            let w = data.weights.map_or(1.0, |w| w[i]);
-            *m = if l == j { w } else { 0.0 };
-            count += if l == j { w } else { 0.0 };
+    // Each cluster's points, in increasing order: one pass over the labels, and each fit
+    // visits its own points only (the fits take the others at weight zero, which adds
+    // nothing to their sums).
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); clusters];
+    for (i, &l) in labels.iter().enumerate() {
+        if let Some(m) = members.get_mut(l) {
+            m.push(i);
         }
+    }
+    let mut member_points = Vec::new();
+    let mut member_weights = Vec::new();
+    for cluster in &members {
+        member_points.clear();
+        member_points.extend(cluster.iter().map(|&i| points[i]));
+        member_weights.clear();
+        member_weights.extend(cluster.iter().map(|&i| data.weights.map_or(1.0, |w| w[i])));
+        // The cluster's weight (its point count when every weight is one).
+        let count = member_weights.iter().fold(0.0, |sum, w| sum + w);
         let component = if count >= 3.0 {
-            fit_component(data, &mask, floor, settings)
+            fit_cluster(
+                data,
+                cluster,
+                &member_points,
+                &member_weights,
+                floor,
+                settings,
+            )
         } else {
             None
         };
@@ -279,23 +295,35 @@ fn initialise(
     ))
 }
 
-/// A fresh component fitted with weights: a Gaussian for `Gmm`; for `Ggmm` an AcaG when
-/// the curvature test says so (acag-spec §3.3, §8.3), else a Gaussian. An AcaG comes with
-/// the tube coordinates of its axis, for the first E-step.
-fn fit_component(
+/// A fresh component fitted to a cluster: a Gaussian for `Gmm`; for `Ggmm` an AcaG when the
+/// curvature test says so (acag-spec §3.3, §8.3), else a Gaussian. An AcaG comes with the
+/// tube coordinates of its axis for the first E-step (`NaN` off the cluster). The fit is
+/// the one under weights that are the data's on the cluster's `members` and zero
+/// elsewhere, to the bit, from the members' points and weights alone.
+fn fit_cluster(
     data: &Weighted<'_>,
-    weights: &[f64],
+    members: &[usize],
+    member_points: &[[f64; 2]],
+    member_weights: &[f64],
     floor: f64,
     settings: &EmSettings,
 ) -> Option<(Component, TubeCache)> {
-    let points = data.points;
-    let moments = weighted_moments(points, weights)?;
+    let moments = weighted_moments_of(data.points, members, member_weights)?;
     if settings.model == ModelKind::Ggmm {
-        let mut tube = Vec::new();
+        let mut member_tube = Vec::new();
         let test = (settings.acag.curvature_test, data.point_count());
-        if let Some((acag, _, _)) =
-            AcaG::fit_passing(points, weights, &moments, floor, &mut tube, test)
-        {
+        if let Some((acag, _, _)) = AcaG::fit_passing(
+            member_points,
+            member_weights,
+            &moments,
+            floor,
+            &mut member_tube,
+            test,
+        ) {
+            let mut tube = vec![(f64::NAN, f64::NAN); data.points.len()];
+            for (&i, &c) in members.iter().zip(&member_tube) {
+                tube[i] = c;
+            }
             return Some((Component::AcaG(acag), TubeCache::new(&acag, tube)));
         }
     }
@@ -756,6 +784,70 @@ mod tests {
         assert!(fit.mixture.len() < 6);
         assert_eq!(fit.mixture.len() + fit.removed_components, 6);
         assert!(fit.log_likelihood.is_finite());
+    }
+
+    #[test]
+    fn a_cluster_fits_as_under_a_zero_one_mask_of_every_point() {
+        // Interleaved clusters (k-means labels need not be runs), bent and straight.
+        let points: Vec<[f64; 2]> = (0..241)
+            .map(|i| {
+                let t = i as f64 / 60.0 - 2.0;
+                [
+                    t,
+                    if i % 3 == 0 {
+                        0.3 * t * t
+                    } else {
+                        0.5 * t + 0.01 * (i as f64).sin()
+                    },
+                ]
+            })
+            .collect();
+        let data = Weighted {
+            points: &points,
+            weights: None,
+            total: points.len() as f64,
+        };
+        let settings = EmSettings {
+            model: ModelKind::Ggmm,
+            ..EmSettings::default()
+        };
+        let floor = variance_floor(&points, settings.regularization);
+        let mut acags = 0;
+        for cluster in 0..3 {
+            let members: Vec<usize> = (0..points.len()).filter(|i| i % 3 == cluster).collect();
+            let member_points: Vec<[f64; 2]> = members.iter().map(|&i| points[i]).collect();
+            let member_weights = vec![1.0; members.len()];
+            let mask: Vec<f64> = (0..points.len())
+                .map(|i| if i % 3 == cluster { 1.0 } else { 0.0 })
+                .collect();
+            let (component, tube) = fit_cluster(
+                &data,
+                &members,
+                &member_points,
+                &member_weights,
+                floor,
+                &settings,
+            )
+            .expect("fits");
+            let moments = weighted_moments(&points, &mask).expect("weights");
+            let test = (settings.acag.curvature_test, data.point_count());
+            let mut masked_tube = Vec::new();
+            match AcaG::fit_passing(&points, &mask, &moments, floor, &mut masked_tube, test) {
+                Some((acag, _, _)) => {
+                    acags += 1;
+                    assert_eq!(component, Component::AcaG(acag));
+                    let bits = |c: &[(f64, f64)]| -> Vec<(u64, u64)> {
+                        c.iter().map(|(s, d)| (s.to_bits(), d.to_bits())).collect()
+                    };
+                    assert_eq!(bits(&tube.coords), bits(&masked_tube));
+                }
+                None => {
+                    let g = Gaussian::from_moments(&moments, floor).expect("fits");
+                    assert_eq!(component, Component::Gaussian(g));
+                }
+            }
+        }
+        assert!(acags >= 1, "the bent cluster fits an AcaG");
     }
 
     #[test]

@@ -190,6 +190,40 @@ pub fn weighted_moments(points: &[[f64; 2]], weights: &[f64]) -> Option<Moments>
         acc[4][0] += wt * x;
         acc[5][0] += wx * x;
     }
+    moments_from_sums(&acc, origin)
+}
+
+/// [`weighted_moments`] of `points` under weights that are zero everywhere but at
+/// `members` (increasing indices), where they are `member_weights`: the same sums to the
+/// bit, from a pass over the members only. Each member goes into the accumulator lane its
+/// index gives in [`weighted_moments`], in the same order; the points left out would have
+/// added exact zeros. k-means clusters start the EM this way: a pass over every point per
+/// cluster made the initialisation's cost grow with the number of components.
+pub fn weighted_moments_of(
+    points: &[[f64; 2]],
+    members: &[usize],
+    member_weights: &[f64],
+) -> Option<Moments> {
+    let origin = *points.first()?;
+    let lanes = points.len() / 2 * 2;
+    let mut acc = [[0.0f64; 2]; 6];
+    for (&i, &w) in members.iter().zip(member_weights) {
+        let l = if i < lanes { i & 1 } else { 0 };
+        let p = points.get(i)?;
+        let (t, x) = (p[0] - origin[0], p[1] - origin[1]);
+        let (wt, wx) = (w * t, w * x);
+        acc[0][l] += w;
+        acc[1][l] += wt;
+        acc[2][l] += wx;
+        acc[3][l] += wt * t;
+        acc[4][l] += wt * x;
+        acc[5][l] += wx * x;
+    }
+    moments_from_sums(&acc, origin)
+}
+
+/// The moments from the two lanes of weighted sums `[w, t, x, tt, tx, xx]` about `origin`.
+fn moments_from_sums(acc: &[[f64; 2]; 6], origin: [f64; 2]) -> Option<Moments> {
     let [w_sum, st, sx, stt, stx, sxx] = acc.map(|a| a[0] + a[1]);
     if !(w_sum > 0.0) {
         return None;
@@ -206,6 +240,34 @@ pub fn weighted_moments(points: &[[f64; 2]], weights: &[f64]) -> Option<Moments>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn moments_of_members_are_the_moments_under_a_zero_one_mask_to_the_bit() {
+        // Odd and even lengths: the last point of an odd set has a lane of its own.
+        for n in [7, 8, 301] {
+            let points: Vec<[f64; 2]> = (0..n)
+                .map(|i| [3.0 + i as f64 * 0.013, (i as f64 * 0.37).sin() - 1.5])
+                .collect();
+            for stride in [1, 2, 3, 5] {
+                let members: Vec<usize> = (0..n)
+                    .filter(|&i: &usize| (i * 7 + 1).is_multiple_of(stride))
+                    .collect();
+                let member_weights: Vec<f64> =
+                    members.iter().map(|&i| 0.5 + (i % 4) as f64).collect();
+                let mut mask = vec![0.0; n];
+                for (&i, &w) in members.iter().zip(&member_weights) {
+                    mask[i] = w;
+                }
+                let full = weighted_moments(&points, &mask).expect("weights");
+                let sparse =
+                    weighted_moments_of(&points, &members, &member_weights).expect("weights");
+                let bits = |(w, m, c): Moments| [w, m[0], m[1], c.tt, c.tx, c.xx].map(f64::to_bits);
+                assert_eq!(bits(full), bits(sparse), "n {n}, stride {stride}");
+            }
+        }
+        assert!(weighted_moments_of(&[[0.0, 0.0]], &[], &[]).is_none());
+        assert!(weighted_moments_of(&[[0.0, 0.0]], &[3], &[1.0]).is_none());
+    }
 
     #[test]
     fn two_log_likelihoods_in_one_pass_are_the_two_passes_to_the_bit() {

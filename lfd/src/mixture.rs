@@ -224,6 +224,29 @@ pub(crate) fn ordered_sum(values: &[f64]) -> f64 {
     values.iter().sum()
 }
 
+/// Replaces `out` with the indices in `0..n` where `keep` holds, in increasing order. Each
+/// index is written, and the count advanced by the test's outcome: no branch to mispredict
+/// where the kept indices are scattered (collecting a filter instead grew the vector through
+/// a branch per index, which showed in profiles of the E-step). The indices gather in a
+/// small block on the stack, so that `out` is neither zeroed nor grown per index.
+#[inline(always)]
+pub(crate) fn indices_where(n: usize, out: &mut Vec<usize>, keep: impl Fn(usize) -> bool) {
+    const BLOCK: usize = 64;
+    out.clear();
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let mut block = [0usize; BLOCK];
+        let mut count = 0;
+        for i in start..end {
+            block[count % BLOCK] = i;
+            count += usize::from(keep(i));
+        }
+        out.extend_from_slice(&block[..count.min(BLOCK)]);
+        start = end;
+    }
+}
+
 vectorised! {
     /// [`Mixture::e_step_with_tubes`]'s work, in a function of its own so that its loops
     /// get the AVX2 copy where the CPU has it.
@@ -293,8 +316,9 @@ vectorised! {
             for &(j, g) in &acags {
                 let row = &mut responsibilities[j * n..(j + 1) * n];
                 let cache = &mut tubes[j].coords;
-                wanted.clear();
-                wanted.extend((0..n).filter(|&i| cache[i].0.is_nan() && row[i] > best[i] - PRUNE));
+                indices_where(n, &mut wanted, |i| {
+                    cache[i].0.is_nan() & (row[i] > best[i] - PRUNE)
+                });
                 g.project_into(points, &wanted, cache);
                 for &i in &wanted {
                     let (s, d) = cache[i];
@@ -312,7 +336,10 @@ vectorised! {
                 *m = m.max(l);
             }
         }
-        let stranded: Vec<usize> = (0..n).filter(|&i| !maxes[i].is_finite()).collect();
+        let mut stranded = Vec::new();
+        if maxes.iter().any(|m| !m.is_finite()) {
+            indices_where(n, &mut stranded, |i| !maxes[i].is_finite());
+        }
         for &i in &stranded {
             maxes[i] = 0.0;
         }
@@ -360,5 +387,23 @@ vectorised! {
             total = f64::NEG_INFINITY;
         }
         total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::indices_where;
+
+    #[test]
+    fn indices_where_is_the_filter_of_the_range() {
+        for n in [0, 1, 63, 64, 65, 200] {
+            for stride in [1, 2, 3, 7, 64, 1000] {
+                let keep = |i: usize| (i * 31 + 5).is_multiple_of(stride);
+                let mut out = vec![99; 5];
+                indices_where(n, &mut out, keep);
+                let filtered: Vec<usize> = (0..n).filter(|&i| keep(i)).collect();
+                assert_eq!(out, filtered, "n {n}, stride {stride}");
+            }
+        }
     }
 }
