@@ -2,6 +2,7 @@
 //! mixture fit.
 
 use crate::random::Rng;
+use crate::vectorised::vectorised;
 
 /// A k-means partition.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +40,9 @@ pub fn kmeans_weighted(
         };
     }
     let mut centres = plus_plus_seeding(points, weights, k, seed);
+    if k <= FULL_SEARCH_CLUSTERS {
+        return full_search_lloyd(points, weights, centres, max_iterations);
+    }
     // Lloyd iterations with Hamerly's bounds: a point whose distance to its own centre is
     // below both half the gap from that centre to the next one and a lower bound on its
     // distance to every other centre cannot change cluster, so it is not searched. The
@@ -124,6 +128,90 @@ pub fn kmeans_weighted(
     Clustering { centres, labels }
 }
 
+/// Up to this many clusters, Lloyd's iterations search every centre for every point (eight
+/// points at a time, vectorised) instead of keeping Hamerly's bounds: with few centres the
+/// full search costs less than the bookkeeping that avoids it, whose branches dominated the
+/// k-means runs of a `learn` (where strokes start with 4 to 6 components).
+const FULL_SEARCH_CLUSTERS: usize = 8;
+
+/// Lloyd's iterations from `centres` with a full search per point: the clustering
+/// [`kmeans_weighted`]'s bounded iterations give, to the bit (the same labels, and the
+/// centres from the same sums in the same order).
+fn full_search_lloyd(
+    points: &[[f64; 2]],
+    weights: Option<&[f64]>,
+    mut centres: Vec<[f64; 2]>,
+    max_iterations: usize,
+) -> Clustering {
+    let mut labels = vec![usize::MAX; points.len()];
+    let mut sums = vec![[0.0; 3]; centres.len()];
+    for _ in 0..max_iterations.max(1) {
+        if !assign_nearest(points, &centres, &mut labels) {
+            break;
+        }
+        sums.fill([0.0; 3]);
+        // Held while consecutive points share a cluster, as in `kmeans_weighted`.
+        let mut run_label = usize::MAX;
+        let mut run = [0.0; 3];
+        for (i, (p, &label)) in points.iter().zip(&labels).enumerate() {
+            if label != run_label {
+                if let Some(done) = sums.get_mut(run_label) {
+                    *done = run;
+                }
+                run = sums[label];
+                run_label = label;
+            }
+            add_to_sums(&mut run, p, weights.map_or(1.0, |w| w[i]));
+        }
+        if let Some(done) = sums.get_mut(run_label) {
+            *done = run;
+        }
+        centres_from_sums(&sums, &mut centres);
+    }
+    Clustering { centres, labels }
+}
+
+/// Points searched together by [`assign_nearest`].
+const SEARCH_BLOCK: usize = 8;
+
+vectorised! {
+    /// Gives every point its nearest centre (the first of equals, as [`two_nearest`]);
+    /// returns whether any label changed.
+    fn assign_nearest(points: &[[f64; 2]], centres: &[[f64; 2]], labels: &mut [usize]) -> bool {
+        let mut changed = false;
+        for (block, block_labels) in points.chunks(SEARCH_BLOCK).zip(labels.chunks_mut(SEARCH_BLOCK)) {
+            // A short last block is padded with its own first point, whose result is unused.
+            let mut padded = [block[0]; SEARCH_BLOCK];
+            padded[..block.len()].copy_from_slice(block);
+            let nearest = nearest_of_block(&padded, centres);
+            for (label, &best) in block_labels.iter_mut().zip(&nearest) {
+                changed |= *label != best;
+                *label = best;
+            }
+        }
+        changed
+    }
+}
+
+/// The nearest centre of each of a block of points, the first of equals.
+#[inline(always)]
+fn nearest_of_block(
+    block: &[[f64; 2]; SEARCH_BLOCK],
+    centres: &[[f64; 2]],
+) -> [usize; SEARCH_BLOCK] {
+    let mut best_d = [f64::INFINITY; SEARCH_BLOCK];
+    let mut best = [0; SEARCH_BLOCK];
+    for (j, c) in centres.iter().enumerate() {
+        for l in 0..SEARCH_BLOCK {
+            let d = dist2(&block[l], c);
+            let nearer = d < best_d[l];
+            best_d[l] = if nearer { d } else { best_d[l] };
+            best[l] = if nearer { j } else { best[l] };
+        }
+    }
+    best
+}
+
 /// Moves every centre to the mean of its points (see [`centres_from_sums`]).
 #[cfg(test)]
 fn update_centres(points: &[[f64; 2]], labels: &[usize], centres: &mut [[f64; 2]]) -> Vec<f64> {
@@ -172,35 +260,85 @@ fn plus_plus_seeding(
         Some(w) => draw_by_weight(w.iter().copied(), w.iter().sum(), &mut rng).unwrap_or(0),
     };
     centres.push(points[first]);
-    let weight = |i: usize| weights.map_or(1.0, |w| w[i]);
-    let mut nearest: Vec<f64> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| weight(i) * dist2(p, &centres[0]))
-        .collect();
+    let mut nearest = vec![f64::INFINITY; n];
+    move_nearer(&mut nearest, points, weights, centres[0]);
     while centres.len() < k {
-        let total: f64 = nearest.iter().sum();
+        let total = lane_sum(&nearest);
         let chosen = if total > 0.0 {
-            let mut target = rng.uniform() * total;
-            let mut chosen = n - 1;
-            for (i, d) in nearest.iter().enumerate() {
-                target -= d;
-                if target < 0.0 {
-                    chosen = i;
-                    break;
-                }
-            }
-            chosen
+            first_past(&nearest, rng.uniform() * total).unwrap_or(n - 1)
         } else {
             rng.below(n)
         };
         let c = points[chosen];
         centres.push(c);
-        for (i, (d, p)) in nearest.iter_mut().zip(points).enumerate() {
-            *d = d.min(weight(i) * dist2(p, &c));
-        }
+        move_nearer(&mut nearest, points, weights, c);
     }
     centres
+}
+
+vectorised! {
+    /// Lowers each point's weighted squared distance to its nearest centre in `nearest` to
+    /// its distance to the new centre `c` where that is nearer (from `INFINITY`: the
+    /// distances to the first centre). A loop of its own, so that it vectorises.
+    fn move_nearer(nearest: &mut [f64], points: &[[f64; 2]], weights: Option<&[f64]>, c: [f64; 2]) {
+        match weights {
+            None => {
+                for (d, p) in nearest.iter_mut().zip(points) {
+                    *d = d.min(dist2(p, &c));
+                }
+            }
+            Some(w) => {
+                for ((d, p), w) in nearest.iter_mut().zip(points).zip(w) {
+                    *d = d.min(w * dist2(p, &c));
+                }
+            }
+        }
+    }
+}
+
+/// Width of the blocks of [`lane_sum`] and [`first_past`].
+const BLOCK: usize = 8;
+
+/// `Σ values`, in [`BLOCK`] interleaved lanes. The k-means++ draw needs the total of all
+/// points' distances once per centre; summed one after another, each addition waited for
+/// the last, which made the seeding most of a k-means run. (The lanes round differently
+/// from one running sum, by a few ulp of the total: a draw can differ only where its
+/// target falls within that of a boundary between two points.)
+fn lane_sum(values: &[f64]) -> f64 {
+    let mut lanes = [0.0; BLOCK];
+    let blocks = values.chunks_exact(BLOCK);
+    let rest = blocks.remainder();
+    for block in blocks {
+        for (lane, v) in lanes.iter_mut().zip(block) {
+            *lane += v;
+        }
+    }
+    let mut total = lanes.iter().fold(0.0, |sum, lane| sum + lane);
+    for v in rest {
+        total += v;
+    }
+    total
+}
+
+/// The first index at which the running sum of `values` (non-negative) exceeds `target`;
+/// `None` if it never does. Whole blocks are passed by their sums, and the running sum is
+/// followed value by value only inside the block where it crosses.
+fn first_past(values: &[f64], target: f64) -> Option<usize> {
+    let mut passed = 0.0;
+    for (b, block) in values.chunks(BLOCK).enumerate() {
+        let sum = block.iter().fold(0.0, |sum, v| sum + v);
+        if passed + sum > target {
+            let mut left = target - passed;
+            for (i, v) in block.iter().enumerate() {
+                left -= v;
+                if left < 0.0 {
+                    return Some(b * BLOCK + i);
+                }
+            }
+        }
+        passed += sum;
+    }
+    None
 }
 
 /// The index drawn with probability proportional to its weight (`total` their sum).
@@ -240,6 +378,7 @@ fn two_nearest(p: &[f64; 2], centres: &[[f64; 2]]) -> (usize, f64, f64) {
     (best, best_d.sqrt(), second_d.sqrt())
 }
 
+#[inline]
 fn dist2(a: &[f64; 2], b: &[f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
@@ -247,6 +386,35 @@ fn dist2(a: &[f64; 2], b: &[f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_blocked_draw_is_the_running_sum_draw() {
+        let mut rng = Rng::new(5);
+        for n in [1, 7, 8, 9, 100, 1001] {
+            // Zero distances (points on a centre) among them, which are never drawn.
+            let values: Vec<f64> = (0..n)
+                .map(|i| if i % 5 == 2 { 0.0 } else { rng.uniform() * 3.0 })
+                .collect();
+            let sequential: f64 = values.iter().sum();
+            let total = lane_sum(&values);
+            assert!((total - sequential).abs() <= 1e-12 * sequential, "n {n}");
+            for _ in 0..200 {
+                let target = rng.uniform() * total;
+                let mut left = target;
+                let running = values.iter().position(|v| {
+                    left -= v;
+                    left < 0.0
+                });
+                let drawn = first_past(&values, target);
+                assert_eq!(drawn, running, "n {n}, target {target}");
+                if let Some(i) = drawn {
+                    assert!(values[i] > 0.0);
+                }
+            }
+        }
+        assert_eq!(first_past(&[0.0, 0.0], 0.0), None);
+        assert_eq!(lane_sum(&[]), 0.0);
+    }
 
     #[test]
     fn separates_three_blobs_deterministically() {
@@ -317,7 +485,8 @@ mod tests {
             .map(|i| [(i % 20) as f64, (i / 20) as f64])
             .collect();
         for points in [&curve, &blobs, &lattice] {
-            for k in [1, 2, 5, 9] {
+            // Both searches: full up to FULL_SEARCH_CLUSTERS, bounded beyond.
+            for k in [1, 2, 5, 8, 9, 20] {
                 for seed in 0..4 {
                     for cap in [1, 3, 100] {
                         assert_eq!(
