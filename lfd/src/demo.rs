@@ -62,7 +62,10 @@ impl Stroke {
     /// Builds a stroke from time stamps (s) and positions (m), validating it as a stroke of
     /// demo 0.
     pub fn new(t: Vec<f64>, p: Vec<Vec<f64>>) -> Result<Self, DemoError> {
-        let raw = RawStroke { t, p };
+        let raw = RawStroke {
+            t,
+            p: Positions::from_rows(p.iter().map(Vec::as_slice)),
+        };
         let mut dims = None;
         raw.validate("strokes[0]", &mut dims, &Limits::default())
     }
@@ -127,7 +130,7 @@ impl Stroke {
     fn to_raw(&self) -> RawStroke {
         RawStroke {
             t: self.t.clone(),
-            p: self.p.chunks(self.dims).map(<[f64]>::to_vec).collect(),
+            p: Positions::from_rows(self.p.chunks(self.dims)),
         }
     }
 }
@@ -384,7 +387,118 @@ pub(crate) struct RawStroke {
     #[serde(default)]
     pub(crate) t: Vec<f64>,
     #[serde(alias = "xy")]
-    pub(crate) p: Vec<Vec<f64>>,
+    pub(crate) p: Positions,
+}
+
+/// A stroke's positions as read, an array of arrays in JSON: every row's values end to end,
+/// and each row's length (checked against the set's dimension in [`RawStroke::validate`],
+/// which names the row at fault). Read into one buffer instead of a vector per sample: the
+/// allocations of those vectors, and their frees, were most of the time to read a
+/// demonstration set.
+#[derive(Debug, Default)]
+pub(crate) struct Positions {
+    values: Vec<f64>,
+    lengths: Vec<usize>,
+}
+
+impl Positions {
+    /// Positions from rows of values.
+    pub(crate) fn from_rows<'a>(rows: impl IntoIterator<Item = &'a [f64]>) -> Self {
+        let mut positions = Positions::default();
+        for row in rows {
+            positions.push(row);
+        }
+        positions
+    }
+
+    /// Appends a row.
+    pub(crate) fn push(&mut self, row: &[f64]) {
+        self.values.extend_from_slice(row);
+        self.lengths.push(row.len());
+    }
+
+    /// The number of rows.
+    pub(crate) fn len(&self) -> usize {
+        self.lengths.len()
+    }
+
+    /// Whether there are no rows.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.lengths.is_empty()
+    }
+
+    /// The rows, in order.
+    fn rows(&self) -> impl Iterator<Item = &[f64]> {
+        let mut rest = &self.values[..];
+        self.lengths.iter().map(move |&n| {
+            let (row, after) = rest.split_at(n);
+            rest = after;
+            row
+        })
+    }
+}
+
+impl Serialize for Positions {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = serializer.serialize_seq(Some(self.len()))?;
+        for row in self.rows() {
+            seq.serialize_element(row)?;
+        }
+        seq.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Positions {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        /// Reads the array of rows.
+        struct Rows;
+        /// Reads one row onto the end of `values`, giving its length.
+        struct Row<'a>(&'a mut Vec<f64>);
+
+        impl<'de> serde::de::Visitor<'de> for Rows {
+            type Value = Positions;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a sequence")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Positions, A::Error> {
+                let mut positions = Positions::default();
+                while let Some(n) = seq.next_element_seed(Row(&mut positions.values))? {
+                    positions.lengths.push(n);
+                }
+                Ok(positions)
+            }
+        }
+        impl<'de> serde::de::DeserializeSeed<'de> for Row<'_> {
+            type Value = usize;
+            fn deserialize<D: serde::Deserializer<'de>>(
+                self,
+                deserializer: D,
+            ) -> Result<usize, D::Error> {
+                deserializer.deserialize_seq(self)
+            }
+        }
+        impl<'de> serde::de::Visitor<'de> for Row<'_> {
+            type Value = usize;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a sequence")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<usize, A::Error> {
+                let before = self.0.len();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    self.0.push(x);
+                }
+                Ok(self.0.len() - before)
+            }
+        }
+        deserializer.deserialize_seq(Rows)
+    }
 }
 
 impl RawSet {
@@ -511,7 +625,7 @@ impl RawStroke {
         let expected = match *dims {
             Some(d) => d,
             None => {
-                let d = self.p[0].len();
+                let d = self.p.lengths[0];
                 if d == 0 {
                     return Err(DemoError::EmptyPosition {
                         location: format!("{location}.p[0]"),
@@ -522,8 +636,7 @@ impl RawStroke {
                 d
             }
         };
-        let mut flat = Vec::with_capacity(self.p.len() * expected);
-        for (j, point) in self.p.iter().enumerate() {
+        for (j, point) in self.p.rows().enumerate() {
             if point.len() != expected {
                 return Err(if point.is_empty() {
                     DemoError::EmptyPosition {
@@ -545,8 +658,9 @@ impl RawStroke {
                     });
                 }
             }
-            flat.extend_from_slice(point);
         }
+        // Every row is `expected` long: the values are the stroke's, row after row.
+        let flat = self.p.values;
         Ok(Stroke {
             t: self.t,
             p: flat,
@@ -760,6 +874,23 @@ mod tests {
         let p: Vec<Vec<f64>> = (0..8).map(|i| vec![i as f64]).collect();
         let e = Stroke::new(t, p).expect_err("inf");
         assert_error!(e, DemoError::NonFinite { .. });
+    }
+
+    #[test]
+    fn rejects_positions_that_are_not_rows_of_numbers() {
+        let t = r#""t": [0,1,2,3,4,5,6,7]"#;
+        for (p, said) in [
+            (r#""p": [0,1,2,3,4,5,6,7]"#, "expected a sequence"),
+            (
+                r#""p": [[0,0],[1,"x"],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]"#,
+                "expected f64",
+            ),
+            (r#""p": 3"#, "expected a sequence"),
+        ] {
+            let e = error(&format!(r#"{{"demos": [{{"strokes": [{{{t}, {p}}}]}}]}}"#));
+            assert_error!(e, DemoError::Json { .. });
+            assert!(e.to_string().contains(said), "{p}: {e}");
+        }
     }
 
     #[test]

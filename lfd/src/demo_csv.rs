@@ -1,7 +1,7 @@
 //! The CSV form of a demonstration set (architecture.md §1): header `demo,stroke,t,x,y`
 //! (position columns `x,y,z` or `p0,p1,...`), one sample per row.
 
-use crate::demo::{Demo, DemoSet, Limits, RawStroke};
+use crate::demo::{Demo, DemoSet, Limits, Positions, RawStroke};
 use crate::error::DemoError;
 
 /// Parses and validates a CSV demonstration set.
@@ -78,14 +78,14 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
                     stroke,
                     RawStroke {
                         t: Vec::new(),
-                        p: Vec::new(),
+                        p: Positions::default(),
                     },
                 ));
                 strokes.len() - 1
             }
         };
         strokes[slot].1.t.push(t);
-        strokes[slot].1.p.push(point);
+        strokes[slot].1.p.push(&point);
     }
     if demos.is_empty() {
         return Err(DemoError::NoDemos);
