@@ -185,6 +185,7 @@ vectorised! {
             padded[..block.len()].copy_from_slice(block);
             let nearest = nearest_of_block(&padded, centres);
             for (label, &best) in block_labels.iter_mut().zip(&nearest) {
+                let best = best as usize;
                 changed |= *label != best;
                 *label = best;
             }
@@ -193,15 +194,16 @@ vectorised! {
     }
 }
 
-/// The nearest centre of each of a block of points, the first of equals.
+/// The nearest centre of each of a block of points, the first of equals, as a float: every
+/// select of the search is then one of floats. (With the index in integer lanes, interleaved
+/// runs of a `learn` of 永 3 took 1.1 ms more CPU, 18.6 against 17.5 ms over 150 runs, although
+/// this search itself took less; the rest of the learn ran slower after it.)
 #[inline(always)]
-fn nearest_of_block(
-    block: &[[f64; 2]; SEARCH_BLOCK],
-    centres: &[[f64; 2]],
-) -> [usize; SEARCH_BLOCK] {
+fn nearest_of_block(block: &[[f64; 2]; SEARCH_BLOCK], centres: &[[f64; 2]]) -> [f64; SEARCH_BLOCK] {
     let mut best_d = [f64::INFINITY; SEARCH_BLOCK];
-    let mut best = [0; SEARCH_BLOCK];
+    let mut best = [0.0; SEARCH_BLOCK];
     for (j, c) in centres.iter().enumerate() {
+        let j = j as f64;
         for l in 0..SEARCH_BLOCK {
             let d = dist2(&block[l], c);
             let nearer = d < best_d[l];
