@@ -183,13 +183,21 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         skill.to_json()
     };
     match &args.out {
-        Some(path) => std::fs::write(path, json + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?,
+        Some(path) => {
+            let mut file = std::fs::File::create(path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            file.write_all(json.as_bytes())
+                .and_then(|()| file.write_all(b"\n"))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
         None => {
             let mut out = std::io::stdout().lock();
             out.write_all(json.as_bytes())?;
             out.write_all(b"\n")?;
         }
     }
+    // The process ends once this returns: freeing the skill's thousands of small vectors
+    // one by one would only delay that (the system takes the memory back at once).
+    std::mem::forget((skill, set, text, json));
     Ok(())
 }
