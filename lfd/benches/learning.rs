@@ -136,6 +136,14 @@ fn dmp_fit_rollout(c: &mut Criterion) {
     });
 }
 
+fn parse_yong(c: &mut Criterion) {
+    let path = format!("{}/../data/u6c38_n3.json", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    c.bench_function("demo/parse_u6c38_n3", |b| {
+        b.iter(|| DemoSet::from_json(black_box(&text)).unwrap_or_else(|e| panic!("{e}")))
+    });
+}
+
 fn learn_yong(c: &mut Criterion) {
     let set = demo_set("u6c38_n3.json");
     let mut group = c.benchmark_group("learn");
@@ -162,6 +170,7 @@ criterion_group!(
     gmr_acag_1000,
     projection_7000,
     dmp_fit_rollout,
+    parse_yong,
     learn_yong
 );
 criterion_main!(benches);
