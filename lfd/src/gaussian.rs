@@ -170,25 +170,11 @@ pub fn weighted_moments(points: &[[f64; 2]], weights: &[f64]) -> Option<Moments>
         .zip(weights[..lanes].chunks_exact(2))
     {
         for l in 0..2 {
-            let (t, x, w) = (p4[l][0] - origin[0], p4[l][1] - origin[1], w4[l]);
-            let (wt, wx) = (w * t, w * x);
-            acc[0][l] += w;
-            acc[1][l] += wt;
-            acc[2][l] += wx;
-            acc[3][l] += wt * t;
-            acc[4][l] += wt * x;
-            acc[5][l] += wx * x;
+            add_moments(&mut acc, l, &p4[l], w4[l], &origin);
         }
     }
     for (p, &w) in points[lanes..].iter().zip(&weights[lanes..]) {
-        let (t, x) = (p[0] - origin[0], p[1] - origin[1]);
-        let (wt, wx) = (w * t, w * x);
-        acc[0][0] += w;
-        acc[1][0] += wt;
-        acc[2][0] += wx;
-        acc[3][0] += wt * t;
-        acc[4][0] += wt * x;
-        acc[5][0] += wx * x;
+        add_moments(&mut acc, 0, p, w, &origin);
     }
     moments_from_sums(&acc, origin)
 }
@@ -208,18 +194,24 @@ pub fn weighted_moments_of(
     let lanes = points.len() / 2 * 2;
     let mut acc = [[0.0f64; 2]; 6];
     for (&i, &w) in members.iter().zip(member_weights) {
-        let l = if i < lanes { i & 1 } else { 0 };
-        let p = points.get(i)?;
-        let (t, x) = (p[0] - origin[0], p[1] - origin[1]);
-        let (wt, wx) = (w * t, w * x);
-        acc[0][l] += w;
-        acc[1][l] += wt;
-        acc[2][l] += wx;
-        acc[3][l] += wt * t;
-        acc[4][l] += wt * x;
-        acc[5][l] += wx * x;
+        let lane = if i < lanes { i & 1 } else { 0 };
+        add_moments(&mut acc, lane, points.get(i)?, w, &origin);
     }
     moments_from_sums(&acc, origin)
+}
+
+/// Adds the point `p` of weight `w` to `lane` of the weighted sums `[w, t, x, tt, tx, xx]`
+/// about `origin`.
+#[inline(always)]
+fn add_moments(acc: &mut [[f64; 2]; 6], lane: usize, p: &[f64; 2], w: f64, origin: &[f64; 2]) {
+    let (t, x) = (p[0] - origin[0], p[1] - origin[1]);
+    let (wt, wx) = (w * t, w * x);
+    acc[0][lane] += w;
+    acc[1][lane] += wt;
+    acc[2][lane] += wx;
+    acc[3][lane] += wt * t;
+    acc[4][lane] += wt * x;
+    acc[5][lane] += wx * x;
 }
 
 /// The moments from the two lanes of weighted sums `[w, t, x, tt, tx, xx]` about `origin`.
