@@ -409,6 +409,9 @@ struct RowScratch {
     above: Vec<f64>,
     /// The best cost into each column from the row above (diagonal or vertical step).
     from_above: Vec<f64>,
+    /// [`dtw_row_pair`]'s local distances, steps from above and costs of its two rows, over
+    /// the union of their windows (infinite outside each row's own).
+    pair: [Vec<f64>; 5],
 }
 
 vectorised! {
@@ -431,22 +434,7 @@ vectorised! {
         let (lo, hi) = window;
         let width = hi + 1 - lo;
         let local = &mut scratch.local[..width];
-        if dims == 2 {
-            // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
-            let (p0, p1) = (a[2 * i], a[2 * i + 1]);
-            for (d, q) in local.iter_mut().zip(b[2 * lo..2 * (hi + 1)].chunks_exact(2)) {
-                *d = ((p0 - q[0]).powi(2) + (p1 - q[1]).powi(2)).sqrt();
-            }
-        } else {
-            for (k, d) in local.iter_mut().enumerate() {
-                let j = lo + k;
-                let mut s = 0.0;
-                for c in 0..dims {
-                    s += (a[i * dims + c] - b[j * dims + c]).powi(2);
-                }
-                *d = s.sqrt();
-            }
-        }
+        local_distances(a, b, dims, i, lo, local);
         let Some((above_row, (above_lo, above_hi))) = above else {
             // The first row: only horizontal steps, from (0, 0).
             let mut left = f64::INFINITY;
@@ -460,26 +448,137 @@ vectorised! {
         // The row above on columns lo − 1 ..= hi, infinite outside its window.
         // Slot k is column lo − 1 + k: the overlap with the window above is copied, the
         // rest is infinite.
-        let padded = &mut scratch.above[..width + 1];
-        padded.fill(f64::INFINITY);
-        let first = above_lo.max(lo.saturating_sub(1));
-        let last = above_hi.min(hi);
-        if first <= last {
-            let slot = first + 1 - lo;
-            padded[slot..slot + last + 1 - first]
-                .copy_from_slice(&above_row[first - above_lo..last + 1 - above_lo]);
-        }
         let from_above = &mut scratch.from_above[..width];
-        for (k, f) in from_above.iter_mut().enumerate() {
-            let d = local[k];
-            *f = (padded[k] + 2.0 * d).min(padded[k + 1] + d);
-        }
+        steps_from_above(
+            (above_row, (above_lo, above_hi)),
+            window,
+            local,
+            &mut scratch.above,
+            from_above,
+        );
         let mut left = f64::INFINITY;
         for ((slot, &f), &d) in row.iter_mut().zip(from_above.iter()).zip(local.iter()) {
             let c = f.min(left + d);
             *slot = c;
             left = c;
         }
+    }
+}
+
+/// The local distances of row `i` of `a` to the columns `lo..lo + out.len()` of `b`.
+#[inline(always)]
+fn local_distances(a: &[f64], b: &[f64], dims: usize, i: usize, lo: usize, out: &mut [f64]) {
+    let hi = lo + out.len();
+    if dims == 2 {
+        // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
+        let (p0, p1) = (a[2 * i], a[2 * i + 1]);
+        for (d, q) in out.iter_mut().zip(b[2 * lo..2 * hi].chunks_exact(2)) {
+            *d = ((p0 - q[0]).powi(2) + (p1 - q[1]).powi(2)).sqrt();
+        }
+    } else {
+        for (k, d) in out.iter_mut().enumerate() {
+            let j = lo + k;
+            let mut s = 0.0;
+            for c in 0..dims {
+                s += (a[i * dims + c] - b[j * dims + c]).powi(2);
+            }
+            *d = s.sqrt();
+        }
+    }
+}
+
+/// The best cost into each column `lo..=hi` of a row from the row above (a diagonal step,
+/// whose local distance counts twice, or a vertical one), given the row above and its
+/// window and the row's local distances; `padded` is room for the row above on the columns
+/// `lo − 1 ..= hi`.
+#[inline(always)]
+fn steps_from_above(
+    (above_row, (above_lo, above_hi)): (&[f64], (usize, usize)),
+    (lo, hi): (usize, usize),
+    local: &[f64],
+    padded: &mut Vec<f64>,
+    from_above: &mut [f64],
+) {
+    let width = hi + 1 - lo;
+    if padded.len() < width + 1 {
+        padded.resize(width + 1, f64::INFINITY);
+    }
+    // Slot k is column lo − 1 + k: the overlap with the window above is copied, the rest is
+    // infinite.
+    let padded = &mut padded[..width + 1];
+    padded.fill(f64::INFINITY);
+    let first = above_lo.max(lo.saturating_sub(1));
+    let last = above_hi.min(hi);
+    if first <= last {
+        let slot = first + 1 - lo;
+        padded[slot..slot + last + 1 - first]
+            .copy_from_slice(&above_row[first - above_lo..last + 1 - above_lo]);
+    }
+    for (k, f) in from_above.iter_mut().enumerate() {
+        let d = local[k];
+        *f = (padded[k] + 2.0 * d).min(padded[k + 1] + d);
+    }
+}
+
+vectorised! {
+    /// Rows `i` and `i + 1` (not the first row) of the DTW recurrence into `rows`, the
+    /// same costs as [`dtw_row`] twice. Each cost waits for the one to its left, so one row
+    /// is a chain of dependent additions; here row `i + 1` follows row `i` one column behind,
+    /// in the same loop, and the two chains run side by side. Both rows are computed over
+    /// the union of their windows with infinite distances and steps outside each row's own,
+    /// which keeps every cost outside a window infinite, as [`dtw_row`] takes it.
+    #[allow(clippy::too_many_arguments)]
+    fn dtw_row_pair(
+        a: &[f64],
+        b: &[f64],
+        dims: usize,
+        i: usize,
+        windows: [(usize, usize); 2],
+        above: (&[f64], (usize, usize)),
+        rows: [&mut [f64]; 2],
+        scratch: &mut RowScratch,
+    ) {
+        let [(lo0, hi0), (lo1, hi1)] = windows;
+        let first = lo0.min(lo1);
+        let width = hi0.max(hi1) + 1 - first;
+        for buffer in &mut scratch.pair {
+            buffer.clear();
+            buffer.resize(width, f64::INFINITY);
+        }
+        let [local0, local1, from_above0, costs0, costs1] = &mut scratch.pair;
+        let (w0, w1) = (lo0 - first..hi0 + 1 - first, lo1 - first..hi1 + 1 - first);
+        local_distances(a, b, dims, i, lo0, &mut local0[w0.clone()]);
+        local_distances(a, b, dims, i + 1, lo1, &mut local1[w1.clone()]);
+        steps_from_above(
+            above,
+            (lo0, hi0),
+            &local0[w0.clone()],
+            &mut scratch.above,
+            &mut from_above0[w0.clone()],
+        );
+        let (mut left0, mut left1) = (f64::INFINITY, f64::INFINITY);
+        // Row i's costs at the two columns before the one it reaches next.
+        let (mut before_last0, mut last0) = (f64::INFINITY, f64::INFINITY);
+        let cost1 = |before_last0: f64, last0: f64, d: f64, left1: f64| {
+            let from_above = (before_last0 + 2.0 * d).min(last0 + d);
+            from_above.min(left1 + d)
+        };
+        for j in 0..width {
+            let c0 = from_above0[j].min(left0 + local0[j]);
+            costs0[j] = c0;
+            left0 = c0;
+            if j > 0 {
+                let c1 = cost1(before_last0, last0, local1[j - 1], left1);
+                costs1[j - 1] = c1;
+                left1 = c1;
+            }
+            before_last0 = last0;
+            last0 = c0;
+        }
+        costs1[width - 1] = cost1(before_last0, last0, local1[width - 1], left1);
+        let [row0, row1] = rows;
+        row0.copy_from_slice(&costs0[w0]);
+        row1.copy_from_slice(&costs1[w1]);
     }
 }
 
@@ -530,15 +629,28 @@ fn dtw_in_windows(
         local: vec![0.0; widest],
         above: vec![f64::INFINITY; widest + 1],
         from_above: vec![0.0; widest],
+        pair: Default::default(),
     };
-    for i in 0..n {
-        let (lo, hi) = windows[i];
+    let mut i = 0;
+    while i < n {
         let (done, rest) = band_cost.split_at_mut(offsets[i]);
-        let row = &mut rest[..hi + 1 - lo];
         let above = i
             .checked_sub(1)
             .map(|p| (&done[offsets[p]..offsets[i]], windows[p]));
-        dtw_row(a, b, dims, i, (lo, hi), above, row, &mut scratch);
+        match above {
+            Some(above) if i + 1 < n => {
+                let (row0, rest) = rest.split_at_mut(offsets[i + 1] - offsets[i]);
+                let row1 = &mut rest[..offsets[i + 2] - offsets[i + 1]];
+                let pair = [windows[i], windows[i + 1]];
+                dtw_row_pair(a, b, dims, i, pair, above, [row0, row1], &mut scratch);
+                i += 2;
+            }
+            _ => {
+                let row = &mut rest[..offsets[i + 1] - offsets[i]];
+                dtw_row(a, b, dims, i, windows[i], above, row, &mut scratch);
+                i += 1;
+            }
+        }
     }
     let mut path = Vec::with_capacity(n + m);
     let (mut i, mut j) = (n - 1, m - 1);
@@ -662,6 +774,79 @@ mod tests {
         assert_eq!(path, exact_path);
         assert_eq!(path[0], (0, 0));
         assert_eq!(path[path.len() - 1], (n - 1, m - 1));
+    }
+
+    /// The DTW recurrence cell by cell over the windows, row after row: what the row and
+    /// row-pair passes must give to the bit.
+    fn cell_by_cell(
+        a: &[f64],
+        b: &[f64],
+        dims: usize,
+        windows: &[(usize, usize)],
+    ) -> (f64, Vec<Vec<f64>>) {
+        let (n, m) = (a.len() / dims, b.len() / dims);
+        let d = |i: usize, j: usize| {
+            (0..dims)
+                .fold(0.0, |s, c| s + (a[i * dims + c] - b[j * dims + c]).powi(2))
+                .sqrt()
+        };
+        let mut cost = vec![vec![f64::INFINITY; m]; n];
+        for i in 0..n {
+            let (lo, hi) = windows[i];
+            for j in lo..=hi {
+                let dij = d(i, j);
+                let at = |cost: &Vec<Vec<f64>>, i: Option<usize>, j: Option<usize>| match (i, j) {
+                    (Some(i), Some(j)) => cost[i][j],
+                    _ => f64::INFINITY,
+                };
+                let diag = at(&cost, i.checked_sub(1), j.checked_sub(1)) + 2.0 * dij;
+                let up = at(&cost, i.checked_sub(1), Some(j)) + dij;
+                let left = at(&cost, Some(i), j.checked_sub(1)) + dij;
+                cost[i][j] = if i == 0 && j == 0 {
+                    dij
+                } else {
+                    diag.min(up).min(left)
+                };
+            }
+        }
+        (cost[n - 1][m - 1] / (n + m) as f64, cost)
+    }
+
+    #[test]
+    fn rows_warped_in_pairs_give_the_cell_by_cell_costs_to_the_bit() {
+        let mut rng = crate::random::Rng::new(11);
+        // Odd and even row counts (a last row alone), narrow and full bands, 1 to 3 dims.
+        for (n, m) in [(2, 2), (3, 9), (9, 3), (40, 41), (57, 31), (30, 64)] {
+            for dims in 1..=3 {
+                let a: Vec<f64> = (0..n * dims).map(|_| rng.normal()).collect();
+                let b: Vec<f64> = (0..m * dims).map(|_| rng.normal()).collect();
+                // Sakoe–Chiba bands, and the windows a coarse pass leaves for the full one.
+                let factor = 4;
+                let (coarse_a, coarse_b) = (average(&a, dims, factor), average(&b, dims, factor));
+                let (_, coarse_path) = dtw(&coarse_a, &coarse_b, dims, 0.2);
+                let refined = refined_windows(&coarse_path, factor, n, m);
+                let bands =
+                    [0.05, 0.2, 1.0].map(|band| (format!("band {band}"), band_windows(n, m, band)));
+                for (label, windows) in bands.into_iter().chain([("two-pass".to_string(), refined)])
+                {
+                    let (distance, path) = dtw_in_windows(&a, &b, dims, &windows);
+                    let (expected, cost) = cell_by_cell(&a, &b, dims, &windows);
+                    let case = format!("{n}x{m}, {dims} dims, {label}");
+                    assert_eq!(distance.to_bits(), expected.to_bits(), "{case}");
+                    assert_eq!(path[0], (0, 0), "{case}");
+                    assert_eq!(path[path.len() - 1], (n - 1, m - 1), "{case}");
+                    // Each step of the path leaves a cell for one whose cost led to it.
+                    for pair in path.windows(2) {
+                        let ((i0, j0), (i1, j1)) = (pair[0], pair[1]);
+                        assert!(
+                            i1 - i0 <= 1 && j1 - j0 <= 1 && (i1, j1) != (i0, j0),
+                            "{case}"
+                        );
+                        assert!(cost[i0][j0].is_finite(), "{case}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
