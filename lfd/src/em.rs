@@ -7,7 +7,7 @@ use crate::config::ModelKind;
 use crate::error::LearnError;
 use crate::gaussian::{Gaussian, weighted_moments, weighted_moments_of};
 use crate::kmeans::kmeans_weighted;
-use crate::mixture::{Component, Mixture, TubeCache, ordered_sum};
+use crate::mixture::{Component, Mixture, TubeCache, ordered_row_sums};
 use crate::overrelax;
 
 /// Settings of one mixture fit.
@@ -622,9 +622,10 @@ fn m_step(
     let mut dropped = 0;
     let mut old_tubes = std::mem::take(tubes);
     old_tubes.resize_with(current.len(), TubeCache::default);
+    let masses = ordered_row_sums(&responsibilities[..current.len() * n], n);
     for (j, (component, tube)) in current.components.iter().zip(old_tubes).enumerate() {
         let r = &responsibilities[j * n..(j + 1) * n];
-        let mass = ordered_sum(r);
+        let mass = masses[j];
         let fitted = if mass < dead_mass {
             None
         } else if mass < 5.0 && matches!(component, Component::AcaG(_)) {

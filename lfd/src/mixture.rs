@@ -224,6 +224,34 @@ pub(crate) fn ordered_sum(values: &[f64]) -> f64 {
     values.iter().sum()
 }
 
+/// [`ordered_sum`] of each row of `rows` (rows of `n` values, end to end). Each row is summed
+/// in its own order, to the bit; four rows at a time advance their sums side by side, where
+/// one row's sum is a chain of additions that each wait for the last.
+#[inline(never)]
+pub(crate) fn ordered_row_sums(rows: &[f64], n: usize) -> Vec<f64> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut sums = Vec::with_capacity(rows.len() / n);
+    let mut groups = rows.chunks_exact(4 * n);
+    for group in &mut groups {
+        let (r0, rest) = group.split_at(n);
+        let (r1, rest) = rest.split_at(n);
+        let (r2, r3) = rest.split_at(n);
+        // The sums start where `Sum` starts (−0.0), so that they are its to the bit.
+        let mut acc = [-0.0f64; 4];
+        for (((a, b), c), d) in r0.iter().zip(r1).zip(r2).zip(r3) {
+            acc[0] += a;
+            acc[1] += b;
+            acc[2] += c;
+            acc[3] += d;
+        }
+        sums.extend_from_slice(&acc);
+    }
+    sums.extend(groups.remainder().chunks_exact(n).map(ordered_sum));
+    sums
+}
+
 /// Replaces `out` with the indices in `0..n` where `keep` holds, in increasing order. Each
 /// index is written, and the count advanced by the test's outcome: no branch to mispredict
 /// where the kept indices are scattered (collecting a filter instead grew the vector through
@@ -392,7 +420,24 @@ vectorised! {
 
 #[cfg(test)]
 mod tests {
-    use super::indices_where;
+    use super::{indices_where, ordered_row_sums, ordered_sum};
+
+    #[test]
+    fn row_sums_are_each_rows_ordered_sum_to_the_bit() {
+        let mut rng = crate::random::Rng::new(3);
+        for (rows, n) in [(1, 7), (4, 7), (5, 300), (9, 33), (8, 1)] {
+            // Values of many magnitudes, so that the order of the additions shows.
+            let values: Vec<f64> = (0..rows * n)
+                .map(|_| rng.uniform() * 10f64.powi((rng.uniform() * 20.0) as i32 - 10))
+                .collect();
+            let sums = ordered_row_sums(&values, n);
+            let expected: Vec<u64> = values.chunks(n).map(|r| ordered_sum(r).to_bits()).collect();
+            assert_eq!(
+                sums.iter().map(|s| s.to_bits()).collect::<Vec<_>>(),
+                expected
+            );
+        }
+    }
 
     #[test]
     fn indices_where_is_the_filter_of_the_range() {
