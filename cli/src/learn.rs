@@ -183,13 +183,12 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         skill.to_json()
     };
     match &args.out {
-        Some(path) => {
-            let mut file = std::fs::File::create(path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
-            file.write_all(json.as_bytes())
-                .and_then(|()| file.write_all(b"\n"))
-                .with_context(|| format!("cannot write {}", path.display()))?;
-        }
+        Some(path) => std::fs::File::create(path)
+            .and_then(|mut file| {
+                file.write_all(json.as_bytes())?;
+                file.write_all(b"\n")
+            })
+            .with_context(|| format!("cannot write {}", path.display()))?,
         None => {
             let mut out = std::io::stdout().lock();
             out.write_all(json.as_bytes())?;

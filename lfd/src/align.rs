@@ -445,9 +445,6 @@ vectorised! {
             }
             return;
         };
-        // The row above on columns lo − 1 ..= hi, infinite outside its window.
-        // Slot k is column lo − 1 + k: the overlap with the window above is copied, the
-        // rest is infinite.
         let from_above = &mut scratch.from_above[..width];
         steps_from_above(
             (above_row, (above_lo, above_hi)),

@@ -70,13 +70,7 @@ pub fn kmeans_weighted(
                 .map(|(_, c)| 0.5 * dist2(c, &centres[j]).sqrt())
                 .fold(f64::INFINITY, f64::min);
         }
-        sums.fill([0.0; 3]);
-        // The sums of the cluster whose run of points is being added (consecutive points of
-        // a stroke mostly share one) are held here and written back when the cluster
-        // changes: the same additions in the same order as adding into `sums` directly,
-        // without a store and a reload per point, which made each point wait for the last.
-        let mut run_label = usize::MAX;
-        let mut run = [0.0; 3];
+        let mut sums_of = ClusterSums::new(&mut sums);
         let mut changed = false;
         let per_point = points
             .iter()
@@ -107,18 +101,9 @@ pub fn kmeans_weighted(
                 *upper = first;
                 *lower = second;
             }
-            if *label != run_label {
-                if let Some(done) = sums.get_mut(run_label) {
-                    *done = run;
-                }
-                run = sums[*label];
-                run_label = *label;
-            }
-            add_to_sums(&mut run, p, weights.map_or(1.0, |w| w[i]));
+            sums_of.add(*label, p, weights.map_or(1.0, |w| w[i]));
         }
-        if let Some(done) = sums.get_mut(run_label) {
-            *done = run;
-        }
+        sums_of.finish();
         if !changed {
             break;
         }
@@ -149,23 +134,11 @@ fn full_search_lloyd(
         if !assign_nearest(points, &centres, &mut labels) {
             break;
         }
-        sums.fill([0.0; 3]);
-        // Held while consecutive points share a cluster, as in `kmeans_weighted`.
-        let mut run_label = usize::MAX;
-        let mut run = [0.0; 3];
+        let mut sums_of = ClusterSums::new(&mut sums);
         for (i, (p, &label)) in points.iter().zip(&labels).enumerate() {
-            if label != run_label {
-                if let Some(done) = sums.get_mut(run_label) {
-                    *done = run;
-                }
-                run = sums[label];
-                run_label = label;
-            }
-            add_to_sums(&mut run, p, weights.map_or(1.0, |w| w[i]));
+            sums_of.add(label, p, weights.map_or(1.0, |w| w[i]));
         }
-        if let Some(done) = sums.get_mut(run_label) {
-            *done = run;
-        }
+        sums_of.finish();
         centres_from_sums(&sums, &mut centres);
     }
     Clustering { centres, labels }
@@ -222,6 +195,51 @@ fn update_centres(points: &[[f64; 2]], labels: &[usize], centres: &mut [[f64; 2]
         add_to_sums(&mut sums[l], p, 1.0);
     }
     centres_from_sums(&sums, centres)
+}
+
+/// Each cluster's weighted coordinate sums and weight, from points added in order. The sums
+/// of the cluster whose run of points is being added (consecutive points of a stroke mostly
+/// share one) are held apart and written back when the cluster changes: the same additions
+/// in the same order as adding into the cluster's sums directly, without a store and a
+/// reload per point, which made each point wait for the last.
+struct ClusterSums<'a> {
+    sums: &'a mut [[f64; 3]],
+    run_label: usize,
+    run: [f64; 3],
+}
+
+impl<'a> ClusterSums<'a> {
+    /// Starts every cluster's sums at zero.
+    #[inline(always)]
+    fn new(sums: &'a mut [[f64; 3]]) -> Self {
+        sums.fill([0.0; 3]);
+        ClusterSums {
+            sums,
+            run_label: usize::MAX,
+            run: [0.0; 3],
+        }
+    }
+
+    /// Adds the point `p` of weight `w` to cluster `label`.
+    #[inline(always)]
+    fn add(&mut self, label: usize, p: &[f64; 2], w: f64) {
+        if label != self.run_label {
+            if let Some(done) = self.sums.get_mut(self.run_label) {
+                *done = self.run;
+            }
+            self.run = self.sums[label];
+            self.run_label = label;
+        }
+        add_to_sums(&mut self.run, p, w);
+    }
+
+    /// Writes the last run back.
+    #[inline(always)]
+    fn finish(self) {
+        if let Some(done) = self.sums.get_mut(self.run_label) {
+            *done = self.run;
+        }
+    }
 }
 
 /// Adds a point of weight `w` to its cluster's weighted coordinate sums and weight (exact
