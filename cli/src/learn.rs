@@ -121,6 +121,8 @@ impl Observer for Progress {
 
 /// Runs `learn`.
 pub fn run(args: LearnArgs) -> anyhow::Result<()> {
+    // The set-up only speeds the run up; where it is not taken, the run is as before.
+    let _ = crate::process::keep_freed_memory();
     let text = std::fs::read_to_string(&args.demos)
         .with_context(|| format!("cannot read {}", args.demos.display()))?;
     let is_csv = args

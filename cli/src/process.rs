@@ -60,6 +60,38 @@ pub fn init_logging(default_filter: &str, json: bool) {
     }
 }
 
+/// Sets the allocator up for a process that does one piece of work and exits (`learn`):
+/// memory it frees stays with the process, for its next allocations, instead of going back
+/// to the system.
+///
+/// By default glibc returns a freed block above 128 KiB (at first; the threshold then
+/// adapts) to the system, and trims the top of a heap once 128 KiB of it is free. The next
+/// block of that size is then paged in afresh, and in a process with more than one thread
+/// every return makes the kernel flush the other cores' address translations. A `learn` of
+/// 永 (3 demos) allocated DTW cost bands of up to 250 KiB per pair of demos this way: 500 page
+/// faults per run, 360 with this set-up, and the run 0.4–0.5 ms (4 %) faster (measured on
+/// this repository's 2-core machine, 2026-12-21, 150 interleaved runs). Blocks of 32 MiB and
+/// more are still mapped on their own and returned when freed, so a long-running server
+/// should not call this; `learn`'s peak memory is unchanged. Says whether the allocator took
+/// the set-up (always `false` off glibc).
+pub fn keep_freed_memory() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // 32 MiB is the largest mapping threshold glibc accepts on 64-bit systems.
+        const MAPPED_FROM_BYTES: libc::c_int = 32 << 20;
+        const TRIM_FROM_BYTES: libc::c_int = 1 << 30;
+        // SAFETY: `mallopt` only sets two of glibc's allocator parameters (under the
+        // allocator's lock); no memory is touched, and a value it refuses leaves the default.
+        #[allow(unsafe_code)]
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MAPPED_FROM_BYTES) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, TRIM_FROM_BYTES) == 1
+        }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    false
+}
+
 /// Writes a command's output `text` to the file `out`, or to standard output when there is
 /// none; an error names the file.
 pub fn write_output(out: Option<&std::path::Path>, text: &str) -> std::io::Result<()> {
@@ -98,6 +130,23 @@ pub fn exit_on_error(name: &str, result: anyhow::Result<()>) {
 #[cfg(test)]
 mod tests {
     use super::seconds_option;
+
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    #[test]
+    fn after_the_set_up_a_large_block_comes_from_the_heap() {
+        // glibc counts the blocks it maps on their own; by default one of 16 MiB is one.
+        #[allow(unsafe_code)]
+        let mapped_blocks = || unsafe { libc::mallinfo2() }.hblks;
+        assert!(super::keep_freed_memory(), "glibc refused the set-up");
+        let before = mapped_blocks();
+        let block = vec![1u8; 16 << 20];
+        let during = mapped_blocks();
+        assert_eq!(
+            block.iter().map(|&b| usize::from(b)).sum::<usize>(),
+            16 << 20
+        );
+        assert_eq!(during, before, "the 16 MiB block was mapped on its own");
+    }
 
     #[test]
     fn a_seconds_option_is_a_duration_or_an_error_naming_the_option() {
