@@ -150,7 +150,7 @@ pub fn learn_with_threads(
                 config.end_pin,
             );
             let (dmp, (t, p)) = fit_dmp(&gmr.t, &target, stroke, config)?;
-            Ok(SkillStroke {
+            let learned = SkillStroke {
                 duration: stroke.duration,
                 alignment: AlignmentReport {
                     method: config.align,
@@ -160,7 +160,9 @@ pub fn learn_with_threads(
                 gmr,
                 dmp,
                 rollout: Path { t, p },
-            })
+            };
+            observer.stroke_learned(k, &learned);
+            Ok(learned)
         },
         size: |stroke: &AlignedStroke, _k: usize| {
             stroke.demos.iter().map(|d| d.t.len()).sum::<usize>()

@@ -70,6 +70,12 @@ pub trait Observer: Sync {
     fn cancelled(&self) -> bool {
         false
     }
+
+    /// Called with each stroke once it is learned (`stroke` is its index), on the thread that
+    /// learned it, while the other strokes may still be learning: the place for per-stroke
+    /// work that need not wait for the whole skill, such as its JSON (see
+    /// [`crate::Skill::to_json_with_strokes`]). The default ignores it.
+    fn stroke_learned(&self, _stroke: usize, _learned: &crate::skill::SkillStroke) {}
 }
 
 /// An observer that ignores everything.

@@ -37,6 +37,19 @@ pub struct Skill {
     pub stats: Stats,
 }
 
+/// Writes `separator"key":value` (serde_json's compact form) to `out`.
+fn put_field<T: Serialize + ?Sized>(
+    out: &mut Vec<u8>,
+    separator: u8,
+    key: &str,
+    value: &T,
+) -> Result<(), serde_json::Error> {
+    out.push(separator);
+    serde_json::to_writer(&mut *out, key)?;
+    out.push(b':');
+    serde_json::to_writer(&mut *out, value)
+}
+
 fn default_units() -> String {
     "m".into()
 }
@@ -191,6 +204,44 @@ impl Skill {
     /// Serializes to JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// [`Skill::to_json`], from the JSON of the strokes made beforehand: `strokes[k]` is
+    /// `serde_json::to_string(&self.strokes[k])`, for instance from an
+    /// [`crate::Observer::stroke_learned`] on the threads that learned them. The text is
+    /// [`Skill::to_json`]'s, to the byte; with a count of strokes that does not match, it is
+    /// [`Skill::to_json`].
+    pub fn to_json_with_strokes(&self, strokes: &[String]) -> String {
+        if strokes.len() != self.strokes.len() {
+            return self.to_json();
+        }
+        // The fields in the struct's order, as its derived `Serialize` writes them (a test
+        // holds the two to the byte).
+        let mut out = Vec::with_capacity(strokes.iter().map(|s| s.len() + 1).sum::<usize>() + 4096);
+        let fields = (|| {
+            put_field(&mut out, b'{', "format", &self.format)?;
+            put_field(&mut out, b',', "name", &self.name)?;
+            put_field(&mut out, b',', "dims", &self.dims)?;
+            put_field(&mut out, b',', "units", &self.units)?;
+            put_field(&mut out, b',', "config", &self.config)?;
+            out.extend_from_slice(b",\"strokes\":[");
+            for (k, stroke) in strokes.iter().enumerate() {
+                if k > 0 {
+                    out.push(b',');
+                }
+                out.extend_from_slice(stroke.as_bytes());
+            }
+            out.push(b']');
+            put_field(&mut out, b',', "transitions", &self.transitions)?;
+            put_field(&mut out, b',', "selection", &self.selection)?;
+            put_field(&mut out, b',', "stats", &self.stats)?;
+            out.push(b'}');
+            Ok::<(), serde_json::Error>(())
+        })();
+        match fields {
+            Ok(()) => String::from_utf8(out).unwrap_or_else(|_| self.to_json()),
+            Err(_) => self.to_json(),
+        }
     }
 
     /// Serializes to indented JSON.

@@ -325,3 +325,49 @@ fn ijspeert_form_is_refused_when_a_coordinate_starts_where_it_ends() {
     config.dmp.form = lfd::DmpForm::Pastor;
     assert!(lfd::learn(&set, &config).is_ok());
 }
+
+/// Keeps each stroke's JSON as it is learned.
+struct StrokeJson {
+    strokes: Vec<std::sync::Mutex<Option<String>>>,
+}
+
+impl Observer for StrokeJson {
+    fn stroke_learned(&self, stroke: usize, learned: &lfd::skill::SkillStroke) {
+        let json = serde_json::to_string(learned).expect("a stroke serializes");
+        let mut slot = self.strokes[stroke].lock().expect("unpoisoned");
+        assert!(slot.is_none(), "stroke {stroke} reported twice");
+        *slot = Some(json);
+    }
+}
+
+#[test]
+fn a_skill_written_from_its_strokes_json_is_its_json_to_the_byte() {
+    for (file, config) in [
+        ("u6c38_n3.json", LearnConfig::default()),
+        ("u6c38_n3.json", gmm(3)),
+    ] {
+        let set = common::demos(file);
+        let observer = StrokeJson {
+            strokes: (0..set.stroke_count())
+                .map(|_| std::sync::Mutex::new(None))
+                .collect(),
+        };
+        let skill = lfd::learn_with(&set, &config, &observer).expect("learns");
+        let strokes: Vec<String> = observer
+            .strokes
+            .into_iter()
+            .map(|s| {
+                s.into_inner()
+                    .expect("unpoisoned")
+                    .expect("every stroke reported")
+            })
+            .collect();
+        assert_eq!(strokes.len(), skill.strokes.len());
+        let whole = skill.to_json();
+        assert!(whole.len() > 1000);
+        assert_eq!(skill.to_json_with_strokes(&strokes), whole);
+        // A count that does not match is serialized afresh, not spliced.
+        assert_eq!(skill.to_json_with_strokes(&strokes[1..]), whole);
+        assert_eq!(Skill::from_json(&whole).expect("reads back"), skill);
+    }
+}
