@@ -532,18 +532,12 @@ impl AcaG {
 
     /// Both real crossings of the time line with the whole axis (for the quadrature
     /// windows).
-    fn all_crossings(&self, t_q: f64) -> Vec<f64> {
+    fn all_crossings(&self, t_q: f64) -> impl Iterator<Item = f64> {
         let (q00, q10) = (self.axes[0][0], self.axes[1][0]);
         let (big_a, big_b, big_c) = (self.a * q10, q00, self.origin[0] + q10 * self.b - t_q);
         let disc = big_b * big_b - 4.0 * big_a * big_c;
-        let mut out = Vec::with_capacity(2);
-        if let Some(u) = self.crossing(t_q) {
-            out.push(u);
-        }
-        if big_a != 0.0 && disc >= 0.0 {
-            out.push((-big_b - disc.sqrt()) / (2.0 * big_a));
-        }
-        out
+        let far = (big_a != 0.0 && disc >= 0.0).then(|| (-big_b - disc.sqrt()) / (2.0 * big_a));
+        self.crossing(t_q).into_iter().chain(far)
     }
 
     /// Unit tangent in data space at local abscissa `u`.
@@ -589,7 +583,10 @@ impl AcaG {
     /// fallback uses [`TANGENT_FALLBACK_SPACING`]).
     fn quadrature(&self, t_q: f64, mode: DensityMode, spacing: f64) -> Conditional {
         let (s1, s2) = (self.var_arc, self.var_normal);
-        let mut windows: Vec<(f64, f64)> = Vec::new();
+        // At most two crossings, so two windows: kept on the stack (GMR runs this
+        // quadrature for every AcaG at every grid time).
+        let mut windows = [(0.0, 0.0); 2];
+        let mut count = 0;
         for u in self.all_crossings(t_q) {
             let s = arc_length(self.a, u);
             if s.abs() > 10.0 * s1.sqrt() {
@@ -599,23 +596,33 @@ impl AcaG {
             let p = self.axis_point(u);
             let shifted = c.mean;
             let pad = 8.0 * c.variance.sqrt() + 4.0 * s2.sqrt();
-            windows.push((p[1].min(shifted) - pad, p[1].max(shifted) + pad));
+            windows[count] = (p[1].min(shifted) - pad, p[1].max(shifted) + pad);
+            count += 1;
         }
-        if windows.is_empty() {
+        if count == 0 {
             // The line misses the axis (or only far arms cross it): integrate around the
             // time turning point.
             let p = self.turning_point();
             let half = 8.0 * s1.sqrt() + 8.0 * s2.sqrt();
-            windows.push((p[1] - half, p[1] + half));
+            windows[0] = (p[1] - half, p[1] + half);
+            count = 1;
         }
+        let windows = &mut windows[..count];
         windows.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut merged: Vec<(f64, f64)> = Vec::new();
-        for w in windows {
-            match merged.last_mut() {
-                Some(last) if w.0 <= last.1 => last.1 = last.1.max(w.1),
-                _ => merged.push(w),
+        let mut kept: usize = 0;
+        for w in 0..windows.len() {
+            let next = windows[w];
+            match kept.checked_sub(1) {
+                Some(last) if next.0 <= windows[last].1 => {
+                    windows[last].1 = windows[last].1.max(next.1);
+                }
+                _ => {
+                    windows[kept] = next;
+                    kept += 1;
+                }
             }
         }
+        let merged = &windows[..kept];
         let span: f64 = merged.iter().map(|w| w.1 - w.0).sum();
         let mut h = s1.min(s2).sqrt() * spacing;
         if span / h > 20_000.0 {
@@ -626,7 +633,7 @@ impl AcaG {
         let steps_of = |(lo, hi): &(f64, f64)| ((hi - lo) / h).ceil().max(1.0) as usize;
         let count: usize = merged.iter().map(|w| steps_of(w) + 1).sum();
         let mut nodes: Vec<(f64, f64, f64)> = Vec::with_capacity(count); // (x, log density, trapezoid weight)
-        for window in &merged {
+        for window in merged {
             let (lo, hi) = window;
             let steps = steps_of(window);
             let step = (hi - lo) / steps as f64;
