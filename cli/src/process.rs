@@ -69,9 +69,9 @@ pub fn init_logging(default_filter: &str, json: bool) {
 /// block of that size is then paged in afresh, and in a process with more than one thread
 /// every return makes the kernel flush the other cores' address translations. A `learn` of
 /// 永 (3 demos) allocated DTW cost bands of up to 250 KiB per pair of demos this way: 500 page
-/// faults per run, 360 with this set-up, and the run 0.4–0.5 ms (4 %) faster (measured on
-/// this repository's 2-core machine, 2026-12-21, 150 interleaved runs). Blocks of 32 MiB and
-/// more are still mapped on their own and returned when freed, so a long-running server
+/// faults per run, 350 with this set-up, and the run 0.4–0.5 ms (4 %) faster (measured on
+/// this repository's 2-core machine, 2026-12-21, 150–200 interleaved runs). Blocks of 32 MiB
+/// and more are still mapped on their own and returned when freed, so a long-running server
 /// should not call this; `learn`'s peak memory is unchanged. Says whether the allocator took
 /// the set-up (always `false` off glibc).
 pub fn keep_freed_memory() -> bool {
