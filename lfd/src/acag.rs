@@ -607,22 +607,13 @@ impl AcaG {
             windows[0] = (p[1] - half, p[1] + half);
             count = 1;
         }
-        let windows = &mut windows[..count];
-        windows.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut kept: usize = 0;
-        for w in 0..windows.len() {
-            let next = windows[w];
-            match kept.checked_sub(1) {
-                Some(last) if next.0 <= windows[last].1 => {
-                    windows[last].1 = windows[last].1.max(next.1);
-                }
-                _ => {
-                    windows[kept] = next;
-                    kept += 1;
-                }
-            }
+        windows[..count].sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Two windows that overlap are integrated as one.
+        if count == 2 && windows[1].0 <= windows[0].1 {
+            windows[0].1 = windows[0].1.max(windows[1].1);
+            count = 1;
         }
-        let merged = &windows[..kept];
+        let merged = &windows[..count];
         let span: f64 = merged.iter().map(|w| w.1 - w.0).sum();
         let mut h = s1.min(s2).sqrt() * spacing;
         if span / h > 20_000.0 {

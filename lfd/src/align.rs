@@ -589,17 +589,12 @@ fn dtw_in_windows(
     windows: &[(usize, usize)],
 ) -> (f64, Vec<(usize, usize)>) {
     let (n, m) = (a.len() / dims, b.len() / dims);
+    // The backtracking below compares costs with the local distances the rows were built
+    // from, so it takes them from the same function.
     let local = |i: usize, j: usize| {
-        if dims == 2 {
-            // The plane's case, unrolled (the same sum: 0 + x = x for the squares).
-            let (p, q) = (&a[2 * i..2 * i + 2], &b[2 * j..2 * j + 2]);
-            return ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
-        }
-        let mut s = 0.0;
-        for c in 0..dims {
-            s += (a[i * dims + c] - b[j * dims + c]).powi(2);
-        }
-        s.sqrt()
+        let mut d = [0.0];
+        local_distances(a, b, dims, i, j, &mut d);
+        d[0]
     };
     // Only the windows are stored: row i holds columns lo(i)..=hi(i) from offsets[i] on
     // (the full n×m matrix was mostly never touched, but filled and paged in all the same).
