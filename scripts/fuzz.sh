@@ -32,7 +32,7 @@ for target in "${targets[@]}"; do
   code=0
   # A learn per input is milliseconds, so that target gets a longer time per input.
   timeout_per_input=10
-  [ "$target" = learn_small ] && timeout_per_input=30
+  case "$target" in learn_small | learn_json) timeout_per_input=30 ;; esac
   cargo fuzz run -s none "$target" "$corpus" "seeds/$target" -- \
     -max_total_time="$seconds" -timeout="$timeout_per_input" -rss_limit_mb=4096 \
     -max_len=65536 -print_final_stats=1 -close_fd_mask=3 >"$log" 2>&1 || code=$?

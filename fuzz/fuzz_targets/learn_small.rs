@@ -1,6 +1,7 @@
 //! `learn` on arbitrary small valid demonstration sets (1–4 demos, 1–2 strokes, 1–3
-//! dimensions, 8–40 samples, any model, K, alignment and iteration cap): it either returns a
-//! skill with no NaN anywhere that reads back and rolls out soundly, or a clear error.
+//! dimensions, 8–40 samples, any model, K, alignment and iteration cap, positions and time
+//! steps scaled by any power of ten from 1e-300 to 1e300): it either returns a skill with no
+//! NaN anywhere that reads back and rolls out soundly, or a clear error.
 #![no_main]
 
 use arbitrary::Arbitrary;
@@ -24,6 +25,17 @@ struct Input {
     steps: Vec<u16>,
     /// Positions, 0.1 mm (cycled; all zero when empty: a pen that never moves).
     values: Vec<i16>,
+    /// Whether to scale positions and times by the powers of ten below.
+    scaled: bool,
+    /// The positions' power of ten, −300 to 300 (taken modulo 601).
+    position_exponent: u16,
+    /// The time steps' power of ten, −300 to 300 (taken modulo 601).
+    time_exponent: u16,
+}
+
+/// 10^(e mod 601 − 300).
+fn power_of_ten(e: u16) -> f64 {
+    10f64.powi(i32::from(e % 601) - 300)
 }
 
 fn demo_set(input: &Input) -> Option<DemoSet> {
@@ -32,6 +44,14 @@ fn demo_set(input: &Input) -> Option<DemoSet> {
     let dims = 1 + usize::from(input.dims % 3);
     let mut step = input.steps.iter().cycle();
     let mut value = input.values.iter().cycle();
+    let (position_scale, time_scale) = if input.scaled {
+        (
+            power_of_ten(input.position_exponent),
+            power_of_ten(input.time_exponent),
+        )
+    } else {
+        (1.0, 1.0)
+    };
     let mut set = Vec::new();
     for d in 0..demos {
         let mut demo = Vec::new();
@@ -43,10 +63,10 @@ fn demo_set(input: &Input) -> Option<DemoSet> {
             let mut now = 0.0;
             for _ in 0..n {
                 t.push(now);
-                now += 1e-3 * (1.0 + f64::from(step.next().map_or(9, |s| s % 1000)));
+                now += time_scale * 1e-3 * (1.0 + f64::from(step.next().map_or(9, |s| s % 1000)));
                 p.push(
                     (0..dims)
-                        .map(|_| 1e-4 * f64::from(value.next().map_or(0, |v| *v)))
+                        .map(|_| position_scale * 1e-4 * f64::from(value.next().map_or(0, |v| *v)))
                         .collect(),
                 );
             }

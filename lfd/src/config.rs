@@ -290,10 +290,7 @@ impl LearnConfig {
             reason: e.to_string(),
         })?;
         merge(&mut base, overrides);
-        let config: LearnConfig = serde_json::from_value(base).map_err(|e| LearnError::Config {
-            setting: "config",
-            reason: e.to_string(),
-        })?;
+        let config = read_settings(base)?;
         config.check()?;
         Ok(config)
     }
@@ -321,10 +318,7 @@ impl CheckedConfig {
     /// Reads a stored config (a complete `LearnConfig` as JSON) and checks it again: what
     /// comes back from storage is data from outside this process.
     pub fn from_stored(stored: &serde_json::Value) -> Result<Self, LearnError> {
-        let config = LearnConfig::deserialize(stored).map_err(|e| LearnError::Config {
-            setting: "config",
-            reason: e.to_string(),
-        })?;
+        let config = read_settings(stored.clone())?;
         Self::new(config)
     }
 
@@ -345,6 +339,23 @@ impl std::ops::Deref for CheckedConfig {
     fn deref(&self) -> &LearnConfig {
         &self.0
     }
+}
+
+/// Reads settings from JSON; a value of the wrong type is an error that names the setting
+/// by its path (`dmp.basis`), which serde's own message does not.
+fn read_settings(value: serde_json::Value) -> Result<LearnConfig, LearnError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        LearnError::Config {
+            setting: "config",
+            reason: if path.is_empty() || path == "." {
+                inner.to_string()
+            } else {
+                format!("`{path}`: {inner}")
+            },
+        }
+    })
 }
 
 fn merge(base: &mut serde_json::Value, overrides: &serde_json::Value) {
@@ -434,5 +445,14 @@ mod tests {
             .expect("nested override");
         assert_eq!(c.dmp.form, crate::dmp::DmpForm::Ijspeert);
         assert_eq!(c.dmp.basis, DmpSettings::default().basis);
+        // A value of the wrong type names its setting, nested ones by their path.
+        let e = LearnConfig::default()
+            .with_overrides(&serde_json::json!({"iterations": -1}))
+            .expect_err("negative count");
+        assert!(e.to_string().contains("`iterations`: invalid value: integer `-1`"), "{e}");
+        let e = LearnConfig::default()
+            .with_overrides(&serde_json::json!({"dmp": {"stiffness": "stiff"}}))
+            .expect_err("a string");
+        assert!(e.to_string().contains("`dmp.stiffness`"), "{e}");
     }
 }

@@ -9,6 +9,22 @@ use crate::error::DemoError;
 /// The fewest samples a stroke may have (architecture.md §1).
 pub const MIN_SAMPLES_PER_STROKE: usize = 8;
 
+/// The largest coordinate accepted, m: farther than any arm or tablet reaches, and far below
+/// where squares and sums of positions stop being finite (about 1e154), which the
+/// alignment and the mixtures compute.
+pub const MAX_POSITION_M: f64 = 1000.0;
+
+/// The largest time stamp accepted, s: Unix time stamps (about 1.8e9 s today) pass.
+pub const MAX_TIME_S: f64 = 1e10;
+
+/// The longest stroke accepted, s: an hour of one continuous motion, beyond any
+/// demonstration, so that grids over a stroke's time stay bounded.
+pub const MAX_STROKE_DURATION_S: f64 = 3600.0;
+
+/// The shortest step between consecutive time stamps, s: one sample at the highest rate
+/// accepted (`rate_hz` ≤ 10⁶).
+pub const MIN_TIME_STEP_S: f64 = 1e-6;
+
 /// Upper bounds on what one demonstration set may contain, so that no input can demand
 /// unbounded memory or time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,6 +72,10 @@ pub struct Stroke {
     t: Vec<f64>,
     p: Vec<f64>,
     dims: usize,
+    /// The pen's pressure per sample (0 to 1) where the recording has it, else empty.
+    /// Learning does not use it; it is kept so that a stored demonstration says all that
+    /// was recorded.
+    pressure: Vec<f64>,
 }
 
 impl Stroke {
@@ -65,6 +85,7 @@ impl Stroke {
         let raw = RawStroke {
             t,
             p: Positions::from_rows(p.iter().map(Vec::as_slice)),
+            pressure: Vec::new(),
         };
         let mut dims = None;
         raw.validate("strokes[0]", &mut dims, &Limits::default())
@@ -105,6 +126,11 @@ impl Stroke {
         &self.p
     }
 
+    /// The pen's pressure per sample (0 to 1), where the recording gave it.
+    pub fn pressure(&self) -> Option<&[f64]> {
+        (!self.pressure.is_empty()).then_some(self.pressure.as_slice())
+    }
+
     /// Duration from the first to the last sample (s).
     pub fn duration(&self) -> f64 {
         self.t[self.t.len() - 1] - self.t[0]
@@ -115,7 +141,12 @@ impl Stroke {
     pub(crate) fn from_checked_parts(t: Vec<f64>, p: Vec<f64>, dims: usize) -> Stroke {
         debug_assert_eq!(t.len() * dims, p.len());
         debug_assert!(t.windows(2).all(|w| w[1] > w[0]));
-        Stroke { t, p, dims }
+        Stroke {
+            t,
+            p,
+            dims,
+            pressure: Vec::new(),
+        }
     }
 
     /// Samples `start..end` (a valid stroke stays valid: time still increases).
@@ -124,6 +155,7 @@ impl Stroke {
             t: self.t[start..end].to_vec(),
             p: self.p[start * self.dims..end * self.dims].to_vec(),
             dims: self.dims,
+            pressure: self.pressure.get(start..end).map_or_else(Vec::new, <[f64]>::to_vec),
         }
     }
 
@@ -131,6 +163,7 @@ impl Stroke {
         RawStroke {
             t: self.t.clone(),
             p: Positions::from_rows(self.p.chunks(self.dims)),
+            pressure: self.pressure.clone(),
         }
     }
 }
@@ -150,7 +183,7 @@ impl Demo {
 
     /// Like [`Demo::from_json`] with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: RawDemo = serde_json::from_str(text).map_err(|e| DemoError::from_json(&e))?;
+        let raw: RawDemo = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
         raw.validate_alone(limits)
     }
 
@@ -175,7 +208,7 @@ impl Demo {
 /// Parses and validates an upload in one pass: a demonstration set `{"demos": [...]}` or one
 /// demonstration `{"strokes": [...]}`, under `limits`. What a server stores from a client.
 pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoError> {
-    let raw: RawUpload = serde_json::from_str(text).map_err(|e| DemoError::from_json(&e))?;
+    let raw: RawUpload = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
     match (raw.demos, raw.strokes) {
         (Some(demos), _) => RawSet {
             name: raw.name,
@@ -237,7 +270,7 @@ impl DemoSet {
 
     /// Parses and validates a demonstration set with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: RawSet = serde_json::from_str(text).map_err(|e| DemoError::from_json(&e))?;
+        let raw: RawSet = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
         raw.validate(limits)
     }
 
@@ -388,6 +421,9 @@ pub(crate) struct RawStroke {
     pub(crate) t: Vec<f64>,
     #[serde(alias = "xy")]
     pub(crate) p: Positions,
+    /// The pen's pressure per sample (0 to 1), where the device gives it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(crate) pressure: Vec<f64>,
 }
 
 /// A stroke's positions as read, an array of arrays in JSON: every row's values end to end,
@@ -614,6 +650,17 @@ impl RawStroke {
                     value: t.to_string(),
                 });
             }
+            if t.abs() > MAX_TIME_S {
+                return Err(DemoError::OutOfRange {
+                    location: format!("{location}.t[{j}]"),
+                    what: "time",
+                    value: t,
+                    relation: "beyond ±",
+                    limit: MAX_TIME_S,
+                    unit: "s",
+                    hint: "times are in seconds (Unix time stamps fit)",
+                });
+            }
             if j > 0 && t <= self.t[j - 1] {
                 return Err(DemoError::NonIncreasingTime {
                     location: format!("{location}.t[{j}]"),
@@ -621,6 +668,29 @@ impl RawStroke {
                     current: t,
                 });
             }
+            if j > 0 && t - self.t[j - 1] < MIN_TIME_STEP_S {
+                return Err(DemoError::OutOfRange {
+                    location: format!("{location}.t[{j}]"),
+                    what: "time step",
+                    value: t - self.t[j - 1],
+                    relation: "below ",
+                    limit: MIN_TIME_STEP_S,
+                    unit: "s",
+                    hint: "samples must be at least a microsecond apart (times are in seconds)",
+                });
+            }
+        }
+        let duration = self.t[self.t.len() - 1] - self.t[0];
+        if duration > MAX_STROKE_DURATION_S {
+            return Err(DemoError::OutOfRange {
+                location: format!("{location}.t"),
+                what: "stroke duration",
+                value: duration,
+                relation: "beyond ±",
+                limit: MAX_STROKE_DURATION_S,
+                unit: "s",
+                hint: "a stroke may last at most an hour (times are in seconds)",
+            });
         }
         let expected = match *dims {
             Some(d) => d,
@@ -657,6 +727,36 @@ impl RawStroke {
                         value: x.to_string(),
                     });
                 }
+                if x.abs() > MAX_POSITION_M {
+                    return Err(DemoError::OutOfRange {
+                        location: format!("{location}.p[{j}][{c}]"),
+                        what: "position",
+                        value: x,
+                        relation: "beyond ±",
+                        limit: MAX_POSITION_M,
+                        unit: "m",
+                        hint: "positions are in metres, and no robot or recording reaches farther",
+                    });
+                }
+            }
+        }
+        if !self.pressure.is_empty() {
+            if self.pressure.len() != self.t.len() {
+                return Err(DemoError::PressureLength {
+                    location: format!("{location}.pressure"),
+                    times: self.t.len(),
+                    found: self.pressure.len(),
+                });
+            }
+            if let Some(j) = self
+                .pressure
+                .iter()
+                .position(|x| !(x.is_finite() && (0.0..=1.0).contains(x)))
+            {
+                return Err(DemoError::InvalidPressure {
+                    location: format!("{location}.pressure[{j}]"),
+                    value: self.pressure[j],
+                });
             }
         }
         // Every row is `expected` long: the values are the stroke's, row after row.
@@ -665,6 +765,7 @@ impl RawStroke {
             t: self.t,
             p: flat,
             dims: expected,
+            pressure: self.pressure,
         })
     }
 }
@@ -737,6 +838,52 @@ mod tests {
             .expect_err("too short")
             .to_string();
         assert!(message.starts_with("demo.strokes[1]"), "{message}");
+    }
+
+    #[test]
+    fn nan_is_said_to_be_no_json_and_the_position_is_given_once() {
+        let text = r#"{"demos": [{"strokes": [{"t": [0, 1, 2, 3, 4, 5, 6, 7], "p": [[0, NaN]]}]}]}"#;
+        let message = error(text).to_string();
+        assert!(message.starts_with("invalid JSON at line 1, column "), "{message}");
+        assert!(message.contains("NaN and infinities are not JSON numbers"), "{message}");
+        assert_eq!(message.matches("line").count(), 1, "{message}");
+        let message = error(r#"{"demos": [}"#).to_string();
+        assert!(!message.contains("NaN"), "{message}");
+        assert_eq!(message.matches("column").count(), 1, "{message}");
+    }
+
+    #[test]
+    fn positions_times_and_steps_beyond_any_recording_are_refused_by_place() {
+        let mut stroke = stroke_json(8, 0.0);
+        stroke = stroke.replacen("0.05", "-2000", 1);
+        let message = error(&set_json(&[vec![stroke]])).to_string();
+        assert!(message.starts_with("demos[0].strokes[0].p[0][1]: position -2e3 m is beyond ±1e3 m"), "{message}");
+        let message = error(&set_json(&[vec![stroke_json(8, 1e11)]])).to_string();
+        assert!(message.starts_with("demos[0].strokes[0].t[0]: time 1e11 s is beyond ±1e10 s"), "{message}");
+        let close = r#"{"demos": [{"strokes": [{"t": [0, 1e-7, 1, 2, 3, 4, 5, 6], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#;
+        let message = error(close).to_string();
+        assert!(message.starts_with("demos[0].strokes[0].t[1]: time step 1e-7 s is below 1e-6 s"), "{message}");
+        // At the bounds, accepted.
+        let edge = r#"{"demos": [{"strokes": [{"t": [0, 1e-6, 1, 2, 3, 4, 5, 3600], "p": [[1000],[-1000],[2],[3],[4],[5],[6],[7]]}]}]}"#;
+        assert!(DemoSet::from_json(edge).is_ok());
+    }
+
+    #[test]
+    fn pressure_is_kept_where_given_and_checked() {
+        let text = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]], "pressure": [0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 1]}]}"#;
+        let demo = Demo::from_json(text).expect("valid");
+        assert_eq!(demo.strokes[0].pressure().map(<[f64]>::len), Some(8));
+        assert_eq!(Demo::from_json(&demo.to_json()).expect("round trip"), demo);
+        let without = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}"#;
+        let plain = Demo::from_json(without).expect("valid");
+        assert_eq!(plain.strokes[0].pressure(), None);
+        assert!(!plain.to_json().contains("pressure"));
+        let short = text.replace("0.6, 1]", "0.6]");
+        let message = Demo::from_json(&short).expect_err("7 of 8").to_string();
+        assert!(message.starts_with("demo.strokes[0].pressure: 7 pressures for 8 time stamps"), "{message}");
+        let high = text.replace("0.6, 1]", "0.6, 1.5]");
+        let message = Demo::from_json(&high).expect_err("above 1").to_string();
+        assert!(message.starts_with("demo.strokes[0].pressure[7]: pressure 1.5 is not between 0 and 1"), "{message}");
     }
 
     #[test]

@@ -79,6 +79,7 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
                     RawStroke {
                         t: Vec::new(),
                         p: Positions::default(),
+                        pressure: Vec::new(),
                     },
                 ));
                 strokes.len() - 1

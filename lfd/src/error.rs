@@ -130,6 +130,50 @@ pub enum DemoError {
         /// The rate given.
         value: f64,
     },
+    /// A number beyond what any robot or recording reaches (architecture.md §1): a
+    /// coordinate farther than [`crate::demo::MAX_POSITION_M`], a time beyond
+    /// [`crate::demo::MAX_TIME_S`], a stroke longer than
+    /// [`crate::demo::MAX_STROKE_DURATION_S`] or time steps shorter than
+    /// [`crate::demo::MIN_TIME_STEP_S`].
+    #[error("{location}: {what} {value:e} {unit} is {relation}{limit:e} {unit}; {hint}")]
+    OutOfRange {
+        /// Where, e.g. `demos[0].strokes[1].p[4][1]`.
+        location: String,
+        /// What the value is (`position`, `time`, `stroke duration`, `time step`).
+        what: &'static str,
+        /// The value found.
+        value: f64,
+        /// `beyond ±` for a magnitude bound, `below` for a least step.
+        relation: &'static str,
+        /// The bound.
+        limit: f64,
+        /// The unit (`m` or `s`).
+        unit: &'static str,
+        /// What the bound means and what to change.
+        hint: &'static str,
+    },
+    /// `pressure` and `t` of a stroke have different lengths.
+    #[error(
+        "{location}: {found} pressures for {times} time stamps; give one per sample, or leave `pressure` out"
+    )]
+    PressureLength {
+        /// Where, e.g. `demos[0].strokes[1].pressure`.
+        location: String,
+        /// Number of time stamps.
+        times: usize,
+        /// Number of pressures.
+        found: usize,
+    },
+    /// A pen pressure that is not a number from 0 to 1.
+    #[error(
+        "{location}: pressure {value} is not between 0 and 1; give the device's pressure, from 0 (none) to 1 (full), or leave `pressure` out"
+    )]
+    InvalidPressure {
+        /// Where, e.g. `demos[0].strokes[1].pressure[4]`.
+        location: String,
+        /// The value given.
+        value: f64,
+    },
     /// The input exceeds a configured limit.
     #[error("{what}: {found} exceeds the limit of {limit}")]
     TooLarge {
@@ -223,11 +267,34 @@ pub enum SkillError {
 }
 
 impl DemoError {
-    pub(crate) fn from_json(error: &serde_json::Error) -> Self {
+    pub(crate) fn from_json(text: &str, error: &serde_json::Error) -> Self {
         DemoError::Json {
             line: error.line(),
             column: error.column(),
-            message: error.to_string(),
+            message: json_error_message(text.as_bytes(), error),
         }
+    }
+}
+
+/// What is wrong with JSON `text`, said once: serde's message without the position it
+/// appends (callers give the line and column themselves), and, where the text holds `NaN`
+/// or an infinity at that place, that JSON has no such numbers.
+pub fn json_error_message(text: &[u8], error: &serde_json::Error) -> String {
+    let full = error.to_string();
+    let suffix = format!(" at line {} column {}", error.line(), error.column());
+    let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
+    let line = text
+        .split(|&b| b == b'\n')
+        .nth(error.line().saturating_sub(1))
+        .unwrap_or_default();
+    let from = error.column().saturating_sub(2).min(line.len());
+    let to = (error.column() + 10).min(line.len());
+    let near = String::from_utf8_lossy(&line[from..to]).to_ascii_lowercase();
+    if near.contains("nan") || near.contains("inf") {
+        format!(
+            "{message}: NaN and infinities are not JSON numbers; send finite values (leave out a sample that has none)"
+        )
+    } else {
+        message
     }
 }

@@ -57,6 +57,7 @@ pub fn learn_with_threads(
     let started = Instant::now();
     config.check()?;
     set.check_consistency(&Limits::unbounded())?;
+    check_regression_grid(set, config)?;
     let trimmed = trim_rests(set);
     let working = to_working_rate(trimmed.as_ref(), config.max_rate_hz);
     let all = working.as_ref();
@@ -188,6 +189,33 @@ pub fn learn_with_threads(
         },
         selection,
     })
+}
+
+/// Most points of one stroke's regression grid: a stroke of the longest accepted duration
+/// (an hour) at the default `gmr_dt` (0.01 s) has 360,000.
+pub const MAX_REGRESSION_POINTS: f64 = 1e6;
+
+/// Fails where a stroke is so long against `gmr_dt` that its regression grid would exceed
+/// [`MAX_REGRESSION_POINTS`], before any memory is asked for it. An aligned stroke lasts no
+/// longer than the longest of its demos' strokes, so they bound it.
+fn check_regression_grid(set: &DemoSet, config: &LearnConfig) -> Result<(), LearnError> {
+    let longest = set
+        .demos
+        .iter()
+        .flat_map(|d| d.strokes.iter().map(|s| s.duration()))
+        .fold(0.0, f64::max);
+    if longest / config.gmr_dt > MAX_REGRESSION_POINTS {
+        return Err(LearnError::Config {
+            setting: "gmr_dt",
+            reason: format!(
+                "a stroke lasts {longest} s, so a step of {} s would put {:.0} points on its regression grid, more than {MAX_REGRESSION_POINTS:.0}; raise gmr_dt to at least {:e} s",
+                config.gmr_dt,
+                longest / config.gmr_dt,
+                longest / MAX_REGRESSION_POINTS
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Fails where the selection leaves nothing to learn from, or where `refuse` was asked and
