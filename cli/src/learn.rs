@@ -139,6 +139,33 @@ impl Observer for Progress {
     }
 }
 
+/// The one line `learn` prints on standard error when it is done: what was learned from
+/// what, and where it went.
+pub fn summary(skill: &lfd::Skill, demos_given: usize, out: Option<&std::path::Path>) -> String {
+    let mixtures = skill.strokes.iter().flat_map(|s| &s.mixtures);
+    let (mut components, mut acag) = (0, 0);
+    for mixture in mixtures {
+        components += mixture.components.len();
+        acag += mixture
+            .components
+            .iter()
+            .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
+            .count();
+    }
+    let strokes = skill.strokes.len();
+    let place = out.map_or_else(
+        || "standard output".to_string(),
+        |p| p.display().to_string(),
+    );
+    format!(
+        "learned {:?}: {strokes} stroke{}, {components} components ({acag} AcaG), from {} of {demos_given} demos, in {:.1} ms -> {place}",
+        skill.name,
+        if strokes == 1 { "" } else { "s" },
+        skill.stats.demos,
+        skill.stats.learn_ms,
+    )
+}
+
 /// Runs `learn`.
 pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     // The set-up only speeds the run up; where it is not taken, the run is as before.
@@ -200,6 +227,9 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     }
     for e in &skill.selection.excluded {
         eprintln!("set aside demo {}: {}", e.demo, e.detail);
+    }
+    if !args.quiet {
+        eprintln!("{}", summary(&skill, set.demos.len(), args.out.as_deref()));
     }
     let json = if args.pretty {
         skill.to_json_pretty()

@@ -117,19 +117,73 @@ pub fn seconds_option(option: &str, seconds: f64) -> anyhow::Result<std::time::D
     })
 }
 
+/// `text` without the source locations some libraries append to their messages (Zenoh's
+/// read `... at /root/.cargo/registry/src/.../config.rs:123.`): a place in a dependency's
+/// source tells a user nothing and reads like the user's own path.
+pub fn without_source_locations(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find(" at ") {
+        let after = &rest[at + 4..];
+        let token_end = after.find(char::is_whitespace).unwrap_or(after.len());
+        let token = &after[..token_end];
+        // `path.rs:LINE` and what closes the sentence around it (`.`, `].`, `),`).
+        let suffix = token.rsplit_once(".rs:").and_then(|(_, tail)| {
+            let digits = tail.len() - tail.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+            let suffix = &tail[digits..];
+            (digits > 0 && suffix.chars().all(|c| ".,;:)]}".contains(c))).then_some(suffix)
+        });
+        if let Some(suffix) = suffix {
+            out.push_str(&rest[..at]);
+            // Keep what closes the sentence; a lone full stop only once.
+            let suffix = if suffix.len() > 1 {
+                suffix.trim_start_matches('.')
+            } else {
+                suffix
+            };
+            if !(suffix == "." && out.ends_with('.')) {
+                out.push_str(suffix);
+            }
+            rest = &after[token_end..];
+        } else {
+            out.push_str(&rest[..at + 4]);
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Ends the program `name` after its command: on an error, prints it with its causes on one
 /// line of standard error (`name: reason: cause`, as architecture.md §3 promises) and exits
 /// with status 1; on success, returns (and the program exits with 0).
 pub fn exit_on_error(name: &str, result: anyhow::Result<()>) {
     if let Err(error) = result {
-        eprintln!("{name}: {}", format!("{error:#}").replace('\n', " "));
+        let message = without_source_locations(&format!("{error:#}"));
+        eprintln!("{name}: {}", message.replace('\n', " "));
         std::process::exit(1);
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::seconds_option;
+    use super::{seconds_option, without_source_locations};
+
+    #[test]
+    fn source_locations_of_dependencies_are_left_out() {
+        let zenoh = "No such file or directory (os error 2) at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/zenoh-config-1.10.2/src/lib.rs:848. - Caused by x";
+        assert_eq!(
+            without_source_locations(zenoh),
+            "No such file or directory (os error 2). - Caused by x"
+        );
+        let bracketed = "[127.0.0.1:7447: Address already in use (os error 98) at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/zenoh-link-commons-1.10.2/src/tcp.rs:61.].";
+        assert_eq!(
+            without_source_locations(bracketed),
+            "[127.0.0.1:7447: Address already in use (os error 98)]."
+        );
+        let plain = "look at the file skill.json at line 3";
+        assert_eq!(without_source_locations(plain), plain);
+    }
 
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     #[test]

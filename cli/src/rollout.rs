@@ -17,19 +17,19 @@ pub struct RolloutArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Where the skill's origin goes on the paper, m: `x,y`.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub origin: Option<Vec<f64>>,
     /// Uniform scale.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub scale: Option<f64>,
     /// Rotation about the origin, rad.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rotation: Option<f64>,
     /// Duration factor (2 = twice as slow).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Sample period, s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
 }
 

@@ -213,3 +213,68 @@ fn learns_what_the_library_learns_and_rolls_it_out() {
     assert!(!output.status.success());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
+    let dir = temp_dir("summary");
+    let skill_path = dir.join("skill.json");
+    let output = bin()
+        .args(["learn", &data("u6c38_n3.json"), "--out"])
+        .arg(&skill_path)
+        .output()
+        .expect("runs");
+    assert!(output.status.success());
+    assert!(output.stdout.is_empty(), "the skill went to the file");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let line = stderr.lines().last().expect("a summary line");
+    let skill = lfd::Skill::from_json(&std::fs::read_to_string(&skill_path).expect("written"))
+        .expect("a skill");
+    let components: usize = skill
+        .strokes
+        .iter()
+        .flat_map(|s| &s.mixtures)
+        .map(|m| m.components.len())
+        .sum();
+    assert!(
+        line.starts_with(&format!(
+            "learned \"永\": 5 strokes, {components} components ("
+        )) && line.contains(" AcaG), from 3 of 3 demos, in ")
+            && line.ends_with(&format!("ms -> {}", skill_path.display())),
+        "{line}"
+    );
+
+    // Negative values are numbers, not options.
+    let output = bin()
+        .args(["rollout"])
+        .arg(&skill_path)
+        .args(["--origin", "-0.1,0.2", "--rotation", "-0.5"])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let trajectory: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("a trajectory on stdout");
+    let expected = skill
+        .rollout(&lfd::RolloutRequest {
+            origin: Some(vec![-0.1, 0.2]),
+            rotation: Some(-0.5),
+            ..lfd::RolloutRequest::default()
+        })
+        .expect("rolls out");
+    assert_eq!(trajectory["p"], serde_json::json!(expected.p));
+    // A negative scale reaches the skill's own check, which says what is allowed.
+    let output = bin()
+        .args(["rollout"])
+        .arg(&skill_path)
+        .args(["--scale", "-2"])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("scale"), "{stderr}");
+    assert!(!stderr.contains("tip:"), "{stderr}");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -449,7 +449,11 @@ mod tests {
         let e = LearnConfig::default()
             .with_overrides(&serde_json::json!({"iterations": -1}))
             .expect_err("negative count");
-        assert!(e.to_string().contains("`iterations`: invalid value: integer `-1`"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("`iterations`: invalid value: integer `-1`"),
+            "{e}"
+        );
         let e = LearnConfig::default()
             .with_overrides(&serde_json::json!({"dmp": {"stiffness": "stiff"}}))
             .expect_err("a string");

@@ -155,7 +155,10 @@ impl Stroke {
             t: self.t[start..end].to_vec(),
             p: self.p[start * self.dims..end * self.dims].to_vec(),
             dims: self.dims,
-            pressure: self.pressure.get(start..end).map_or_else(Vec::new, <[f64]>::to_vec),
+            pressure: self
+                .pressure
+                .get(start..end)
+                .map_or_else(Vec::new, <[f64]>::to_vec),
         }
     }
 
@@ -183,7 +186,8 @@ impl Demo {
 
     /// Like [`Demo::from_json`] with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: RawDemo = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
+        let raw: RawDemo =
+            serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
         raw.validate_alone(limits)
     }
 
@@ -842,10 +846,17 @@ mod tests {
 
     #[test]
     fn nan_is_said_to_be_no_json_and_the_position_is_given_once() {
-        let text = r#"{"demos": [{"strokes": [{"t": [0, 1, 2, 3, 4, 5, 6, 7], "p": [[0, NaN]]}]}]}"#;
+        let text =
+            r#"{"demos": [{"strokes": [{"t": [0, 1, 2, 3, 4, 5, 6, 7], "p": [[0, NaN]]}]}]}"#;
         let message = error(text).to_string();
-        assert!(message.starts_with("invalid JSON at line 1, column "), "{message}");
-        assert!(message.contains("NaN and infinities are not JSON numbers"), "{message}");
+        assert!(
+            message.starts_with("invalid JSON at line 1, column "),
+            "{message}"
+        );
+        assert!(
+            message.contains("NaN and infinities are not JSON numbers"),
+            "{message}"
+        );
         assert_eq!(message.matches("line").count(), 1, "{message}");
         let message = error(r#"{"demos": [}"#).to_string();
         assert!(!message.contains("NaN"), "{message}");
@@ -854,15 +865,23 @@ mod tests {
 
     #[test]
     fn positions_times_and_steps_beyond_any_recording_are_refused_by_place() {
-        let mut stroke = stroke_json(8, 0.0);
-        stroke = stroke.replacen("0.05", "-2000", 1);
+        let stroke = r#"{"t": [0, 1, 2, 3, 4, 5, 6, 7], "p": [[0, -2000], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0], [6, 0], [7, 0]]}"#.to_string();
         let message = error(&set_json(&[vec![stroke]])).to_string();
-        assert!(message.starts_with("demos[0].strokes[0].p[0][1]: position -2e3 m is beyond ±1e3 m"), "{message}");
+        assert!(
+            message.starts_with("demos[0].strokes[0].p[0][1]: position -2e3 m is beyond ±1e3 m"),
+            "{message}"
+        );
         let message = error(&set_json(&[vec![stroke_json(8, 1e11)]])).to_string();
-        assert!(message.starts_with("demos[0].strokes[0].t[0]: time 1e11 s is beyond ±1e10 s"), "{message}");
+        assert!(
+            message.starts_with("demos[0].strokes[0].t[0]: time 1e11 s is beyond ±1e10 s"),
+            "{message}"
+        );
         let close = r#"{"demos": [{"strokes": [{"t": [0, 1e-7, 1, 2, 3, 4, 5, 6], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}]}"#;
         let message = error(close).to_string();
-        assert!(message.starts_with("demos[0].strokes[0].t[1]: time step 1e-7 s is below 1e-6 s"), "{message}");
+        assert!(
+            message.starts_with("demos[0].strokes[0].t[1]: time step 1e-7 s is below 1e-6 s"),
+            "{message}"
+        );
         // At the bounds, accepted.
         let edge = r#"{"demos": [{"strokes": [{"t": [0, 1e-6, 1, 2, 3, 4, 5, 3600], "p": [[1000],[-1000],[2],[3],[4],[5],[6],[7]]}]}]}"#;
         assert!(DemoSet::from_json(edge).is_ok());
@@ -874,16 +893,23 @@ mod tests {
         let demo = Demo::from_json(text).expect("valid");
         assert_eq!(demo.strokes[0].pressure().map(<[f64]>::len), Some(8));
         assert_eq!(Demo::from_json(&demo.to_json()).expect("round trip"), demo);
-        let without = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}"#;
+        let without =
+            r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0],[1],[2],[3],[4],[5],[6],[7]]}]}"#;
         let plain = Demo::from_json(without).expect("valid");
         assert_eq!(plain.strokes[0].pressure(), None);
         assert!(!plain.to_json().contains("pressure"));
         let short = text.replace("0.6, 1]", "0.6]");
         let message = Demo::from_json(&short).expect_err("7 of 8").to_string();
-        assert!(message.starts_with("demo.strokes[0].pressure: 7 pressures for 8 time stamps"), "{message}");
+        assert!(
+            message.starts_with("demo.strokes[0].pressure: 7 pressures for 8 time stamps"),
+            "{message}"
+        );
         let high = text.replace("0.6, 1]", "0.6, 1.5]");
         let message = Demo::from_json(&high).expect_err("above 1").to_string();
-        assert!(message.starts_with("demo.strokes[0].pressure[7]: pressure 1.5 is not between 0 and 1"), "{message}");
+        assert!(
+            message.starts_with("demo.strokes[0].pressure[7]: pressure 1.5 is not between 0 and 1"),
+            "{message}"
+        );
     }
 
     #[test]

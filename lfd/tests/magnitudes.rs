@@ -11,14 +11,26 @@ use proptest::prelude::*;
 
 /// A set of `demos` demos of one or two strokes, a wavy line per stroke, as JSON: positions
 /// `offset + scale × shape`, times `time_scale × k / 100` from `time_offset`.
-fn set_json(demos: usize, strokes: usize, scale: f64, offset: f64, time_scale: f64, time_offset: f64) -> String {
+fn set_json(
+    demos: usize,
+    strokes: usize,
+    scale: f64,
+    offset: f64,
+    time_scale: f64,
+    time_offset: f64,
+) -> String {
     let mut out = Vec::new();
     for d in 0..demos {
         let mut strokes_json = Vec::new();
         for k in 0..strokes {
             let n = 24 + 3 * d;
             let t: Vec<String> = (0..n)
-                .map(|i| format!("{:e}", time_offset + time_scale * (i as f64 + 40.0 * k as f64) / 100.0))
+                .map(|i| {
+                    format!(
+                        "{:e}",
+                        time_offset + time_scale * (i as f64 + 40.0 * k as f64) / 100.0
+                    )
+                })
                 .collect();
             let p: Vec<String> = (0..n)
                 .map(|i| {
@@ -28,7 +40,11 @@ fn set_json(demos: usize, strokes: usize, scale: f64, offset: f64, time_scale: f
                     format!("[{x:e}, {y:e}]")
                 })
                 .collect();
-            strokes_json.push(format!(r#"{{"t": [{}], "p": [{}]}}"#, t.join(","), p.join(",")));
+            strokes_json.push(format!(
+                r#"{{"t": [{}], "p": [{}]}}"#,
+                t.join(","),
+                p.join(",")
+            ));
         }
         out.push(format!(r#"{{"strokes": [{}]}}"#, strokes_json.join(",")));
     }
@@ -43,7 +59,9 @@ fn learn_soundly(set: &DemoSet) {
                 assert!(stroke.gmr.mean.iter().flatten().all(|x| x.is_finite()));
                 assert!(stroke.rollout.p.iter().flatten().all(|x| x.is_finite()));
             }
-            let trajectory = skill.rollout(&RolloutRequest::default()).expect("rolls out");
+            let trajectory = skill
+                .rollout(&RolloutRequest::default())
+                .expect("rolls out");
             assert!(trajectory.p.iter().flatten().all(|x| x.is_finite()));
         }
         Err(e) => assert!(e.to_string().len() > 10, "a thin error: {e}"),
@@ -58,9 +76,21 @@ fn the_issue_s_1e200_demo_is_refused_at_intake_naming_the_value() {
     let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
     value["demos"][1]["strokes"][2]["xy"][17][0] = serde_json::json!(1e200);
     let error = DemoSet::from_json(&value.to_string()).expect_err("refused");
-    assert!(matches!(error, DemoError::OutOfRange { what: "position", .. }), "{error}");
+    assert!(
+        matches!(
+            error,
+            DemoError::OutOfRange {
+                what: "position",
+                ..
+            }
+        ),
+        "{error}"
+    );
     let message = error.to_string();
-    assert!(message.starts_with("demos[1].strokes[2].p[17][0]: position 1e200 m"), "{message}");
+    assert!(
+        message.starts_with("demos[1].strokes[2].p[17][0]: position 1e200 m"),
+        "{message}"
+    );
     assert!(message.contains("1e3 m"), "{message}");
 
     // At the bound the demo is a stray, learned around (or refused as a disagreement).
@@ -75,7 +105,7 @@ fn times_steps_and_durations_beyond_a_recording_are_refused() {
         (set_json(3, 1, 0.05, 0.0, 1e11, 0.0), "time"),
         (set_json(3, 1, 0.05, 0.0, 1.0, 2e10), "time"),
         (set_json(3, 1, 0.05, 0.0, 1e-9, 0.0), "time step"),
-        (set_json(3, 1, 0.05, 0.0, 1e4, 0.0), "stroke duration"),
+        (set_json(3, 1, 0.05, 0.0, 2e4, 0.0), "stroke duration"),
     ];
     for (text, expected) in cases {
         match DemoSet::from_json(&text) {
@@ -99,7 +129,16 @@ fn a_stroke_too_long_for_the_regression_step_is_a_settings_error() {
         ..LearnConfig::default()
     };
     let error = lfd::learn(&set, &config).expect_err("too fine a grid");
-    assert!(matches!(error, LearnError::Config { setting: "gmr_dt", .. }), "{error}");
+    assert!(
+        matches!(
+            error,
+            LearnError::Config {
+                setting: "gmr_dt",
+                ..
+            }
+        ),
+        "{error}"
+    );
 }
 
 proptest! {

@@ -10,12 +10,15 @@ use crate::plan::PlanSettings;
 use crate::plane::{PenTool, PlaneFrame, WritingPlane};
 
 /// Zenoh configuration for a single machine: a peer that connects to the server (or a
-/// router) on 127.0.0.1:7447, listens on loopback only, no scouting.
+/// router) on 127.0.0.1:7447 and listens on loopback only, with multicast scouting off.
+/// Gossip, which goes over the router's links, tells it of the other peers there (the
+/// recorder, `teach`), so that they hear each other directly; without it a peer hears only
+/// the router's own publications.
 pub const DEFAULT_ZENOH_CONFIG: &str = r#"{
   mode: "peer",
   connect: { endpoints: ["tcp/127.0.0.1:7447"] },
   listen: { endpoints: ["tcp/127.0.0.1:0"] },
-  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
+  scouting: { multicast: { enabled: false }, gossip: { enabled: true } },
 }"#;
 
 /// What to do with a trajectory that arrives while another one executes.
@@ -293,9 +296,7 @@ impl BridgeConfig {
             return zenoh::Config::from_json5(text).map_err(|e| e.to_string());
         }
         match &self.zenoh {
-            Some(path) => {
-                zenoh::Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))
-            }
+            Some(path) => read_zenoh_file(path),
             None => zenoh::Config::from_json5(DEFAULT_ZENOH_CONFIG).map_err(|e| e.to_string()),
         }
     }
@@ -307,6 +308,25 @@ impl BridgeConfig {
             robot: self.robot.clone(),
         }
     }
+}
+
+/// A Zenoh configuration file (JSON5), read here so that a missing or unreadable file is
+/// reported by its own path, and a bad one by what Zenoh found wrong (without the place in
+/// Zenoh's sources).
+pub fn read_zenoh_file(path: &std::path::Path) -> Result<zenoh::Config, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        format!(
+            "cannot read the Zenoh configuration {}: {e} (deploy/zenoh/ ships examples: client.json5 reaches a server on this machine)",
+            path.display()
+        )
+    })?;
+    zenoh::Config::from_json5(&text).map_err(|e| {
+        format!(
+            "{} is not a Zenoh configuration: {}",
+            path.display(),
+            quill_cli::process::without_source_locations(&e.to_string())
+        )
+    })
 }
 
 /// The robot's keys (architecture.md §5), built by the wire contract.

@@ -22,8 +22,10 @@ pub enum ModelError {
     /// A joint that cannot be used.
     #[error("joint {0}: {1}")]
     BadJoint(String, String),
-    /// An arm name other than `left` or `right`.
-    #[error("unknown arm {0:?}: expected \"left\" or \"right\"")]
+    /// An arm name other than the shipped ones.
+    #[error(
+        "unknown arm {0:?}: expected \"left\" or \"right\" (Baxter) or \"panda\" (Franka Emika Panda); for another arm give --urdf with --base and --tip"
+    )]
     UnknownArm(String),
     /// A joint vector of the wrong length.
     #[error("expected {expected} joint positions, got {got}")]
@@ -174,7 +176,9 @@ pub enum BridgeError {
 impl BridgeError {
     /// Wraps any Zenoh error.
     pub fn zenoh(error: impl std::fmt::Display) -> Self {
-        Self::Zenoh(error.to_string())
+        Self::Zenoh(quill_cli::process::without_source_locations(
+            &error.to_string(),
+        ))
     }
 }
 

@@ -21,6 +21,7 @@ pub mod process;
 pub mod ros2;
 pub mod runtime;
 pub mod safety;
+pub mod server_watch;
 pub mod sim;
 mod stoppable;
 pub mod teach;

@@ -43,7 +43,7 @@ struct Common {
     #[arg(long)]
     tip: Option<String>,
     /// The paper's origin in the base frame, m: `x,y,z`.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     plane_origin: Option<Vec<f64>>,
     /// Zenoh configuration file (JSON5); loopback peer to 127.0.0.1:7447 by default.
     #[arg(long)]
@@ -125,7 +125,7 @@ struct IkArgs {
     #[arg(long)]
     check: bool,
     /// The robot's posture to start from, rad (comma-separated); Baxter's neutral by default.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     from: Option<Vec<f64>>,
 }
 
@@ -192,6 +192,9 @@ fn run(args: RunArgs) -> Result<()> {
             (None, Bridge::start(config.clone(), session.clone()).await?)
         };
         let keys = config.keys();
+        let _server = quill_bridge::server_watch::watch(&session, &config.prefix, "quill-bridge")
+            .await
+            .map_err(anyhow::Error::msg)?;
         tracing::info!(
             trajectory = %keys.trajectory(),
             commands = %keys.joint_command(),

@@ -145,6 +145,9 @@ pub async fn teach(
     let session = zenoh::open(zenoh_config)
         .await
         .map_err(BridgeError::zenoh)?;
+    let _server = crate::server_watch::watch(&session, &config.prefix, "quill-bridge teach")
+        .await
+        .map_err(BridgeError::zenoh)?;
     let (tx, mut rx) = mpsc::unbounded_channel();
     let names = chain.joint_names().to_vec();
     let subscriber = session

@@ -14,6 +14,17 @@ use crate::problem::ApiError;
 /// Routes anyone may call (probes and scrapers carry no tokens).
 pub(crate) const OPEN: &[&str] = &["/healthz", "/readyz", "/metrics"];
 
+/// Whether `path` is Quill Studio's page or one of its files: they hold no data (the page
+/// asks the API for everything, with the token its user enters), and the page must load
+/// for its user to enter one.
+fn is_studio(path: &str) -> bool {
+    path == "/"
+        || path.starts_with("/studio/")
+        || path
+            .strip_prefix("/skills/")
+            .is_some_and(|id| !id.is_empty() && !id.contains('/'))
+}
+
 /// Compares in time that depends only on the lengths, not on where they differ.
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     if a.len() != b.len() {
@@ -28,7 +39,8 @@ pub async fn require_token(
     request: Request,
     next: Next,
 ) -> Response {
-    if tokens.is_empty() || OPEN.contains(&request.uri().path()) {
+    if tokens.is_empty() || OPEN.contains(&request.uri().path()) || is_studio(request.uri().path())
+    {
         return next.run(request).await;
     }
     let presented = request
@@ -57,5 +69,26 @@ pub async fn require_token(
             ApiError::new(StatusCode::FORBIDDEN, "this token may only read").into_response()
         }
         Some(_) => next.run(request).await,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_studio;
+
+    #[test]
+    fn only_the_studio_s_own_files_are_open() {
+        for open in ["/", "/studio/studio.js", "/skills/abc"] {
+            assert!(is_studio(open), "{open}");
+        }
+        for guarded in [
+            "/v1/skills",
+            "/v1/skills/abc",
+            "/skills/",
+            "/skills/a/demos",
+            "/docs",
+        ] {
+            assert!(!is_studio(guarded), "{guarded}");
+        }
     }
 }

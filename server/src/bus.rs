@@ -17,7 +17,7 @@ use crate::intake::Intake;
 use crate::jobs::JobEvent;
 use crate::robots::{RobotRegistry, robot_of};
 use crate::store::Store;
-use quill_wire::{Key, KeySpace, StatusEvent};
+use quill_wire::{Key, KeySpace, PenSample, StatusEvent};
 
 /// A Zenoh failure.
 #[derive(Debug, Error)]
@@ -41,7 +41,7 @@ impl std::fmt::Debug for Bus {
 }
 
 fn err(e: impl std::fmt::Display) -> BusError {
-    BusError(e.to_string())
+    BusError(quill_cli::process::without_source_locations(&e.to_string()))
 }
 
 impl Bus {
@@ -177,6 +177,7 @@ impl Bus {
             .declare_subscriber(keys.robot(quill_wire::keys::ANY).status())
             .await
             .map_err(err)?;
+        let status_robots_for_pen = Arc::clone(&robots);
         let status_robots = robots;
         let status_keys = keys.clone();
         tasks.push(tokio::spawn(async move {
@@ -187,6 +188,24 @@ impl Bus {
                 // Anything that is not a status event is not a bridge's.
                 if let Some(status) = StatusEvent::from_payload(&sample.payload().to_bytes()) {
                     status_robots.status(&robot, status, crate::store::now_ms());
+                }
+            }
+        }));
+
+        // Pen samples, relayed to `GET /v1/robots/{robot}/events` (nothing is stored).
+        let pens = session
+            .declare_subscriber(keys.robot(quill_wire::keys::ANY).pen())
+            .await
+            .map_err(err)?;
+        let pen_robots = Arc::clone(&status_robots_for_pen);
+        let pen_keys = keys.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(sample) = pens.recv_async().await {
+                let Some(robot) = robot_of(sample.key_expr().as_str(), &pen_keys) else {
+                    continue;
+                };
+                if let Some(pen) = PenSample::from_payload(&sample.payload().to_bytes()) {
+                    pen_robots.pen(&robot, pen);
                 }
             }
         }));
@@ -228,6 +247,15 @@ impl Bus {
                 .map_err(err)?;
         }
         Ok(())
+    }
+
+    /// Asks `robot`'s bridge to stop and hold position (`{prefix}/robots/{robot}/stop`).
+    pub async fn publish_stop(&self, robot: &str) -> Result<(), BusError> {
+        self.session
+            .put(self.keys.robot(robot).stop(), Vec::<u8>::new())
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(err)
     }
 
     /// Undeclares everything and closes the session.

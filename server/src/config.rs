@@ -97,7 +97,7 @@ pub struct ServerConfig {
     /// Listen on a non-loopback address without tokens.
     pub insecure: bool,
     /// Zenoh: a JSON5 session configuration file, or `off`; absent = the built-in default
-    /// (a peer listening on tcp/127.0.0.1:7447, no scouting).
+    /// (a router listening on tcp/127.0.0.1:7447, no multicast scouting).
     pub zenoh: Option<String>,
     /// Prefix of the Zenoh key space.
     pub zenoh_prefix: String,
@@ -106,11 +106,16 @@ pub struct ServerConfig {
     pub zenoh_json5: Option<String>,
 }
 
-/// The built-in Zenoh session configuration: a peer listening on loopback only, no scouting.
+/// The built-in Zenoh session configuration: a router listening on loopback only, with
+/// multicast scouting off. The bridge, `teach` and the recorder connect to it as peers with
+/// their defaults. Gossip stays on (it travels over the router's own links, never
+/// multicast): with it the peers learn of each other through the router and connect
+/// directly on loopback, so that what one publishes reaches the others (without it the
+/// recorder heard the server's rollouts but none of the bridge's joint states).
 pub const DEFAULT_ZENOH_CONFIG: &str = r#"{
-  mode: "peer",
+  mode: "router",
   listen: { endpoints: ["tcp/127.0.0.1:7447"] },
-  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
+  scouting: { multicast: { enabled: false }, gossip: { enabled: true } },
 }"#;
 
 impl ServerConfig {

@@ -65,6 +65,28 @@ impl From<lfd::DemoError> for IntakeError {
     }
 }
 
+/// Refuses a stroke whose every sample is at one place: a tap, or a pen held still, shows
+/// no motion to learn (and a page or a recorder that sends one should say so to its user).
+pub fn refuse_taps(demos: &[Demo]) -> Result<(), IntakeError> {
+    for (i, demo) in demos.iter().enumerate() {
+        for (k, stroke) in demo.strokes.iter().enumerate() {
+            let first = stroke.point(0);
+            if (1..stroke.len()).all(|j| stroke.point(j) == first) {
+                let place = if demos.len() == 1 {
+                    format!("demo.strokes[{k}]")
+                } else {
+                    format!("demos[{i}].strokes[{k}]")
+                };
+                return Err(IntakeError::Invalid(format!(
+                    "{place}: the pen does not move: all {} samples are at {first:?}; a tap or a pen held still is not a stroke, so draw the stroke",
+                    stroke.len()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Where demonstrations come in: the store and the two sets of limits.
 #[derive(Debug, Clone)]
 pub struct Intake {
@@ -102,17 +124,21 @@ impl Intake {
         let text = std::str::from_utf8(bytes)
             .map_err(|e| IntakeError::Unreadable(format!("the body is not UTF-8: {e}")))?;
         let content_type = content_type.unwrap_or("application/json");
-        if content_type.starts_with("text/csv") {
-            return DemoSet::from_csv_with_limits("upload", text, &self.upload_limits)
+        let demos = if content_type.starts_with("text/csv") {
+            DemoSet::from_csv_with_limits("upload", text, &self.upload_limits)
                 .map(|set| set.demos)
-                .map_err(|e| self.upload_error(e));
-        }
-        if !content_type.starts_with("application/json") {
+                .map_err(|e| self.upload_error(e))?
+        } else if content_type.starts_with("application/json") {
+            lfd::demos_from_json(text, &self.upload_limits).map_err(|e| self.upload_error(e))?
+        } else {
             return Err(IntakeError::UnsupportedType(format!(
                 "content type `{content_type}` is not accepted; send application/json or text/csv"
             )));
-        }
-        lfd::demos_from_json(text, &self.upload_limits).map_err(|e| self.upload_error(e))
+        };
+        // Here, not in `lfd`: a still stroke is valid data for the learner (a dwell), but
+        // as an upload it is almost always a tap on a page or a recorder left running.
+        refuse_taps(&demos)?;
+        Ok(demos)
     }
 
     /// An upload's parse error; one over the upload's size limits says what they are, and
@@ -193,5 +219,52 @@ impl Intake {
             })
             .collect();
         Ok(self.store.add_demos(skill, &rows).await?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(strokes: &str) -> Vec<Demo> {
+        let text = format!(r#"{{"name": "tap", "demos": [{{"strokes": [{strokes}]}}]}}"#);
+        match DemoSet::from_json(&text) {
+            Ok(set) => set.demos,
+            Err(e) => panic!("the test set is invalid: {e}"),
+        }
+    }
+
+    fn moving() -> String {
+        let t: Vec<String> = (0..10)
+            .map(|i| format!("{}", f64::from(i) * 0.01))
+            .collect();
+        let p: Vec<String> = (0..10)
+            .map(|i| format!("[{}, 0.05]", 0.01 + f64::from(i) * 0.002))
+            .collect();
+        format!(r#"{{"t": [{}], "p": [{}]}}"#, t.join(","), p.join(","))
+    }
+
+    fn held_still() -> String {
+        let t: Vec<String> = (0..10)
+            .map(|i| format!("{}", 1.0 + f64::from(i) * 0.01))
+            .collect();
+        let p = vec!["[0.04, 0.06]"; 10];
+        format!(r#"{{"t": [{}], "p": [{}]}}"#, t.join(","), p.join(","))
+    }
+
+    #[test]
+    fn a_pen_held_still_is_refused_naming_the_stroke_and_a_moving_one_passes() {
+        assert!(refuse_taps(&set(&moving())).is_ok());
+        let Err(IntakeError::Invalid(message)) =
+            refuse_taps(&set(&format!("{}, {}", moving(), held_still())))
+        else {
+            panic!("a stroke without motion was accepted");
+        };
+        assert!(
+            message.starts_with(
+                "demo.strokes[1]: the pen does not move: all 10 samples are at [0.04, 0.06]"
+            ),
+            "{message}"
+        );
     }
 }

@@ -337,6 +337,11 @@ impl JobRunner {
             deadline: Instant::now() + self.time_limit,
             timed_out: AtomicBool::new(false),
             mixtures_done: AtomicU64::new(0),
+            totals: Totals {
+                mixtures: (set.stroke_count() * set.dims()) as u64,
+                strokes: set.stroke_count(),
+                iterations: config.iterations,
+            },
             latest: Mutex::new(JobEvent::state(&job.id, JobState::Running, None)),
             sink: self.sink(),
             sender: self.channel(&job.id),
@@ -403,6 +408,14 @@ enum LearnFailure {
     Error(String),
 }
 
+/// What a job does in all, sent with every progress event so that a client can show how
+/// far it has come.
+struct Totals {
+    mixtures: u64,
+    strokes: usize,
+    iterations: usize,
+}
+
 /// Forwards learning progress to SSE subscribers and checks cancellation and the deadline.
 struct JobObserver {
     job: String,
@@ -410,6 +423,7 @@ struct JobObserver {
     deadline: Instant,
     timed_out: AtomicBool,
     mixtures_done: AtomicU64,
+    totals: Totals,
     latest: Mutex<JobEvent>,
     sink: Option<mpsc::UnboundedSender<JobEvent>>,
     sender: broadcast::Sender<JobEvent>,
@@ -425,6 +439,10 @@ impl JobObserver {
 impl Observer for JobObserver {
     fn event(&self, event: &Event) {
         let mut e = JobEvent::state(&self.job, JobState::Running, None);
+        e.mixtures_total = Some(self.totals.mixtures);
+        e.strokes_total = Some(self.totals.strokes);
+        e.iterations_max = Some(self.totals.iterations);
+        e.mixtures_done = Some(self.mixtures_done.load(Ordering::Relaxed));
         match event {
             Event::Stage { stroke, stage } => {
                 e.stage = Some(stage.name().to_string());

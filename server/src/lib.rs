@@ -38,9 +38,37 @@ pub enum StartError {
     /// The data directory or socket could not be set up.
     #[error("{0}")]
     Io(#[from] std::io::Error),
+    /// The HTTP address could not be listened on (the cause is in the message, once).
+    #[error("cannot listen for HTTP on {addr}: {reason}{hint}")]
+    Listen {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// What the system said.
+        reason: String,
+        /// What to change.
+        hint: &'static str,
+    },
     /// The Zenoh session could not be opened.
-    #[error(transparent)]
-    Bus(#[from] bus::BusError),
+    // Not a `#[from]` source: the message already holds Zenoh's, which a one-line report of
+    // the error's causes would otherwise print twice.
+    #[error("{0}{hint}", hint = zenoh_hint(&.0.0))]
+    Bus(bus::BusError),
+}
+
+impl From<bus::BusError> for StartError {
+    fn from(error: bus::BusError) -> Self {
+        StartError::Bus(error)
+    }
+}
+
+/// What to change when Zenoh cannot open: most often another server (or a Zenoh router)
+/// already listens on the default endpoint.
+fn zenoh_hint(message: &str) -> &'static str {
+    if message.contains("in use") || message.contains("bind") {
+        "; another quill-server or Zenoh router already listens there: stop it, give --zenoh a configuration with another `listen` endpoint (deploy/zenoh/ has examples), or run without Zenoh with --zenoh off"
+    } else {
+        ""
+    }
 }
 
 /// A running server.
@@ -141,7 +169,17 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
             auth::require_token,
         ));
     }
-    let listener = tokio::net::TcpListener::bind(config.listen).await?;
+    let listener = tokio::net::TcpListener::bind(config.listen)
+        .await
+        .map_err(|e| StartError::Listen {
+            addr: config.listen,
+            hint: if e.kind() == std::io::ErrorKind::AddrInUse {
+                "; another program (an earlier quill-server?) has it: stop it, or choose another address with --listen, e.g. --listen 127.0.0.1:8081"
+            } else {
+                ""
+            },
+            reason: e.to_string(),
+        })?;
     let addr = listener.local_addr()?;
     let (stop, mut stopped) = watch::channel(false);
     let http = tokio::spawn(async move {

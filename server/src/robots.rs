@@ -3,13 +3,19 @@
 //! so that `GET /v1/robots` can say which robots are connected, since when, when one went
 //! away, and what it last reported. A bridge that is killed loses its token when its session
 //! times out at the router; the server then reports the robot gone.
+//!
+//! It also keeps the outcome of each rollout sent to a robot (the bridge's verdict:
+//! `accepted` with its report, `queued`, `rejected` with its reason, then `done` or
+//! `stopped`), which `GET /v1/robots/{robot}/rollouts/{rollout}` serves, and relays every
+//! status event to whoever waits for one.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::sync::Mutex;
 
 use quill_wire::keys::RobotTopic;
-use quill_wire::{Key, KeySpace, StatusEvent};
+use quill_wire::{BridgeState, Key, KeySpace, PenSample, PlanReport, StatusEvent};
 use serde::Serialize;
+use tokio::sync::broadcast;
 
 /// What the server knows of one robot.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
@@ -22,11 +28,20 @@ pub struct RobotPresence {
     pub since_ms: Option<i64>,
     /// When the token went away (ms since the Unix epoch), if it has.
     pub gone_ms: Option<i64>,
-    /// The bridge's last status event (`{state, trajectory, progress, ...}`), if any.
+    /// The bridge's last status event (`{state, trajectory, progress, ...}`), if any:
+    /// `executing` progress included, 10 times a second while the arm moves.
     #[schema(value_type = Option<Object>)]
     pub status: Option<StatusEvent>,
     /// When that status arrived (ms since the Unix epoch).
     pub status_ms: Option<i64>,
+    /// The bridge's last outcome: its last status event other than `executing` progress
+    /// (`accepted` with its report, `queued`, `rejected` with its reason, `done`,
+    /// `stopped`), kept apart so that progress does not hide it. Cleared when a new bridge
+    /// process appears.
+    #[schema(value_type = Option<Object>)]
+    pub outcome: Option<StatusEvent>,
+    /// When that outcome arrived (ms since the Unix epoch).
+    pub outcome_ms: Option<i64>,
 }
 
 impl RobotPresence {
@@ -38,27 +53,150 @@ impl RobotPresence {
             gone_ms: None,
             status: None,
             status_ms: None,
+            outcome: None,
+            outcome_ms: None,
         }
     }
+}
+
+/// Where a rollout sent to a robot stands, as the robot's bridge reported it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Sent; the bridge has not answered yet (or no bridge runs for the robot).
+    Pending,
+    /// Passed every check; the arm moves (or has moved).
+    Accepted,
+    /// Waiting behind the running trajectory (busy policy `queue`).
+    Queued,
+    /// Refused; nothing moved. `reason` says why.
+    Rejected,
+}
+
+/// The outcome of one rollout sent to a robot (`GET /v1/robots/{robot}/rollouts/{rollout}`).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct RolloutOutcome {
+    /// The robot it was sent to.
+    pub robot: String,
+    /// The rollout's id (`rollout` of the trajectory).
+    pub rollout: String,
+    /// When the server published it (ms since the Unix epoch).
+    pub sent_ms: i64,
+    /// The bridge's verdict.
+    pub verdict: Verdict,
+    /// Why it was refused (`rejected`) or stopped (`stopped`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// The checks' report, once accepted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub report: Option<PlanReport>,
+    /// The latest state the bridge reported for it (`executing`, `done`, `stopped`, ...);
+    /// absent while pending.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub state: Option<BridgeState>,
+    /// Fraction of the plan executed.
+    pub progress: f64,
+    /// When the bridge last reported on it (ms since the Unix epoch).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub updated_ms: Option<i64>,
+}
+
+impl RolloutOutcome {
+    fn apply(&mut self, event: &StatusEvent, now_ms: i64) {
+        match event.state {
+            BridgeState::Accepted => {
+                self.verdict = Verdict::Accepted;
+                self.report.clone_from(&event.report);
+            }
+            BridgeState::Queued => self.verdict = Verdict::Queued,
+            BridgeState::Rejected => {
+                self.verdict = Verdict::Rejected;
+                self.reason.clone_from(&event.reason);
+            }
+            // Executing or ended: it was accepted, whether or not that event was heard.
+            BridgeState::Executing | BridgeState::Done => {
+                if self.verdict != Verdict::Rejected {
+                    self.verdict = Verdict::Accepted;
+                }
+            }
+            BridgeState::Stopped => {
+                if self.verdict != Verdict::Rejected {
+                    self.verdict = Verdict::Accepted;
+                }
+                self.reason.clone_from(&event.reason);
+            }
+        }
+        self.state = Some(event.state);
+        self.progress = event.progress;
+        self.updated_ms = Some(now_ms);
+    }
+}
+
+/// What a robot reported, as relayed to waiters and event streams.
+#[derive(Debug, Clone)]
+pub enum Report {
+    /// A status event of its bridge.
+    Status(StatusEvent),
+    /// A pen sample of its simulator (or of a robot that publishes one).
+    Pen(PenSample),
+}
+
+/// A robot's report, as relayed to waiters and event streams.
+#[derive(Debug, Clone)]
+pub struct RobotEvent {
+    /// The robot.
+    pub robot: String,
+    /// What it reported.
+    pub report: Report,
 }
 
 /// Most robots remembered; beyond it, the longest-gone robot is forgotten first, so that a
 /// stream of made-up names cannot grow the table without bound.
 pub const MAX_ROBOTS: usize = 1024;
 
-/// The robots seen on the bus, by name.
+/// Most rollout outcomes remembered; beyond it the oldest is forgotten.
+pub const MAX_OUTCOMES: usize = 4096;
+
+/// The rollouts sent to robots, by (robot, rollout), oldest first for eviction.
 #[derive(Debug, Default)]
+struct Outcomes {
+    by_key: HashMap<(String, String), RolloutOutcome>,
+    order: VecDeque<(String, String)>,
+}
+
+/// The robots seen on the bus, by name.
+#[derive(Debug)]
 pub struct RobotRegistry {
     robots: Mutex<BTreeMap<String, RobotPresence>>,
+    outcomes: Mutex<Outcomes>,
+    events: broadcast::Sender<RobotEvent>,
+}
+
+impl Default for RobotRegistry {
+    fn default() -> Self {
+        RobotRegistry {
+            robots: Mutex::default(),
+            outcomes: Mutex::default(),
+            // A waiter that falls this far behind sees a lag and re-reads the outcome.
+            events: broadcast::channel(256).0,
+        }
+    }
 }
 
 impl RobotRegistry {
-    /// Marks `robot` present (its token appeared) at `now_ms`.
+    /// Marks `robot` present (its token appeared) at `now_ms`. A token that appears is a
+    /// new bridge process: what the previous one reported is forgotten.
     pub fn arrived(&self, robot: &str, now_ms: i64) {
         self.update(robot, |presence| {
             presence.alive = true;
             presence.since_ms = Some(now_ms);
             presence.gone_ms = None;
+            presence.status = None;
+            presence.status_ms = None;
+            presence.outcome = None;
+            presence.outcome_ms = None;
         });
     }
 
@@ -70,12 +208,107 @@ impl RobotRegistry {
         });
     }
 
-    /// Records the last status event of `robot`.
+    /// Records a status event of `robot`: its last status, its last outcome (unless it is
+    /// `executing` progress), the outcome of the rollout it names, and relays it.
     pub fn status(&self, robot: &str, status: StatusEvent, now_ms: i64) {
+        if let Ok(mut outcomes) = self.outcomes.lock()
+            && let Some(outcome) = outcomes
+                .by_key
+                .get_mut(&(robot.to_string(), status.trajectory.clone()))
+        {
+            outcome.apply(&status, now_ms);
+        }
+        let event = RobotEvent {
+            robot: robot.to_string(),
+            report: Report::Status(status.clone()),
+        };
         self.update(robot, |presence| {
+            if status.state != BridgeState::Executing {
+                presence.outcome = Some(status.clone());
+                presence.outcome_ms = Some(now_ms);
+            }
             presence.status = Some(status);
             presence.status_ms = Some(now_ms);
         });
+        // No receiver is no error: nobody waits.
+        let _ = self.events.send(event);
+    }
+
+    /// Relays a pen sample of `robot` (nothing is kept: pen samples are a stream).
+    pub fn pen(&self, robot: &str, sample: PenSample) {
+        let _ = self.events.send(RobotEvent {
+            robot: robot.to_string(),
+            report: Report::Pen(sample),
+        });
+    }
+
+    /// Notes that `rollout` was sent to `robot` at `now_ms`; its outcome is pending.
+    pub fn sent(&self, robot: &str, rollout: &str, now_ms: i64) {
+        let Ok(mut outcomes) = self.outcomes.lock() else {
+            return;
+        };
+        let key = (robot.to_string(), rollout.to_string());
+        if outcomes.by_key.contains_key(&key) {
+            return;
+        }
+        while outcomes.order.len() >= MAX_OUTCOMES {
+            if let Some(oldest) = outcomes.order.pop_front() {
+                outcomes.by_key.remove(&oldest);
+            }
+        }
+        outcomes.order.push_back(key.clone());
+        outcomes.by_key.insert(
+            key,
+            RolloutOutcome {
+                robot: robot.to_string(),
+                rollout: rollout.to_string(),
+                sent_ms: now_ms,
+                verdict: Verdict::Pending,
+                reason: None,
+                report: None,
+                state: None,
+                progress: 0.0,
+                updated_ms: None,
+            },
+        );
+    }
+
+    /// The outcome of `rollout` sent to `robot`, if it was sent (and not yet forgotten).
+    pub fn outcome(&self, robot: &str, rollout: &str) -> Option<RolloutOutcome> {
+        self.outcomes
+            .lock()
+            .ok()?
+            .by_key
+            .get(&(robot.to_string(), rollout.to_string()))
+            .cloned()
+    }
+
+    /// Every report from now on, of every robot.
+    pub fn subscribe(&self) -> broadcast::Receiver<RobotEvent> {
+        self.events.subscribe()
+    }
+
+    /// The outcome of `rollout` on `robot` once its verdict is no longer pending, or as it
+    /// stands after `wait`; `None` if it was never sent.
+    pub async fn wait_for_verdict(
+        &self,
+        robot: &str,
+        rollout: &str,
+        wait: std::time::Duration,
+    ) -> Option<RolloutOutcome> {
+        // Subscribed before the first look, so that no event falls between the two.
+        let mut events = self.subscribe();
+        let deadline = tokio::time::Instant::now() + wait;
+        loop {
+            let outcome = self.outcome(robot, rollout)?;
+            if outcome.verdict != Verdict::Pending {
+                return Some(outcome);
+            }
+            match tokio::time::timeout_at(deadline, events.recv()).await {
+                Err(_) | Ok(Err(broadcast::error::RecvError::Closed)) => return Some(outcome),
+                Ok(Ok(_) | Err(broadcast::error::RecvError::Lagged(_))) => {}
+            }
+        }
     }
 
     /// Every robot, by name.
@@ -116,13 +349,14 @@ impl RobotRegistry {
     }
 }
 
-/// The robot name in `{prefix}/alive/bridge/{robot}` or `{prefix}/robots/{robot}/status`.
+/// The robot name in `{prefix}/alive/bridge/{robot}`, `{prefix}/robots/{robot}/status` or
+/// `{prefix}/robots/{robot}/pen`.
 pub fn robot_of(key: &str, keys: &KeySpace) -> Option<String> {
     let name = match keys.parse(key)? {
         Key::AliveBridge { robot } => robot,
         Key::Robot {
             robot,
-            topic: RobotTopic::Status,
+            topic: RobotTopic::Status | RobotTopic::Pen,
         } => robot,
         _ => return None,
     };
@@ -158,7 +392,11 @@ mod tests {
             Some("baxter-right")
         );
         assert_eq!(robot_of_key("quill/robots/a/b/status", "quill"), None);
-        assert_eq!(robot_of_key("quill/robots/x/pen", "quill"), None);
+        assert_eq!(
+            robot_of_key("quill/robots/x/pen", "quill").as_deref(),
+            Some("x")
+        );
+        assert_eq!(robot_of_key("quill/robots/x/joint_states", "quill"), None);
         assert_eq!(robot_of_key("other/alive/bridge/x", "quill"), None);
     }
 
@@ -183,7 +421,105 @@ mod tests {
             quill_wire::BridgeState::Done
         );
         registry.arrived("baxter-left", 40);
-        assert_eq!(registry.get("baxter-left").unwrap().gone_ms, None);
+        let presence = registry.get("baxter-left").unwrap();
+        assert_eq!(presence.gone_ms, None);
+        // A new bridge process does not inherit the old one's `done`.
+        assert!(presence.status.is_none() && presence.outcome.is_none());
+    }
+
+    #[test]
+    fn progress_does_not_hide_the_outcome_and_each_rollout_keeps_its_verdict() {
+        let registry = RobotRegistry::default();
+        registry.arrived("arm", 1);
+        registry.sent("arm", "r1", 2);
+        registry.sent("arm", "r2", 3);
+        assert_eq!(
+            registry.outcome("arm", "r1").unwrap().verdict,
+            Verdict::Pending
+        );
+        assert!(registry.outcome("arm", "r3").is_none());
+        assert!(registry.outcome("other", "r1").is_none());
+        let mut accepted = StatusEvent::new(BridgeState::Accepted, "r1", 0.0);
+        accepted.report = Some(PlanReport {
+            trajectory_samples: 10,
+            points: 12,
+            max_ik_error_m: 1e-6,
+            min_limit_distance_rad: vec![0.1],
+            peak_velocity_fraction: vec![0.5],
+            peak_acceleration_fraction: vec![0.5],
+            max_step_rad: 0.01,
+            slowdown: 1.0,
+            move_duration_s: 1.0,
+            duration_s: 3.0,
+        });
+        registry.status("arm", accepted, 4);
+        registry.status("arm", StatusEvent::rejected("r2", "busy: r1 runs"), 5);
+        registry.status(
+            "arm",
+            StatusEvent::new(BridgeState::Executing, "r1", 0.4),
+            6,
+        );
+        let presence = registry.get("arm").unwrap();
+        assert_eq!(presence.status.unwrap().state, BridgeState::Executing);
+        let outcome = presence.outcome.unwrap();
+        assert_eq!(
+            (outcome.state, outcome.trajectory.as_str()),
+            (BridgeState::Rejected, "r2")
+        );
+        let r1 = registry.outcome("arm", "r1").unwrap();
+        assert_eq!(r1.verdict, Verdict::Accepted);
+        assert_eq!(r1.report.unwrap().points, 12);
+        assert_eq!((r1.state, r1.progress), (Some(BridgeState::Executing), 0.4));
+        let r2 = registry.outcome("arm", "r2").unwrap();
+        assert_eq!(r2.verdict, Verdict::Rejected);
+        assert_eq!(r2.reason.as_deref(), Some("busy: r1 runs"));
+        registry.status("arm", StatusEvent::new(BridgeState::Done, "r1", 1.0), 7);
+        assert_eq!(
+            registry.outcome("arm", "r1").unwrap().state,
+            Some(BridgeState::Done)
+        );
+    }
+
+    #[tokio::test]
+    async fn a_waiter_wakes_on_the_verdict_or_at_its_bound() {
+        let registry = std::sync::Arc::new(RobotRegistry::default());
+        registry.sent("arm", "r1", 1);
+        let waiting = {
+            let registry = std::sync::Arc::clone(&registry);
+            tokio::spawn(async move {
+                registry
+                    .wait_for_verdict("arm", "r1", std::time::Duration::from_secs(10))
+                    .await
+            })
+        };
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        registry.status("arm", StatusEvent::new(BridgeState::Queued, "r1", 0.0), 2);
+        let outcome = waiting.await.unwrap().unwrap();
+        assert_eq!(outcome.verdict, Verdict::Queued);
+        registry.sent("arm", "r2", 3);
+        let started = std::time::Instant::now();
+        let pending = registry
+            .wait_for_verdict("arm", "r2", std::time::Duration::from_millis(100))
+            .await
+            .unwrap();
+        assert_eq!(pending.verdict, Verdict::Pending);
+        assert!(started.elapsed() >= std::time::Duration::from_millis(100));
+        assert!(
+            registry
+                .wait_for_verdict("arm", "nope", std::time::Duration::ZERO)
+                .await
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn outcomes_are_bounded() {
+        let registry = RobotRegistry::default();
+        for i in 0..MAX_OUTCOMES + 5 {
+            registry.sent("arm", &format!("r{i}"), i as i64);
+        }
+        assert!(registry.outcome("arm", "r0").is_none());
+        assert!(registry.outcome("arm", "r5").is_some());
     }
 
     #[test]

@@ -50,6 +50,8 @@ pub struct SkillRecord {
     pub id: String,
     /// Human name (e.g. "永").
     pub name: String,
+    /// The character (or short label) the skill writes, if given.
+    pub glyph: Option<String>,
     /// The skill's learning settings (a complete `LearnConfig` as JSON).
     #[schema(value_type = Object)]
     pub config: serde_json::Value,
@@ -120,6 +122,7 @@ const MIGRATIONS: &[&str] = &[
     "CREATE INDEX jobs_by_state ON jobs (state, created_at)",
     "CREATE TABLE models (id TEXT PRIMARY KEY, skill_id TEXT NOT NULL, job_id TEXT NOT NULL, body TEXT NOT NULL, created_at BIGINT NOT NULL)",
     "CREATE INDEX models_by_skill ON models (skill_id, created_at)",
+    "ALTER TABLE skills ADD COLUMN glyph TEXT",
 ];
 
 const JOB_COLUMNS: &str = "id, skill_id, state, config, progress, error, attempts, created_at, started_at, finished_at, model_id";
@@ -250,22 +253,27 @@ impl Store {
     pub async fn create_skill(
         &self,
         name: &str,
+        glyph: Option<&str>,
         config: &lfd::CheckedConfig,
     ) -> Result<SkillRecord, StoreError> {
         let config = config.to_value();
         let record = SkillRecord {
             id: new_id(),
             name: name.to_string(),
+            glyph: glyph.map(str::to_string),
             config: config.clone(),
             created_at: now_ms(),
         };
-        sqlx::query("INSERT INTO skills (id, name, config, created_at) VALUES ($1, $2, $3, $4)")
-            .bind(&record.id)
-            .bind(&record.name)
-            .bind(config.to_string())
-            .bind(record.created_at)
-            .execute(&self.pool)
-            .await?;
+        sqlx::query(
+            "INSERT INTO skills (id, name, glyph, config, created_at) VALUES ($1, $2, $3, $4, $5)",
+        )
+        .bind(&record.id)
+        .bind(&record.name)
+        .bind(record.glyph.clone())
+        .bind(config.to_string())
+        .bind(record.created_at)
+        .execute(&self.pool)
+        .await?;
         Ok(record)
     }
 
@@ -273,6 +281,7 @@ impl Store {
         Ok(SkillRecord {
             id: row.try_get("id")?,
             name: row.try_get("name")?,
+            glyph: row.try_get("glyph")?,
             config: json(&row.try_get::<String, _>("config")?),
             created_at: row.try_get("created_at")?,
         })
@@ -280,10 +289,11 @@ impl Store {
 
     /// Every skill, oldest first.
     pub async fn list_skills(&self) -> Result<Vec<SkillRecord>, StoreError> {
-        let rows =
-            sqlx::query("SELECT id, name, config, created_at FROM skills ORDER BY created_at, id")
-                .fetch_all(&self.pool)
-                .await?;
+        let rows = sqlx::query(
+            "SELECT id, name, glyph, config, created_at FROM skills ORDER BY created_at, id",
+        )
+        .fetch_all(&self.pool)
+        .await?;
         Ok(rows
             .iter()
             .map(Self::skill_from_row)
@@ -292,10 +302,11 @@ impl Store {
 
     /// One skill.
     pub async fn get_skill(&self, id: &str) -> Result<Option<SkillRecord>, StoreError> {
-        let row = sqlx::query("SELECT id, name, config, created_at FROM skills WHERE id = $1")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?;
+        let row =
+            sqlx::query("SELECT id, name, glyph, config, created_at FROM skills WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
         Ok(row.as_ref().map(Self::skill_from_row).transpose()?)
     }
 
@@ -604,6 +615,15 @@ impl Store {
     pub async fn latest_model(&self, skill: &str) -> Result<Option<String>, StoreError> {
         self.text_by_key(
             "SELECT body FROM models WHERE skill_id = $1 ORDER BY created_at DESC, id DESC LIMIT 1",
+            skill,
+        )
+        .await
+    }
+
+    /// The job that learned the newest model of a skill, which holds its recording.
+    pub async fn latest_model_job(&self, skill: &str) -> Result<Option<String>, StoreError> {
+        self.text_by_key(
+            "SELECT job_id FROM models WHERE skill_id = $1 ORDER BY created_at DESC, id DESC LIMIT 1",
             skill,
         )
         .await

@@ -92,10 +92,22 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(skill.strokes.len(), 5);
     assert_eq!(skill.config.components, lfd::ComponentCount::Fixed(4));
 
-    let (status, trajectory) = post(
+    // With Zenoh off no robot can be reached: said, not pretended.
+    let (status, problem) = post(
         c,
         &h.url(&format!("/v1/skills/{id}/rollouts")),
         r#"{"origin": [0.1, 0.2], "scale": 1.2, "robot": "baxter-left"}"#,
+    )
+    .await;
+    assert_eq!(status, 503, "{problem}");
+    assert!(
+        problem["detail"].as_str().unwrap().contains("--zenoh off"),
+        "{problem}"
+    );
+    let (status, trajectory) = post(
+        c,
+        &h.url(&format!("/v1/skills/{id}/rollouts")),
+        r#"{"origin": [0.1, 0.2], "scale": 1.2}"#,
     )
     .await;
     assert_eq!(status, 200, "{trajectory}");
@@ -216,6 +228,13 @@ async fn errors_are_problem_details_with_the_right_status() {
     );
     let (status, body) = post(c, &demos, &huge).await;
     assert_eq!(status, 413, "{body}");
+    // A pen held still (a tap on a page): refused, naming the stroke and the place.
+    let still = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7,8,9], "p": [[4,6],[4,6],[4,6],[4,6],[4,6],[4,6],[4,6],[4,6],[4,6],[4,6]]}]}"#;
+    assert_problem(
+        &post(c, &demos, still).await,
+        422,
+        "demo.strokes[0]: the pen does not move: all 10 samples are at [4.0, 6.0]",
+    );
     // One good demo, then one with a different stroke count.
     let good = r#"{"strokes": [{"t": [0,1,2,3,4,5,6,7,8,9], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0],[8,0],[9,1]]}]}"#;
     assert_eq!(post(c, &demos, good).await.0, 201);
@@ -538,6 +557,9 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("post", "/v1/skills/{id}/rollouts"),
         ("get", "/v1/robots"),
         ("get", "/v1/robots/{robot}"),
+        ("get", "/v1/robots/{robot}/rollouts/{rollout}"),
+        ("post", "/v1/robots/{robot}/stop"),
+        ("get", "/v1/robots/{robot}/events"),
         ("get", "/healthz"),
         ("get", "/readyz"),
         ("get", "/metrics"),

@@ -166,7 +166,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
         r#"{"robot": "baxter-left", "scale": 0.5}"#,
     )
     .await;
-    assert_eq!(status, 200, "{trajectory}");
+    assert_eq!(status, 202, "{trajectory}");
     assert_eq!(recv_json(&rollouts).await, trajectory);
     assert_eq!(recv_json(&robot).await, trajectory);
 
@@ -226,7 +226,7 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
     let requests = (0..burst).map(|_| post(c, &url, r#"{"robot": "baxter-left"}"#));
     let mut sent = std::collections::BTreeSet::new();
     for (status, rollout) in futures_util::future::join_all(requests).await {
-        assert_eq!(status, 200, "{rollout}");
+        assert_eq!(status, 202, "{rollout}");
         assert!(
             rollout.to_string().len() > 65_535,
             "a rollout this small fits in one 64 KB batch and does not test the queue"

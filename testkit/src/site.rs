@@ -159,7 +159,7 @@ impl Api {
                 &serde_json::json!({ "robot": robot }).to_string(),
             )
             .await;
-        assert_eq!(code, 200, "{rollout}");
+        assert_eq!(code, 202, "{rollout}");
         let seen = status
             .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
             .await;

@@ -130,7 +130,7 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
         let (code, rollout) = api
             .post(&format!("/v1/skills/{skill}/rollouts"), small)
             .await;
-        assert_eq!(code, 200, "{rollout}");
+        assert_eq!(code, 202, "{rollout}");
         posted.push(rollout["rollout"].clone());
         // The server's publisher may still be rejoining the new router: retry until the
         // bridge acknowledges a rollout.
@@ -158,7 +158,7 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
             r#"{"robot": "baxter-left"}"#,
         )
         .await;
-    assert_eq!(code, 200, "{rollout}");
+    assert_eq!(code, 202, "{rollout}");
     loop {
         let seen = status
             .until_state(&["executing", "rejected"], Duration::from_secs(30))

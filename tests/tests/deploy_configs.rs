@@ -27,7 +27,16 @@ fn every_deploy_config_loads_with_its_parser() {
             zenoh_files += 1;
         }
     }
-    assert_eq!(zenoh_files, 5, "router, server, two bridges, recorder");
+    assert_eq!(
+        zenoh_files, 6,
+        "router, server, two bridges, recorder, and the one-machine client"
+    );
+    // The client the docs use connects where `quill-server serve` listens by default.
+    let client = std::fs::read_to_string(deploy("zenoh").join("client.json5")).unwrap();
+    assert!(
+        client.contains("mode: \"client\"") && client.contains("tcp/127.0.0.1:7447"),
+        "{client}"
+    );
     let server = quill_server::config::ServerConfig::from_file(&deploy("quill.toml")).unwrap();
     assert!(
         server

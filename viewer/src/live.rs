@@ -143,6 +143,9 @@ pub async fn record(
     let session = zenoh::open(zenoh_config)
         .await
         .map_err(|e| ViewerError::Zenoh(e.to_string()))?;
+    let _server = quill_bridge::server_watch::watch(&session, prefix, "quill-viewer record")
+        .await
+        .map_err(|e| ViewerError::Zenoh(e.to_string()))?;
     let (tx, mut rx) = mpsc::unbounded_channel::<(String, Vec<u8>)>();
     let mut subscribers = Vec::new();
     let keys = KeySpace::new(prefix);

@@ -138,7 +138,10 @@ fn render(
             eprintln!("wrote {}", file.display());
         }
     }
-    println!("open it with: rerun {}", out.display());
+    println!(
+        "open it with: rerun {} (rerun 0.36.3: pip install rerun-sdk==0.36.3, see docs/viewer.md)",
+        out.display()
+    );
     Ok(())
 }
 
@@ -149,8 +152,7 @@ fn record(
     duration: Option<f64>,
 ) -> Result<()> {
     let config = match zenoh {
-        Some(path) => zenoh::Config::from_file(&path)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+        Some(path) => quill_bridge::config::read_zenoh_file(&path).map_err(anyhow::Error::msg)?,
         None => zenoh::Config::from_json5(quill_bridge::config::DEFAULT_ZENOH_CONFIG)
             .map_err(|e| anyhow::anyhow!("{e}"))?,
     };

@@ -82,9 +82,19 @@ pub struct JobEvent {
     /// Log-likelihood at that iteration (fitted space).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub log_likelihood: Option<f64>,
-    /// Mixtures finished out of all.
+    /// Mixtures finished so far (on every progress event while the job runs): with
+    /// `mixtures_total`, what a progress bar shows.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mixtures_done: Option<u64>,
+    /// Mixtures the job fits in all: one per stroke and output coordinate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mixtures_total: Option<u64>,
+    /// Strokes the job learns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strokes_total: Option<usize>,
+    /// The EM iteration cap (`iteration` runs up to it; most mixtures converge sooner).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations_max: Option<usize>,
     /// Why it failed or was cancelled.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -110,6 +120,9 @@ impl JobEvent {
             iteration: None,
             log_likelihood: None,
             mixtures_done: None,
+            mixtures_total: None,
+            strokes_total: None,
+            iterations_max: None,
             error,
             selection: None,
             problem: None,

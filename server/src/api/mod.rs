@@ -9,6 +9,7 @@ pub mod reference;
 mod request;
 pub mod robots;
 pub mod skills;
+pub mod studio;
 pub mod upload_schema;
 
 use std::sync::Arc;
@@ -57,6 +58,16 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize, guarded: bool) -> Rou
         .route("/v1/jobs/{job}/recording", get(jobs::job_recording))
         .route("/v1/robots", get(robots::list_robots))
         .route("/v1/robots/{robot}", get(robots::get_robot))
+        .route(
+            "/v1/robots/{robot}/rollouts/{rollout}",
+            get(robots::get_rollout_outcome),
+        )
+        .route("/v1/robots/{robot}/stop", post(robots::stop_robot))
+        .route("/v1/robots/{robot}/events", get(robots::robot_events))
+        .route("/", get(studio::page))
+        .route("/skills/{id}", get(studio::page))
+        .route(studio::SCRIPT_PATH, get(studio::script))
+        .route(studio::STYLES_PATH, get(studio::styles))
         .route("/healthz", get(operations::health))
         .route("/openapi.json", get(operations::openapi_json))
         .route("/docs", get(move || async move { page.page_response() }))

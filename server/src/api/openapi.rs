@@ -29,6 +29,9 @@ use utoipa::OpenApi;
         super::skills::rollout,
         super::robots::list_robots,
         super::robots::get_robot,
+        super::robots::get_rollout_outcome,
+        super::robots::stop_robot,
+        super::robots::robot_events,
         super::operations::health,
         super::operations::ready,
         super::operations::metrics,
@@ -44,7 +47,10 @@ use utoipa::OpenApi;
         crate::store::DemoRecord,
         crate::store::JobRecord,
         super::robots::RobotList,
-        crate::robots::RobotPresence
+        super::robots::StopSent,
+        crate::robots::RobotPresence,
+        crate::robots::RolloutOutcome,
+        crate::robots::Verdict
     ))
 )]
 pub struct ApiDoc;
@@ -135,6 +141,12 @@ const LINKS: &[Link] = &[
         "list_robots",
         "200",
         "get_robot",
+        &[("robot", "$response.body#/robots/0/robot")],
+    ),
+    (
+        "list_robots",
+        "200",
+        "stop_robot",
         &[("robot", "$response.body#/robots/0/robot")],
     ),
     (

@@ -29,8 +29,14 @@ pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(
     let value: serde_json::Value = if bytes.is_empty() {
         serde_json::Value::Object(Default::default())
     } else {
-        serde_json::from_slice(bytes)
-            .map_err(|e| ApiError::bad_request(format!("{what} is not valid JSON: {e}")))?
+        serde_json::from_slice(bytes).map_err(|e| {
+            ApiError::bad_request(format!(
+                "{what} is not valid JSON at line {}, column {}: {}",
+                e.line(),
+                e.column(),
+                lfd::error::json_error_message(bytes, &e)
+            ))
+        })?
     };
     if !value.is_object() {
         return Err(ApiError::invalid(format!("{what} must be a JSON object")));

@@ -1,9 +1,12 @@
-//! The robots whose bridges the server has seen on Zenoh.
+//! The robots whose bridges the server has seen on Zenoh, the outcome of each rollout sent
+//! to one, and the stop request.
+
+use std::time::Duration;
 
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
@@ -36,4 +39,163 @@ pub(crate) async fn get_robot(
             format!("no bridge for robot `{robot}` has been seen"),
         )
     })
+}
+
+/// The longest a client may wait for a robot's verdict, s.
+pub const MAX_VERDICT_WAIT_S: f64 = 30.0;
+
+/// `?wait=S` on a rollout's outcome.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct OutcomeQuery {
+    /// Wait up to this many seconds (0 to 30) for the bridge's verdict while it is
+    /// `pending`; 0 (the default) answers at once.
+    wait: Option<f64>,
+}
+
+#[utoipa::path(get, path = "/v1/robots/{robot}/rollouts/{rollout}", tag = "robots",
+    params(("robot" = String, Path, description = "robot name"), ("rollout" = String, Path, description = "rollout id"), OutcomeQuery),
+    responses((status = 200, description = "The bridge's verdict on a rollout sent to the robot (`pending` until it answers), its report or reason, and how far it has run", body = crate::robots::RolloutOutcome),
+              (status = 404, description = "Not found", body = problem::Problem),
+              (status = 422, description = "Invalid content", body = problem::Problem)))]
+pub(crate) async fn get_rollout_outcome(
+    State(state): Shared,
+    Path((robot, rollout)): Path<(String, String)>,
+    query: Result<Query<OutcomeQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<crate::robots::RolloutOutcome>, ApiError> {
+    let Query(query) = query.map_err(|e| {
+        ApiError::invalid(format!(
+            "{}; the only parameter is `wait`, in seconds (0 to {MAX_VERDICT_WAIT_S})",
+            e.body_text()
+        ))
+    })?;
+    let wait = query.wait.unwrap_or(0.0);
+    if !(0.0..=MAX_VERDICT_WAIT_S).contains(&wait) {
+        return Err(ApiError::invalid(format!(
+            "`wait` must be 0 to {MAX_VERDICT_WAIT_S} seconds, not {wait}"
+        )));
+    }
+    state
+        .robots
+        .wait_for_verdict(&robot, &rollout, Duration::from_secs_f64(wait))
+        .await
+        .map(Json)
+        .ok_or_else(|| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                format!(
+                    "no rollout `{rollout}` was sent to robot `{robot}` (or it is long forgotten)"
+                ),
+            )
+        })
+}
+
+/// What `POST /v1/robots/{robot}/stop` did.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub(crate) struct StopSent {
+    /// The robot asked to stop.
+    robot: String,
+    /// Whether its bridge's liveliness token is present: a stop sent to no bridge stops
+    /// nothing.
+    alive: bool,
+}
+
+#[utoipa::path(post, path = "/v1/robots/{robot}/stop", tag = "robots", params(("robot" = String, Path, description = "robot name")),
+    responses((status = 202, description = "The stop was published; the bridge holds position and reports `stopped` on the robot's status", body = StopSent),
+              (status = 422, description = "Invalid content", body = problem::Problem),
+              (status = 503, description = "Unavailable", body = problem::Problem)))]
+pub(crate) async fn stop_robot(
+    State(state): Shared,
+    Path(robot): Path<String>,
+) -> Result<(StatusCode, Json<StopSent>), ApiError> {
+    if !crate::robots::is_robot_name(&robot) {
+        return Err(ApiError::invalid(
+            "a robot name is 1 to 64 letters, digits, `-` or `_`",
+        ));
+    }
+    let bus = state.bus.get().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Zenoh is off on this server (`--zenoh off`), so it cannot reach any robot",
+        )
+    })?;
+    bus.publish_stop(&robot).await.map_err(|e| {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("the stop could not be published: {e}"),
+        )
+    })?;
+    let alive = state.robots.get(&robot).is_some_and(|p| p.alive);
+    Ok((StatusCode::ACCEPTED, Json(StopSent { robot, alive })))
+}
+
+/// A robot's reports as server-sent events: first `presence` (what `GET
+/// /v1/robots/{robot}` says), then every `status` event of its bridge and every `pen` sample
+/// as they come over Zenoh, JSON each; the stream stays open until the client leaves.
+#[utoipa::path(get, path = "/v1/robots/{robot}/events", tag = "robots", params(("robot" = String, Path, description = "robot name")),
+    responses((status = 200, description = "Server-sent events: `presence` (the robot as `GET /v1/robots/{robot}` gives it, or null), then `status` (the bridge's status events) and `pen` (`{stamp, xy, height_m, down}`) as they arrive; `lagged` (`{missed}`) when the client fell behind and events were dropped for it", content_type = "text/event-stream", body = String),
+              (status = 422, description = "Invalid content", body = problem::Problem),
+              (status = 503, description = "Unavailable", body = problem::Problem)))]
+pub(crate) async fn robot_events(
+    State(state): Shared,
+    Path(robot): Path<String>,
+) -> Result<
+    axum::response::sse::Sse<
+        impl futures_util::Stream<Item = Result<axum::response::sse::Event, std::convert::Infallible>>,
+    >,
+    ApiError,
+> {
+    use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
+    use tokio::sync::broadcast::error::RecvError;
+    if !crate::robots::is_robot_name(&robot) {
+        return Err(ApiError::invalid(
+            "a robot name is 1 to 64 letters, digits, `-` or `_`",
+        ));
+    }
+    if state.bus.get().is_none() {
+        return Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Zenoh is off on this server (`--zenoh off`), so it hears no robot",
+        ));
+    }
+    // Subscribed before the presence is read, so that nothing falls between the two.
+    let receiver = state.robots.subscribe();
+    let presence = serde_json::to_string(&state.robots.get(&robot)).unwrap_or_default();
+    let first = SseEvent::default().event("presence").data(presence);
+    let stream = futures_util::stream::unfold(
+        (Some(first), receiver, robot),
+        |(mut first, mut receiver, robot)| async move {
+            if let Some(event) = first.take() {
+                return Some((Ok(event), (None, receiver, robot)));
+            }
+            loop {
+                match receiver.recv().await {
+                    Ok(event) if event.robot == robot => {
+                        let (kind, data) = match &event.report {
+                            crate::robots::Report::Status(status) => {
+                                ("status", serde_json::to_string(status))
+                            }
+                            crate::robots::Report::Pen(pen) => ("pen", serde_json::to_string(pen)),
+                        };
+                        let Ok(data) = data else { continue };
+                        let event = SseEvent::default().event(kind).data(data);
+                        return Some((Ok(event), (None, receiver, robot)));
+                    }
+                    // A client too slow for the relay is told how much it missed, so that a
+                    // pen trace with a gap is not taken for the robot's.
+                    Err(RecvError::Lagged(missed)) => {
+                        let event = SseEvent::default()
+                            .event("lagged")
+                            .data(format!("{{\"missed\": {missed}}}"));
+                        return Some((Ok(event), (None, receiver, robot)));
+                    }
+                    // Another robot's.
+                    Ok(_) => {}
+                    Err(RecvError::Closed) => return None,
+                }
+            }
+        },
+    );
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(10))))
 }

@@ -25,6 +25,11 @@ pub struct CreateSkill {
     /// Human name, 1 to 200 characters (not all white space).
     #[schema(min_length = 1, max_length = 200, pattern = r"\S")]
     name: String,
+    /// The character the skill writes (one Unicode scalar, like `永`), or a short label:
+    /// 1 to 16 characters, no control characters.
+    #[serde(default)]
+    #[schema(min_length = 1, max_length = 16)]
+    glyph: Option<String>,
     /// Learning settings over the defaults (any field of `LearnConfig`).
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
@@ -50,10 +55,18 @@ pub(crate) async fn create_skill(
     if name.is_empty() || name.chars().count() > 200 {
         return Err(ApiError::invalid("`name` must have 1 to 200 characters"));
     }
+    let glyph = request.glyph.as_deref().map(str::trim);
+    if let Some(glyph) = glyph
+        && !is_glyph(glyph)
+    {
+        return Err(ApiError::invalid(
+            "`glyph` must have 1 to 16 characters (the character the skill writes, like \"永\"), none of them a control character",
+        ));
+    }
     let config = lfd::CheckedConfig::default()
         .with_overrides(request.config.as_ref().unwrap_or(&serde_json::json!({})))
         .map_err(|e| ApiError::invalid(e.to_string()))?;
-    let skill = state.store.create_skill(name, &config).await?;
+    let skill = state.store.create_skill(name, glyph, &config).await?;
     let location = format!("/v1/skills/{}", skill.id);
     Ok((
         StatusCode::CREATED,
@@ -63,9 +76,36 @@ pub(crate) async fn create_skill(
         .into_response())
 }
 
-#[utoipa::path(get, path = "/v1/skills", tag = "skills", responses((status = 200, description = "OK", body = Vec<crate::store::SkillRecord>)))]
-pub(crate) async fn list_skills(State(state): Shared) -> Result<Response, ApiError> {
-    Ok(Json(state.store.list_skills().await?).into_response())
+/// Whether `glyph` can name what a skill writes: 1 to 16 characters, no control character.
+pub(crate) fn is_glyph(glyph: &str) -> bool {
+    let count = glyph.chars().count();
+    (1..=16).contains(&count) && !glyph.chars().any(char::is_control)
+}
+
+/// `?glyph=永` on the skills list.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SkillFilter {
+    /// Only the skills that write this glyph.
+    glyph: Option<String>,
+}
+
+#[utoipa::path(get, path = "/v1/skills", tag = "skills", params(SkillFilter),
+    responses((status = 200, description = "The skills, oldest first (with `glyph`, only those that write it)", body = Vec<crate::store::SkillRecord>),
+              (status = 422, description = "Invalid content", body = problem::Problem)))]
+pub(crate) async fn list_skills(
+    State(state): Shared,
+    filter: Result<axum::extract::Query<SkillFilter>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    let axum::extract::Query(filter) = filter.map_err(|e| {
+        ApiError::invalid(format!("{}; the only parameter is `glyph`", e.body_text()))
+    })?;
+    let mut skills = state.store.list_skills().await?;
+    if let Some(glyph) = &filter.glyph {
+        skills.retain(|s| s.glyph.as_deref() == Some(glyph.as_str()));
+    }
+    Ok(Json(skills).into_response())
 }
 
 pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillRecord, ApiError> {
@@ -98,7 +138,8 @@ pub(crate) async fn delete_skill(
 }
 
 #[utoipa::path(get, path = "/v1/skills/{id}/model", tag = "skills", params(("id" = String, Path, description = "skill id")),
-    responses((status = 200, description = "The latest learned skill (quill.skill/1)", body = Object), (status = 404, description = "Not found", body = problem::Problem),
+    responses((status = 200, description = "The latest learned skill (quill.skill/1); `Link` names the job that learned it (`rel=\"job\"`) and its rerun recording (`rel=\"recording\"`)", body = Object,
+                headers(("Link" = String, description = "`</v1/jobs/JOB>; rel=\"job\", </v1/jobs/JOB/recording>; rel=\"recording\"`"))), (status = 404, description = "Not found", body = problem::Problem),
               (status = 409, description = "The skill has no learned model yet", body = problem::Problem)))]
 pub(crate) async fn get_model(
     State(state): Shared,
@@ -112,7 +153,18 @@ pub(crate) async fn get_model(
             "the skill has no learned model yet; start a job",
         )
     })?;
-    Ok(([(header::CONTENT_TYPE, "application/json")], model).into_response())
+    let mut response = ([(header::CONTENT_TYPE, "application/json")], model).into_response();
+    // Where the model came from, so that a client that did not start the job (a page loaded
+    // later) can still fetch its recording. A model and its job are written together, but a
+    // job deleted in between only loses the link.
+    if let Some(job) = state.store.latest_model_job(&id).await?
+        && let Ok(link) = header::HeaderValue::from_str(&format!(
+            "</v1/jobs/{job}>; rel=\"job\", </v1/jobs/{job}/recording>; rel=\"recording\""
+        ))
+    {
+        response.headers_mut().insert(header::LINK, link);
+    }
+    Ok(response)
 }
 
 /// A rollout request: `lfd::RolloutRequest` plus the robot to send it to.
@@ -141,6 +193,7 @@ pub struct RolloutBody {
 #[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
     request_body = RolloutBody,
     responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
+              (status = 202, description = "Sent to `robot`: the trajectory, with `Location: /v1/robots/{robot}/rollouts/{rollout}`, where the bridge's verdict (`accepted` with its report, or `rejected` with its reason) can be read, or waited for with `?wait=S`", body = Object),
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn rollout(
     State(state): Shared,
@@ -158,6 +211,14 @@ pub(crate) async fn rollout(
         ));
     }
     skill_or_404(&state, &id).await?;
+    // Before any work: a rollout for a robot that no bus can reach is not computed (nor
+    // counted) at all.
+    if request.robot.is_some() && state.bus.get().is_none() {
+        return Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "Zenoh is off on this server (`--zenoh off`), so the rollout cannot reach a robot; leave `robot` out for the trajectory alone",
+        ));
+    }
     let skill = latest_skill(&state, &id).await?;
     let lfd_request = RolloutRequest {
         origin: request.origin,
@@ -178,7 +239,14 @@ pub(crate) async fn rollout(
     state.rollouts.fetch_add(1, Ordering::Relaxed);
     let body = serde_json::to_string(&trajectory)
         .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
-    if let Some(bus) = state.bus.get()
+    let bus = state.bus.get();
+    if let Some(robot) = &request.robot {
+        // Noted before it is published, so that the bridge's answer always finds it.
+        state
+            .robots
+            .sent(robot, &trajectory.rollout, crate::store::now_ms());
+    }
+    if let Some(bus) = bus
         && let Err(e) = bus
             .publish_rollout(&id, request.robot.as_deref(), &body)
             .await
@@ -188,7 +256,22 @@ pub(crate) async fn rollout(
             format!("the rollout was computed but could not be published: {e}"),
         ));
     }
-    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+    match &request.robot {
+        // The robot's verdict comes later: 202, and where to read it.
+        Some(robot) => Ok((
+            StatusCode::ACCEPTED,
+            [
+                (header::CONTENT_TYPE, "application/json".to_string()),
+                (
+                    header::LOCATION,
+                    format!("/v1/robots/{robot}/rollouts/{}", trajectory.rollout),
+                ),
+            ],
+            body,
+        )
+            .into_response()),
+        None => Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response()),
+    }
 }
 
 /// The latest learned skill of `id`, parsed (cached per model).

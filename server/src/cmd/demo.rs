@@ -31,10 +31,15 @@ pub struct DemoArgs {
     /// Where the store, recording and figures go.
     #[arg(long, default_value = "quill-demo")]
     pub dir: PathBuf,
-    /// HTTP listen address (port 0 picks a free one).
-    #[arg(long, default_value = "127.0.0.1:0")]
-    pub listen: std::net::SocketAddr,
-    /// Keep the server (and the simulated robot) running afterwards, until Ctrl-C.
+    /// HTTP listen address (port 0 picks a free one). By default a free port, or with
+    /// `--keep-serving` the server's own default, 127.0.0.1:8080, so that Quill Studio is at
+    /// http://127.0.0.1:8080/.
+    #[arg(long)]
+    pub listen: Option<std::net::SocketAddr>,
+    /// Keep the server (and the simulated robot) running afterwards, until Ctrl-C. The
+    /// server then listens where `quill-server serve` does by default (HTTP on
+    /// 127.0.0.1:8080, Zenoh on tcp/127.0.0.1:7447), so that the other programs' defaults
+    /// reach it.
     #[arg(long)]
     pub keep_serving: bool,
     /// The simulated robot: Baxter's left arm, or a Franka Emika Panda.
@@ -127,6 +132,52 @@ struct ReferenceStroke {
     xy: Vec<[f64; 2]>,
 }
 
+/// A progress bar on a terminal; elsewhere (a log, CI, a pipe), where a bar would not be
+/// drawn, a line at every tenth of the way, so that a long step never goes silent.
+struct Meter {
+    bar: ProgressBar,
+    label: &'static str,
+    plain: bool,
+    tenths: Option<u64>,
+}
+
+impl Meter {
+    fn new(label: &'static str) -> Meter {
+        let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let bar = if plain {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(100)
+        };
+        bar.set_style(
+            ProgressStyle::with_template(&format!("{label} {{bar:40}} {{percent:>3}}% {{msg}}"))
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Meter {
+            bar,
+            label,
+            plain,
+            tenths: None,
+        }
+    }
+
+    /// Shows `fraction` (0 to 1) done, with what is happening.
+    fn set(&mut self, fraction: f64, message: &str) {
+        let percent = (100.0 * fraction).clamp(0.0, 100.0) as u64;
+        self.bar.set_position(percent);
+        self.bar.set_message(message.to_string());
+        let tenths = percent / 10;
+        if self.plain && self.tenths.is_none_or(|t| tenths > t) {
+            self.tenths = Some(tenths);
+            eprintln!("{} {:>3}% {message}", self.label.trim_end(), tenths * 10);
+        }
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 async fn post<T: serde::de::DeserializeOwned>(
     http: &reqwest::Client,
     url: &str,
@@ -165,15 +216,29 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let data = shipped(&args.character, args.demos)?;
     std::fs::create_dir_all(&args.dir)
         .with_context(|| format!("creating {}", args.dir.display()))?;
-    let port = free_port()?;
+    let (listen, port) = if args.keep_serving {
+        (
+            args.listen
+                .unwrap_or(std::net::SocketAddr::from(([127, 0, 0, 1], 8080))),
+            7447,
+        )
+    } else {
+        (
+            args.listen
+                .unwrap_or(std::net::SocketAddr::from(([127, 0, 0, 1], 0))),
+            free_port()?,
+        )
+    };
+    // A router with gossip, as `serve`'s default is: peers connected to it (the simulated
+    // robot here, a recorder or `teach` started by hand) hear each other.
     let server_zenoh = format!(
-        r#"{{ mode: "peer", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+        r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: true }} }} }}"#
     );
     let robot_zenoh = format!(
-        r#"{{ mode: "peer", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, listen: {{ endpoints: ["tcp/127.0.0.1:0"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}"#
+        r#"{{ mode: "peer", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, listen: {{ endpoints: ["tcp/127.0.0.1:0"] }}, scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: true }} }} }}"#
     );
     let server = quill_server::start(ServerConfig {
-        listen: args.listen,
+        listen,
         data_dir: args.dir.clone(),
         zenoh_json5: Some(server_zenoh),
         ..ServerConfig::default()
@@ -257,11 +322,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     )
     .await?;
     let job_id = job.id;
-    let bar = ProgressBar::new(100);
-    bar.set_style(
-        ProgressStyle::with_template("learning {bar:40} {percent:>3}% {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let mut bar = Meter::new("learning");
     loop {
         let job: JobRecord = http
             .get(format!("{base}/v1/jobs/{job_id}"))
@@ -270,10 +331,10 @@ async fn demo(args: DemoArgs) -> Result<()> {
             .json()
             .await?;
         let progress = Progress::deserialize(&job.progress).unwrap_or_default();
-        if let Some(done) = progress.mixtures_done {
-            bar.set_position((100.0 * done as f64 / mixtures).min(100.0) as u64);
-        }
-        bar.set_message(progress.stage.unwrap_or_default());
+        let fraction = progress
+            .mixtures_done
+            .map_or(0.0, |done| done as f64 / mixtures);
+        bar.set(fraction, &progress.stage.unwrap_or_default());
         match job.state {
             JobState::Succeeded => break,
             JobState::Failed | JobState::Cancelled => bail!(
@@ -286,7 +347,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
             }
         }
     }
-    bar.finish_and_clear();
+    bar.finish();
     let learn_s = learn_started.elapsed().as_secs_f64();
     let model = http
         .get(format!("{base}/v1/skills/{skill_id}/model"))
@@ -309,11 +370,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     )
     .await?;
     let rollout_id = rollout.rollout.clone();
-    let bar = ProgressBar::new(100);
-    bar.set_style(
-        ProgressStyle::with_template("writing  {bar:40} {percent:>3}% {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let mut bar = Meter::new("writing ");
     let execute_started = Instant::now();
     let report = loop {
         let last = statuses
@@ -321,8 +378,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
             .ok()
             .and_then(|s| s.iter().rev().find(|e| e.trajectory == rollout_id).cloned());
         if let Some(event) = last {
-            bar.set_position((100.0 * event.progress) as u64);
-            bar.set_message(event.state.as_str());
+            bar.set(event.progress, event.state.as_str());
             match event.state {
                 BridgeState::Done => {
                     break statuses.lock().ok().and_then(|s| {
@@ -351,7 +407,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
-    bar.finish_and_clear();
+    bar.finish();
     let execute_s = execute_started.elapsed().as_secs_f64();
     tokio::time::sleep(Duration::from_millis(200)).await;
 
@@ -455,7 +511,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         1e3 * trace_error_max
     );
     println!(
-        "  recording: {}  (open it with: rerun {})",
+        "  recording: {}  (open it with: rerun {}; rerun 0.36.3: pip install rerun-sdk==0.36.3, see docs/viewer.md)",
         rrd.display(),
         rrd.display()
     );
@@ -466,7 +522,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
 
     if args.keep_serving {
         println!(
-            "\nserving on {base} (Zenoh tcp/127.0.0.1:{port}, robot {robot_name} simulated); Ctrl-C stops"
+            "\nQuill Studio: {base}/ (the API on {base}/v1, its reference at {base}/docs; Zenoh tcp/127.0.0.1:{port}, robot {robot_name} simulated); Ctrl-C stops"
         );
         quill_bridge::process::shutdown_signal().await;
     }

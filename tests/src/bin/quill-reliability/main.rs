@@ -352,7 +352,7 @@ async fn restart_router(cycles: usize, seed: u64) -> Result<()> {
             let (code, rollout) = api
                 .post(&format!("/v1/skills/{skill}/rollouts"), body)
                 .await;
-            ensure!(code == 200, "cycle {cycle}: rollout {code} {rollout}");
+            ensure!(code == 202, "cycle {cycle}: rollout {code} {rollout}");
             posted.push(rollout["rollout"].clone());
             if let Some(event) = status.next(Duration::from_secs(3)).await
                 && posted.contains(&event["trajectory"])
