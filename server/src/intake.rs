@@ -248,7 +248,7 @@ mod tests {
         let t: Vec<String> = (0..10)
             .map(|i| format!("{}", 1.0 + f64::from(i) * 0.01))
             .collect();
-        let p = vec!["[0.04, 0.06]"; 10];
+        let p = ["[0.04, 0.06]"; 10];
         format!(r#"{{"t": [{}], "p": [{}]}}"#, t.join(","), p.join(","))
     }
 
