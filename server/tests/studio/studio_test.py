@@ -328,6 +328,15 @@ async def draw_and_learn(site, page, shipped):
     check(worst_px <= 1.0, f"the drawn mean is {worst_px:.2f} px from gmr.mean")
     check(await page.locator("#layer-tube polygon").count() == len(model["strokes"]), "no variance tube")
     check(await page.locator("#layer-rollout polyline").count() == len(model["strokes"]), "no rollout")
+    # The mixture components, on request: a plot per stroke and coordinate, an ellipse per
+    # Gaussian and an axis per AcaG.
+    await page.get_by_label("components", exact=True).check()
+    mixtures = [m for stroke in model["strokes"] for m in stroke["mixtures"]]
+    kinds = [c["kind"] for m in mixtures for c in m["components"]]
+    await expect(page.locator("#components > svg")).to_have_count(len(mixtures))
+    check(await page.locator("#components polygon.gaussian").count() == kinds.count("gaussian"), "Gaussians missing")
+    check(await page.locator("#components polyline.acag").count() == kinds.count("acag"), "AcaG axes missing")
+    await page.get_by_label("components", exact=True).uncheck()
     return skill, stored
 
 
@@ -397,8 +406,10 @@ async def files(site, page, skill, shipped, stored_count):
         with open(path, "w") as f:
             f.write(demo_csv(shipped["demos"][1]))
         await page.get_by_label("Upload demo file").set_input_files(path)
-    await expect(page.locator("#demos")).to_have_attribute("data-count", str(stored_count + 1))
-    await expect(page.locator("#messages")).to_contain_text("one-demo.csv: 1 demo stored")
+        # Inside the block: the page reads the file after the change event, so it must
+        # still be there then.
+        await expect(page.locator("#demos")).to_have_attribute("data-count", str(stored_count + 1))
+        await expect(page.locator("#messages")).to_contain_text("one-demo.csv: 1 demo stored")
     await page.get_by_role("button", name=f"Delete demo {stored_count + 1}").click()
     await expect(page.locator("#demos")).to_have_attribute("data-count", str(stored_count))
     check(len(site.api("GET", f"/v1/skills/{skill}/demos")) == stored_count, "a deleted demo is still stored")
