@@ -99,7 +99,7 @@ async fn upload_learn_follow_fetch_and_roll_out() {
         r#"{"origin": [0.1, 0.2], "scale": 1.2, "robot": "baxter-left"}"#,
     )
     .await;
-    assert_eq!(status, 503, "{problem}");
+    assert_eq!(status, 409, "{problem}");
     assert!(
         problem["detail"].as_str().unwrap().contains("--zenoh off"),
         "{problem}"

@@ -103,6 +103,7 @@ pub(crate) struct StopSent {
 
 #[utoipa::path(post, path = "/v1/robots/{robot}/stop", tag = "robots", params(("robot" = String, Path, description = "robot name")),
     responses((status = 202, description = "The stop was published; the bridge holds position and reports `stopped` on the robot's status", body = StopSent),
+              (status = 409, description = "Zenoh is off on this server (`--zenoh off`)", body = problem::Problem),
               (status = 422, description = "Invalid content", body = problem::Problem),
               (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn stop_robot(
@@ -115,8 +116,10 @@ pub(crate) async fn stop_robot(
         ));
     }
     let bus = state.bus.get().ok_or_else(|| {
+        // 409, not 503: the server was started so (a conflict with its state), which no
+        // retry mends.
         ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
+            StatusCode::CONFLICT,
             "Zenoh is off on this server (`--zenoh off`), so it cannot reach any robot",
         )
     })?;
@@ -135,6 +138,7 @@ pub(crate) async fn stop_robot(
 /// as they come over Zenoh, JSON each; the stream stays open until the client leaves.
 #[utoipa::path(get, path = "/v1/robots/{robot}/events", tag = "robots", params(("robot" = String, Path, description = "robot name")),
     responses((status = 200, description = "Server-sent events: `presence` (the robot as `GET /v1/robots/{robot}` gives it, or null), then `status` (the bridge's status events) and `pen` (`{stamp, xy, height_m, down}`) as they arrive; `lagged` (`{missed}`) when the client fell behind and events were dropped for it", content_type = "text/event-stream", body = String),
+              (status = 409, description = "Zenoh is off on this server (`--zenoh off`)", body = problem::Problem),
               (status = 422, description = "Invalid content", body = problem::Problem),
               (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn robot_events(
@@ -155,7 +159,7 @@ pub(crate) async fn robot_events(
     }
     if state.bus.get().is_none() {
         return Err(ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
+            StatusCode::CONFLICT,
             "Zenoh is off on this server (`--zenoh off`), so it hears no robot",
         ));
     }

@@ -214,8 +214,9 @@ pub(crate) async fn rollout(
     // Before any work: a rollout for a robot that no bus can reach is not computed (nor
     // counted) at all.
     if request.robot.is_some() && state.bus.get().is_none() {
+        // 409, not 503: the server was started so, which no retry mends.
         return Err(ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
+            StatusCode::CONFLICT,
             "Zenoh is off on this server (`--zenoh off`), so the rollout cannot reach a robot; leave `robot` out for the trajectory alone",
         ));
     }
