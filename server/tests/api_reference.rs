@@ -59,6 +59,12 @@ async fn an_open_server_documents_no_security_and_a_guarded_one_documents_it_eve
     );
     assert!(document_open.get("security").is_none());
     for (path, method, operation) in operations(&document_open) {
+        // A short title for the reference's sidebar and headings, apart from the description.
+        let summary = operation["summary"].as_str().unwrap_or_default();
+        assert!(
+            !summary.is_empty() && summary.len() <= 60 && !summary.contains('\n'),
+            "{method} {path} needs a one-line summary of at most 60 characters: {summary:?}"
+        );
         assert!(
             operation.get("security").is_none(),
             "{method} {path} demands security on a server without tokens"
@@ -206,6 +212,108 @@ fn rendered_text(dom: &str) -> String {
     text.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
+/// Runs headless Chromium on `url` with no network but loopback (everything else goes to
+/// the recording proxy on `proxy`), its standard output to `stdout` if given; asserts that
+/// it finished well within two minutes.
+async fn run_chromium(
+    chromium: &std::path::Path,
+    dir: &TempDir,
+    proxy: u16,
+    extra: &[String],
+    url: &str,
+    stdout: Option<&std::path::Path>,
+) {
+    let log_path = dir.0.join("chromium.log");
+    let output = match stdout {
+        Some(path) => Stdio::from(std::fs::File::create(path).unwrap()),
+        None => Stdio::null(),
+    };
+    let mut child = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=15000",
+        ])
+        .args(extra)
+        .arg(format!(
+            "--user-data-dir={}",
+            dir.0.join("profile").display()
+        ))
+        // Everything not for loopback goes to the recording proxy, which answers nothing:
+        // the browser has no network, and whatever the page tried to fetch is on record.
+        .arg(format!("--proxy-server=http://127.0.0.1:{proxy}"))
+        .arg(url)
+        .stdin(Stdio::null())
+        .stdout(output)
+        .stderr(std::fs::File::create(&log_path).unwrap())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("chromium did not finish within 120 s");
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert!(
+        status.success(),
+        "chromium failed: {}",
+        std::fs::read_to_string(&log_path).unwrap_or_default()
+    );
+}
+
+/// How much of a screenshot is ink: pixels darker than mid-grey (text, headings, code),
+/// over the whole screen and right of the 300 px sidebar, where the reference itself is.
+struct InkShare {
+    whole: f64,
+    content: f64,
+}
+
+impl InkShare {
+    fn of(screen: &image::RgbImage) -> InkShare {
+        let (width, height) = screen.dimensions();
+        let (mut whole, mut content) = (0usize, 0usize);
+        for (x, _, pixel) in screen.enumerate_pixels() {
+            let [r, g, b] = pixel.0.map(f64::from);
+            if 0.2126 * r + 0.7152 * g + 0.0722 * b < 128.0 {
+                whole += 1;
+                if x >= 300 {
+                    content += 1;
+                }
+            }
+        }
+        let area = f64::from(width) * f64::from(height);
+        InkShare {
+            whole: whole as f64 / area,
+            content: content as f64 / area,
+        }
+    }
+}
+
+#[test]
+fn ink_is_counted_where_it_is() {
+    let mut screen = image::RgbImage::from_pixel(400, 100, image::Rgb([250, 250, 250]));
+    for x in 0..100 {
+        for y in 0..10 {
+            screen.put_pixel(x, y, image::Rgb([20, 20, 20]));
+            screen.put_pixel(300 + x, 50 + y, image::Rgb([40, 40, 40]));
+        }
+    }
+    let ink = InkShare::of(&screen);
+    assert!((ink.whole - 0.05).abs() < 1e-12, "{}", ink.whole);
+    assert!((ink.content - 0.025).abs() < 1e-12, "{}", ink.content);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_reference_page_renders_every_route_offline_in_chromium() {
     let Some(chromium) = chromium() else {
@@ -221,49 +329,42 @@ async fn the_reference_page_renders_every_route_offline_in_chromium() {
     let (proxy, proxied) = recording_proxy();
     let dir = TempDir::new("docs-chromium");
     let dom_path = dir.0.join("dom.html");
-    let log_path = dir.0.join("chromium.log");
-    let mut child = Command::new(&chromium)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--virtual-time-budget=15000",
-            "--dump-dom",
-        ])
-        .arg(format!(
-            "--user-data-dir={}",
-            dir.0.join("profile").display()
-        ))
-        // Everything not for loopback goes to the recording proxy, which answers nothing:
-        // the browser has no network, and whatever the page tried to fetch is on record.
-        .arg(format!("--proxy-server=http://127.0.0.1:{proxy}"))
-        .arg(h.url("/docs"))
-        .stdin(Stdio::null())
-        .stdout(std::fs::File::create(&dom_path).unwrap())
-        .stderr(std::fs::File::create(&log_path).unwrap())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("chromium did not finish within 120 s");
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    };
+    let screenshot_path = dir.0.join("docs.png");
+    run_chromium(
+        &chromium,
+        &dir,
+        proxy,
+        &["--dump-dom".to_string()],
+        &h.url("/docs"),
+        Some(&dom_path),
+    )
+    .await;
+    // A second run for what a reader sees on opening the page: the first screen.
+    run_chromium(
+        &chromium,
+        &dir,
+        proxy,
+        &[
+            "--hide-scrollbars".to_string(),
+            "--window-size=1280,900".to_string(),
+            format!("--screenshot={}", screenshot_path.display()),
+        ],
+        &h.url("/docs"),
+        None,
+    )
+    .await;
     let dom = std::fs::read_to_string(&dom_path).unwrap();
+    let screen = image::open(&screenshot_path).unwrap().to_rgb8();
+    let ink = InkShare::of(&screen);
+    // Measured here (2026-12-22): the reference as it should be shows 2.4 % ink over the
+    // whole screen and 1.8 % right of the sidebar; the loading skeleton that covered it
+    // before showed 0.06 % and 0.006 %. The bounds sit between the two, well clear of both.
     assert!(
-        status.success(),
-        "chromium failed: {}",
-        std::fs::read_to_string(&log_path).unwrap_or_default()
+        ink.whole > 0.01 && ink.content > 0.005,
+        "the /docs screenshot is all but blank ({:.4} % ink over the screen, {:.4} % right \
+         of the sidebar): the reference did not render above the fold",
+        100.0 * ink.whole,
+        100.0 * ink.content
     );
     let text = rendered_text(&dom);
     // Scalar sets a path's segments in separate elements.

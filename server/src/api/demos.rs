@@ -20,6 +20,7 @@ pub struct DemoIds {
     pub demos: Vec<String>,
 }
 
+/// Upload demonstrations
 #[utoipa::path(post, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
     request_body(description = "A demonstration set {demos: [...]}, one demonstration {strokes: [...]} (application/json), or CSV demo,stroke,t,x,y (text/csv)",
         content((upload_schema::Upload = "application/json"), (String = "text/csv"))),
@@ -45,6 +46,7 @@ pub(crate) async fn add_demos(
         .into_response())
 }
 
+/// List a skill's demonstrations
 #[utoipa::path(get, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
     responses((status = 200, description = "OK", body = Vec<crate::store::DemoRecord>), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn list_demos(
@@ -55,6 +57,7 @@ pub(crate) async fn list_demos(
     Ok(Json(state.store.list_demos(&id).await?).into_response())
 }
 
+/// A demonstration
 #[utoipa::path(get, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
     params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
     responses((status = 200, description = "The stored demonstration, `{\"strokes\": [...]}`", body = Object), (status = 404, description = "Not found", body = problem::Problem)))]
@@ -73,6 +76,7 @@ pub(crate) async fn get_demo(
     }
 }
 
+/// Delete a demonstration
 #[utoipa::path(delete, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
     params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
     responses((status = 204, description = "Deleted"), (status = 404, description = "Not found", body = problem::Problem)))]

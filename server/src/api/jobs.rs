@@ -23,6 +23,7 @@ use crate::state::AppState;
 use crate::state::Shared;
 use crate::store::{JobRecord, JobState};
 
+/// Learn the skill (start a job)
 #[utoipa::path(post, path = "/v1/skills/{id}/jobs", tag = "jobs", params(("id" = String, Path, description = "skill id")),
     request_body(content = Object, description = "Learning settings over the skill's (any field of LearnConfig)"),
     responses((status = 202, description = "Queued; Location names the job", body = crate::store::JobRecord),
@@ -85,6 +86,7 @@ pub(crate) async fn job_or_404(state: &AppState, id: &str) -> Result<JobRecord, 
     ApiError::found(state.store.get_job(id).await?, "job", id)
 }
 
+/// A learning job
 #[utoipa::path(get, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "OK", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn get_job(
@@ -94,6 +96,7 @@ pub(crate) async fn get_job(
     Ok(Json(job_or_404(&state, &job).await?).into_response())
 }
 
+/// A job's rerun recording
 #[utoipa::path(get, path = "/v1/jobs/{job}/recording", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "A rerun recording (`.rrd`) of the job's skill and the skill's demos", content_type = "application/x-rerun"),
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "The job has not succeeded", body = problem::Problem)))]
@@ -150,6 +153,7 @@ pub(crate) async fn job_recording(
         .into_response())
 }
 
+/// Cancel a learning job
 #[utoipa::path(post, path = "/v1/jobs/{job}/cancel", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "Ended (cancelled, or already over)", body = crate::store::JobRecord),
               (status = 202, description = "Asked to stop", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
@@ -171,6 +175,8 @@ pub(crate) async fn cancel_job(
     Ok((status, Json(record)).into_response())
 }
 
+/// Follow a learning job (server-sent events)
+///
 /// Server-sent events of a job: its current state, progress while it runs, then the final
 /// state, after which the stream ends. The store is polled too, so a job that another
 /// server runs (shared PostgreSQL) is followed as well.

@@ -11,11 +11,13 @@ use super::reference::ApiReference;
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
+/// Liveness: the process answers
 #[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, description = "OK", body = String)))]
 pub(crate) async fn health() -> &'static str {
     "ok\n"
 }
 
+/// This OpenAPI document
 #[utoipa::path(get, path = "/openapi.json", tag = "operations", responses((status = 200, description = "This document", body = Object)))]
 pub(crate) async fn openapi_json(Extension(reference): Extension<Arc<ApiReference>>) -> Response {
     (
@@ -25,6 +27,7 @@ pub(crate) async fn openapi_json(Extension(reference): Extension<Arc<ApiReferenc
         .into_response()
 }
 
+/// Readiness: the store answers
 #[utoipa::path(get, path = "/readyz", tag = "operations", responses((status = 200, description = "OK", body = String), (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn ready(State(state): Shared) -> Response {
     if state.store.ping().await {
@@ -38,6 +41,7 @@ pub(crate) async fn ready(State(state): Shared) -> Response {
     }
 }
 
+/// Prometheus metrics
 #[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text format", body = String)))]
 pub(crate) async fn metrics(State(state): Shared) -> Response {
     let m = &state.runner.metrics;

@@ -36,20 +36,25 @@ impl ApiReference {
         let document = serde_json::to_string(document).unwrap_or_else(|_| "{}".into());
         // `<` escaped as JSON allows, so that no `</script>` in a description ends the block.
         let embedded = document.replace('<', "\\u003c");
+        // The mount point is not `#api-reference`: the bundle mounts an empty reference of
+        // its own on any element of that id when it loads, which then covers the page with
+        // its loading skeleton ("Document  not found in configList") and pushes this one
+        // below the fold. The empty icon spares the browser a request for /favicon.ico.
         let page = format!(
             r#"<!doctype html>
 <html lang="en">
 <head>
 <meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
+<link rel="icon" href="data:,">
 <title>Quill skill server: API reference</title>
 </head>
 <body>
-<div id="api-reference"></div>
+<div id="quill-api-reference"></div>
 <script id="api-document" type="application/json">{embedded}</script>
 <script src="{SCRIPT_PATH}"></script>
 <script>
-Scalar.createApiReference('#api-reference', {{
+Scalar.createApiReference('#quill-api-reference', {{
   content: JSON.parse(document.getElementById('api-document').textContent),
   // Everything that would reach another host is off: web fonts, telemetry, the hosted
   // AI agent and MCP, the developer tools' deploy and SDK links.
@@ -159,6 +164,13 @@ mod tests {
         let reference = ApiReference::new(&document);
         assert!(!reference.page.contains("</script><script>alert"));
         assert!(reference.page.contains(r#"<script src="/docs/scalar.js">"#));
+        // The bundle's own auto-mount takes `#api-reference` (see `ApiReference::new`).
+        assert!(!reference.page.contains(r#"id="api-reference""#));
+        assert!(
+            reference
+                .page
+                .contains("createApiReference('#quill-api-reference'")
+        );
         assert!(!reference.page.contains("http://") && !reference.page.contains("https://"));
         let parsed: serde_json::Value =
             serde_json::from_str(&reference.document).unwrap_or_default();

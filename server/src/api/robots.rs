@@ -18,6 +18,7 @@ pub(crate) struct RobotList {
     robots: Vec<crate::robots::RobotPresence>,
 }
 
+/// List robots
 #[utoipa::path(get, path = "/v1/robots", tag = "robots",
     responses((status = 200, description = "Robots whose bridges have been seen on Zenoh, alive or gone", body = RobotList)))]
 pub(crate) async fn list_robots(State(state): Shared) -> Json<RobotList> {
@@ -26,6 +27,7 @@ pub(crate) async fn list_robots(State(state): Shared) -> Json<RobotList> {
     })
 }
 
+/// A robot's presence, progress and last outcome
 #[utoipa::path(get, path = "/v1/robots/{robot}", tag = "robots", params(("robot" = String, Path, description = "robot name")),
     responses((status = 200, description = "What the server knows of the robot", body = crate::robots::RobotPresence),
               (status = 404, description = "Not found", body = problem::Problem)))]
@@ -54,6 +56,7 @@ pub(crate) struct OutcomeQuery {
     wait: Option<f64>,
 }
 
+/// A robot's verdict on a rollout
 #[utoipa::path(get, path = "/v1/robots/{robot}/rollouts/{rollout}", tag = "robots",
     params(("robot" = String, Path, description = "robot name"), ("rollout" = String, Path, description = "rollout id"), OutcomeQuery),
     responses((status = 200, description = "The bridge's verdict on a rollout sent to the robot (`pending` until it answers), its report or reason, and how far it has run", body = crate::robots::RolloutOutcome),
@@ -101,6 +104,7 @@ pub(crate) struct StopSent {
     alive: bool,
 }
 
+/// Stop a robot
 #[utoipa::path(post, path = "/v1/robots/{robot}/stop", tag = "robots", params(("robot" = String, Path, description = "robot name")),
     responses((status = 202, description = "The stop was published; the bridge holds position and reports `stopped` on the robot's status", body = StopSent),
               (status = 409, description = "Zenoh is off on this server (`--zenoh off`)", body = problem::Problem),
@@ -133,6 +137,8 @@ pub(crate) async fn stop_robot(
     Ok((StatusCode::ACCEPTED, Json(StopSent { robot, alive })))
 }
 
+/// Follow a robot (server-sent events)
+///
 /// A robot's reports as server-sent events: first `presence` (what `GET
 /// /v1/robots/{robot}` says), then every `status` event of its bridge and every `pen` sample
 /// as they come over Zenoh, JSON each; the stream stays open until the client leaves.

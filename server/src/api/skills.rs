@@ -36,6 +36,7 @@ pub struct CreateSkill {
     config: Option<serde_json::Value>,
 }
 
+/// Create a skill
 #[utoipa::path(post, path = "/v1/skills", tag = "skills", request_body = CreateSkill,
     responses((status = 201, description = "Created", body = crate::store::SkillRecord),
               (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
@@ -91,6 +92,7 @@ pub(crate) struct SkillFilter {
     glyph: Option<String>,
 }
 
+/// List skills
 #[utoipa::path(get, path = "/v1/skills", tag = "skills", params(SkillFilter),
     responses((status = 200, description = "The skills, oldest first (with `glyph`, only those that write it)", body = Vec<crate::store::SkillRecord>),
               (status = 422, description = "Invalid content", body = problem::Problem)))]
@@ -112,6 +114,7 @@ pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillReco
     ApiError::found(state.store.get_skill(id).await?, "skill", id)
 }
 
+/// A skill
 #[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 200, description = "OK", body = crate::store::SkillRecord), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn get_skill(
@@ -121,6 +124,7 @@ pub(crate) async fn get_skill(
     Ok(Json(skill_or_404(&state, &id).await?).into_response())
 }
 
+/// Delete a skill
 #[utoipa::path(delete, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 204, description = "Deleted with its demos, jobs and models"), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn delete_skill(
@@ -137,6 +141,7 @@ pub(crate) async fn delete_skill(
     }
 }
 
+/// The learned skill
 #[utoipa::path(get, path = "/v1/skills/{id}/model", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 200, description = "The latest learned skill (quill.skill/1); `Link` names the job that learned it (`rel=\"job\"`) and its rerun recording (`rel=\"recording\"`)", body = Object,
                 headers(("Link" = String, description = "`</v1/jobs/JOB>; rel=\"job\", </v1/jobs/JOB/recording>; rel=\"recording\"`"))), (status = 404, description = "Not found", body = problem::Problem),
@@ -190,6 +195,7 @@ pub struct RolloutBody {
     pub robot: Option<String>,
 }
 
+/// Roll the skill out, or send it to a robot
 #[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
     request_body = RolloutBody,
     responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
