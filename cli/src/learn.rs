@@ -169,7 +169,7 @@ pub fn summary(skill: &lfd::Skill, demos_given: usize, out: Option<&std::path::P
 /// Runs `learn`.
 pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     // The set-up only speeds the run up; where it is not taken, the run is as before.
-    let _ = crate::process::keep_freed_memory();
+    let _ = quill_process::keep_freed_memory();
     let text = std::fs::read_to_string(&args.demos)
         .with_context(|| format!("cannot read {}", args.demos.display()))?;
     let is_csv = args

@@ -3,7 +3,7 @@
 //! small set is not kept waiting for the start of a large binary.
 
 use clap::Subcommand;
-use quill_cli::process::CommandLine;
+use quill_process::CommandLine;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -24,5 +24,5 @@ fn main() {
         Command::Learn(args) => quill_cli::learn::run(args),
         Command::Rollout(args) => quill_cli::rollout::run(args),
     };
-    quill_cli::process::exit_on_error("quill", result);
+    quill_process::exit_on_error("quill", result);
 }

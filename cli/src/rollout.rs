@@ -49,6 +49,6 @@ pub fn run(args: RolloutArgs) -> Result<()> {
     let mut trajectory = skill.rollout(&request)?;
     trajectory.rollout = "offline".into();
     let body = serde_json::to_string(&trajectory)?;
-    crate::process::write_output(args.out.as_deref(), &body)?;
+    quill_process::write_output(args.out.as_deref(), &body)?;
     Ok(())
 }

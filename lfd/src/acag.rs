@@ -441,7 +441,7 @@ impl AcaG {
         }
         let n = points.len().min(weights.len());
         let mut missing = Vec::new();
-        crate::mixture::indices_where(n, &mut missing, |i| {
+        crate::gather::indices_where(n, &mut missing, |i| {
             (weights[i] > NEGLIGIBLE_WEIGHT) & tube[i].0.is_nan()
         });
         self.project_into(points, &missing, tube);

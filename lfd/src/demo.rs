@@ -278,21 +278,6 @@ impl DemoSet {
         raw.validate(limits)
     }
 
-    /// Parses a CSV demonstration set: header `demo,stroke,t,x,y` (more position columns
-    /// allowed: `z`, or `p0,p1,...`), one sample per row, rows of a stroke in time order.
-    pub fn from_csv(name: &str, text: &str) -> Result<Self, DemoError> {
-        Self::from_csv_with_limits(name, text, &Limits::default())
-    }
-
-    /// Like [`DemoSet::from_csv`] with explicit limits.
-    pub fn from_csv_with_limits(
-        name: &str,
-        text: &str,
-        limits: &Limits,
-    ) -> Result<Self, DemoError> {
-        crate::demo_csv::parse(name, text, limits)
-    }
-
     /// Position dimension of the set.
     pub fn dims(&self) -> usize {
         self.demos.first().map_or(0, Demo::dims)

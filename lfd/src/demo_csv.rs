@@ -4,6 +4,25 @@
 use crate::demo::{Demo, DemoSet, Limits, Positions, RawStroke};
 use crate::error::DemoError;
 
+// Here rather than in `demo`, so that the set's module does not import its CSV reader and
+// the reader it in turn.
+impl DemoSet {
+    /// Parses a CSV demonstration set: header `demo,stroke,t,x,y` (more position columns
+    /// allowed: `z`, or `p0,p1,...`), one sample per row, rows of a stroke in time order.
+    pub fn from_csv(name: &str, text: &str) -> Result<Self, DemoError> {
+        Self::from_csv_with_limits(name, text, &Limits::default())
+    }
+
+    /// Like [`DemoSet::from_csv`] with explicit limits.
+    pub fn from_csv_with_limits(
+        name: &str,
+        text: &str,
+        limits: &Limits,
+    ) -> Result<Self, DemoError> {
+        parse(name, text, limits)
+    }
+}
+
 /// Parses and validates a CSV demonstration set.
 pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, DemoError> {
     let mut lines = text

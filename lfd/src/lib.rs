@@ -29,6 +29,7 @@ pub mod em;
 pub mod end_pin;
 pub mod error;
 mod fastmath;
+mod gather;
 pub mod gaussian;
 pub mod geometry;
 pub mod gmr;

@@ -176,9 +176,7 @@ pub enum BridgeError {
 impl BridgeError {
     /// Wraps any Zenoh error.
     pub fn zenoh(error: impl std::fmt::Display) -> Self {
-        Self::Zenoh(quill_cli::process::without_source_locations(
-            &error.to_string(),
-        ))
+        Self::Zenoh(quill_process::without_source_locations(&error.to_string()))
     }
 }
 

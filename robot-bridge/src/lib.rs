@@ -2,30 +2,25 @@
 //! writing plane, the checks a trajectory passes before anything moves, joint-command
 //! streaming over Zenoh (JSON and ROS1 `baxter_core_msgs/JointCommand`), ROS 2 arms over
 //! rmw_zenoh (`JointTrajectory` out, `JointState` in), a simulated Baxter,
-//! and teaching by demonstration. It knows trajectories and joints, nothing of learning.
+//! and teaching by demonstration, in three layers (geometry, planning, I/O). It knows
+//! trajectories and joints, nothing of learning: it does not link `lfd`.
 
 // Loops over joint indices read like the math (q[j], limits[j], J[:, j]); iterator chains
 // over four parallel arrays would not.
 #![allow(clippy::needless_range_loop)]
 
-pub mod command;
-pub mod config;
+// Three layers, each importing only those below it (`scripts/check-dependencies.py` checks
+// this in CI): geometry, then planning, then I/O. `error` holds every layer's error types
+// and imports none of them.
 pub mod error;
-pub mod executor;
-pub mod ik;
-pub mod kinematics;
-pub mod model;
-pub mod plan;
-pub mod plane;
-pub mod process;
-pub mod ros2;
-pub mod runtime;
-pub mod safety;
-pub mod server_watch;
-pub mod sim;
-mod stoppable;
-pub mod teach;
-pub mod trajectory;
+pub mod geometry;
+pub mod io;
+pub mod planning;
+
+// The modules by their own names too, as the crate's users have always reached them.
+pub use geometry::{ik, kinematics, model, plane};
+pub use io::{config, ros2, runtime, server_watch, sim, teach};
+pub use planning::{command, executor, plan, safety, trajectory};
 
 /// The linear-algebra crate of the public API (poses are `nalgebra` isometries).
 pub use nalgebra;

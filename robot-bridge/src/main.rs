@@ -7,9 +7,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use quill_bridge::process::CommandLine;
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, Simulator, paper_trajectory, plan};
+use quill_process::CommandLine;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -159,7 +159,7 @@ fn main() {
         Command::Ik(args) => ik(args),
         Command::Teach(args) => teach_command(args),
     };
-    quill_bridge::process::exit_on_error("quill-bridge", result);
+    quill_process::exit_on_error("quill-bridge", result);
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
@@ -205,7 +205,7 @@ fn run(args: RunArgs) -> Result<()> {
         let handle = bridge.shutdown_handle();
         let bridge_task = tokio::spawn(bridge.join());
         tokio::select! {
-            _ = quill_bridge::process::shutdown_signal() => {
+            _ = quill_process::shutdown_signal() => {
                 let _ = handle.send(true);
             }
             _ = handle.closed() => {}
@@ -265,7 +265,7 @@ fn ik(args: IkArgs) -> Result<()> {
     );
     let joints = JointTrajectory::from_plan(&config.model.name, config.model.arm.name(), plan);
     let text = serde_json::to_string(&joints)?;
-    quill_bridge::process::write_output(args.out.as_deref(), &text)?;
+    quill_process::write_output(args.out.as_deref(), &text)?;
     Ok(())
 }
 
@@ -279,7 +279,7 @@ fn teach_command(args: TeachArgs) -> Result<()> {
             Err(anyhow::anyhow!("--{name} must be positive, got {v}"))
         }
     };
-    let seconds = quill_bridge::process::seconds_option;
+    let seconds = quill_process::seconds_option;
     let limits = RecordingLimits {
         duration: args.duration.map(|d| seconds("duration", d)).transpose()?,
         idle: seconds("idle", args.idle)?,
@@ -291,7 +291,7 @@ fn teach_command(args: TeachArgs) -> Result<()> {
     runtime()?.block_on(async move {
         let (stop, stop_rx) = tokio::sync::watch::channel(false);
         tokio::spawn(async move {
-            quill_bridge::process::shutdown_signal().await;
+            quill_process::shutdown_signal().await;
             let _ = stop.send(true);
         });
         let outcome = teach(

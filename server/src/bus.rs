@@ -41,7 +41,7 @@ impl std::fmt::Debug for Bus {
 }
 
 fn err(e: impl std::fmt::Display) -> BusError {
-    BusError(quill_cli::process::without_source_locations(&e.to_string()))
+    BusError(quill_process::without_source_locations(&e.to_string()))
 }
 
 impl Bus {

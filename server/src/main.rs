@@ -5,7 +5,7 @@
 mod cmd;
 
 use clap::Subcommand;
-use quill_bridge::process::CommandLine;
+use quill_process::CommandLine;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -38,5 +38,5 @@ fn main() {
         Command::Serve(args) => cmd::serve::run(args),
         Command::Rollout(args) => quill_cli::rollout::run(args),
     };
-    quill_cli::process::exit_on_error("quill-server", result);
+    quill_process::exit_on_error("quill-server", result);
 }

@@ -59,7 +59,7 @@ fn read(path: &PathBuf) -> Result<String> {
 }
 
 fn main() {
-    quill_bridge::process::init_logging("info", false);
+    quill_process::init_logging("info", false);
     let result = match Cli::parse().command {
         Command::Render {
             skill,
@@ -75,7 +75,7 @@ fn main() {
             duration,
         } => record(zenoh, prefix, out, duration),
     };
-    quill_bridge::process::exit_on_error("quill-viewer", result);
+    quill_process::exit_on_error("quill-viewer", result);
 }
 
 fn render(
@@ -157,7 +157,7 @@ fn record(
             .map_err(|e| anyhow::anyhow!("{e}"))?,
     };
     let duration = duration
-        .map(|d| quill_bridge::process::seconds_option("duration", d))
+        .map(|d| quill_process::seconds_option("duration", d))
         .transpose()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -165,7 +165,7 @@ fn record(
     runtime.block_on(async move {
         let (stop, stop_rx) = tokio::sync::watch::channel(false);
         tokio::spawn(async move {
-            quill_bridge::process::shutdown_signal().await;
+            quill_process::shutdown_signal().await;
             let _ = stop.send(true);
         });
         let counts = quill_viewer::live::record(config, &prefix, &out, duration, stop_rx).await?;

@@ -524,7 +524,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         println!(
             "\nQuill Studio: {base}/ (the API on {base}/v1, its reference at {base}/docs; Zenoh tcp/127.0.0.1:{port}, robot {robot_name} simulated); Ctrl-C stops"
         );
-        quill_bridge::process::shutdown_signal().await;
+        quill_process::shutdown_signal().await;
     }
     drop((status_sub, state_sub, pen_sub));
     // The server goes first: the bridge leaving a running server is worth a warning in its

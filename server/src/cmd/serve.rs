@@ -63,7 +63,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     runtime.block_on(async move {
         let server = quill_server::start(config).await?;
         println!("quill-server listening on http://{}", server.addr);
-        quill_bridge::process::shutdown_signal().await;
+        quill_process::shutdown_signal().await;
         tracing::info!("shutting down: running jobs return to the queue");
         server.shutdown().await;
         Ok(())

@@ -21,7 +21,13 @@ macro_rules! definition {
     ($package:literal, $name:literal) => {
         MessageDefinition {
             type_name: concat!($package, "/msg/", $name),
-            text: include_str!(concat!("../../ros2/msg/", $package, "/msg/", $name, ".msg")),
+            text: include_str!(concat!(
+                "../../../ros2/msg/",
+                $package,
+                "/msg/",
+                $name,
+                ".msg"
+            )),
         }
     };
 }

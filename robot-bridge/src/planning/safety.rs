@@ -3,7 +3,7 @@
 //! command, whatever the planner or a caller produced. Planned trajectories are already
 //! within both, so the guard only ever acts on a bug; when it acts, it says so.
 
-use crate::model::JointLimits;
+use crate::geometry::model::JointLimits;
 
 /// Guards a stream of commands sent one period apart.
 #[derive(Debug, Clone)]

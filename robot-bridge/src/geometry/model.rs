@@ -7,11 +7,11 @@ use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Unit, Vector3};
 use crate::error::ModelError;
 
 /// The project's own kinematic Baxter (both arms, no meshes), from Rethink Robotics' URDF.
-pub const BAXTER_URDF: &str = include_str!("../robots/baxter.urdf");
+pub const BAXTER_URDF: &str = include_str!("../../robots/baxter.urdf");
 
 /// The shipped kinematic Franka Emika Panda (`robots/panda.urdf`, from Franka's
 /// `franka_description`, Apache-2.0).
-pub const PANDA_URDF: &str = include_str!("../robots/panda.urdf");
+pub const PANDA_URDF: &str = include_str!("../../robots/panda.urdf");
 
 /// A shipped arm: one of Baxter's two, or a Franka Emika Panda.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -25,6 +25,10 @@ pub enum Arm {
     /// `panda_hand`.
     Panda,
 }
+
+/// Baxter's neutral posture (the arm raised in front of the body), rad: where the simulated
+/// arm and `quill-bridge ik` start.
+pub const BAXTER_NEUTRAL: [f64; 7] = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0];
 
 /// Panda's "ready" posture (franka_description's initial positions), rad: the hand points
 /// down 0.3 m in front of the base.
@@ -76,7 +80,7 @@ impl Arm {
     /// ready posture, rad.
     pub fn neutral(self) -> [f64; 7] {
         match self {
-            Arm::Left | Arm::Right => crate::sim::BAXTER_NEUTRAL,
+            Arm::Left | Arm::Right => BAXTER_NEUTRAL,
             Arm::Panda => PANDA_READY,
         }
     }

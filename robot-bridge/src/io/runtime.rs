@@ -15,19 +15,19 @@ use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 
-use crate::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
-use crate::config::{BridgeConfig, BusyPolicy, Keys, Ros2Mode};
 use crate::error::{BridgeError, Rejection};
-use crate::executor::{Executor, State, StatusEvent};
-use crate::model::Chain;
-use crate::plan::{JointPlan, plan};
-use crate::plane::PlaneFrame;
-use crate::ros2::link::Listeners;
-use crate::ros2::{
+use crate::geometry::model::Chain;
+use crate::geometry::plane::PlaneFrame;
+use crate::io::config::{BridgeConfig, BusyPolicy, Keys, Ros2Mode};
+use crate::io::ros2::link::Listeners;
+use crate::io::ros2::{
     Follower, JointStateMessage, Outcome, Ros2Link, hold_message, trajectory_message,
 };
-use crate::stoppable::Stoppable;
-use crate::trajectory::{Trajectory, paper_trajectory};
+use crate::io::stoppable::Stoppable;
+use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
+use crate::planning::executor::{Executor, State, StatusEvent};
+use crate::planning::plan::{JointPlan, plan};
+use crate::planning::trajectory::{Trajectory, paper_trajectory};
 
 /// The longest `state_timeout_s` a bridge takes, s.
 pub const MAX_STATE_TIMEOUT_S: f64 = 60.0;

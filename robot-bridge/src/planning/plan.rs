@@ -9,10 +9,10 @@ use nalgebra::{IsometryMatrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Rejection;
-use crate::ik::{IkSettings, IkSolver, Orientation};
-use crate::model::Chain;
-use crate::plane::PlaneFrame;
-use crate::trajectory::Trajectory;
+use crate::geometry::ik::{IkSettings, IkSolver, Orientation};
+use crate::geometry::model::Chain;
+use crate::geometry::plane::PlaneFrame;
+use crate::planning::trajectory::{JOINTS_FORMAT, JointTrajectory, Trajectory};
 
 /// Limits and choices of the planner.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -154,6 +154,25 @@ pub struct JointPlan {
     pub pen_down: Vec<bool>,
     /// What the checks found.
     pub report: PlanReport,
+}
+
+// Defined here rather than beside the payload so that reading payloads (`trajectory`) does
+// not depend on planning, nor planning on itself in a loop.
+impl JointTrajectory {
+    /// The commands of `plan` for `robot`'s `arm`, one sample per control period.
+    pub fn from_plan(robot: &str, arm: &str, plan: JointPlan) -> Self {
+        JointTrajectory {
+            format: JOINTS_FORMAT.into(),
+            robot: robot.into(),
+            arm: arm.into(),
+            t: (0..plan.positions.len())
+                .map(|k| k as f64 * plan.period_s)
+                .collect(),
+            names: plan.names,
+            positions: plan.positions,
+            pen_down: plan.pen_down,
+        }
+    }
 }
 
 impl JointPlan {
@@ -351,7 +370,7 @@ fn settle(
     solver: &mut IkSolver,
     target: &IsometryMatrix3<f64>,
     seed: &[f64],
-) -> Result<crate::ik::IkSolution, crate::error::IkError> {
+) -> Result<crate::geometry::ik::IkSolution, crate::error::IkError> {
     let mut solution = solver.solve(target, seed)?;
     for _ in 0..500 {
         let next = solver.solve(target, &solution.q)?;
@@ -643,8 +662,8 @@ fn plan_within(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Arm;
-    use crate::plane::{PenTool, WritingPlane};
+    use crate::geometry::model::Arm;
+    use crate::geometry::plane::{PenTool, WritingPlane};
     use quill_testkit::circle;
 
     fn setup() -> (Chain, PlaneFrame, Vec<f64>) {

@@ -1,7 +1,9 @@
 //! What Quill's programs (`quill`, `quill-server`, `quill-bridge`, `quill-viewer`) share as
-//! command-line processes: the command line with its logging options, log set-up, and where
-//! a command's output goes. It lives in this small crate because every program links it,
-//! the lean `quill` binary included.
+//! command-line processes: the command line with its logging options, log set-up, where a
+//! command's output goes, the one-line error exit and (feature `signals`) the stop signals.
+//! It is a crate of its own, below every program and above no Quill crate, so that linking
+//! it brings in nothing of learning, serving or robots: the bridge takes it without `lfd`,
+//! and the lean `quill` binary without tokio.
 
 /// A program's command line: the logging options and one of its subcommands `C`.
 #[derive(Debug, clap::Parser)]
@@ -162,6 +164,30 @@ pub fn exit_on_error(name: &str, result: anyhow::Result<()>) {
         let message = without_source_locations(&format!("{error:#}"));
         eprintln!("{name}: {}", message.replace('\n', " "));
         std::process::exit(1);
+    }
+}
+
+/// Returns at SIGINT, or at SIGTERM (what systemd and `docker stop` send).
+#[cfg(feature = "signals")]
+pub async fn shutdown_signal() {
+    let interrupt = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut terminate) => {
+                tokio::select! {
+                    _ = interrupt => {}
+                    _ = terminate.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = interrupt.await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = interrupt.await;
     }
 }
 

@@ -3,7 +3,7 @@
 
 use nalgebra::{IsometryMatrix3, Matrix6xX, Rotation3, Translation3, Vector3};
 
-use crate::model::{Chain, MAX_MOVING_JOINTS, Motion};
+use crate::geometry::model::{Chain, MAX_MOVING_JOINTS, Motion};
 
 /// The pose of one link in the base frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -148,7 +148,7 @@ impl Chain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Arm;
+    use crate::geometry::model::Arm;
 
     #[test]
     fn rotation_log_is_accurate_for_tiny_medium_and_half_turn_angles() {

@@ -9,12 +9,12 @@ use serde::Serialize;
 use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
 
-use crate::command::JointState;
-use crate::config::BridgeConfig;
 use crate::error::BridgeError;
-use crate::model::Chain;
-use crate::plane::PlaneFrame;
-use crate::sim::pen_sample;
+use crate::geometry::model::Chain;
+use crate::geometry::plane::PlaneFrame;
+use crate::io::config::BridgeConfig;
+use crate::io::sim::pen_sample;
+use crate::planning::command::JointState;
 
 /// How strokes are found in a recording.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,7 +145,7 @@ pub async fn teach(
     let session = zenoh::open(zenoh_config)
         .await
         .map_err(BridgeError::zenoh)?;
-    let _server = crate::server_watch::watch(&session, &config.prefix, "quill-bridge teach")
+    let _server = crate::io::server_watch::watch(&session, &config.prefix, "quill-bridge teach")
         .await
         .map_err(BridgeError::zenoh)?;
     let (tx, mut rx) = mpsc::unbounded_channel();
@@ -224,9 +224,9 @@ pub async fn teach(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::{IkSettings, IkSolver, Orientation};
-    use crate::model::Arm;
-    use crate::plane::{PenTool, WritingPlane};
+    use crate::geometry::ik::{IkSettings, IkSolver, Orientation};
+    use crate::geometry::model::Arm;
+    use crate::geometry::plane::{PenTool, WritingPlane};
 
     #[test]
     fn strokes_split_where_the_pen_leaves_the_paper() {

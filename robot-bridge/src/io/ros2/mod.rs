@@ -8,6 +8,7 @@
 //! - [`messages`]: the three messages;
 //! - [`type_hash`]: their REP 2016 hashes, from the shipped `.msg` files;
 //! - [`graph`]: rmw_zenoh's keys, liveliness tokens and attachments;
+//! - [`settings`]: the `[ros2]` settings;
 //! - [`link`]: the node on a Zenoh session;
 //! - [`follow`]: following a trajectory the controller executes.
 
@@ -16,6 +17,7 @@ pub mod follow;
 pub mod graph;
 pub mod link;
 pub mod messages;
+pub mod settings;
 pub mod type_hash;
 
 pub use follow::{Follower, Outcome};
@@ -23,3 +25,4 @@ pub use link::{Ros2Link, hold_message, trajectory_message};
 pub use messages::{
     Float64MultiArrayMessage, JointStateMessage, JointTrajectoryMessage, JointTrajectoryPoint,
 };
+pub use settings::{Ros2Mode, Ros2Output};

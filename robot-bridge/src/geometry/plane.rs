@@ -51,10 +51,12 @@ impl WritingPlane {
     /// least 0.72 rad from its limits (the ready posture's own margin; `quill-bridge ik
     /// --arm panda --check`). Nearer the base the elbow folds toward joint 4's lower limit
     /// (0.16 rad at 0.325 m).
-    pub fn for_arm(arm: crate::model::Arm) -> Self {
+    pub fn for_arm(arm: crate::geometry::model::Arm) -> Self {
         match arm {
-            crate::model::Arm::Left | crate::model::Arm::Right => Self::default(),
-            crate::model::Arm::Panda => Self {
+            crate::geometry::model::Arm::Left | crate::geometry::model::Arm::Right => {
+                Self::default()
+            }
+            crate::geometry::model::Arm::Panda => Self {
                 origin_m: [0.525, 0.075, 0.2],
                 ..Self::default()
             },

@@ -9,17 +9,16 @@ use std::time::Duration;
 use tokio::sync::watch;
 use zenoh::bytes::Encoding;
 
-use crate::command::{JointCommand, JointState, now_s};
-use crate::config::BridgeConfig;
 use crate::error::BridgeError;
-use crate::model::Chain;
-use crate::plane::PlaneFrame;
-use crate::runtime::Bridge;
-use crate::stoppable::Stoppable;
+use crate::geometry::model::Chain;
+use crate::geometry::plane::PlaneFrame;
+use crate::io::config::BridgeConfig;
+use crate::io::runtime::Bridge;
+use crate::io::stoppable::Stoppable;
+use crate::planning::command::{JointCommand, JointState, now_s};
 
-/// Baxter's neutral posture (the arm raised in front of the body), rad: where the simulated
-/// arm starts.
-pub const BAXTER_NEUTRAL: [f64; 7] = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0];
+/// Where the simulated Baxter starts (its posture lives with its model).
+pub use crate::geometry::model::BAXTER_NEUTRAL;
 
 /// Pen tips closer to the paper than this count as writing, m.
 pub const CONTACT_HEIGHT_M: f64 = 5e-4;
@@ -155,7 +154,7 @@ pub fn pen_sample(chain: &Chain, plane: &PlaneFrame, q: &[f64], stamp: f64) -> P
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Arm;
+    use crate::geometry::model::Arm;
 
     #[test]
     fn the_simulated_arm_moves_at_most_its_velocity_limit() {

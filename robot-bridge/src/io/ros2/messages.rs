@@ -5,7 +5,7 @@
 //! controller). Field order and types follow the `.msg` files in `robot-bridge/ros2/msg/`.
 
 use crate::error::PayloadError;
-use crate::ros2::cdr::{CdrReader, CdrWriter};
+use crate::io::ros2::cdr::{CdrReader, CdrWriter};
 
 /// `builtin_interfaces/msg/Time` and `Duration` (the same two fields).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -2,11 +2,11 @@
 //! plain state machine (no clock, no network), so that what it sends can be tested exactly.
 //! The runtime calls [`Executor::tick`] once per period and publishes what it returns.
 
-use crate::command::{JointCommand, POSITION_MODE};
 use crate::error::Rejection;
-use crate::model::JointLimits;
-use crate::plan::JointPlan;
-use crate::safety::CommandGuard;
+use crate::geometry::model::JointLimits;
+use crate::planning::command::{JointCommand, POSITION_MODE};
+use crate::planning::plan::JointPlan;
+use crate::planning::safety::CommandGuard;
 
 /// The bridge's state and its status events are the wire contract's.
 pub use quill_wire::{BridgeState as State, StatusEvent};
@@ -167,7 +167,7 @@ impl Executor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::PlanReport;
+    use crate::planning::plan::PlanReport;
 
     fn plan(rows: usize) -> JointPlan {
         JointPlan {

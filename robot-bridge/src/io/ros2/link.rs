@@ -8,14 +8,14 @@ use std::time::Duration;
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 
-use crate::config::{Ros2Mode, Ros2Output};
 use crate::error::BridgeError;
-use crate::plan::JointPlan;
-use crate::ros2::graph::{Endpoint, EntityKind, Node, attachment, gid, token_type_hash};
-use crate::ros2::messages::{
+use crate::io::ros2::graph::{Endpoint, EntityKind, Node, attachment, gid, token_type_hash};
+use crate::io::ros2::messages::{
     Float64MultiArrayMessage, Header, JointTrajectoryMessage, JointTrajectoryPoint, Stamp,
 };
-use crate::ros2::type_hash::{FLOAT64_MULTI_ARRAY, JOINT_STATE, JOINT_TRAJECTORY, type_hash};
+use crate::io::ros2::settings::{Ros2Mode, Ros2Output};
+use crate::io::ros2::type_hash::{FLOAT64_MULTI_ARRAY, JOINT_STATE, JOINT_TRAJECTORY, type_hash};
+use crate::planning::plan::JointPlan;
 
 /// How long the bridge asks the graph for the controller's subscription before sending.
 const DISCOVERY_TIMEOUT: Duration = Duration::from_millis(800);

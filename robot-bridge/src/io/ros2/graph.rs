@@ -5,7 +5,7 @@
 //! publisher GID). Read from rmw_zenoh's `docs/design.md` and `liveliness_utils.cpp` (Jazzy
 //! 0.2.4 and later: attachments in Zenoh's serializer layout, not the old string map).
 
-use crate::ros2::type_hash::dds_type_name;
+use crate::io::ros2::type_hash::dds_type_name;
 
 /// The admin space of rmw_zenoh's graph.
 pub const ADMIN_SPACE: &str = "@ros2_lv";

@@ -4,7 +4,7 @@
 //! second, `done` once the plan's time is up and the arm is at its last point, and `stopped`
 //! when the arm has not got there within a grace period after that.
 
-use crate::executor::{State, StatusEvent};
+use crate::planning::executor::{State, StatusEvent};
 
 /// How a followed trajectory ended.
 #[derive(Debug, Clone, PartialEq)]

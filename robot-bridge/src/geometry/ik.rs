@@ -16,8 +16,8 @@ use std::time::{Duration, Instant};
 use nalgebra::{Cholesky, IsometryMatrix3, Matrix6, Matrix6xX, Unit, Vector3, Vector6};
 
 use crate::error::IkError;
-use crate::kinematics::rotation_log;
-use crate::model::{Chain, JointLimits, MAX_MOVING_JOINTS};
+use crate::geometry::kinematics::rotation_log;
+use crate::geometry::model::{Chain, JointLimits, MAX_MOVING_JOINTS};
 
 /// Which part of the target orientation is constrained.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -421,7 +421,7 @@ impl IkSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Arm;
+    use crate::geometry::model::Arm;
 
     fn random_configuration(chain: &Chain, random: &mut SplitMix64) -> Vec<f64> {
         chain

@@ -70,21 +70,6 @@ pub struct JointTrajectory {
 }
 
 impl JointTrajectory {
-    /// The commands of `plan` for `robot`'s `arm`, one sample per control period.
-    pub fn from_plan(robot: &str, arm: &str, plan: crate::plan::JointPlan) -> Self {
-        JointTrajectory {
-            format: JOINTS_FORMAT.into(),
-            robot: robot.into(),
-            arm: arm.into(),
-            t: (0..plan.positions.len())
-                .map(|k| k as f64 * plan.period_s)
-                .collect(),
-            names: plan.names,
-            positions: plan.positions,
-            pen_down: plan.pen_down,
-        }
-    }
-
     /// Parses and checks a joint trajectory (lengths, finiteness, time order).
     pub fn from_json(bytes: &[u8]) -> Result<Self, PayloadError> {
         let joints: Self = serde_json::from_slice(bytes)
