@@ -42,6 +42,11 @@ MAY_LINK = {
         {"quill-lfd", "quill-wire", "quill-process", "quill-robot-bridge", "rerun"},
         "the viewer only reads: it never links the server",
     ),
+    "quill-server": (
+        {"quill-lfd", "quill-wire", "quill-process", "quill-cli"},
+        "the server's binary links neither the bridge nor the viewer nor rerun: the whole "
+        "loop is quill-demo's, and recordings are made by running quill-viewer",
+    ),
 }
 
 # Nothing below may link the test helpers as a normal dependency.

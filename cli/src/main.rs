@@ -11,6 +11,8 @@ enum Command {
     Learn(quill_cli::learn::LearnArgs),
     /// Roll a skill file out to a trajectory file (what the server publishes on Zenoh).
     Rollout(quill_cli::rollout::RolloutArgs),
+    /// Compose a text from a folder of skill files into the trajectories that write it.
+    Write(quill_cli::write::WriteArgs),
 }
 
 fn main() {
@@ -23,6 +25,7 @@ fn main() {
     let result = match cli.command {
         Command::Learn(args) => quill_cli::learn::run(args),
         Command::Rollout(args) => quill_cli::rollout::run(args),
+        Command::Write(args) => quill_cli::write::run(args),
     };
     quill_process::exit_on_error("quill", result);
 }

@@ -278,3 +278,81 @@ fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
     assert!(!stderr.contains("tip:"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn writes_a_text_from_a_folder_of_learned_characters() {
+    let dir = temp_dir("write");
+    let skills = dir.join("skills");
+    std::fs::create_dir_all(&skills).unwrap();
+    for set in ["u6c38_n3", "u53e3_n3", "u4eba_n3"] {
+        let status = bin()
+            .args(["learn", &data(&format!("{set}.json")), "-q", "--out"])
+            .arg(skills.join(format!("{set}.json")))
+            .status()
+            .expect("runs");
+        assert!(status.success(), "learning {set}");
+    }
+    let out = dir.join("text.json");
+    let output = bin()
+        .args([
+            "write",
+            "永口人",
+            "--box",
+            "0.03",
+            "--origin",
+            "-0.05,0.2",
+            "--skills",
+        ])
+        .arg(&skills)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let said = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{said}");
+    assert!(
+        said.contains("3 characters on 1 line(s), 1 part(s)"),
+        "{said}"
+    );
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(written["format"], "quill.writing/1");
+    let parts = written["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 1);
+    // The part is a trajectory any bridge takes.
+    let trajectory = lfd::Trajectory::from_payload(parts[0].to_string().as_bytes()).unwrap();
+    let characters = written["characters"].as_array().unwrap();
+    let glyphs: String = characters
+        .iter()
+        .map(|c| c["glyph"].as_str().unwrap())
+        .collect();
+    assert_eq!(glyphs, "永口人");
+    // The first box's top-left corner is the origin (a negative x taken as a number).
+    assert!((characters[0]["box_min"][0].as_f64().unwrap() + 0.05).abs() < 1e-12);
+    assert!((characters[0]["box_max"][1].as_f64().unwrap() - 0.2).abs() < 1e-12);
+    // Pen up between characters, down inside each.
+    let last_of_first = characters[0]["t_end"].as_f64().unwrap();
+    let first_of_second = characters[1]["t_start"].as_f64().unwrap();
+    let between: Vec<bool> = trajectory
+        .t
+        .iter()
+        .zip(&trajectory.pen_down)
+        .filter(|(t, _)| **t > last_of_first && **t < first_of_second)
+        .map(|(_, down)| *down)
+        .collect();
+    assert!(!between.is_empty() && between.iter().all(|down| !down));
+
+    // A character with no skill: every missing one named, exit 1, nothing written.
+    let missing = dir.join("missing.json");
+    let output = bin()
+        .args(["write", "永a口b", "--skills"])
+        .arg(&skills)
+        .arg("--out")
+        .arg(&missing)
+        .output()
+        .expect("runs");
+    assert_eq!(output.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&output.stderr);
+    assert!(said.contains("'a', 'b'"), "{said}");
+    assert!(!missing.exists());
+}

@@ -49,6 +49,7 @@ mod schedule;
 pub mod selection;
 pub mod skill;
 mod vectorised;
+pub mod writing;
 
 pub use align::Alignment;
 pub use config::{CheckedConfig, ComponentCount, LearnConfig, ModelKind};

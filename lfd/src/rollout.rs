@@ -154,15 +154,7 @@ impl Skill {
             cos: rotation.cos(),
             sin: rotation.sin(),
         };
-        let mut out = Trajectory {
-            format: TRAJECTORY_FORMAT.into(),
-            skill: self.name.clone(),
-            rollout: String::new(),
-            frame: "paper".into(),
-            t: Vec::new(),
-            p: Vec::new(),
-            pen_down: Vec::new(),
-        };
+        let mut out = empty_on_paper(self.name.clone());
         let mut clock = 0.0;
         for (k, stroke) in self.strokes.iter().enumerate() {
             let dmp = &stroke.dmp;
@@ -204,8 +196,21 @@ impl Skill {
     }
 }
 
+/// A trajectory on the paper with no sample yet, of the skill `skill`.
+pub(crate) fn empty_on_paper(skill: String) -> Trajectory {
+    Trajectory {
+        format: TRAJECTORY_FORMAT.into(),
+        skill,
+        rollout: String::new(),
+        frame: "paper".into(),
+        t: Vec::new(),
+        p: Vec::new(),
+        pen_down: Vec::new(),
+    }
+}
+
 /// The last position of `out` and the velocity into it (zero when there is only one sample).
-fn end_velocity(out: &Trajectory) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn end_velocity(out: &Trajectory) -> (Vec<f64>, Vec<f64>) {
     let n = out.p.len();
     let last = out.p.last().cloned().unwrap_or_default();
     if n >= 2 && out.t[n - 1] > out.t[n - 2] {
@@ -226,7 +231,7 @@ fn end_velocity(out: &Trajectory) -> (Vec<f64>, Vec<f64>) {
 /// zero acceleration at both ends, over `duration` seconds from `t0`, sampled every `dt`
 /// strictly between the end points. With zero velocities it is the minimum-jerk move.
 #[allow(clippy::too_many_arguments)]
-fn pen_up_move(
+pub(crate) fn pen_up_move(
     out: &mut Trajectory,
     from: &[f64],
     v0: &[f64],

@@ -104,6 +104,9 @@ pub struct ServerConfig {
     /// A JSON5 session configuration given in code (tests); wins over `zenoh`.
     #[serde(skip)]
     pub zenoh_json5: Option<String>,
+    /// The `quill-viewer` program that makes job recordings; absent = `quill-viewer` beside
+    /// this program, else on `PATH`.
+    pub viewer: Option<PathBuf>,
 }
 
 /// The built-in Zenoh session configuration: a router listening on loopback only, with
@@ -159,6 +162,7 @@ impl Default for ServerConfig {
             zenoh: None,
             zenoh_prefix: "quill".into(),
             zenoh_json5: None,
+            viewer: None,
         }
     }
 }
@@ -200,6 +204,9 @@ impl ServerConfig {
         }
         if let Ok(v) = std::env::var("QUILL_ZENOH") {
             self.zenoh = Some(v);
+        }
+        if let Ok(v) = std::env::var("QUILL_VIEWER") {
+            self.viewer = Some(PathBuf::from(v));
         }
         if let Ok(v) = std::env::var("QUILL_WORKERS") {
             self.workers = v.parse().map_err(|_| ConfigError::Invalid {

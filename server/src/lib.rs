@@ -8,6 +8,7 @@ pub mod config;
 pub mod intake;
 pub mod jobs;
 pub mod problem;
+pub mod recording;
 pub mod robots;
 pub mod state;
 pub mod store;
@@ -145,6 +146,10 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         bus: std::sync::OnceLock::new(),
         models: std::sync::Mutex::new(std::collections::HashMap::new()),
         robots: Arc::new(robots::RobotRegistry::default()),
+        recordings: state::Recordings {
+            viewer: config.viewer.clone(),
+            scratch: std::env::temp_dir(),
+        },
     });
     if let Some(json5) = zenoh {
         let (sink, events) = tokio::sync::mpsc::unbounded_channel();

@@ -37,4 +37,16 @@ pub struct AppState {
     pub models: Mutex<std::collections::HashMap<String, (String, Arc<Skill>)>>,
     /// The robots seen on Zenoh (empty when Zenoh is off).
     pub robots: Arc<RobotRegistry>,
+    /// How job recordings are made.
+    pub recordings: Recordings,
+}
+
+/// How job recordings are made: by which viewer program, in which scratch folder.
+#[derive(Debug, Clone)]
+pub struct Recordings {
+    /// The configured `quill-viewer` (else it is looked for; see
+    /// [`crate::recording::find_viewer`]).
+    pub viewer: Option<std::path::PathBuf>,
+    /// Where the viewer's input and output are written while it runs.
+    pub scratch: std::path::PathBuf,
 }

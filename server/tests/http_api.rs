@@ -86,6 +86,20 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(&bytes[..4], b"RRF2", "starts with {:?}", &bytes[..8]);
     assert!(bytes.len() > 100_000, "{} bytes", bytes.len());
 
+    // Made by the viewer program, which leaves nothing behind in its scratch folder.
+    let leftovers = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| {
+            e.file_name().to_string_lossy().starts_with("recording-")
+                && e.path().join("skill.json").exists()
+        })
+        .count();
+    assert_eq!(
+        leftovers, 0,
+        "recording scratch folders left in the temp dir"
+    );
+
     let (status, model) = get(c, &h.url(&format!("/v1/skills/{id}/model"))).await;
     assert_eq!(status, 200);
     let skill = lfd::Skill::from_json(&model.to_string()).expect("a skill");
@@ -626,5 +640,31 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
         done["attempts"], 2,
         "stopped once while running, then run again: {done}"
     );
+    h.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_server_without_the_viewer_says_how_to_get_recordings() {
+    let dir = common::TempDir::new("no-viewer");
+    let missing = dir.0.join("no-such-quill-viewer");
+    let config = quill_server::config::ServerConfig {
+        viewer: Some(missing.clone()),
+        ..common::config(&dir)
+    };
+    let h = Harness::with_config(Some(dir), config).await;
+    let c = &h.client;
+    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
+    assert_eq!(status, 202, "{job}");
+    let job_id = job["id"].as_str().unwrap();
+    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    // The skill is there; only its recording cannot be made here, and the answer says why
+    // and what to do.
+    let (status, _) = get(c, &h.url(&format!("/v1/skills/{id}/model"))).await;
+    assert_eq!(status, 200);
+    let answer = get(c, &h.url(&format!("/v1/jobs/{job_id}/recording"))).await;
+    assert_problem(&answer, 503, &missing.display().to_string());
+    assert_problem(&answer, 503, "QUILL_VIEWER");
     h.stop().await;
 }

@@ -20,13 +20,21 @@ fn profile_dir() -> PathBuf {
 }
 
 /// Quill's programs, by file name.
-const PROGRAMS: [&str; 4] = ["quill", "quill-server", "quill-bridge", "quill-viewer"];
+const PROGRAMS: [&str; 5] = [
+    "quill",
+    "quill-server",
+    "quill-bridge",
+    "quill-viewer",
+    "quill-demo",
+];
 
 /// What the programs are built from, relative to the workspace root.
-const SOURCES: [&str; 14] = [
+const SOURCES: [&str; 18] = [
     "Cargo.lock",
     "Cargo.toml",
     "lfd",
+    "process/src",
+    "process/Cargo.toml",
     "cli/src",
     "cli/Cargo.toml",
     "wire/src",
@@ -38,6 +46,8 @@ const SOURCES: [&str; 14] = [
     "robot-bridge/Cargo.toml",
     "viewer/src",
     "viewer/Cargo.toml",
+    "demo/src",
+    "demo/Cargo.toml",
 ];
 
 fn newest(path: &Path) -> Option<std::time::SystemTime> {

@@ -89,7 +89,13 @@ fn render(
         Skill::from_json(&read(&skill)?).with_context(|| skill.display().to_string())?;
     let demos = match demos {
         Some(path) => {
-            Some(DemoSet::from_json(&read(&path)?).with_context(|| path.display().to_string())?)
+            // Drawn as they are: the bounds that keep learning total are not the viewer's
+            // to enforce (the server hands it demos that it stored under its own limits).
+            let text = read(&path)?;
+            Some(
+                DemoSet::from_json_with_limits(&text, &lfd::Limits::unbounded())
+                    .with_context(|| path.display().to_string())?,
+            )
         }
         None => None,
     };

@@ -1,6 +1,6 @@
 //! Quill's wire contract (architecture.md §5): every payload that crosses a process, and the
 //! Zenoh key space, defined once, as typed serde structs with their validation. The server,
-//! the robot bridge, the viewer and `quill-server demo` all read and write these types; none
+//! the robot bridge, the viewer and `quill-demo` all read and write these types; none
 //! of them spells a key or looks up a JSON field by name.
 //!
 //! - [`Trajectory`]: a rollout on the paper (`quill.trajectory/1`).

@@ -13,12 +13,13 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::{self, Stream};
-use lfd::{Demo, DemoSet, Limits, Skill};
+use lfd::Skill;
 
 use super::request::{body, parse_json, require_json};
 use super::skills::skill_or_404;
 use crate::jobs::JobEvent;
 use crate::problem::{self, ApiError};
+use crate::recording::{self, RecordingError};
 use crate::state::AppState;
 use crate::state::Shared;
 use crate::store::{JobRecord, JobState};
@@ -99,7 +100,8 @@ pub(crate) async fn get_job(
 /// A job's rerun recording
 #[utoipa::path(get, path = "/v1/jobs/{job}/recording", tag = "jobs", params(("job" = String, Path, description = "job id")),
     responses((status = 200, description = "A rerun recording (`.rrd`) of the job's skill and the skill's demos", content_type = "application/x-rerun"),
-              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "The job has not succeeded", body = problem::Problem)))]
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "The job has not succeeded", body = problem::Problem),
+              (status = 503, description = "This server cannot make recordings: `quill-viewer` is not installed beside it (or where `viewer` names it)", body = problem::Problem)))]
 pub(crate) async fn job_recording(
     State(state): Shared,
     Path(job): Path<String>,
@@ -123,20 +125,18 @@ pub(crate) async fn job_recording(
         .await?
         .ok_or_else(|| ApiError::not_found("model", &model))?;
     let demos = state.store.demo_bodies(&record.skill).await?;
-    let bytes = tokio::task::spawn_blocking(move || -> Result<Vec<u8>, String> {
-        let skill = Skill::from_json(&body).map_err(|e| e.to_string())?;
-        let demos: Vec<Demo> = demos
-            .iter()
-            .filter_map(|d| Demo::from_json_with_limits(d, &Limits::unbounded()).ok())
-            .collect();
-        let set = DemoSet::new(skill.name.clone(), demos).ok();
-        quill_viewer::render_bytes(Some(&skill), set.as_ref(), None)
-            .map(|(bytes, _)| bytes)
-            .map_err(|e| e.to_string())
-    })
-    .await
-    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
-    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, format!("recording: {e}")))?;
+    let unavailable =
+        |e: RecordingError| ApiError::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string());
+    let viewer = recording::find_viewer(state.recordings.viewer.as_deref()).map_err(unavailable)?;
+    let name = Skill::from_json(&body)
+        .map(|skill| skill.name)
+        .unwrap_or_else(|_| record.skill.clone());
+    let bytes = recording::render(&viewer, &name, &body, &demos, &state.recordings.scratch)
+        .await
+        .map_err(|e| match e {
+            RecordingError::NoViewer(_) => unavailable(e),
+            _ => ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, format!("recording: {e}")),
+        })?;
     Ok((
         [
             (

@@ -1,4 +1,3 @@
 //! One module per server subcommand (`learn` and `rollout` are `quill_cli`'s).
 
-pub mod demo;
 pub mod serve;

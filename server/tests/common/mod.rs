@@ -24,6 +24,8 @@ pub fn config(dir: &TempDir) -> ServerConfig {
         data_dir: dir.0.clone(),
         // Tests that need Zenoh configure it on their own ports.
         zenoh: Some("off".into()),
+        // The program that makes job recordings, built with the workspace's binaries.
+        viewer: Some(quill_testkit::process::binary("quill-viewer")),
         ..ServerConfig::default()
     }
 }

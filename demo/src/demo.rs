@@ -1,4 +1,4 @@
-//! `quill-server demo`: the whole loop on embedded defaults, no setup. A SQLite store in
+//! `quill-demo`: the whole loop on embedded defaults, no setup. A SQLite store in
 //! `./quill-demo/`, the HTTP server on 127.0.0.1, a loopback Zenoh peer, the bridge with the
 //! simulated Baxter (or, with `--robot panda`, a simulated Franka Emika Panda): the shipped
 //! demonstrations go up through the real HTTP API, a learning job runs (followed with a
@@ -49,12 +49,12 @@ pub struct DemoArgs {
 
 fn shipped(character: &str, demos: u8) -> Result<&'static str> {
     Ok(match (character, demos) {
-        ("u6c38", 3) => include_str!("../../../data/u6c38_n3.json"),
-        ("u6c38", 7) => include_str!("../../../data/u6c38_n7.json"),
-        ("u53e3", 3) => include_str!("../../../data/u53e3_n3.json"),
-        ("u53e3", 7) => include_str!("../../../data/u53e3_n7.json"),
-        ("u4eba", 3) => include_str!("../../../data/u4eba_n3.json"),
-        ("u4eba", 7) => include_str!("../../../data/u4eba_n7.json"),
+        ("u6c38", 3) => include_str!("../../data/u6c38_n3.json"),
+        ("u6c38", 7) => include_str!("../../data/u6c38_n7.json"),
+        ("u53e3", 3) => include_str!("../../data/u53e3_n3.json"),
+        ("u53e3", 7) => include_str!("../../data/u53e3_n7.json"),
+        ("u4eba", 3) => include_str!("../../data/u4eba_n3.json"),
+        ("u4eba", 7) => include_str!("../../data/u4eba_n7.json"),
         _ => bail!("the shipped sets have 3 or 7 demonstrations"),
     })
 }
