@@ -321,8 +321,17 @@ fn waypoints(
     let ease = EaseInOut::new(duration, settings.ease_s);
     let steps = (ease.real_duration() / dt).ceil() as usize;
     let mut sample = 0;
+    let mut previous_t = f64::NEG_INFINITY;
     for k in 0..=steps {
         let r = (k as f64 * dt).min(ease.real_duration());
+        // The end can fall a rounding error after the last grid time (or on it): one point
+        // there, not two a hair apart, whose step would need an all but infinite velocity (a
+        // valid trajectory was refused as "too fast: needs inf× more time"). The pen is at
+        // rest there (the ease-out), so the point left out is where the kept one is.
+        if offset + r <= previous_t + 1e-6 * dt {
+            continue;
+        }
+        previous_t = offset + r;
         let tau = t0 + ease.trajectory_time(r);
         while sample + 2 < trajectory.t.len() && trajectory.t[sample + 1] < tau {
             sample += 1;
@@ -673,6 +682,22 @@ mod tests {
         let plane = WritingPlane::default().frame().unwrap();
         let current = vec![-0.6, -0.5, -0.2, 1.3, 0.2, 0.9, 0.0];
         (chain, plane, current)
+    }
+
+    #[test]
+    fn the_control_grid_never_repeats_an_instant_whatever_the_duration() {
+        let (_, plane, _) = setup();
+        let settings = PlanSettings::default();
+        // Durations on a 10 ms grid, as rollouts have them: some end where the last grid
+        // time rounds up past the end (18.71 s, a composed 永口, was one).
+        for centiseconds in 50..=2000 {
+            let duration = f64::from(centiseconds) / 100.0;
+            let points = waypoints(&circle(40, 0.02, duration), &plane, &settings);
+            let repeated = points
+                .windows(2)
+                .position(|w| w[1].t - w[0].t < 1e-6 / settings.control_rate_hz);
+            assert_eq!(repeated, None, "duration {duration} s: a time repeats");
+        }
     }
 
     #[test]
