@@ -18,7 +18,8 @@ mode=${3:-guarded}
 case "$mode" in guarded | open) ;; *) echo "mode must be guarded or open, not $mode" >&2; exit 2 ;; esac
 st="$(dirname "$py")/schemathesis"
 [ -x "$st" ] || "$py" -m pip install -q schemathesis
-cargo build --release -q -p quill-server
+# `--workspace`: the features the test build resolved, so that nothing is rebuilt.
+cargo build --release -q --workspace --bin quill-server
 bin=${CARGO_TARGET_DIR:-target}/release/quill-server
 dir=$(mktemp -d)
 port=$("$py" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')

@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${1:-python3}
-cargo build --release -q -p quill-server
+# `--workspace`: the features the test build resolved, so that nothing is rebuilt.
+cargo build --release -q --workspace --bin quill-server
 bin=${CARGO_TARGET_DIR:-target}/release/quill-server
 dir=$(mktemp -d)
 port=$("$py" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
