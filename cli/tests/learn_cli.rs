@@ -33,6 +33,23 @@ fn skill_on_stdout(output: &std::process::Output) -> lfd::Skill {
     lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("a skill on stdout")
 }
 
+/// The trajectory that a successful `rollout` of `skill` with `options` wrote on standard
+/// output.
+fn rollout_on_stdout(skill: &std::path::Path, options: &[&str]) -> serde_json::Value {
+    let output = bin()
+        .arg("rollout")
+        .arg(skill)
+        .args(options)
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("a trajectory on stdout")
+}
+
 #[test]
 fn learns_the_shipped_demos_to_a_file_and_to_stdout() {
     let dir = temp_dir("ok");
@@ -172,19 +189,7 @@ fn learns_what_the_library_learns_and_rolls_it_out() {
         "the binary learns what the library does"
     );
 
-    let output = bin()
-        .args(["rollout"])
-        .arg(&skill_path)
-        .args(["--scale", "2", "--dt", "0.02"])
-        .output()
-        .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let trajectory: serde_json::Value =
-        serde_json::from_slice(&output.stdout).expect("a trajectory on stdout");
+    let trajectory = rollout_on_stdout(&skill_path, &["--scale", "2", "--dt", "0.02"]);
     assert_eq!(trajectory["rollout"], "offline");
     let expected = learned
         .rollout(&lfd::RolloutRequest {
@@ -244,19 +249,8 @@ fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
     );
 
     // Negative values are numbers, not options.
-    let output = bin()
-        .args(["rollout"])
-        .arg(&skill_path)
-        .args(["--origin", "-0.1,0.2", "--rotation", "-0.5"])
-        .output()
-        .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let trajectory: serde_json::Value =
-        serde_json::from_slice(&output.stdout).expect("a trajectory on stdout");
+    let trajectory =
+        rollout_on_stdout(&skill_path, &["--origin", "-0.1,0.2", "--rotation", "-0.5"]);
     let expected = skill
         .rollout(&lfd::RolloutRequest {
             origin: Some(vec![-0.1, 0.2]),

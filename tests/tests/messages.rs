@@ -3,14 +3,10 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use std::net::TcpListener;
-use std::process::{Command, Output};
+use std::process::Command;
 
-use quill_testkit::TempDir;
 use quill_testkit::process::binary;
-
-fn stderr_of(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
+use quill_testkit::{TempDir, run_to_failure};
 
 fn assert_no_registry_paths(message: &str) {
     assert!(
@@ -26,20 +22,18 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
     let dir = TempDir::new("port-in-use");
     let taken = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap();
-    let output = Command::new(binary("quill-server"))
-        .args([
-            "serve",
-            "--listen",
-            &addr.to_string(),
-            "--zenoh",
-            "off",
-            "--data-dir",
-        ])
-        .arg(dir.join("data"))
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = stderr_of(&output);
+    let stderr = run_to_failure(
+        &mut Command::new(binary("quill-server"))
+            .args([
+                "serve",
+                "--listen",
+                &addr.to_string(),
+                "--zenoh",
+                "off",
+                "--data-dir",
+            ])
+            .arg(dir.join("data")),
+    );
     let line = stderr.lines().last().unwrap_or_default();
     assert!(
         line.contains(&format!("cannot listen for HTTP on {addr}")) && line.contains("--listen"),
@@ -64,15 +58,13 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
         ),
     )
     .unwrap();
-    let output = Command::new(binary("quill-server"))
-        .args(["serve", "--listen", "127.0.0.1:0", "--zenoh"])
-        .arg(&config)
-        .arg("--data-dir")
-        .arg(dir.join("data2"))
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = stderr_of(&output);
+    let stderr = run_to_failure(
+        &mut Command::new(binary("quill-server"))
+            .args(["serve", "--listen", "127.0.0.1:0", "--zenoh"])
+            .arg(&config)
+            .arg("--data-dir")
+            .arg(dir.join("data2")),
+    );
     let line = stderr.lines().last().unwrap_or_default();
     assert!(
         line.contains("--zenoh off") && line.contains(&zenoh_port.to_string()),
@@ -84,12 +76,9 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
 
 #[test]
 fn an_unknown_arm_lists_every_shipped_one() {
-    let output = Command::new(binary("quill-bridge"))
-        .args(["run", "--sim", "--arm", "foo"])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = stderr_of(&output);
+    let stderr = run_to_failure(
+        &mut Command::new(binary("quill-bridge")).args(["run", "--sim", "--arm", "foo"]),
+    );
     for arm in ["\"left\"", "\"right\"", "\"panda\"", "--urdf"] {
         assert!(stderr.contains(arm), "{arm} missing: {stderr}");
     }
@@ -98,12 +87,12 @@ fn an_unknown_arm_lists_every_shipped_one() {
 
 #[test]
 fn a_missing_zenoh_file_is_named_without_registry_paths() {
-    let output = Command::new(binary("quill-bridge"))
-        .args(["run", "--sim", "--zenoh", "no-such-client.json5"])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = stderr_of(&output);
+    let stderr = run_to_failure(&mut Command::new(binary("quill-bridge")).args([
+        "run",
+        "--sim",
+        "--zenoh",
+        "no-such-client.json5",
+    ]));
     assert!(stderr.contains("no-such-client.json5"), "{stderr}");
     assert_no_registry_paths(&stderr);
 }
