@@ -23,7 +23,7 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
     let taken = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap();
     let stderr = run_to_failure(
-        &mut Command::new(binary("quill-server"))
+        Command::new(binary("quill-server"))
             .args([
                 "serve",
                 "--listen",
@@ -59,7 +59,7 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
     )
     .unwrap();
     let stderr = run_to_failure(
-        &mut Command::new(binary("quill-server"))
+        Command::new(binary("quill-server"))
             .args(["serve", "--listen", "127.0.0.1:0", "--zenoh"])
             .arg(&config)
             .arg("--data-dir")
@@ -76,9 +76,8 @@ fn a_port_in_use_names_the_address_and_the_option_to_change() {
 
 #[test]
 fn an_unknown_arm_lists_every_shipped_one() {
-    let stderr = run_to_failure(
-        &mut Command::new(binary("quill-bridge")).args(["run", "--sim", "--arm", "foo"]),
-    );
+    let stderr =
+        run_to_failure(Command::new(binary("quill-bridge")).args(["run", "--sim", "--arm", "foo"]));
     for arm in ["\"left\"", "\"right\"", "\"panda\"", "--urdf"] {
         assert!(stderr.contains(arm), "{arm} missing: {stderr}");
     }
@@ -87,7 +86,7 @@ fn an_unknown_arm_lists_every_shipped_one() {
 
 #[test]
 fn a_missing_zenoh_file_is_named_without_registry_paths() {
-    let stderr = run_to_failure(&mut Command::new(binary("quill-bridge")).args([
+    let stderr = run_to_failure(Command::new(binary("quill-bridge")).args([
         "run",
         "--sim",
         "--zenoh",
