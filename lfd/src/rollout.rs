@@ -206,6 +206,7 @@ pub(crate) fn empty_on_paper(skill: String) -> Trajectory {
         t: Vec::new(),
         p: Vec::new(),
         pen_down: Vec::new(),
+        writing: None,
     }
 }
 

@@ -249,6 +249,17 @@ impl Bus {
         Ok(())
     }
 
+    /// Sends one trajectory (a writing's part) to `robot`'s bridge, waiting for room like a
+    /// rollout.
+    pub async fn publish_trajectory(&self, robot: &str, body: &str) -> Result<(), BusError> {
+        self.session
+            .put(self.keys.robot(robot).trajectory(), body.to_string())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(err)
+    }
+
     /// Asks `robot`'s bridge to stop and hold position (`{prefix}/robots/{robot}/stop`).
     pub async fn publish_stop(&self, robot: &str) -> Result<(), BusError> {
         self.session

@@ -12,6 +12,7 @@ pub mod recording;
 pub mod robots;
 pub mod state;
 pub mod store;
+pub mod writings;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -146,6 +147,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         bus: std::sync::OnceLock::new(),
         models: std::sync::Mutex::new(std::collections::HashMap::new()),
         robots: Arc::new(robots::RobotRegistry::default()),
+        writings: writings::Writings::default(),
         recordings: state::Recordings {
             viewer: config.viewer.clone(),
             scratch: std::env::temp_dir(),

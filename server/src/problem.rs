@@ -17,6 +17,10 @@ pub struct Problem {
     pub status: u16,
     /// What exactly is wrong.
     pub detail: String,
+    /// A writing's characters that have no learned skill, every one, in the text's order
+    /// (an extension member, present only on that 422).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub missing_glyphs: Vec<String>,
 }
 
 /// An API error: status plus detail.
@@ -26,6 +30,8 @@ pub struct ApiError {
     pub status: StatusCode,
     /// What exactly is wrong.
     pub detail: String,
+    /// See [`Problem::missing_glyphs`].
+    pub missing_glyphs: Vec<String>,
 }
 
 impl ApiError {
@@ -34,6 +40,15 @@ impl ApiError {
         ApiError {
             status,
             detail: detail.into(),
+            missing_glyphs: Vec::new(),
+        }
+    }
+
+    /// 422: the characters `glyphs` of a writing have no learned skill.
+    pub fn missing_glyphs(glyphs: &[char], detail: impl Into<String>) -> Self {
+        ApiError {
+            missing_glyphs: glyphs.iter().map(char::to_string).collect(),
+            ..Self::invalid(detail)
         }
     }
 
@@ -93,6 +108,7 @@ impl IntoResponse for ApiError {
             title,
             status: self.status.as_u16(),
             detail: self.detail,
+            missing_glyphs: self.missing_glyphs,
         };
         let body = serde_json::to_string(&problem).unwrap_or_default();
         let mut response = (self.status, body).into_response();

@@ -37,6 +37,8 @@ pub struct AppState {
     pub models: Mutex<std::collections::HashMap<String, (String, Arc<Skill>)>>,
     /// The robots seen on Zenoh (empty when Zenoh is off).
     pub robots: Arc<RobotRegistry>,
+    /// The writings composed here, with the rollout id of each part.
+    pub writings: crate::writings::Writings,
     /// How job recordings are made.
     pub recordings: Recordings,
 }

@@ -310,6 +310,39 @@ impl Store {
         Ok(row.as_ref().map(Self::skill_from_row).transpose()?)
     }
 
+    /// Sets (or, with `None`, clears) the glyph a skill writes; the skill as it now is, or
+    /// `None` if there is no such skill.
+    pub async fn set_skill_glyph(
+        &self,
+        id: &str,
+        glyph: Option<&str>,
+    ) -> Result<Option<SkillRecord>, StoreError> {
+        let updated = sqlx::query("UPDATE skills SET glyph = $1 WHERE id = $2")
+            .bind(glyph.map(str::to_string))
+            .bind(id)
+            .execute(&self.pool)
+            .await?
+            .rows_affected();
+        if updated == 0 {
+            return Ok(None);
+        }
+        self.get_skill(id).await
+    }
+
+    /// The skill that writes `glyph` with the most recently learned model, if any skill that
+    /// writes it has one: the one a writing uses unless the request names another.
+    pub async fn latest_learned_skill_with_glyph(
+        &self,
+        glyph: &str,
+    ) -> Result<Option<String>, StoreError> {
+        self.text_by_key(
+            "SELECT models.skill_id FROM models JOIN skills ON skills.id = models.skill_id \
+             WHERE skills.glyph = $1 ORDER BY models.created_at DESC, models.id DESC LIMIT 1",
+            glyph,
+        )
+        .await
+    }
+
     /// Deletes a skill with its demonstrations, jobs and models; false if there was none.
     pub async fn delete_skill(&self, id: &str) -> Result<bool, StoreError> {
         let mut tx = self.begin_write().await?;

@@ -668,3 +668,172 @@ async fn a_server_without_the_viewer_says_how_to_get_recordings() {
     assert_problem(&answer, 503, "QUILL_VIEWER");
     h.stop().await;
 }
+
+/// Creates a skill that writes `glyph`, uploads `file` and learns it; returns its id.
+async fn learned_glyph(h: &Harness, glyph: &str, file: &str) -> String {
+    let c = &h.client;
+    let body = serde_json::json!({"name": glyph, "glyph": glyph}).to_string();
+    let (status, skill) = post(c, &h.url("/v1/skills"), &body).await;
+    assert_eq!(status, 201, "{skill}");
+    assert_eq!(skill["glyph"], glyph);
+    let id = skill["id"].as_str().unwrap().to_string();
+    let (status, body) = post(
+        c,
+        &h.url(&format!("/v1/skills/{id}/demos")),
+        &common::data(file),
+    )
+    .await;
+    assert_eq!(status, 201, "{body}");
+    let job = submit_job(h, &id, "{}").await;
+    let done = wait_for_job(c, &h.base, &job, Duration::from_secs(120)).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+    id
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_text_is_written_with_the_latest_learned_skill_of_each_glyph_and_every_missing_glyph_is_named()
+ {
+    let h = Harness::start("writings").await;
+    let c = &h.client;
+    let yong = learned_glyph(&h, "永", "u6c38_n3.json").await;
+    let kou = learned_glyph(&h, "口", "u53e3_n3.json").await;
+
+    // Every glyph without a learned skill, in the text's order, once each; nothing composed.
+    let missing = post(c, &h.url("/v1/writings"), r#"{"text": "永人口x人"}"#).await;
+    assert_problem(&missing, 422, "'人', 'x'");
+    assert_eq!(missing.1["missing_glyphs"], serde_json::json!(["人", "x"]));
+    // A skill without a model does not write its glyph either.
+    let (status, unlearned) =
+        post(c, &h.url("/v1/skills"), r#"{"name": "ren", "glyph": "人"}"#).await;
+    assert_eq!(status, 201, "{unlearned}");
+    let still = post(c, &h.url("/v1/writings"), r#"{"text": "人"}"#).await;
+    assert_eq!(
+        still.1["missing_glyphs"],
+        serde_json::json!(["人"]),
+        "{}",
+        still.1
+    );
+
+    let request = r#"{"text": "永 口\n口", "layout": {"origin": [0.02, 0.2], "box": 0.03}}"#;
+    let (status, written) = post(c, &h.url("/v1/writings"), request).await;
+    assert_eq!(status, 200, "{written}");
+    let parts = written["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 1);
+    assert_eq!(parts[0]["format"], "quill.trajectory/1");
+    assert!(
+        parts[0].get("writing").is_none(),
+        "a writing of one part is a plain trajectory"
+    );
+    let characters = written["characters"].as_array().unwrap();
+    let glyphs: Vec<&str> = characters
+        .iter()
+        .map(|c| c["glyph"].as_str().unwrap())
+        .collect();
+    assert_eq!(glyphs, ["永", "口", "口"]);
+    // The space advanced one box (3 cm + 5 mm), the line break went down one line (4 cm).
+    let corner = |k: usize, d: usize| characters[k]["box_min"][d].as_f64().unwrap();
+    assert!(
+        (corner(1, 0) - corner(0, 0) - 0.07).abs() < 1e-9,
+        "{written}"
+    );
+    assert!(
+        (corner(0, 1) - corner(2, 1) - 0.04).abs() < 1e-9,
+        "{written}"
+    );
+    assert_eq!(characters[0]["skill"], yong.as_str());
+    assert_eq!(characters[1]["skill"], kou.as_str());
+    let id = written["writing"].as_str().unwrap();
+    let (status, stored) = get(c, &h.url(&format!("/v1/writings/{id}"))).await;
+    assert_eq!(status, 200, "{stored}");
+    assert_eq!(stored["state"], "composed");
+    assert_eq!(stored["text"], "永 口\n口");
+    assert_eq!(stored["parts"][0]["rollout"], parts[0]["rollout"]);
+    assert_eq!(stored["characters"], written["characters"]);
+
+    // The latest learned skill of a glyph writes it, unless the request names one.
+    let newer = learned_glyph(&h, "永", "u6c38_n7.json").await;
+    let (_, latest) = post(c, &h.url("/v1/writings"), r#"{"text": "永"}"#).await;
+    assert_eq!(latest["characters"][0]["skill"], newer.as_str(), "{latest}");
+    let named = serde_json::json!({"text": "永", "skills": {"永": yong}}).to_string();
+    let (status, chosen) = post(c, &h.url("/v1/writings"), &named).await;
+    assert_eq!(status, 200, "{chosen}");
+    assert_eq!(chosen["characters"][0]["skill"], yong.as_str());
+    // A skill's glyph can be changed: 口's skill now writes 人 (and no longer 口).
+    let response = c
+        .patch(h.url(&format!("/v1/skills/{kou}")))
+        .header("content-type", "application/json")
+        .body(r#"{"glyph": "人"}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    let (_, listed) = get(c, &h.url("/v1/skills?glyph=%E4%BA%BA")).await;
+    let listed: Vec<&str> = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_str().unwrap())
+        .collect();
+    assert!(listed.contains(&kou.as_str()), "{listed:?}");
+    let (status, swapped) = post(c, &h.url("/v1/writings"), r#"{"text": "人"}"#).await;
+    assert_eq!(status, 200, "{swapped}");
+    assert_eq!(swapped["characters"][0]["skill"], kou.as_str());
+    let gone = post(c, &h.url("/v1/writings"), r#"{"text": "口"}"#).await;
+    assert_eq!(gone.1["missing_glyphs"], serde_json::json!(["口"]));
+
+    // What is wrong with a request is said.
+    for (body, word) in [
+        (r#"{"text": ""}"#, "1 to 2000"),
+        (
+            r#"{"text": "永", "skills": {"永口": "x"}}"#,
+            "one character",
+        ),
+        (
+            r#"{"text": "永", "skills": {"永": "nope"}}"#,
+            "no such skill",
+        ),
+        (r#"{"text": "永", "layout": {"box": -1}}"#, "`box`"),
+        (r#"{"text": "永", "layout": {"size": 1}}"#, "size"),
+        (r#"{"text": "永", "duration": 1000}"#, "duration"),
+        (r#"{"text": "永", "robot": "a b"}"#, "`robot`"),
+        (r#"{"text": "   "}"#, "no character"),
+    ] {
+        assert_problem(&post(c, &h.url("/v1/writings"), body).await, 422, word);
+    }
+    assert_problem(
+        &post(
+            c,
+            &h.url("/v1/writings"),
+            r#"{"text": "永", "robot": "r1"}"#,
+        )
+        .await,
+        409,
+        "Zenoh is off",
+    );
+    let (status, _) = get(c, &h.url("/v1/writings/nope")).await;
+    assert_eq!(status, 404);
+    for (body, status, word) in [
+        (r#"{}"#, 422, "glyph"),
+        (r#"{"glyph": "\u0007"}"#, 422, "control"),
+    ] {
+        let response = c
+            .patch(h.url(&format!("/v1/skills/{kou}")))
+            .header("content-type", "application/json")
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(response.status().as_u16(), status, "{body}");
+        let text = response.text().await.unwrap();
+        assert!(text.contains(word), "{text}");
+    }
+    let response = c
+        .patch(h.url("/v1/skills/nope"))
+        .header("content-type", "application/json")
+        .body(r#"{"glyph": null}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 404);
+    h.stop().await;
+}

@@ -225,6 +225,7 @@ pub fn circle(samples: usize, radius: f64, duration: f64) -> quill_wire::Traject
         rollout: format!("circle-{samples}"),
         frame: "paper".into(),
         pen_down: vec![true; samples],
+        writing: None,
         t,
         p,
     }

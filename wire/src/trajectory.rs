@@ -41,6 +41,26 @@ pub struct Trajectory {
     /// Whether the pen touches the paper at each sample; all down when absent.
     #[serde(default)]
     pub pen_down: Vec<bool>,
+    /// Where it stands in a writing of several parts; absent for a rollout, or a writing of
+    /// one part.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub writing: Option<WritingPart>,
+}
+
+/// The most parts one writing may have.
+pub const MAX_WRITING_PARTS: usize = 64;
+
+/// A part of a writing (`POST /v1/writings`) too long for one trajectory: a bridge waits for
+/// every part, checks them all before the first moves, and writes them back to back.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WritingPart {
+    /// The writing's id (1 to 64 characters).
+    pub writing: String,
+    /// This part, from 0.
+    pub part: usize,
+    /// How many parts the writing has (2 to [`MAX_WRITING_PARTS`]).
+    pub parts: usize,
 }
 
 impl Trajectory {
@@ -111,6 +131,21 @@ impl Trajectory {
             }
             if let Some(d) = self.p[i].iter().position(|v| !v.is_finite()) {
                 return Err(PayloadError(format!("p[{i}][{d}] is not finite")));
+            }
+        }
+        if let Some(part) = &self.writing {
+            let id = part.writing.chars().count();
+            if !(1..=64).contains(&id) || part.part >= part.parts {
+                return Err(PayloadError(format!(
+                    "writing: part {} of {} of writing {:?} is not a part (parts count from 0; the id has 1 to 64 characters)",
+                    part.part, part.parts, part.writing
+                )));
+            }
+            if !(2..=MAX_WRITING_PARTS).contains(&part.parts) {
+                return Err(PayloadError(format!(
+                    "writing: {} parts; a writing in parts has 2 to {MAX_WRITING_PARTS}",
+                    part.parts
+                )));
             }
         }
         let duration = self.duration_s();

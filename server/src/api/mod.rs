@@ -11,6 +11,7 @@ pub mod robots;
 pub mod skills;
 pub mod studio;
 pub mod upload_schema;
+pub mod writings;
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -38,7 +39,9 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize, guarded: bool) -> Rou
         )
         .route(
             "/v1/skills/{id}",
-            get(skills::get_skill).delete(skills::delete_skill),
+            get(skills::get_skill)
+                .patch(skills::update_skill)
+                .delete(skills::delete_skill),
         )
         .route(
             "/v1/skills/{id}/demos",
@@ -51,6 +54,8 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize, guarded: bool) -> Rou
         .route("/v1/skills/{id}/jobs", post(jobs::start_job))
         .route("/v1/skills/{id}/model", get(skills::get_model))
         .route("/v1/skills/{id}/rollouts", post(skills::rollout))
+        .route("/v1/writings", post(writings::create_writing))
+        .route("/v1/writings/{writing}", get(writings::get_writing))
         .route("/v1/jobs/{job}", get(jobs::get_job))
         // A custom method, not DELETE: a cancelled job stays readable with its final state.
         .route("/v1/jobs/{job}/cancel", post(jobs::cancel_job))

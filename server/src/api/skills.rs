@@ -124,6 +124,41 @@ pub(crate) async fn get_skill(
     Ok(Json(skill_or_404(&state, &id).await?).into_response())
 }
 
+/// A change to a skill: the glyph it writes.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UpdateSkill {
+    /// The character the skill writes (1 to 16 characters, no control character), or null
+    /// to clear it. Required: an empty change is not taken for a clearing.
+    #[schema(min_length = 1, max_length = 16)]
+    #[serde(deserialize_with = "Option::deserialize")]
+    glyph: Option<String>,
+}
+
+/// Set the glyph a skill writes
+#[utoipa::path(patch, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")), request_body = UpdateSkill,
+    responses((status = 200, description = "The skill as it now is", body = crate::store::SkillRecord),
+              (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 404, description = "Not found", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
+pub(crate) async fn update_skill(
+    State(state): Shared,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: UpdateSkill = parse_json(&body(raw)?, "the change")?;
+    let glyph = request.glyph.as_deref().map(str::trim);
+    if let Some(glyph) = glyph
+        && !is_glyph(glyph)
+    {
+        return Err(ApiError::invalid(
+            "`glyph` must have 1 to 16 characters (the character the skill writes, like \"永\"), none of them a control character; null clears it",
+        ));
+    }
+    let skill = state.store.set_skill_glyph(&id, glyph).await?;
+    Ok(Json(ApiError::found(skill, "skill", &id)?).into_response())
+}
+
 /// Delete a skill
 #[utoipa::path(delete, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 204, description = "Deleted with its demos, jobs and models"), (status = 404, description = "Not found", body = problem::Problem)))]

@@ -1,0 +1,450 @@
+//! Writings: a text composed from the learned characters (`lfd::writing`), sent to a robot
+//! as one trajectory (or, when it is longer than one trajectory may hold, as consecutive
+//! parts the bridge checks together and writes back to back), and where the robot stands in
+//! it.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use lfd::Skill;
+use lfd::writing::{Layout, PlacedCharacter, Timing, WritingError};
+use quill_wire::WritingPart;
+use serde::{Deserialize, Serialize};
+
+use super::request::{body, parse_json, require_json};
+use super::skills::latest_skill;
+use crate::problem::{self, ApiError};
+use crate::robots::{RolloutOutcome, Verdict};
+use crate::state::{AppState, Shared};
+use crate::writings::{SentPart, Writing};
+
+/// The longest text one writing takes, in characters (line breaks and spaces included).
+pub const MAX_TEXT_CHARS: usize = 2000;
+
+/// A writing request.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WritingBody {
+    /// What to write (1 to 2000 characters): spaces advance one box, `\n` starts a new line
+    /// (or column).
+    #[schema(min_length = 1, max_length = 2000)]
+    text: String,
+    /// Where the characters go, in metres on the paper: `{origin: [x, y], box, spacing,
+    /// line_height, max_width, direction}` (`horizontal`, or `vertical`: columns top to
+    /// bottom, read right to left). Every field has a default (origin [0, 0], 3 cm boxes
+    /// 5 mm apart, lines 4 cm apart, no wrapping, horizontal).
+    #[serde(default)]
+    #[schema(value_type = Object)]
+    layout: Layout,
+    /// The skill to write a glyph with, by glyph (`{"永": "SKILL_ID"}`); any other glyph is
+    /// written with the latest learned skill that writes it.
+    #[serde(default)]
+    skills: BTreeMap<String, String>,
+    /// Duration factor: 2 writes twice as slowly (0.05 to 100).
+    duration: Option<f64>,
+    /// Sample step (s); each skill's own by default.
+    dt: Option<f64>,
+    /// Robot whose bridge should write it.
+    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
+    robot: Option<String>,
+}
+
+/// A character's place in a writing, as the API shows it.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct CharacterPlace {
+    /// The character.
+    glyph: String,
+    /// Its position in the text (characters from 0).
+    index: usize,
+    /// The line (or column) it is on, from 0.
+    line: usize,
+    /// The part it is written in, from 0.
+    part: usize,
+    /// Its box's lower-left corner on the paper (m).
+    box_min: [f64; 2],
+    /// Its box's upper-right corner (m).
+    box_max: [f64; 2],
+    /// When its first sample is written, s from its part's start.
+    t_start: f64,
+    /// When its last sample is written, s from its part's start.
+    t_end: f64,
+    /// The skill it was written with.
+    skill: String,
+}
+
+impl CharacterPlace {
+    fn new(placed: &PlacedCharacter, skills: &[(char, String)]) -> Self {
+        CharacterPlace {
+            glyph: placed.glyph.to_string(),
+            index: placed.index,
+            line: placed.line,
+            part: placed.part,
+            box_min: placed.box_min,
+            box_max: placed.box_max,
+            t_start: placed.t_start,
+            t_end: placed.t_end,
+            skill: skills
+                .iter()
+                .find(|(g, _)| *g == placed.glyph)
+                .map(|(_, s)| s.clone())
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// A composed writing.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct Composed {
+    /// The writing's id (`GET /v1/writings/{writing}`).
+    writing: String,
+    /// The trajectories (quill.trajectory/1), to be written one after the other: one unless
+    /// the text was cut at line ends to fit.
+    #[schema(value_type = Vec<Object>)]
+    parts: Vec<quill_wire::Trajectory>,
+    /// Every written character with its box, in the text's order.
+    characters: Vec<CharacterPlace>,
+}
+
+/// The skill each glyph of `text` is written with: the one `named` gives it, else the latest
+/// learned skill that writes it. Every glyph without one is listed in a single 422.
+async fn skills_for(
+    state: &AppState,
+    text: &str,
+    named: &BTreeMap<String, String>,
+) -> Result<Vec<(char, String, Arc<Skill>)>, ApiError> {
+    let mut named_by_glyph: HashMap<char, &str> = HashMap::new();
+    for (glyph, skill) in named {
+        let mut chars = glyph.chars();
+        match (chars.next(), chars.next()) {
+            (Some(g), None) if !g.is_whitespace() => {
+                named_by_glyph.insert(g, skill.as_str());
+            }
+            _ => {
+                return Err(ApiError::invalid(format!(
+                    "`skills` key {glyph:?} must be one character of the text (not a space)"
+                )));
+            }
+        }
+    }
+    let mut glyphs: Vec<char> = Vec::new();
+    for glyph in text.chars().filter(|c| !c.is_whitespace()) {
+        if !glyphs.contains(&glyph) {
+            glyphs.push(glyph);
+        }
+    }
+    let mut found = Vec::with_capacity(glyphs.len());
+    let mut missing = Vec::new();
+    for glyph in glyphs {
+        let id = match named_by_glyph.get(&glyph) {
+            Some(id) => {
+                super::skills::skill_or_404(state, id).await.map_err(|_| {
+                    ApiError::invalid(format!(
+                        "`skills` names skill `{id}` for {glyph:?}, and there is no such skill"
+                    ))
+                })?;
+                state
+                    .store
+                    .latest_model_id(id)
+                    .await?
+                    .map(|_| id.to_string())
+            }
+            None => {
+                state
+                    .store
+                    .latest_learned_skill_with_glyph(&glyph.to_string())
+                    .await?
+            }
+        };
+        match id {
+            Some(id) => found.push((glyph, id)),
+            None => missing.push(glyph),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(ApiError::missing_glyphs(
+            &missing,
+            WritingError::MissingGlyphs(missing.clone()).to_string(),
+        ));
+    }
+    let mut out = Vec::with_capacity(found.len());
+    for (glyph, id) in found {
+        let skill = latest_skill(state, &id).await?;
+        out.push((glyph, id, skill));
+    }
+    Ok(out)
+}
+
+/// Write a text
+#[utoipa::path(post, path = "/v1/writings", tag = "writings", request_body = WritingBody,
+    responses((status = 200, description = "The text composed from the learned characters: its parts and where each character went", body = Composed),
+              (status = 202, description = "Sent to `robot`, with `Location: /v1/writings/{writing}`, where the robot's progress through it can be read", body = Composed),
+              (status = 404, description = "Not found", body = problem::Problem),
+              (status = 409, description = "Zenoh is off, so no robot can be reached", body = problem::Problem),
+              (status = 422, description = "Invalid content; a text with characters that have no learned skill lists every one in `missing_glyphs`", body = problem::Problem),
+              (status = 503, description = "Unavailable", body = problem::Problem)))]
+pub(crate) async fn create_writing(
+    State(state): Shared,
+    headers: HeaderMap,
+    raw: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    require_json(&headers)?;
+    let request: WritingBody = parse_json(&body(raw)?, "the writing request")?;
+    let length = request.text.chars().count();
+    if !(1..=MAX_TEXT_CHARS).contains(&length) {
+        return Err(ApiError::invalid(format!(
+            "`text` has {length} characters; a writing takes 1 to {MAX_TEXT_CHARS}"
+        )));
+    }
+    if let Some(robot) = &request.robot
+        && !crate::robots::is_robot_name(robot)
+    {
+        return Err(ApiError::invalid(
+            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
+        ));
+    }
+    if request.robot.is_some() && state.bus.get().is_none() {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "Zenoh is off on this server (`--zenoh off`), so the writing cannot reach a robot; leave `robot` out for the trajectories alone",
+        ));
+    }
+    let skills = skills_for(&state, &request.text, &request.skills).await?;
+    let timing = Timing {
+        duration: request.duration,
+        dt: request.dt,
+    };
+    let text = request.text.clone();
+    let layout = request.layout.clone();
+    let by_glyph: Vec<(char, Arc<Skill>)> =
+        skills.iter().map(|(g, _, s)| (*g, Arc::clone(s))).collect();
+    // Up to 2000 rollouts of about a millisecond each: off the async workers.
+    let composed = tokio::task::spawn_blocking(move || {
+        lfd::writing::compose(
+            &text,
+            &layout,
+            |glyph| {
+                by_glyph
+                    .iter()
+                    .find(|(g, _)| *g == glyph)
+                    .map(|(_, s)| s.as_ref())
+            },
+            timing,
+        )
+    })
+    .await
+    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+    .map_err(|e| match &e {
+        WritingError::MissingGlyphs(missing) => ApiError::missing_glyphs(missing, e.to_string()),
+        _ => ApiError::invalid(e.to_string()),
+    })?;
+    if composed.parts.len() > quill_wire::MAX_WRITING_PARTS {
+        return Err(ApiError::invalid(format!(
+            "the text needs {} trajectories, over the limit of {}: write it in several requests, or raise `dt`",
+            composed.parts.len(),
+            quill_wire::MAX_WRITING_PARTS
+        )));
+    }
+    let id = crate::store::new_id();
+    let count = composed.parts.len();
+    let mut parts = composed.parts;
+    for (k, part) in parts.iter_mut().enumerate() {
+        part.rollout = crate::store::new_id();
+        part.writing = (count > 1).then(|| WritingPart {
+            writing: id.clone(),
+            part: k,
+            parts: count,
+        });
+    }
+    let glyph_skills: Vec<(char, String)> =
+        skills.iter().map(|(g, s, _)| (*g, s.clone())).collect();
+    let writing = Writing {
+        id: id.clone(),
+        text: request.text.clone(),
+        robot: request.robot.clone(),
+        created_ms: crate::store::now_ms(),
+        parts: parts
+            .iter()
+            .map(|p| SentPart {
+                rollout: p.rollout.clone(),
+                samples: p.t.len(),
+                duration_s: p.duration_s(),
+            })
+            .collect(),
+        characters: composed.characters,
+        skills: glyph_skills,
+    };
+    let characters = writing
+        .characters
+        .iter()
+        .map(|c| CharacterPlace::new(c, &writing.skills))
+        .collect();
+    state.writings.insert(writing);
+    state.rollouts.fetch_add(count as u64, Ordering::Relaxed);
+    if let (Some(robot), Some(bus)) = (&request.robot, state.bus.get()) {
+        // In order, each noted before it is published, so that the bridge's answer always
+        // finds it; the bridge waits for every part before the first moves.
+        for part in &parts {
+            state
+                .robots
+                .sent(robot, &part.rollout, crate::store::now_ms());
+            let body = serde_json::to_string(part)
+                .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+            bus.publish_trajectory(robot, &body).await.map_err(|e| {
+                ApiError::new(
+                    StatusCode::SERVICE_UNAVAILABLE,
+                    format!("the writing was composed but could not be published: {e}"),
+                )
+            })?;
+        }
+    }
+    let response = Composed {
+        writing: id.clone(),
+        parts,
+        characters,
+    };
+    Ok(match &request.robot {
+        Some(_) => (
+            StatusCode::ACCEPTED,
+            [(header::LOCATION, format!("/v1/writings/{id}"))],
+            Json(response),
+        )
+            .into_response(),
+        None => Json(response).into_response(),
+    })
+}
+
+/// Where a writing sent to a robot stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum WritingState {
+    /// Composed only: no robot was named.
+    Composed,
+    /// Sent; the bridge has not accepted every part yet.
+    Pending,
+    /// The robot writes it: `writing_part` says which part.
+    Writing,
+    /// Every part was written to the end.
+    Done,
+    /// A part was refused: nothing moved (the bridge checks every part before the first).
+    Rejected,
+    /// Stopped before the end.
+    Stopped,
+}
+
+/// One part of a writing and the robot's outcome for it.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct PartStatus {
+    /// The rollout id its trajectory carries (`GET /v1/robots/{robot}/rollouts/{rollout}`).
+    rollout: String,
+    /// Its samples.
+    samples: usize,
+    /// First to last sample, s.
+    duration_s: f64,
+    /// The bridge's outcome for it, once sent to a robot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    outcome: Option<RolloutOutcome>,
+}
+
+/// A writing and where the robot stands in it.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct WritingStatus {
+    /// Identifier.
+    writing: String,
+    /// The text.
+    text: String,
+    /// The robot it was sent to.
+    robot: Option<String>,
+    /// When it was composed (ms since the Unix epoch).
+    created_ms: i64,
+    /// Where it stands.
+    state: WritingState,
+    /// The part being written, from 0, while `writing`.
+    writing_part: Option<usize>,
+    /// Its parts.
+    parts: Vec<PartStatus>,
+    /// Every written character with its box.
+    characters: Vec<CharacterPlace>,
+}
+
+fn state_of(parts: &[PartStatus], robot: bool) -> (WritingState, Option<usize>) {
+    use quill_wire::BridgeState;
+    if !robot {
+        return (WritingState::Composed, None);
+    }
+    let outcomes: Vec<Option<&RolloutOutcome>> = parts.iter().map(|p| p.outcome.as_ref()).collect();
+    if outcomes
+        .iter()
+        .any(|o| o.is_some_and(|o| o.verdict == Verdict::Rejected))
+    {
+        return (WritingState::Rejected, None);
+    }
+    if outcomes
+        .iter()
+        .any(|o| o.is_some_and(|o| o.state == Some(BridgeState::Stopped)))
+    {
+        return (WritingState::Stopped, None);
+    }
+    let done = |o: &Option<&RolloutOutcome>| o.is_some_and(|o| o.state == Some(BridgeState::Done));
+    if outcomes.iter().all(done) {
+        return (WritingState::Done, None);
+    }
+    let first_open = outcomes.iter().position(|o| !done(o));
+    match first_open.and_then(|k| outcomes[k]) {
+        Some(o)
+            if matches!(
+                o.state,
+                Some(BridgeState::Executing | BridgeState::Accepted)
+            ) =>
+        {
+            (WritingState::Writing, first_open)
+        }
+        _ if first_open.is_some_and(|k| k > 0) => (WritingState::Writing, first_open),
+        _ => (WritingState::Pending, None),
+    }
+}
+
+/// A writing and the robot's progress through it
+#[utoipa::path(get, path = "/v1/writings/{writing}", tag = "writings", params(("writing" = String, Path, description = "writing id")),
+    responses((status = 200, description = "The writing, which part the robot is writing, and the bridge's outcome for each part", body = WritingStatus),
+              (status = 404, description = "Not found (or forgotten: the latest 1024 writings are kept)", body = problem::Problem)))]
+pub(crate) async fn get_writing(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Json<WritingStatus>, ApiError> {
+    let writing = ApiError::found(state.writings.get(&id), "writing", &id)?;
+    let parts: Vec<PartStatus> = writing
+        .parts
+        .iter()
+        .map(|part| PartStatus {
+            rollout: part.rollout.clone(),
+            samples: part.samples,
+            duration_s: part.duration_s,
+            outcome: writing
+                .robot
+                .as_ref()
+                .and_then(|robot| state.robots.outcome(robot, &part.rollout)),
+        })
+        .collect();
+    let (writing_state, writing_part) = state_of(&parts, writing.robot.is_some());
+    Ok(Json(WritingStatus {
+        writing: writing.id.clone(),
+        text: writing.text.clone(),
+        robot: writing.robot.clone(),
+        created_ms: writing.created_ms,
+        state: writing_state,
+        writing_part,
+        characters: writing
+            .characters
+            .iter()
+            .map(|c| CharacterPlace::new(c, &writing.skills))
+            .collect(),
+        parts,
+    }))
+}
