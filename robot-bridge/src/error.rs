@@ -157,6 +157,10 @@ pub enum Rejection {
     /// Nothing on the robot's side takes the trajectory (no ROS 2 controller subscribes).
     #[error("controller: {0}")]
     NoController(String),
+    /// A part of a writing that cannot be written: it came alone, late or twice, or it (or
+    /// another part of its writing) failed a check.
+    #[error("writing: {0}")]
+    Writing(String),
 }
 
 /// The bridge (or simulator, or teacher) could not run.

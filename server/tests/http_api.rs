@@ -720,10 +720,9 @@ async fn a_text_is_written_with_the_latest_learned_skill_of_each_glyph_and_every
     let parts = written["parts"].as_array().unwrap();
     assert_eq!(parts.len(), 1);
     assert_eq!(parts[0]["format"], "quill.trajectory/1");
-    assert!(
-        parts[0].get("writing").is_none(),
-        "a writing of one part is a plain trajectory"
-    );
+    // The bridge is told which writing it is, and where each character goes.
+    assert_eq!(parts[0]["writing"]["parts"], 1);
+    assert_eq!(parts[0]["writing"]["characters"][2]["glyph"], "口");
     let characters = written["characters"].as_array().unwrap();
     let glyphs: Vec<&str> = characters
         .iter()

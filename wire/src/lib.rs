@@ -26,6 +26,6 @@ pub use keys::{Key, KeySpace, RobotKeys};
 pub use pen::PenSample;
 pub use status::{BridgeState, PlanReport, StatusEvent};
 pub use trajectory::{
-    MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_DURATION_S, MAX_TRAJECTORY_SAMPLES, MAX_WRITING_PARTS,
-    TRAJECTORY_FORMAT, Trajectory, WritingPart,
+    CharacterBox, MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_DURATION_S, MAX_TRAJECTORY_SAMPLES,
+    MAX_WRITING_PARTS, TRAJECTORY_FORMAT, Trajectory, WritingPart,
 };

@@ -41,8 +41,7 @@ pub struct Trajectory {
     /// Whether the pen touches the paper at each sample; all down when absent.
     #[serde(default)]
     pub pen_down: Vec<bool>,
-    /// Where it stands in a writing of several parts; absent for a rollout, or a writing of
-    /// one part.
+    /// The writing it is (part of); absent for a rollout.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub writing: Option<WritingPart>,
 }
@@ -50,17 +49,50 @@ pub struct Trajectory {
 /// The most parts one writing may have.
 pub const MAX_WRITING_PARTS: usize = 64;
 
-/// A part of a writing (`POST /v1/writings`) too long for one trajectory: a bridge waits for
-/// every part, checks them all before the first moves, and writes them back to back.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// A trajectory that writes (part of) a text (`POST /v1/writings`). A bridge waits for
+/// every part of a writing, checks them all before the first moves, writes them back to
+/// back, and names the character when it refuses one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WritingPart {
     /// The writing's id (1 to 64 characters).
     pub writing: String,
     /// This part, from 0.
     pub part: usize,
-    /// How many parts the writing has (2 to [`MAX_WRITING_PARTS`]).
+    /// How many parts the writing has (1 to [`MAX_WRITING_PARTS`]).
     pub parts: usize,
+    /// The characters this part writes, with their boxes.
+    #[serde(default)]
+    pub characters: Vec<CharacterBox>,
+}
+
+/// Where one character of a writing goes on the paper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CharacterBox {
+    /// The character.
+    pub glyph: String,
+    /// Its position in the text (characters from 0).
+    pub index: usize,
+    /// Its box's lower-left corner on the paper (m).
+    pub box_min: [f64; 2],
+    /// Its box's upper-right corner (m).
+    pub box_max: [f64; 2],
+}
+
+impl WritingPart {
+    /// The character whose box is nearest the paper point `(x, y)` (m): the one a refusal
+    /// at that point is about.
+    pub fn character_at(&self, x: f64, y: f64) -> Option<&CharacterBox> {
+        let distance = |c: &CharacterBox| {
+            let dx = (c.box_min[0] - x).max(x - c.box_max[0]).max(0.0);
+            let dy = (c.box_min[1] - y).max(y - c.box_max[1]).max(0.0);
+            dx.hypot(dy)
+        };
+        self.characters
+            .iter()
+            .min_by(|a, b| distance(a).total_cmp(&distance(b)))
+    }
 }
 
 impl Trajectory {
@@ -135,15 +167,19 @@ impl Trajectory {
         }
         if let Some(part) = &self.writing {
             let id = part.writing.chars().count();
-            if !(1..=64).contains(&id) || part.part >= part.parts {
+            let boxes_finite = part
+                .characters
+                .iter()
+                .all(|c| c.box_min.iter().chain(&c.box_max).all(|v| v.is_finite()));
+            if !(1..=64).contains(&id) || part.part >= part.parts || !boxes_finite {
                 return Err(PayloadError(format!(
-                    "writing: part {} of {} of writing {:?} is not a part (parts count from 0; the id has 1 to 64 characters)",
+                    "writing: part {} of {} of writing {:?} is not a part (parts count from 0; the id has 1 to 64 characters; boxes are finite)",
                     part.part, part.parts, part.writing
                 )));
             }
-            if !(2..=MAX_WRITING_PARTS).contains(&part.parts) {
+            if !(1..=MAX_WRITING_PARTS).contains(&part.parts) {
                 return Err(PayloadError(format!(
-                    "writing: {} parts; a writing in parts has 2 to {MAX_WRITING_PARTS}",
+                    "writing: {} parts; a writing has 1 to {MAX_WRITING_PARTS}",
                     part.parts
                 )));
             }

@@ -9,3 +9,4 @@ pub mod server_watch;
 pub mod sim;
 pub(crate) mod stoppable;
 pub mod teach;
+pub(crate) mod writing;

@@ -24,6 +24,7 @@ use crate::io::ros2::{
     Follower, JointStateMessage, Outcome, Ros2Link, hold_message, trajectory_message,
 };
 use crate::io::stoppable::Stoppable;
+use crate::io::writing::{Assembly, plan_writing};
 use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::planning::executor::{Executor, State, StatusEvent};
 use crate::planning::plan::{JointPlan, plan};
@@ -270,6 +271,9 @@ fn trajectory_id(trajectory: &Trajectory, counter: &mut u64) -> String {
 
 type Planning = tokio::task::JoinHandle<(String, Result<JointPlan, Rejection>)>;
 
+/// Every part of a writing planned, in order.
+type WritingPlanning = tokio::task::JoinHandle<Vec<(String, Result<JointPlan, Rejection>)>>;
+
 async fn run(
     session: zenoh::Session,
     ros1_session: Option<zenoh::Session>,
@@ -291,6 +295,10 @@ async fn run(
     );
     let mut queue: VecDeque<(String, Trajectory)> = VecDeque::new();
     let mut planning: Option<Planning> = None;
+    // A writing's parts: gathered, then planned together, then run one after the other.
+    let mut assembly: Option<Assembly> = None;
+    let mut writing_planning: Option<WritingPlanning> = None;
+    let mut writing_ready: VecDeque<(String, JointPlan)> = VecDeque::new();
     // A trajectory a ROS 2 controller executes, and when it was sent.
     let mut following: Option<(Follower, Instant)> = None;
     let ros2_mode = config.ros2.enabled.then_some(config.ros2.mode);
@@ -317,7 +325,38 @@ async fn run(
                     }
                 };
                 let id = trajectory_id(&trajectory, &mut counter);
-                if executor.is_busy() || planning.is_some() || following.is_some() {
+                // A later part of the writing being gathered joins it, whatever else runs.
+                if let (Some(gathering), Some(part)) = (assembly.as_mut(), trajectory.writing.as_ref())
+                    && part.writing == gathering.writing()
+                {
+                    match gathering.add(id.clone(), trajectory) {
+                        Err(rejection) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
+                        Ok(()) if gathering.is_complete() => {
+                            if let Some(complete) = assembly.take() {
+                                writing_planning = start_writing_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, complete, &session, &keys).await;
+                            }
+                        }
+                        Ok(()) => {}
+                    }
+                    continue;
+                }
+                let busy = executor.is_busy() || planning.is_some() || following.is_some()
+                    || assembly.is_some() || writing_planning.is_some() || !writing_ready.is_empty();
+                if trajectory.writing.as_ref().is_some_and(|p| p.parts > 1) {
+                    // A writing in parts is never queued: it is checked whole, from the
+                    // posture the arm is in when its last part arrives.
+                    if busy {
+                        let running = executor.running_id().or(following.as_ref().map(|(f, _)| f.id())).unwrap_or("(planning)").to_string();
+                        publish_status(&session, &keys, &StatusEvent::rejected(&id, Rejection::Busy(running))).await;
+                        continue;
+                    }
+                    match Assembly::begin(id.clone(), trajectory) {
+                        Ok(gathering) => assembly = Some(gathering),
+                        Err(rejection) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
+                    }
+                    continue;
+                }
+                if busy {
                     match config.busy {
                         BusyPolicy::Reject => {
                             let running = executor
@@ -335,6 +374,31 @@ async fn run(
                     continue;
                 }
                 planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
+            }
+            planned = wait_for_writing(&mut writing_planning), if writing_planning.is_some() => {
+                writing_planning = None;
+                match planned {
+                    Ok(plans) => {
+                        let refused = plans.iter().any(|(_, result)| result.is_err());
+                        let mut plans = plans.into_iter();
+                        if refused {
+                            for (id, result) in plans {
+                                if let Err(rejection) = result {
+                                    publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await;
+                                }
+                            }
+                        } else if let Some((first, Ok(plan))) = plans.next() {
+                            for (id, result) in plans {
+                                if let Ok(plan) = result {
+                                    publish_status(&session, &keys, &StatusEvent::new(State::Queued, &id, 0.0)).await;
+                                    writing_ready.push_back((id, plan));
+                                }
+                            }
+                            planning = Some(tokio::spawn(async move { (first, Ok(plan)) }));
+                        }
+                    }
+                    Err(e) => tracing::error!(error = %e, "planning task failed"),
+                }
             }
             finished = wait_for(&mut planning), if planning.is_some() => {
                 planning = None;
@@ -366,8 +430,15 @@ async fn run(
                     if following.is_none() {
                         executor.request_stop("stop requested");
                     }
-                    for (id, _) in queue.drain(..) {
+                    let waiting: Vec<String> = queue.drain(..).map(|(id, _)| id)
+                        .chain(writing_ready.drain(..).map(|(id, _)| id))
+                        .chain(assembly.take().map(|a| a.ids()).unwrap_or_default())
+                        .collect();
+                    for id in waiting {
                         publish_status(&session, &keys, &StatusEvent { reason: Some("stop requested".into()), ..StatusEvent::new(State::Stopped, &id, 0.0) }).await;
+                    }
+                    if let Some(p) = writing_planning.take() {
+                        p.abort();
                     }
                     if let Some(p) = planning.take() {
                         p.abort();
@@ -426,7 +497,19 @@ async fn run(
                 for event in &tick.events {
                     publish_status(&session, &keys, event).await;
                 }
-                if done && planning.is_none() && let Some((id, trajectory)) = queue.pop_front() {
+                if assembly.as_ref().is_some_and(Assembly::is_overdue)
+                    && let Some(overdue) = assembly.take()
+                {
+                    let rejection = Rejection::Writing(overdue.missing());
+                    for id in overdue.ids() {
+                        publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await;
+                    }
+                }
+                // The next part of a writing starts on the tick its predecessor ends: it was
+                // planned from that one's last posture.
+                if done && planning.is_none() && let Some((id, plan)) = writing_ready.pop_front() {
+                    planning = Some(tokio::spawn(async move { (id, Ok(plan)) }));
+                } else if done && planning.is_none() && let Some((id, trajectory)) = queue.pop_front() {
                     planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
                 }
             }
@@ -559,6 +642,79 @@ async fn wait_for(
     }
 }
 
+async fn wait_for_writing(
+    planning: &mut Option<WritingPlanning>,
+) -> Result<Vec<(String, Result<JointPlan, Rejection>)>, tokio::task::JoinError> {
+    match planning {
+        Some(task) => task.await,
+        None => std::future::pending().await,
+    }
+}
+
+/// The latest joint state's positions, unless there is none or it is older than
+/// `state_timeout`.
+fn fresh_posture(
+    latest: &Option<Latest>,
+    problem: Option<String>,
+    state_timeout: Duration,
+    config: &BridgeConfig,
+    keys: &Keys,
+) -> Result<Vec<f64>, Rejection> {
+    let states_source = if config.ros2.enabled {
+        config.ros2.joint_states_topic.clone()
+    } else {
+        keys.joint_states()
+    };
+    match latest {
+        Some(l) if l.received.elapsed() <= state_timeout => Ok(l.positions.clone()),
+        Some(_) => Err(Rejection::NoState(match problem {
+            Some(problem) => format!(
+                "no usable joint state for {} s: {problem}",
+                config.state_timeout_s
+            ),
+            None => format!(
+                "the last joint state on {states_source} is older than {} s",
+                config.state_timeout_s
+            ),
+        })),
+        None => Err(Rejection::NoState(match problem {
+            Some(problem) => problem,
+            None => format!("no joint state received on {states_source}"),
+        })),
+    }
+}
+
+/// Plans every part of a complete writing on a blocking thread, from the latest fresh joint
+/// state; a missing or stale state refuses every part.
+#[allow(clippy::too_many_arguments)]
+async fn start_writing_planning(
+    latest: &Option<Latest>,
+    problem: Option<String>,
+    state_timeout: Duration,
+    chain: &Chain,
+    plane: &PlaneFrame,
+    config: &BridgeConfig,
+    assembly: Assembly,
+    session: &zenoh::Session,
+    keys: &Keys,
+) -> Option<WritingPlanning> {
+    let ids = assembly.ids();
+    let posture = match fresh_posture(latest, problem, state_timeout, config, keys) {
+        Ok(posture) => posture,
+        Err(rejection) => {
+            for id in ids {
+                publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
+            }
+            return None;
+        }
+    };
+    let (chain, plane, settings) = (chain.clone(), *plane, config.plan.clone());
+    let parts = assembly.into_parts();
+    Some(tokio::task::spawn_blocking(move || {
+        plan_writing(&chain, &plane, &parts, &posture, &settings)
+    }))
+}
+
 /// Plans on a blocking thread from the latest fresh joint state; a missing or stale state is
 /// a rejection.
 #[allow(clippy::too_many_arguments)]
@@ -574,32 +730,9 @@ async fn start_planning(
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Option<Planning> {
-    let states_source = if config.ros2.enabled {
-        config.ros2.joint_states_topic.clone()
-    } else {
-        keys.joint_states()
-    };
-    let posture = match latest {
-        Some(l) if l.received.elapsed() <= state_timeout => l.positions.clone(),
-        Some(_) => {
-            let rejection = Rejection::NoState(match problem {
-                Some(problem) => format!(
-                    "no usable joint state for {} s: {problem}",
-                    config.state_timeout_s
-                ),
-                None => format!(
-                    "the last joint state on {states_source} is older than {} s",
-                    config.state_timeout_s
-                ),
-            });
-            publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
-            return None;
-        }
-        None => {
-            let rejection = Rejection::NoState(match problem {
-                Some(problem) => problem,
-                None => format!("no joint state received on {states_source}"),
-            });
+    let posture = match fresh_posture(latest, problem, state_timeout, config, keys) {
+        Ok(posture) => posture,
+        Err(rejection) => {
             publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
             return None;
         }

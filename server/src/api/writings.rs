@@ -15,7 +15,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use lfd::Skill;
 use lfd::writing::{Layout, PlacedCharacter, Timing, WritingError};
-use quill_wire::WritingPart;
+use quill_wire::{CharacterBox, WritingPart};
 use serde::{Deserialize, Serialize};
 
 use super::request::{body, parse_json, require_json};
@@ -256,10 +256,21 @@ pub(crate) async fn create_writing(
     let mut parts = composed.parts;
     for (k, part) in parts.iter_mut().enumerate() {
         part.rollout = crate::store::new_id();
-        part.writing = (count > 1).then(|| WritingPart {
+        part.writing = Some(WritingPart {
             writing: id.clone(),
             part: k,
             parts: count,
+            characters: composed
+                .characters
+                .iter()
+                .filter(|c| c.part == k)
+                .map(|c| CharacterBox {
+                    glyph: c.glyph.to_string(),
+                    index: c.index,
+                    box_min: c.box_min,
+                    box_max: c.box_max,
+                })
+                .collect(),
         });
     }
     let glyph_skills: Vec<(char, String)> =
