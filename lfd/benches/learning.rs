@@ -162,8 +162,50 @@ fn learn_yong(c: &mut Criterion) {
     group.finish();
 }
 
+/// 40 characters of 永口人 in four lines of ten: composed into one writing, beside the 40
+/// rollouts it is made of (issue 39: composing must cost little beyond them).
+fn writing_40(c: &mut Criterion) {
+    let defaults = LearnConfig::default();
+    let skills: Vec<(char, lfd::Skill)> = [
+        ('永', "u6c38_n3.json"),
+        ('口', "u53e3_n3.json"),
+        ('人', "u4eba_n3.json"),
+    ]
+    .into_iter()
+    .map(|(glyph, file)| {
+        let skill = lfd::learn(&demo_set(file), &defaults).unwrap_or_else(|e| panic!("{e}"));
+        (glyph, skill)
+    })
+    .collect();
+    let line: String = "永口人".chars().cycle().take(10).collect();
+    let text = vec![line; 4].join("\n");
+    assert_eq!(text.chars().filter(|c| !c.is_whitespace()).count(), 40);
+    let layout = lfd::writing::Layout::default();
+    let lookup = |glyph: char| skills.iter().find(|(g, _)| *g == glyph).map(|(_, s)| s);
+    let mut group = c.benchmark_group("writing");
+    group.sample_size(20);
+    group.bench_function("compose_40_characters", |b| {
+        b.iter(|| {
+            lfd::writing::compose(black_box(&text), &layout, lookup, Default::default())
+                .unwrap_or_else(|e| panic!("{e}"))
+        })
+    });
+    let request = lfd::RolloutRequest::default();
+    group.bench_function("40_rollouts_alone", |b| {
+        b.iter(|| {
+            for glyph in text.chars().filter(|c| !c.is_whitespace()) {
+                if let Some(skill) = lookup(glyph) {
+                    black_box(skill.rollout(&request).unwrap_or_else(|e| panic!("{e}")));
+                }
+            }
+        })
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    writing_40,
     em_k5_7000,
     ggmm_k4_7000,
     gmr_1000,

@@ -293,17 +293,24 @@ fn piece(
     let centre = [0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1])];
     let half = 0.5 * layout.box_m;
     let placed_centre = [corner[0] + half, corner[1] + half];
-    let origin = vec![
+    let origin = [
         placed_centre[0] - scale * centre[0],
         placed_centre[1] - scale * centre[1],
     ];
-    let placed = skill
-        .rollout(&RolloutRequest {
-            origin: Some(origin),
-            scale: Some(scale),
-            ..request
-        })
-        .map_err(|e| fail(e.to_string()))?;
+    // The rollout placed by its similarity, point by point: what `Skill::rollout` would give
+    // with this origin and scale (it applies the same similarity to every sample, and the
+    // pen-up moves between strokes are affine-invariant quintics), without rolling the DMPs
+    // out a second time.
+    if !(1e-3..=1e3).contains(&scale) {
+        return Err(fail(format!(
+            "fitting it into its box needs a scale of {scale}, outside [0.001, 1000]"
+        )));
+    }
+    let placed_p: Vec<Vec<f64>> = own
+        .p
+        .iter()
+        .map(|p| vec![p[0] * scale + origin[0], p[1] * scale + origin[1]])
+        .collect();
     Ok(Piece {
         placed: PlacedCharacter {
             glyph,
@@ -315,9 +322,9 @@ fn piece(
             t_start: 0.0,
             t_end: 0.0,
         },
-        t: placed.t,
-        p: placed.p,
-        pen_down: placed.pen_down,
+        t: own.t,
+        p: placed_p,
+        pen_down: own.pen_down,
     })
 }
 
@@ -590,6 +597,79 @@ mod tests {
                 c.glyph
             );
         }
+    }
+
+    #[test]
+    fn placing_a_rollout_point_by_point_is_rolling_it_out_placed() {
+        let skills = three();
+        for (_, skill) in &skills {
+            let own = skill.rollout(&RolloutRequest::default()).unwrap();
+            let placed = skill
+                .rollout(&RolloutRequest {
+                    origin: Some(vec![0.1, -0.2]),
+                    scale: Some(0.37),
+                    ..RolloutRequest::default()
+                })
+                .unwrap();
+            assert_eq!(placed.t, own.t);
+            assert_eq!(placed.pen_down, own.pen_down);
+            for (a, b) in own.p.iter().zip(&placed.p) {
+                let by_hand = [a[0] * 0.37 + 0.1, a[1] * 0.37 - 0.2];
+                assert!((by_hand[0] - b[0]).abs() < 1e-12 && (by_hand[1] - b[1]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn velocity_is_continuous_across_every_join_between_characters() {
+        let skills = three();
+        let written = compose(
+            "永口人",
+            &Layout::default(),
+            lookup(&skills),
+            Timing::default(),
+        )
+        .unwrap();
+        let part = &written.parts[0];
+        let velocity = |i: usize| -> [f64; 2] {
+            let h = part.t[i + 1] - part.t[i];
+            [
+                (part.p[i + 1][0] - part.p[i][0]) / h,
+                (part.p[i + 1][1] - part.p[i][1]) / h,
+            ]
+        };
+        // The change of velocity from sample i to i + 1, m/s.
+        let jump = |i: usize| {
+            let (a, b) = (velocity(i), velocity(i + 1));
+            (b[0] - a[0]).hypot(b[1] - a[1])
+        };
+        // A join: sample i + 1 is a character's first or last, where a pen-up move meets it.
+        let near_join = |i: usize| {
+            written.characters.iter().any(|c| {
+                [c.t_start, c.t_end]
+                    .iter()
+                    .any(|t| (part.t[i + 1] - t).abs() <= 1e-9)
+            })
+        };
+        let within = |i: usize| {
+            written
+                .characters
+                .iter()
+                .any(|c| part.t[i] > c.t_start && part.t[i + 2] < c.t_end)
+        };
+        let (mut at_joins, mut inside) = (0.0f64, 0.0f64);
+        for i in 0..part.t.len() - 2 {
+            if near_join(i) {
+                at_joins = at_joins.max(jump(i));
+            } else if within(i) {
+                inside = inside.max(jump(i));
+            }
+        }
+        assert!(at_joins > 0.0 && inside > 0.0);
+        assert!(
+            at_joins <= inside,
+            "velocity jumps {at_joins} m/s at a join, at most {inside} m/s inside the strokes"
+        );
     }
 
     #[test]
