@@ -45,6 +45,15 @@ pub struct DemoArgs {
     /// The simulated robot: Baxter's left arm, or a Franka Emika Panda.
     #[arg(long, default_value = "baxter", value_parser = ["baxter", "panda"])]
     pub robot: String,
+    /// Write a text instead of one character: the three shipped characters (永, 口, 人) are
+    /// learned as the glyphs they write, and the text is composed by the server
+    /// (`POST /v1/writings`) and written by the simulated robot as one checked plan. Spaces
+    /// advance, `\n` breaks the line.
+    #[arg(long)]
+    pub text: Option<String>,
+    /// With `--text`: a character's box, m.
+    #[arg(long, default_value_t = 0.03)]
+    pub r#box: f64,
 }
 
 fn shipped(character: &str, demos: u8) -> Result<&'static str> {
@@ -294,72 +303,32 @@ async fn demo(args: DemoArgs) -> Result<()> {
 
     // Upload and learn through the real HTTP API.
     let http = reqwest::Client::new();
+    if let Some(text) = &args.text {
+        let written = write_text(
+            &http,
+            &base,
+            text,
+            args.r#box,
+            &robot_name,
+            &statuses,
+            &states,
+            &pen,
+            &bridge_config,
+            &args.dir,
+        )
+        .await;
+        drop((status_sub, state_sub, pen_sub));
+        let running = (server, bridge, simulator, robot_session);
+        if let Err(e) = written {
+            // Stopped before the error goes out, so that the error is the last word.
+            shut_down(false, &base, port, &robot_name, running).await?;
+            return Err(e);
+        }
+        return shut_down(args.keep_serving, &base, port, &robot_name, running).await;
+    }
     let demo_set = lfd::DemoSet::from_json(data)?;
     let name = demo_set.name.clone();
-    let skill: SkillRecord = post(
-        &http,
-        &format!("{base}/v1/skills"),
-        serde_json::json!({ "name": name }).to_string(),
-    )
-    .await?;
-    let skill_id = skill.id;
-    let uploaded: Uploaded = post(
-        &http,
-        &format!("{base}/v1/skills/{skill_id}/demos"),
-        data.to_string(),
-    )
-    .await?;
-    eprintln!(
-        "uploaded {} demonstrations of {name} to skill {skill_id}",
-        uploaded.demos.len()
-    );
-    let mixtures = (demo_set.stroke_count() * demo_set.dims()).max(1) as f64;
-    let learn_started = Instant::now();
-    let job: JobRecord = post(
-        &http,
-        &format!("{base}/v1/skills/{skill_id}/jobs"),
-        "{}".into(),
-    )
-    .await?;
-    let job_id = job.id;
-    let mut bar = Meter::new("learning");
-    loop {
-        let job: JobRecord = http
-            .get(format!("{base}/v1/jobs/{job_id}"))
-            .send()
-            .await?
-            .json()
-            .await?;
-        let progress = Progress::deserialize(&job.progress).unwrap_or_default();
-        let fraction = progress
-            .mixtures_done
-            .map_or(0.0, |done| done as f64 / mixtures);
-        bar.set(fraction, &progress.stage.unwrap_or_default());
-        match job.state {
-            JobState::Succeeded => break,
-            JobState::Failed | JobState::Cancelled => bail!(
-                "the learning job {}: {}",
-                job.state,
-                job.error.unwrap_or_default()
-            ),
-            JobState::Queued | JobState::Running => {
-                tokio::time::sleep(Duration::from_millis(50)).await
-            }
-        }
-    }
-    bar.finish();
-    let learn_s = learn_started.elapsed().as_secs_f64();
-    let model = http
-        .get(format!("{base}/v1/skills/{skill_id}/model"))
-        .send()
-        .await?
-        .text()
-        .await?;
-    let learned = lfd::Skill::from_json(&model)?;
-    eprintln!(
-        "learned in {learn_s:.2} s (job {job_id}, {} strokes)",
-        learned.strokes.len()
-    );
+    let (skill_id, learned, learn_s) = learn_shipped(&http, &base, data, None).await?;
 
     // Roll out to the robot; the server publishes on quill/robots/{robot}/trajectory.
     tokio::time::sleep(Duration::from_millis(800)).await;
@@ -411,33 +380,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let execute_s = execute_started.elapsed().as_secs_f64();
     tokio::time::sleep(Duration::from_millis(200)).await;
 
-    // What the robot did, as a joint trajectory with the pen's contact.
-    let recorded = states.lock().map(|s| s.clone()).unwrap_or_default();
-    let contacts = pen.lock().map(|s| s.clone()).unwrap_or_default();
-    let t0 = recorded.first().map_or(0.0, |s| s.0);
-    let mut joints = JointTrajectory {
-        format: JOINTS_FORMAT.into(),
-        robot: bridge_config.model.name.clone(),
-        arm: bridge_config.model.arm.name().into(),
-        names: bridge_config.pen_chain()?.joint_names().to_vec(),
-        t: Vec::new(),
-        positions: Vec::new(),
-        pen_down: Vec::new(),
-    };
-    let mut last_t = f64::NEG_INFINITY;
-    for (stamp, q) in &recorded {
-        let t = stamp - t0;
-        if t > last_t && q.len() == joints.names.len() {
-            let down = contacts
-                .iter()
-                .min_by(|a, b| (a.0 - stamp).abs().total_cmp(&(b.0 - stamp).abs()))
-                .is_some_and(|c| c.1);
-            joints.t.push(t);
-            joints.positions.push(q.clone());
-            joints.pen_down.push(down);
-            last_t = t;
-        }
-    }
+    let joints = recorded_joints(&states, &pen, &bridge_config)?;
     let chain = bridge_config.pen_chain()?;
     let plane = bridge_config.plane.frame()?;
     let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
@@ -520,18 +463,303 @@ async fn demo(args: DemoArgs) -> Result<()> {
     }
     println!("  total: {:.1} s", started.elapsed().as_secs_f64());
 
-    if args.keep_serving {
+    drop((status_sub, state_sub, pen_sub));
+    shut_down(
+        args.keep_serving,
+        &base,
+        port,
+        &robot_name,
+        (server, bridge, simulator, robot_session),
+    )
+    .await
+}
+
+/// The server, the bridge, the simulator and the robot's session.
+type Running = (
+    quill_server::RunningServer,
+    quill_bridge::Bridge,
+    Simulator,
+    zenoh::Session,
+);
+
+/// Keeps serving until Ctrl-C when asked to, then stops everything.
+async fn shut_down(
+    keep_serving: bool,
+    base: &str,
+    port: u16,
+    robot_name: &str,
+    (server, bridge, simulator, robot_session): Running,
+) -> Result<()> {
+    if keep_serving {
         println!(
             "\nQuill Studio: {base}/ (the API on {base}/v1, its reference at {base}/docs; Zenoh tcp/127.0.0.1:{port}, robot {robot_name} simulated); Ctrl-C stops"
         );
         quill_process::shutdown_signal().await;
     }
-    drop((status_sub, state_sub, pen_sub));
     // The server goes first: the bridge leaving a running server is worth a warning in its
     // log, and here it is only the demo ending.
     server.shutdown().await;
     bridge.shutdown().await?;
     simulator.shutdown().await?;
     let _ = robot_session.close().await;
+    Ok(())
+}
+
+/// What the robot did, as a joint trajectory with the pen's contact.
+fn recorded_joints(
+    states: &Shared<(f64, Vec<f64>)>,
+    pen: &Shared<(f64, bool)>,
+    bridge_config: &BridgeConfig,
+) -> Result<JointTrajectory> {
+    let recorded = states.lock().map(|s| s.clone()).unwrap_or_default();
+    let contacts = pen.lock().map(|s| s.clone()).unwrap_or_default();
+    let t0 = recorded.first().map_or(0.0, |s| s.0);
+    let mut joints = JointTrajectory {
+        format: JOINTS_FORMAT.into(),
+        robot: bridge_config.model.name.clone(),
+        arm: bridge_config.model.arm.name().into(),
+        names: bridge_config.pen_chain()?.joint_names().to_vec(),
+        t: Vec::new(),
+        positions: Vec::new(),
+        pen_down: Vec::new(),
+    };
+    let mut last_t = f64::NEG_INFINITY;
+    for (stamp, q) in &recorded {
+        let t = stamp - t0;
+        if t > last_t && q.len() == joints.names.len() {
+            let down = contacts
+                .iter()
+                .min_by(|a, b| (a.0 - stamp).abs().total_cmp(&(b.0 - stamp).abs()))
+                .is_some_and(|c| c.1);
+            joints.t.push(t);
+            joints.positions.push(q.clone());
+            joints.pen_down.push(down);
+            last_t = t;
+        }
+    }
+    Ok(joints)
+}
+
+/// The shipped characters a text is written with, and their sets.
+const SHIPPED_GLYPHS: [(&str, &str); 3] = [
+    ("永", include_str!("../../data/u6c38_n3.json")),
+    ("口", include_str!("../../data/u53e3_n3.json")),
+    ("人", include_str!("../../data/u4eba_n3.json")),
+];
+
+/// Creates a skill that writes `glyph` (when given), uploads `data` and learns it; returns
+/// the skill's id, the learned skill and the seconds that took, the progress shown on a bar.
+async fn learn_shipped(
+    http: &reqwest::Client,
+    base: &str,
+    data: &str,
+    glyph: Option<&str>,
+) -> Result<(String, lfd::Skill, f64)> {
+    let demo_set = lfd::DemoSet::from_json(data)?;
+    let name = demo_set.name.clone();
+    let mut request = serde_json::json!({ "name": name });
+    if let Some(glyph) = glyph {
+        request["glyph"] = glyph.into();
+    }
+    let skill: SkillRecord = post(http, &format!("{base}/v1/skills"), request.to_string()).await?;
+    let skill_id = skill.id;
+    let uploaded: Uploaded = post(
+        http,
+        &format!("{base}/v1/skills/{skill_id}/demos"),
+        data.to_string(),
+    )
+    .await?;
+    eprintln!(
+        "uploaded {} demonstrations of {name} to skill {skill_id}",
+        uploaded.demos.len()
+    );
+    let mixtures = (demo_set.stroke_count() * demo_set.dims()).max(1) as f64;
+    let learn_started = Instant::now();
+    let job: JobRecord = post(
+        http,
+        &format!("{base}/v1/skills/{skill_id}/jobs"),
+        "{}".into(),
+    )
+    .await?;
+    let job_id = job.id;
+    let mut bar = Meter::new("learning");
+    loop {
+        let job: JobRecord = http
+            .get(format!("{base}/v1/jobs/{job_id}"))
+            .send()
+            .await?
+            .json()
+            .await?;
+        let progress = Progress::deserialize(&job.progress).unwrap_or_default();
+        let fraction = progress
+            .mixtures_done
+            .map_or(0.0, |done| done as f64 / mixtures);
+        bar.set(fraction, &progress.stage.unwrap_or_default());
+        match job.state {
+            JobState::Succeeded => break,
+            JobState::Failed | JobState::Cancelled => bail!(
+                "the learning job {}: {}",
+                job.state,
+                job.error.unwrap_or_default()
+            ),
+            JobState::Queued | JobState::Running => {
+                tokio::time::sleep(Duration::from_millis(50)).await
+            }
+        }
+    }
+    bar.finish();
+    let learn_s = learn_started.elapsed().as_secs_f64();
+    let model = http
+        .get(format!("{base}/v1/skills/{skill_id}/model"))
+        .send()
+        .await?
+        .text()
+        .await?;
+    let learned = lfd::Skill::from_json(&model)?;
+    eprintln!(
+        "learned {name} in {learn_s:.2} s (job {job_id}, {} strokes)",
+        learned.strokes.len()
+    );
+    Ok((skill_id, learned, learn_s))
+}
+
+/// The server's answer to a writing.
+#[derive(Debug, Deserialize)]
+struct Composed {
+    writing: String,
+    parts: Vec<Trajectory>,
+    characters: Vec<serde_json::Value>,
+}
+
+/// `--text`: learns the shipped characters as glyphs, has the server compose `text` and the
+/// simulated robot write it; prints what was written and how close to the composed path.
+#[allow(clippy::too_many_arguments)]
+async fn write_text(
+    http: &reqwest::Client,
+    base: &str,
+    text: &str,
+    box_m: f64,
+    robot_name: &str,
+    statuses: &Shared<StatusEvent>,
+    states: &Shared<(f64, Vec<f64>)>,
+    pen: &Shared<(f64, bool)>,
+    bridge_config: &BridgeConfig,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let started = Instant::now();
+    for (glyph, data) in SHIPPED_GLYPHS {
+        learn_shipped(http, base, data, Some(glyph)).await?;
+    }
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let request = serde_json::json!({
+        "text": text,
+        "robot": robot_name,
+        "layout": {"origin": [0.0, 0.1], "box": box_m, "spacing": box_m / 6.0,
+                   "line_height": box_m * 4.0 / 3.0},
+    });
+    let composed: Composed =
+        post(http, &format!("{base}/v1/writings"), request.to_string()).await?;
+    let ids: Vec<String> = composed.parts.iter().map(|p| p.rollout.clone()).collect();
+    eprintln!(
+        "writing {}: {} characters in {} part(s), {:.1} s of writing",
+        composed.writing,
+        composed.characters.len(),
+        ids.len(),
+        composed
+            .parts
+            .iter()
+            .map(Trajectory::duration_s)
+            .sum::<f64>()
+    );
+    let mut bar = Meter::new("writing ");
+    let execute_started = Instant::now();
+    let reports: Vec<quill_wire::PlanReport> = loop {
+        let events = statuses.lock().map(|s| s.clone()).unwrap_or_default();
+        if let Some(bad) = events.iter().find(|e| {
+            ids.contains(&e.trajectory)
+                && matches!(e.state, BridgeState::Rejected | BridgeState::Stopped)
+        }) {
+            bail!(
+                "the bridge {} the writing: {}",
+                bad.state.as_str(),
+                bad.reason.clone().unwrap_or_default()
+            );
+        }
+        let done = ids
+            .iter()
+            .filter(|id| {
+                events
+                    .iter()
+                    .any(|e| &e.trajectory == *id && e.state == BridgeState::Done)
+            })
+            .count();
+        let running = events
+            .iter()
+            .rev()
+            .find(|e| ids.contains(&e.trajectory))
+            .map_or(0.0, |e| {
+                if e.state == BridgeState::Done {
+                    0.0
+                } else {
+                    e.progress
+                }
+            });
+        bar.set(
+            (done as f64 + running) / ids.len() as f64,
+            &format!("part {} of {}", (done + 1).min(ids.len()), ids.len()),
+        );
+        if done == ids.len() {
+            break events
+                .iter()
+                .filter(|e| ids.contains(&e.trajectory) && e.state == BridgeState::Accepted)
+                .filter_map(|e| e.report.clone())
+                .collect();
+        }
+        if events.is_empty() && execute_started.elapsed() > Duration::from_secs(10) {
+            bail!("the bridge never answered the writing");
+        }
+        if execute_started.elapsed() > Duration::from_secs(1800) {
+            bail!("the robot did not finish within 30 minutes");
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    bar.finish();
+    let execute_s = execute_started.elapsed().as_secs_f64();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let joints = recorded_joints(states, pen, bridge_config)?;
+    let chain = bridge_config.pen_chain()?;
+    let plane = bridge_config.plane.frame()?;
+    let written = quill_viewer::record::pen_runs(&joints, &chain, &plane);
+    let trace: Vec<[f64; 2]> = written.iter().flatten().copied().collect();
+    let composed_paths: Vec<Vec<[f64; 2]>> = composed
+        .parts
+        .iter()
+        .map(|p| (0..p.t.len()).map(|i| p.xy(i)).collect())
+        .collect();
+    let rrd = dir.join("quill-demo-text.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("quill").save(&rrd)?;
+    quill_viewer::log_all(&rec, None, None, Some((&joints, &chain, &plane)))?;
+    rec.flush_blocking()?;
+    drop(rec);
+    println!(
+        "\nQuill demo: {text:?} ({} characters)",
+        composed.characters.len()
+    );
+    let plan_s: f64 = reports.iter().map(|r| r.duration_s).sum();
+    println!(
+        "  robot: {} part(s), planned to {plan_s:.1} s for the arm's limits, executed in {execute_s:.1} s on the simulated {robot_name}",
+        ids.len()
+    );
+    println!(
+        "  pen trace: {} strokes written, {:.3} mm from the composed path on average, {:.3} mm at most",
+        written.len(),
+        1e3 * mean_distance(&trace, &composed_paths),
+        1e3 * trace
+            .iter()
+            .map(|p| distance_to(*p, &composed_paths))
+            .fold(0.0, f64::max)
+    );
+    println!("  recording: {}", rrd.display());
+    println!("  total: {:.1} s", started.elapsed().as_secs_f64());
     Ok(())
 }
