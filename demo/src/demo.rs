@@ -54,6 +54,10 @@ pub struct DemoArgs {
     /// With `--text`: a character's box, m.
     #[arg(long, default_value_t = 0.03)]
     pub r#box: f64,
+    /// With `--text`: the sample step, s (each skill's own by default). A fine step makes a
+    /// long text more than one trajectory holds, so that it is cut into parts.
+    #[arg(long)]
+    pub dt: Option<f64>,
 }
 
 fn shipped(character: &str, demos: u8) -> Result<&'static str> {
@@ -308,7 +312,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
             &http,
             &base,
             text,
-            args.r#box,
+            (args.r#box, args.dt),
             &robot_name,
             &statuses,
             &states,
@@ -638,7 +642,7 @@ async fn write_text(
     http: &reqwest::Client,
     base: &str,
     text: &str,
-    box_m: f64,
+    (box_m, dt): (f64, Option<f64>),
     robot_name: &str,
     statuses: &Shared<StatusEvent>,
     states: &Shared<(f64, Vec<f64>)>,
@@ -654,6 +658,7 @@ async fn write_text(
     let request = serde_json::json!({
         "text": text,
         "robot": robot_name,
+        "dt": dt,
         "layout": {"origin": [0.0, 0.1], "box": box_m, "spacing": box_m / 6.0,
                    "line_height": box_m * 4.0 / 3.0},
     });

@@ -7,6 +7,7 @@ pub mod figures;
 pub mod live;
 pub mod record;
 pub mod shapes;
+pub mod writing;
 
 pub use error::ViewerError;
 pub use record::{Summary, log_all, render_bytes};

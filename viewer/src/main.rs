@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use lfd::{DemoSet, Skill};
 use quill_bridge::{BridgeConfig, JointTrajectory};
@@ -22,7 +22,8 @@ struct Cli {
 enum Command {
     /// Write a recording (and figures) of a skill, its demos and a robot's motion.
     Render {
-        /// The skill JSON (`quill.skill/1`).
+        /// The skill JSON (`quill.skill/1`), or a writing (`quill write`'s output, or the
+        /// answer of `POST /v1/writings`): its boxes, strokes and pen-up moves.
         skill: PathBuf,
         /// The demonstrations it was learned from.
         #[arg(long)]
@@ -85,8 +86,19 @@ fn render(
     out: PathBuf,
     png: Option<PathBuf>,
 ) -> Result<()> {
-    let skill_value =
-        Skill::from_json(&read(&skill)?).with_context(|| skill.display().to_string())?;
+    let text = read(&skill)?;
+    let writing = quill_viewer::writing::WritingDocument::from_json(&text)
+        .with_context(|| skill.display().to_string())?;
+    if let Some(writing) = writing {
+        if demos.is_some() || png.is_some() {
+            bail!(
+                "{} is a writing: --demos and --png are for a skill (render each character's skill for those)",
+                skill.display()
+            );
+        }
+        return render_writing(&writing, joints, &out);
+    }
+    let skill_value = Skill::from_json(&text).with_context(|| skill.display().to_string())?;
     let demos = match demos {
         Some(path) => {
             // Drawn as they are: the bounds that keep learning total are not the viewer's
@@ -99,18 +111,7 @@ fn render(
         }
         None => None,
     };
-    let robot = match joints {
-        Some(path) => {
-            let joints = JointTrajectory::from_json(read(&path)?.as_bytes())
-                .with_context(|| path.display().to_string())?;
-            let mut config = BridgeConfig::default();
-            config.model.arm = joints.arm.parse()?;
-            let chain = config.pen_chain()?;
-            let plane = config.plane.frame()?;
-            Some((joints, chain, plane))
-        }
-        None => None,
-    };
+    let robot = read_robot(joints)?;
     let started = std::time::Instant::now();
     let rec = rerun::RecordingStreamBuilder::new("quill")
         .save(&out)
@@ -144,6 +145,57 @@ fn render(
             eprintln!("wrote {}", file.display());
         }
     }
+    println!(
+        "open it with: rerun {} (rerun 0.36.3: pip install rerun-sdk==0.36.3, see docs/viewer.md)",
+        out.display()
+    );
+    Ok(())
+}
+
+/// A joint trajectory with the pen chain and the paper it was planned for.
+fn read_robot(
+    joints: Option<PathBuf>,
+) -> Result<
+    Option<(
+        JointTrajectory,
+        quill_bridge::Chain,
+        quill_bridge::PlaneFrame,
+    )>,
+> {
+    let Some(path) = joints else {
+        return Ok(None);
+    };
+    let joints = JointTrajectory::from_json(read(&path)?.as_bytes())
+        .with_context(|| path.display().to_string())?;
+    let mut config = BridgeConfig::default();
+    config.model.arm = joints.arm.parse()?;
+    let chain = config.pen_chain()?;
+    let plane = config.plane.frame()?;
+    Ok(Some((joints, chain, plane)))
+}
+
+/// `render` of a writing: its boxes, strokes and moves, and the robot's motion if given.
+fn render_writing(
+    writing: &quill_viewer::writing::WritingDocument,
+    joints: Option<PathBuf>,
+    out: &std::path::Path,
+) -> Result<()> {
+    let robot = read_robot(joints)?;
+    let rec = rerun::RecordingStreamBuilder::new("quill")
+        .save(out)
+        .with_context(|| format!("creating {}", out.display()))?;
+    let drawn = quill_viewer::writing::log_writing(&rec, writing)?;
+    let summary = log_all(&rec, None, None, robot.as_ref().map(|(j, c, p)| (j, c, p)))?;
+    rec.flush_blocking()?;
+    drop(rec);
+    eprintln!(
+        "wrote {}: {} character boxes, {} strokes, {} pen-up moves, {} joint samples",
+        out.display(),
+        drawn.boxes,
+        drawn.strokes,
+        drawn.moves,
+        summary.joint_samples
+    );
     println!(
         "open it with: rerun {} (rerun 0.36.3: pip install rerun-sdk==0.36.3, see docs/viewer.md)",
         out.display()

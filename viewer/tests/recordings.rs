@@ -279,3 +279,53 @@ fn record_refuses_a_duration_it_cannot_keep_before_connecting() {
         assert!(!out.exists(), "{duration}: nothing is recorded");
     }
 }
+
+#[test]
+fn a_rendered_writing_has_each_character_in_its_box_and_the_moves_apart() {
+    let skills: Vec<(char, Skill)> = [
+        ('永', "u6c38_n3.json"),
+        ('口', "u53e3_n3.json"),
+        ('人', "u4eba_n3.json"),
+    ]
+    .into_iter()
+    .map(|(glyph, file)| (glyph, learn(&data(file), &LearnConfig::default()).unwrap()))
+    .collect();
+    let composition = lfd::writing::compose(
+        "永口\n人",
+        &lfd::writing::Layout::default(),
+        |glyph| skills.iter().find(|(g, _)| *g == glyph).map(|(_, s)| s),
+        lfd::writing::Timing::default(),
+    )
+    .unwrap();
+    // As `POST /v1/writings` answers (no format, extra fields).
+    let answer = serde_json::json!({
+        "writing": "w1",
+        "parts": composition.parts,
+        "characters": composition.characters,
+    })
+    .to_string();
+    let document = quill_viewer::writing::WritingDocument::from_json(&answer)
+        .unwrap()
+        .expect("a writing");
+    let dir = TempDir::new("viewer-writing");
+    let file = dir.join("writing.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("quill")
+        .save(&file)
+        .unwrap();
+    let summary = quill_viewer::writing::log_writing(&rec, &document).unwrap();
+    rec.flush_blocking().unwrap();
+    drop(rec);
+    // 永 has 5 strokes, 口 3, 人 2; a pen-up move before every stroke but the first.
+    assert_eq!(summary.boxes, 3);
+    assert_eq!(summary.strokes, 10);
+    assert_eq!(summary.moves, 9);
+    let Some(entities) = read_back(&file) else {
+        return;
+    };
+    for index in [0, 1, 3] {
+        let name = format!("/paper/writing/boxes/char_{index}");
+        assert!(entities[&name].is_static, "{name}");
+    }
+    assert!(entities.contains_key("/paper/writing/part_0/strokes"));
+    assert!(entities.contains_key("/paper/writing/part_0/moves"));
+}
