@@ -101,6 +101,61 @@ async fn gather<T: Send + 'static>(
         .map_err(|e| anyhow!("zenoh: {e}"))
 }
 
+/// The segments of a set of polylines bucketed on a square grid, so that the distance from
+/// each sample of a long trace is looked up among a few neighbours instead of the whole path
+/// (a 40-character text is some 180,000 segments).
+struct SegmentGrid {
+    cell_m: f64,
+    cells: std::collections::HashMap<(i64, i64), Vec<([f64; 2], [f64; 2])>>,
+    paths: Vec<Vec<[f64; 2]>>,
+}
+
+impl SegmentGrid {
+    fn new(paths: &[Vec<[f64; 2]>], cell_m: f64) -> SegmentGrid {
+        let mut cells: std::collections::HashMap<(i64, i64), Vec<([f64; 2], [f64; 2])>> =
+            std::collections::HashMap::new();
+        let index = |v: f64| (v / cell_m).floor() as i64;
+        for path in paths {
+            for w in path.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                for i in index(a[0].min(b[0]))..=index(a[0].max(b[0])) {
+                    for j in index(a[1].min(b[1]))..=index(a[1].max(b[1])) {
+                        cells.entry((i, j)).or_default().push((a, b));
+                    }
+                }
+            }
+        }
+        SegmentGrid {
+            cell_m,
+            cells,
+            paths: paths.to_vec(),
+        }
+    }
+
+    /// Distance from `point` to the nearest segment, m. A segment nearer than one cell has
+    /// its nearest point in the point's cell or a neighbour, where it is bucketed; farther
+    /// (a stray), the whole path is searched.
+    fn distance(&self, point: [f64; 2]) -> f64 {
+        let (i, j) = (
+            (point[0] / self.cell_m).floor() as i64,
+            (point[1] / self.cell_m).floor() as i64,
+        );
+        let mut best = f64::INFINITY;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                for (a, b) in self.cells.get(&(i + di, j + dj)).into_iter().flatten() {
+                    best = best.min(lfd::geometry::distance_to_segment(point, *a, *b));
+                }
+            }
+        }
+        if best < self.cell_m {
+            best
+        } else {
+            distance_to(point, &self.paths)
+        }
+    }
+}
+
 /// Distance from a point to a set of polylines, m.
 fn distance_to(point: [f64; 2], paths: &[Vec<[f64; 2]>]) -> f64 {
     paths
@@ -755,14 +810,13 @@ async fn write_text(
         "  robot: {} part(s), planned to {plan_s:.1} s for the arm's limits, executed in {execute_s:.1} s on the simulated {robot_name}",
         ids.len()
     );
+    let grid = SegmentGrid::new(&composed_paths, 0.005);
+    let distances: Vec<f64> = trace.iter().map(|p| grid.distance(*p)).collect();
     println!(
         "  pen trace: {} strokes written, {:.3} mm from the composed path on average, {:.3} mm at most",
         written.len(),
-        1e3 * mean_distance(&trace, &composed_paths),
-        1e3 * trace
-            .iter()
-            .map(|p| distance_to(*p, &composed_paths))
-            .fold(0.0, f64::max)
+        1e3 * distances.iter().sum::<f64>() / distances.len().max(1) as f64,
+        1e3 * distances.iter().copied().fold(0.0, f64::max)
     );
     println!("  recording: {}", rrd.display());
     println!("  total: {:.1} s", started.elapsed().as_secs_f64());

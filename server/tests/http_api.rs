@@ -557,6 +557,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("post", "/v1/skills"),
         ("get", "/v1/skills"),
         ("get", "/v1/skills/{id}"),
+        ("patch", "/v1/skills/{id}"),
         ("delete", "/v1/skills/{id}"),
         ("post", "/v1/skills/{id}/demos"),
         ("get", "/v1/skills/{id}/demos"),
@@ -569,6 +570,8 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("get", "/v1/jobs/{job}/recording"),
         ("get", "/v1/skills/{id}/model"),
         ("post", "/v1/skills/{id}/rollouts"),
+        ("post", "/v1/writings"),
+        ("get", "/v1/writings/{writing}"),
         ("get", "/v1/robots"),
         ("get", "/v1/robots/{robot}"),
         ("get", "/v1/robots/{robot}/rollouts/{rollout}"),
@@ -597,7 +600,8 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
                         .replace("{id}", "x")
                         .replace("{job}", "x")
                         .replace("{demo}", "x")
-                        .replace("{robot}", "x"),
+                        .replace("{robot}", "x")
+                        .replace("{writing}", "x"),
                 ),
             )
             .header("content-type", "application/json")
