@@ -101,19 +101,21 @@ async fn gather<T: Send + 'static>(
         .map_err(|e| anyhow!("zenoh: {e}"))
 }
 
+/// Segments (their two ends) by grid cell.
+type Buckets = std::collections::HashMap<(i64, i64), Vec<([f64; 2], [f64; 2])>>;
+
 /// The segments of a set of polylines bucketed on a square grid, so that the distance from
 /// each sample of a long trace is looked up among a few neighbours instead of the whole path
 /// (a 40-character text is some 180,000 segments).
 struct SegmentGrid {
     cell_m: f64,
-    cells: std::collections::HashMap<(i64, i64), Vec<([f64; 2], [f64; 2])>>,
+    cells: Buckets,
     paths: Vec<Vec<[f64; 2]>>,
 }
 
 impl SegmentGrid {
     fn new(paths: &[Vec<[f64; 2]>], cell_m: f64) -> SegmentGrid {
-        let mut cells: std::collections::HashMap<(i64, i64), Vec<([f64; 2], [f64; 2])>> =
-            std::collections::HashMap::new();
+        let mut cells = Buckets::new();
         let index = |v: f64| (v / cell_m).floor() as i64;
         for path in paths {
             for w in path.windows(2) {
