@@ -11,17 +11,11 @@ use std::process::Command;
 /// The Python with Playwright (`QUILL_STUDIO_PYTHON`, which `.ci/run` sets to its venv's);
 /// `None` outside CI when it is not set.
 fn python() -> Option<PathBuf> {
-    match std::env::var("QUILL_STUDIO_PYTHON") {
-        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            assert!(
-                std::env::var("CI").is_err(),
-                "QUILL_STUDIO_PYTHON must name a Python with playwright under CI (.ci/run sets it)"
-            );
-            eprintln!("QUILL_STUDIO_PYTHON is not set: the Studio is not tested in a browser");
-            None
-        }
-    }
+    quill_testkit::python_from_env(
+        "QUILL_STUDIO_PYTHON",
+        "a Python with playwright",
+        "the Studio is not tested in a browser",
+    )
 }
 
 #[test]

@@ -274,21 +274,33 @@ pub fn run_to_failure(command: &mut std::process::Command) -> String {
     stderr
 }
 
+/// The Python that the environment variable `var` names (`.ci/run` sets each one to the
+/// virtualenv it installs). Under CI (`CI` set) its absence fails the test, so that nothing
+/// is skipped there; elsewhere the test says what it leaves out (`skipped`) and goes on
+/// without it. `what` says what the Python must have.
+pub fn python_from_env(var: &str, what: &str, skipped: &str) -> Option<PathBuf> {
+    match std::env::var(var) {
+        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            assert!(
+                std::env::var("CI").is_err(),
+                "{var} must name {what} under CI (.ci/run sets it)"
+            );
+            eprintln!("{var} is not set: {skipped}");
+            None
+        }
+    }
+}
+
 /// `rerun rrd verify` on `file`, then its entity summary (`{path: {rows, static,
 /// timelines}}`) from rerun's own reader, with the rerun-sdk Python that `QUILL_RERUN_PYTHON`
 /// names (`.ci/run` installs it). `None` outside CI when it is not set.
 pub fn rerun_read_back(file: &std::path::Path) -> Option<serde_json::Value> {
-    let python = match std::env::var("QUILL_RERUN_PYTHON") {
-        Ok(p) if !p.is_empty() => PathBuf::from(p),
-        _ => {
-            assert!(
-                std::env::var("CI").is_err(),
-                "QUILL_RERUN_PYTHON must name rerun-sdk's Python under CI"
-            );
-            eprintln!("QUILL_RERUN_PYTHON is not set: the recording is not read back");
-            return None;
-        }
-    };
+    let python = python_from_env(
+        "QUILL_RERUN_PYTHON",
+        "rerun-sdk's Python",
+        "the recording is not read back",
+    )?;
     run_to_success(
         std::process::Command::new(python.with_file_name("rerun"))
             .args(["rrd", "verify"])

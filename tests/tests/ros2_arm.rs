@@ -28,17 +28,11 @@ use quill_testkit::{
 };
 
 fn sdk_python() -> Option<PathBuf> {
-    match std::env::var("QUILL_ROS2_PYTHON") {
-        Ok(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            assert!(
-                std::env::var("CI").is_err(),
-                "QUILL_ROS2_PYTHON must name zenoh-ros2-sdk's Python under CI"
-            );
-            eprintln!("QUILL_ROS2_PYTHON is not set: the ROS 2 arm tests do not run");
-            None
-        }
-    }
+    quill_testkit::python_from_env(
+        "QUILL_ROS2_PYTHON",
+        "zenoh-ros2-sdk's Python",
+        "the ROS 2 arm tests do not run",
+    )
 }
 
 /// Where the fake arm starts: away from Baxter's neutral posture, which `quill-bridge ik`
