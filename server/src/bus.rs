@@ -239,12 +239,7 @@ impl Bus {
         }
         keys.push(self.keys.rollouts(skill));
         for key in keys {
-            self.session
-                .put(key, body.to_string())
-                .encoding(Encoding::APPLICATION_JSON)
-                .congestion_control(CongestionControl::Block)
-                .await
-                .map_err(err)?;
+            self.put_trajectory(key, body).await?;
         }
         Ok(())
     }
@@ -252,8 +247,14 @@ impl Bus {
     /// Sends one trajectory (a writing's part) to `robot`'s bridge, waiting for room like a
     /// rollout.
     pub async fn publish_trajectory(&self, robot: &str, body: &str) -> Result<(), BusError> {
+        self.put_trajectory(self.keys.robot(robot).trajectory(), body)
+            .await
+    }
+
+    /// Puts a trajectory payload on `key`, waiting for room in the transmit queue.
+    async fn put_trajectory(&self, key: String, body: &str) -> Result<(), BusError> {
         self.session
-            .put(self.keys.robot(robot).trajectory(), body.to_string())
+            .put(key, body.to_string())
             .encoding(Encoding::APPLICATION_JSON)
             .congestion_control(CongestionControl::Block)
             .await

@@ -50,6 +50,18 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
     world.stop().await;
 }
 
+/// A rig with the simulated Baxter that has learned 永, 口 and 人 as the glyphs they write,
+/// collecting its status events and pen samples, settled.
+async fn writing_rig() -> (Rig, quill_testkit::Collector, quill_testkit::Collector) {
+    let world = Rig::start(true).await;
+    learn_three(&world).await;
+    let keys = world.bridge_config.keys();
+    let status = world.collect(&keys.status()).await;
+    let pen = world.collect(&keys.pen()).await;
+    world.settle().await;
+    (world, status, pen)
+}
+
 /// Learns the shipped 永, 口 and 人 as skills that write those glyphs.
 async fn learn_three(world: &Rig) {
     for (glyph, file) in [
@@ -213,12 +225,7 @@ fn check_written(written: &serde_json::Value, trace: &[[f64; 2]]) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn yong_kou_ren_is_written_in_its_boxes_across_down_and_wrapped_on_the_simulated_baxter() {
-    let world = Rig::start(true).await;
-    learn_three(&world).await;
-    let keys = world.bridge_config.keys();
-    let mut status = world.collect(&keys.status()).await;
-    let mut pen = world.collect(&keys.pen()).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let (world, mut status, mut pen) = writing_rig().await;
 
     for (what, request) in [
         (
@@ -260,12 +267,7 @@ async fn yong_kou_ren_is_written_in_its_boxes_across_down_and_wrapped_on_the_sim
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_writing_cut_into_parts_is_checked_whole_and_written_back_to_back() {
-    let world = Rig::start(true).await;
-    learn_three(&world).await;
-    let keys = world.bridge_config.keys();
-    let mut status = world.collect(&keys.status()).await;
-    let mut pen = world.collect(&keys.pen()).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let (world, mut status, mut pen) = writing_rig().await;
 
     // A fine sample step makes four short lines more than one trajectory holds.
     let request = serde_json::json!({"text": "口人\n人口\n口人\n人口", "dt": 0.0001, "duration": 0.4,

@@ -346,7 +346,7 @@ async fn run(
                     // A writing in parts is never queued: it is checked whole, from the
                     // posture the arm is in when its last part arrives.
                     if busy {
-                        let running = executor.running_id().or(following.as_ref().map(|(f, _)| f.id())).unwrap_or("(planning)").to_string();
+                        let running = busy_with(&executor, following.as_ref());
                         publish_status(&session, &keys, &StatusEvent::rejected(&id, Rejection::Busy(running))).await;
                         continue;
                     }
@@ -359,11 +359,7 @@ async fn run(
                 if busy {
                     match config.busy {
                         BusyPolicy::Reject => {
-                            let running = executor
-                                .running_id()
-                                .or(following.as_ref().map(|(f, _)| f.id()))
-                                .unwrap_or("(planning)")
-                                .to_string();
+                            let running = busy_with(&executor, following.as_ref());
                             publish_status(&session, &keys, &StatusEvent::rejected(&id, Rejection::Busy(running))).await;
                         }
                         BusyPolicy::Queue => {
@@ -640,6 +636,16 @@ async fn wait_for(
         Some(task) => task.await,
         None => std::future::pending().await,
     }
+}
+
+/// What keeps the bridge busy, for a `busy` refusal: the executing trajectory, the one a
+/// ROS 2 controller follows, or else planning.
+fn busy_with(executor: &Executor, following: Option<&(Follower, Instant)>) -> String {
+    executor
+        .running_id()
+        .or(following.map(|(f, _)| f.id()))
+        .unwrap_or("(planning)")
+        .to_string()
 }
 
 async fn wait_for_writing(

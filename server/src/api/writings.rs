@@ -144,11 +144,13 @@ async fn skills_for(
     for glyph in glyphs {
         let id = match named_by_glyph.get(&glyph) {
             Some(id) => {
-                super::skills::skill_or_404(state, id).await.map_err(|_| {
-                    ApiError::invalid(format!(
+                // A storage failure stays a 503; only a skill that is not there is the
+                // request's fault.
+                if state.store.get_skill(id).await?.is_none() {
+                    return Err(ApiError::invalid(format!(
                         "`skills` names skill `{id}` for {glyph:?}, and there is no such skill"
-                    ))
-                })?;
+                    )));
+                }
                 state
                     .store
                     .latest_model_id(id)
