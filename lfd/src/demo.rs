@@ -2,6 +2,7 @@
 //! validated once, so that everything downstream can rely on finite, strictly increasing time
 //! and positions of one fixed dimension.
 
+use quill_wire::demo::{DemoSetUpload, DemoUpload, Positions, StrokeUpload, Upload};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DemoError;
@@ -82,7 +83,7 @@ impl Stroke {
     /// Builds a stroke from time stamps (s) and positions (m), validating it as a stroke of
     /// demo 0.
     pub fn new(t: Vec<f64>, p: Vec<Vec<f64>>) -> Result<Self, DemoError> {
-        let raw = RawStroke {
+        let raw = StrokeUpload {
             t,
             p: Positions::from_rows(p.iter().map(Vec::as_slice)),
             pressure: Vec::new(),
@@ -162,8 +163,8 @@ impl Stroke {
         }
     }
 
-    fn to_raw(&self) -> RawStroke {
-        RawStroke {
+    fn to_raw(&self) -> StrokeUpload {
+        StrokeUpload {
             t: self.t.clone(),
             p: Positions::from_rows(self.p.chunks(self.dims)),
             pressure: self.pressure.clone(),
@@ -186,7 +187,7 @@ impl Demo {
 
     /// Like [`Demo::from_json`] with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: RawDemo =
+        let raw: DemoUpload =
             serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
         raw.validate_alone(limits)
     }
@@ -201,8 +202,8 @@ impl Demo {
         serde_json::to_string(&self.to_raw()).unwrap_or_default()
     }
 
-    fn to_raw(&self) -> RawDemo {
-        RawDemo {
+    fn to_raw(&self) -> DemoUpload {
+        DemoUpload {
             rate_hz: None,
             strokes: self.strokes.iter().map(Stroke::to_raw).collect(),
         }
@@ -212,9 +213,9 @@ impl Demo {
 /// Parses and validates an upload in one pass: a demonstration set `{"demos": [...]}` or one
 /// demonstration `{"strokes": [...]}`, under `limits`. What a server stores from a client.
 pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoError> {
-    let raw: RawUpload = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
+    let raw: Upload = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
     match (raw.demos, raw.strokes) {
-        (Some(demos), _) => RawSet {
+        (Some(demos), _) => DemoSetUpload {
             name: raw.name,
             units: raw.units,
             rate_hz: raw.rate_hz,
@@ -222,7 +223,7 @@ pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoErr
         }
         .validate(limits)
         .map(|set| set.demos),
-        (None, Some(strokes)) => RawDemo {
+        (None, Some(strokes)) => DemoUpload {
             rate_hz: raw.rate_hz,
             strokes,
         }
@@ -274,7 +275,8 @@ impl DemoSet {
 
     /// Parses and validates a demonstration set with explicit limits.
     pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: RawSet = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
+        let raw: DemoSetUpload =
+            serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
         raw.validate(limits)
     }
 
@@ -299,7 +301,7 @@ impl DemoSet {
 
     /// Serializes the set (architecture.md §1, with `p` arrays).
     pub fn to_json(&self) -> String {
-        let raw = RawSet {
+        let raw = DemoSetUpload {
             name: Some(self.name.clone()),
             units: Some(self.units.clone()),
             rate_hz: None,
@@ -366,167 +368,33 @@ fn check_limit(what: &str, found: usize, limit: usize) -> Result<(), DemoError> 
     Ok(())
 }
 
-/// The JSON shape before validation. Unknown fields (`pen_up`, `meta`, `reference`, ...)
-/// are ignored by serde, as architecture.md §1 requires.
-#[derive(Serialize, Deserialize)]
-struct RawSet {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    name: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    units: Option<String>,
-    /// The sample rate (Hz) of demos recorded without time stamps.
-    #[serde(default, skip_serializing)]
-    rate_hz: Option<f64>,
-    demos: Vec<RawDemo>,
+/// The rules of architecture.md §1 over the upload's shapes (`quill_wire::demo`), which
+/// name the place of every fault.
+trait SetRules {
+    fn validate(self, limits: &Limits) -> Result<DemoSet, DemoError>;
 }
 
-/// Either shape of an upload, told apart by its keys in the same parse.
-#[derive(Deserialize)]
-struct RawUpload {
-    #[serde(default)]
-    name: Option<String>,
-    #[serde(default)]
-    units: Option<String>,
-    #[serde(default)]
-    rate_hz: Option<f64>,
-    #[serde(default)]
-    demos: Option<Vec<RawDemo>>,
-    #[serde(default)]
-    strokes: Option<Vec<RawStroke>>,
+trait DemoRules {
+    fn validate_alone(self, limits: &Limits) -> Result<Demo, DemoError>;
+    fn validate(
+        self,
+        location: &str,
+        dims: &mut Option<usize>,
+        limits: &Limits,
+        total: &mut usize,
+    ) -> Result<Demo, DemoError>;
 }
 
-#[derive(Serialize, Deserialize)]
-struct RawDemo {
-    /// The sample rate (Hz) of this demo's untimed strokes (over the set's).
-    #[serde(default, skip_serializing)]
-    rate_hz: Option<f64>,
-    strokes: Vec<RawStroke>,
+pub(crate) trait StrokeRules {
+    fn validate(
+        self,
+        location: &str,
+        dims: &mut Option<usize>,
+        limits: &Limits,
+    ) -> Result<Stroke, DemoError>;
 }
 
-#[derive(Serialize, Deserialize)]
-pub(crate) struct RawStroke {
-    /// Empty when the recording has no time stamps (the rate stands for them).
-    #[serde(default)]
-    pub(crate) t: Vec<f64>,
-    #[serde(alias = "xy")]
-    pub(crate) p: Positions,
-    /// The pen's pressure per sample (0 to 1), where the device gives it.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub(crate) pressure: Vec<f64>,
-}
-
-/// A stroke's positions as read, an array of arrays in JSON: every row's values end to end,
-/// and each row's length (checked against the set's dimension in [`RawStroke::validate`],
-/// which names the row at fault). Read into one buffer instead of a vector per sample: the
-/// allocations of those vectors, and their frees, were most of the time to read a
-/// demonstration set.
-#[derive(Debug, Default)]
-pub(crate) struct Positions {
-    values: Vec<f64>,
-    lengths: Vec<usize>,
-}
-
-impl Positions {
-    /// Positions from rows of values.
-    pub(crate) fn from_rows<'a>(rows: impl IntoIterator<Item = &'a [f64]>) -> Self {
-        let mut positions = Positions::default();
-        for row in rows {
-            positions.push(row);
-        }
-        positions
-    }
-
-    /// Appends a row.
-    pub(crate) fn push(&mut self, row: &[f64]) {
-        self.values.extend_from_slice(row);
-        self.lengths.push(row.len());
-    }
-
-    /// The number of rows.
-    pub(crate) fn len(&self) -> usize {
-        self.lengths.len()
-    }
-
-    /// Whether there are no rows.
-    pub(crate) fn is_empty(&self) -> bool {
-        self.lengths.is_empty()
-    }
-
-    /// The rows, in order.
-    fn rows(&self) -> impl Iterator<Item = &[f64]> {
-        let mut rest = &self.values[..];
-        self.lengths.iter().map(move |&n| {
-            let (row, after) = rest.split_at(n);
-            rest = after;
-            row
-        })
-    }
-}
-
-impl Serialize for Positions {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeSeq;
-        let mut seq = serializer.serialize_seq(Some(self.len()))?;
-        for row in self.rows() {
-            seq.serialize_element(row)?;
-        }
-        seq.end()
-    }
-}
-
-impl<'de> Deserialize<'de> for Positions {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        /// Reads the array of rows.
-        struct Rows;
-        /// Reads one row onto the end of `values`, giving its length.
-        struct Row<'a>(&'a mut Vec<f64>);
-
-        impl<'de> serde::de::Visitor<'de> for Rows {
-            type Value = Positions;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a sequence")
-            }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(
-                self,
-                mut seq: A,
-            ) -> Result<Positions, A::Error> {
-                let mut positions = Positions::default();
-                while let Some(n) = seq.next_element_seed(Row(&mut positions.values))? {
-                    positions.lengths.push(n);
-                }
-                Ok(positions)
-            }
-        }
-        impl<'de> serde::de::DeserializeSeed<'de> for Row<'_> {
-            type Value = usize;
-            fn deserialize<D: serde::Deserializer<'de>>(
-                self,
-                deserializer: D,
-            ) -> Result<usize, D::Error> {
-                deserializer.deserialize_seq(self)
-            }
-        }
-        impl<'de> serde::de::Visitor<'de> for Row<'_> {
-            type Value = usize;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a sequence")
-            }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(
-                self,
-                mut seq: A,
-            ) -> Result<usize, A::Error> {
-                let before = self.0.len();
-                while let Some(x) = seq.next_element::<f64>()? {
-                    self.0.push(x);
-                }
-                Ok(self.0.len() - before)
-            }
-        }
-        deserializer.deserialize_seq(Rows)
-    }
-}
-
-impl RawSet {
+impl SetRules for DemoSetUpload {
     fn validate(self, limits: &Limits) -> Result<DemoSet, DemoError> {
         if self.demos.is_empty() {
             return Err(DemoError::NoDemos);
@@ -553,7 +421,7 @@ impl RawSet {
     }
 }
 
-impl RawDemo {
+impl DemoRules for DemoUpload {
     /// Validates a demonstration that stands alone (not in a set), located as `demo`.
     fn validate_alone(self, limits: &Limits) -> Result<Demo, DemoError> {
         let mut dims = None;
@@ -606,8 +474,8 @@ impl RawDemo {
     }
 }
 
-impl RawStroke {
-    pub(crate) fn validate(
+impl StrokeRules for StrokeUpload {
+    fn validate(
         self,
         location: &str,
         dims: &mut Option<usize>,
@@ -684,7 +552,7 @@ impl RawStroke {
         let expected = match *dims {
             Some(d) => d,
             None => {
-                let d = self.p.lengths[0];
+                let d = self.p.rows().next().map_or(0, <[f64]>::len);
                 if d == 0 {
                     return Err(DemoError::EmptyPosition {
                         location: format!("{location}.p[0]"),
@@ -749,7 +617,7 @@ impl RawStroke {
             }
         }
         // Every row is `expected` long: the values are the stroke's, row after row.
-        let flat = self.p.values;
+        let flat = self.p.into_values();
         Ok(Stroke {
             t: self.t,
             p: flat,

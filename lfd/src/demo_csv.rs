@@ -1,8 +1,9 @@
 //! The CSV form of a demonstration set (architecture.md §1): header `demo,stroke,t,x,y`
 //! (position columns `x,y,z` or `p0,p1,...`), one sample per row.
 
-use crate::demo::{Demo, DemoSet, Limits, Positions, RawStroke};
+use crate::demo::{Demo, DemoSet, Limits, StrokeRules};
 use crate::error::DemoError;
+use quill_wire::demo::{Positions, StrokeUpload};
 
 // Here rather than in `demo`, so that the set's module does not import its CSV reader and
 // the reader it in turn.
@@ -40,7 +41,7 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
 
     // Demos in order of first appearance; strokes by their integer index.
     let mut demo_labels: Vec<String> = Vec::new();
-    let mut demos: Vec<Vec<(usize, RawStroke)>> = Vec::new();
+    let mut demos: Vec<Vec<(usize, StrokeUpload)>> = Vec::new();
     let mut rows = 0usize;
     for (line, text) in lines {
         rows += 1;
@@ -95,7 +96,7 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
             None => {
                 strokes.push((
                     stroke,
-                    RawStroke {
+                    StrokeUpload {
                         t: Vec::new(),
                         p: Positions::default(),
                         pressure: Vec::new(),

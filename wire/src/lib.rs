@@ -3,6 +3,7 @@
 //! the robot bridge, the viewer and `quill-demo` all read and write these types; none
 //! of them spells a key or looks up a JSON field by name.
 //!
+//! - [`demo::Upload`]: a demonstration upload (architecture.md §1).
 //! - [`Trajectory`]: a rollout on the paper (`quill.trajectory/1`).
 //! - [`JointCommand`] and [`JointState`]: what goes to the robot and comes back (JSON, and
 //!   the ROS1 bytes `zenoh-bridge-ros1` carries).
@@ -11,6 +12,7 @@
 //! - [`JobEvent`]: a learning job's progress and final state.
 //! - [`KeySpace`], [`RobotKeys`] and [`Key`]: the keys, built and parsed.
 
+pub mod demo;
 mod error;
 pub mod job;
 pub mod joints;

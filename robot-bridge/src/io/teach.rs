@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
+use quill_wire::demo::{DemoUpload, StrokeUpload};
 use tokio::sync::{mpsc, watch};
 use zenoh::bytes::Encoding;
 
@@ -34,45 +34,31 @@ impl Default for TeachSettings {
     }
 }
 
-/// One stroke of a demonstration (architecture.md §1).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Stroke {
-    /// Times, s from the start of the recording.
-    pub t: Vec<f64>,
-    /// Pen positions on the paper, m.
-    pub p: Vec<[f64; 2]>,
-}
-
-/// A demonstration as uploaded: `{"strokes": [...]}`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Demo {
-    /// Pen-down strokes in order.
-    pub strokes: Vec<Stroke>,
-}
-
-/// Turns joint states (stamp in s, positions) into a demonstration on the paper.
+/// Turns joint states (stamp in s, positions) into a demonstration on the paper, as it is
+/// uploaded (`{"strokes": [...]}`, architecture.md §1).
 pub fn demo_from_states(
     states: &[(f64, Vec<f64>)],
     chain: &Chain,
     plane: &PlaneFrame,
     settings: &TeachSettings,
-) -> Result<Demo, BridgeError> {
+) -> Result<DemoUpload, BridgeError> {
     let Some((t0, _)) = states.first() else {
         return Err(BridgeError::Teach("no joint states were recorded".into()));
     };
     let mut strokes = Vec::new();
-    let mut current: Option<Stroke> = None;
+    let mut current: Option<StrokeUpload> = None;
     let mut dropped = 0;
     let mut last_t = f64::NEG_INFINITY;
-    let finish = |stroke: Option<Stroke>, strokes: &mut Vec<Stroke>, dropped: &mut usize| {
-        if let Some(stroke) = stroke {
-            if stroke.t.len() >= settings.min_stroke_samples {
-                strokes.push(stroke);
-            } else {
-                *dropped += 1;
+    let finish =
+        |stroke: Option<StrokeUpload>, strokes: &mut Vec<StrokeUpload>, dropped: &mut usize| {
+            if let Some(stroke) = stroke {
+                if stroke.t.len() >= settings.min_stroke_samples {
+                    strokes.push(stroke);
+                } else {
+                    *dropped += 1;
+                }
             }
-        }
-    };
+        };
     for (stamp, q) in states {
         chain
             .check_positions(q)
@@ -84,12 +70,9 @@ pub fn demo_from_states(
         last_t = t;
         let pen = pen_sample(chain, plane, q, *stamp);
         if pen.height_m <= settings.contact_height_m {
-            let stroke = current.get_or_insert_with(|| Stroke {
-                t: Vec::new(),
-                p: Vec::new(),
-            });
+            let stroke = current.get_or_insert_with(StrokeUpload::default);
             stroke.t.push(t);
-            stroke.p.push(pen.xy);
+            stroke.p.push(&pen.xy);
         } else {
             finish(current.take(), &mut strokes, &mut dropped);
         }
@@ -108,7 +91,10 @@ pub fn demo_from_states(
             settings.contact_height_m, settings.min_stroke_samples
         )));
     }
-    Ok(Demo { strokes })
+    Ok(DemoUpload {
+        rate_hz: None,
+        strokes,
+    })
 }
 
 /// When a recording ends.
@@ -256,7 +242,7 @@ mod tests {
         assert_eq!(demo.strokes.len(), 2, "the 2-sample touch is dropped");
         assert_eq!(demo.strokes[0].t.len(), 20);
         assert!((demo.strokes[1].t[0] - 0.30).abs() < 1e-9);
-        assert!((demo.strokes[1].p[0][0] - 0.05).abs() < 1e-5);
+        assert!((demo.strokes[1].p.rows().next().unwrap()[0] - 0.05).abs() < 1e-5);
         assert!(demo_from_states(&[], &chain, &plane, &TeachSettings::default()).is_err());
     }
 }

@@ -9,7 +9,7 @@ use axum::response::{IntoResponse, Response};
 
 use super::request::body;
 use super::skills::skill_or_404;
-use super::upload_schema;
+
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
@@ -23,7 +23,7 @@ pub struct DemoIds {
 /// Upload demonstrations
 #[utoipa::path(post, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
     request_body(description = "A demonstration set {demos: [...]}, one demonstration {strokes: [...]} (application/json), or CSV demo,stroke,t,x,y (text/csv)",
-        content((upload_schema::Upload = "application/json"), (String = "text/csv"))),
+        content((quill_wire::demo::Upload = "application/json"), (String = "text/csv"))),
     responses((status = 201, description = "Created", body = DemoIds), (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 404, description = "Not found", body = problem::Problem),
               (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 413, description = "Too large", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn add_demos(

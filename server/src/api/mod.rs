@@ -10,7 +10,6 @@ mod request;
 pub mod robots;
 pub mod skills;
 pub mod studio;
-pub mod upload_schema;
 pub mod writings;
 
 use std::sync::Arc;
