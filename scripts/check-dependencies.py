@@ -23,7 +23,7 @@ import subprocess
 import sys
 
 QUILL = {
-    "quill-wire", "quill-lfd", "quill-process", "quill-cli", "quill-server",
+    "quill-wire", "quill-lfd", "quill-process", "quill-client", "quill-cli", "quill-server",
     "quill-robot-bridge", "quill-viewer", "quill-testkit", "quill-e2e",
 }
 
@@ -32,6 +32,10 @@ QUILL = {
 MAY_LINK = {
     "quill-wire": (set(), "every payload that crosses a process, below everything"),
     "quill-process": (set(), "process set-up, which every program links"),
+    "quill-client": (
+        {"quill-wire"},
+        "the typed HTTP client speaks the API's payloads and links nothing else of Quill",
+    ),
     "quill-lfd": ({"quill-wire"}, "the math: pure, below everything but the payloads"),
     "quill-cli": ({"quill-lfd", "quill-wire", "quill-process"}, "the lean offline `quill`"),
     "quill-robot-bridge": (

@@ -14,8 +14,10 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use quill_bridge::trajectory::JOINTS_FORMAT;
 use quill_bridge::{BridgeConfig, JointTrajectory, Simulator};
+use quill_client::Client;
 use quill_server::config::ServerConfig;
-use quill_server::store::{JobRecord, JobState, SkillRecord};
+use quill_wire::JobState;
+use quill_wire::api::CreateSkill;
 use quill_wire::{BridgeState, JointState, PenSample, StatusEvent, Trajectory};
 use serde::Deserialize;
 
@@ -170,21 +172,6 @@ fn mean_distance(points: &[[f64; 2]], paths: &[Vec<[f64; 2]>]) -> f64 {
     points.iter().map(|p| distance_to(*p, paths)).sum::<f64>() / points.len().max(1) as f64
 }
 
-/// What the job's progress says while it runs (the fields the bar shows).
-#[derive(Debug, Default, Deserialize)]
-struct Progress {
-    #[serde(default)]
-    mixtures_done: Option<u64>,
-    #[serde(default)]
-    stage: Option<String>,
-}
-
-/// The ids an upload answers with.
-#[derive(Debug, Deserialize)]
-struct Uploaded {
-    demos: Vec<String>,
-}
-
 /// The clean reference path the shipped hanzi sets carry beside their demonstrations.
 #[derive(Debug, Default, Deserialize)]
 struct ShippedSet {
@@ -246,31 +233,6 @@ impl Meter {
     fn finish(&self) {
         self.bar.finish_and_clear();
     }
-}
-
-async fn post<T: serde::de::DeserializeOwned>(
-    http: &reqwest::Client,
-    url: &str,
-    body: String,
-) -> Result<T> {
-    let response = http
-        .post(url)
-        .header("content-type", "application/json")
-        .body(body)
-        .send()
-        .await?;
-    let status = response.status();
-    let text = response.text().await?;
-    if !status.is_success() {
-        // Errors are RFC 9457 problems; their `detail` says what is wrong.
-        #[derive(Deserialize)]
-        struct Problem {
-            detail: String,
-        }
-        let detail = serde_json::from_str::<Problem>(&text).map_or(text, |p| p.detail);
-        bail!("POST {url}: {status}: {detail}");
-    }
-    serde_json::from_str(&text).with_context(|| format!("POST {url}: unexpected answer"))
 }
 
 /// Runs `demo`.
@@ -363,11 +325,10 @@ async fn demo(args: DemoArgs) -> Result<()> {
     .await?;
 
     // Upload and learn through the real HTTP API.
-    let http = reqwest::Client::new();
+    let quill = Client::new(base.clone());
     if let Some(text) = &args.text {
         let written = write_text(
-            &http,
-            &base,
+            &quill,
             text,
             (args.r#box, args.dt),
             &robot_name,
@@ -389,16 +350,14 @@ async fn demo(args: DemoArgs) -> Result<()> {
     }
     let demo_set = lfd::DemoSet::from_json(data)?;
     let name = demo_set.name.clone();
-    let (skill_id, learned, learn_s) = learn_shipped(&http, &base, data, None).await?;
+    let (skill_id, learned, learn_s) = learn_shipped(&quill, data, None).await?;
 
     // Roll out to the robot; the server publishes on quill/robots/{robot}/trajectory.
     tokio::time::sleep(Duration::from_millis(800)).await;
-    let rollout: Trajectory = post(
-        &http,
-        &format!("{base}/v1/skills/{skill_id}/rollouts"),
-        serde_json::json!({ "robot": robot_name }).to_string(),
-    )
-    .await?;
+    let rollout: Trajectory = quill
+        .rollout(&skill_id, &serde_json::json!({ "robot": robot_name }))
+        .await?
+        .body;
     let rollout_id = rollout.rollout.clone();
     let mut bar = Meter::new("writing ");
     let execute_started = Instant::now();
@@ -611,71 +570,49 @@ const SHIPPED_GLYPHS: [(&str, &str); 3] = [
 /// Creates a skill that writes `glyph` (when given), uploads `data` and learns it; returns
 /// the skill's id, the learned skill and the seconds that took, the progress shown on a bar.
 async fn learn_shipped(
-    http: &reqwest::Client,
-    base: &str,
+    quill: &Client,
     data: &str,
     glyph: Option<&str>,
 ) -> Result<(String, lfd::Skill, f64)> {
     let demo_set = lfd::DemoSet::from_json(data)?;
     let name = demo_set.name.clone();
-    let mut request = serde_json::json!({ "name": name });
-    if let Some(glyph) = glyph {
-        request["glyph"] = glyph.into();
-    }
-    let skill: SkillRecord = post(http, &format!("{base}/v1/skills"), request.to_string()).await?;
+    let skill = quill
+        .create_skill(&CreateSkill {
+            name: name.clone(),
+            glyph: glyph.map(str::to_string),
+            config: None,
+        })
+        .await?;
     let skill_id = skill.id;
-    let uploaded: Uploaded = post(
-        http,
-        &format!("{base}/v1/skills/{skill_id}/demos"),
-        data.to_string(),
-    )
-    .await?;
+    let uploaded = quill.upload_demos(&skill_id, data).await?;
     eprintln!(
         "uploaded {} demonstrations of {name} to skill {skill_id}",
         uploaded.demos.len()
     );
     let mixtures = (demo_set.stroke_count() * demo_set.dims()).max(1) as f64;
     let learn_started = Instant::now();
-    let job: JobRecord = post(
-        http,
-        &format!("{base}/v1/skills/{skill_id}/jobs"),
-        "{}".into(),
-    )
-    .await?;
+    let job = quill.start_job(&skill_id).await?;
     let job_id = job.id;
     let mut bar = Meter::new("learning");
-    loop {
-        let job: JobRecord = http
-            .get(format!("{base}/v1/jobs/{job_id}"))
-            .send()
-            .await?
-            .json()
-            .await?;
-        let progress = Progress::deserialize(&job.progress).unwrap_or_default();
-        let fraction = progress
-            .mixtures_done
-            .map_or(0.0, |done| done as f64 / mixtures);
-        bar.set(fraction, &progress.stage.unwrap_or_default());
-        match job.state {
-            JobState::Succeeded => break,
-            JobState::Failed | JobState::Cancelled => bail!(
-                "the learning job {}: {}",
-                job.state,
-                job.error.unwrap_or_default()
-            ),
-            JobState::Queued | JobState::Running => {
-                tokio::time::sleep(Duration::from_millis(50)).await
-            }
-        }
+    let job = quill
+        .wait_for_job_with(&job_id, Duration::from_secs(600), |job| {
+            let fraction = job
+                .progress
+                .mixtures_done
+                .map_or(0.0, |done| done as f64 / mixtures);
+            bar.set(fraction, job.progress.stage.as_deref().unwrap_or_default());
+        })
+        .await?;
+    if job.state != JobState::Succeeded {
+        bail!(
+            "the learning job {}: {}",
+            job.state,
+            job.error.unwrap_or_default()
+        );
     }
     bar.finish();
     let learn_s = learn_started.elapsed().as_secs_f64();
-    let model = http
-        .get(format!("{base}/v1/skills/{skill_id}/model"))
-        .send()
-        .await?
-        .text()
-        .await?;
+    let model = quill.model(&skill_id).await?;
     let learned = lfd::Skill::from_json(&model)?;
     eprintln!(
         "learned {name} in {learn_s:.2} s (job {job_id}, {} strokes)",
@@ -684,20 +621,11 @@ async fn learn_shipped(
     Ok((skill_id, learned, learn_s))
 }
 
-/// The server's answer to a writing.
-#[derive(Debug, Deserialize)]
-struct Composed {
-    writing: String,
-    parts: Vec<Trajectory>,
-    characters: Vec<serde_json::Value>,
-}
-
 /// `--text`: learns the shipped characters as glyphs, has the server compose `text` and the
 /// simulated robot write it; prints what was written and how close to the composed path.
 #[allow(clippy::too_many_arguments)]
 async fn write_text(
-    http: &reqwest::Client,
-    base: &str,
+    quill: &Client,
     text: &str,
     (box_m, dt): (f64, Option<f64>),
     robot_name: &str,
@@ -709,7 +637,7 @@ async fn write_text(
 ) -> Result<()> {
     let started = Instant::now();
     for (glyph, data) in SHIPPED_GLYPHS {
-        learn_shipped(http, base, data, Some(glyph)).await?;
+        learn_shipped(quill, data, Some(glyph)).await?;
     }
     tokio::time::sleep(Duration::from_millis(800)).await;
     let request = serde_json::json!({
@@ -719,8 +647,7 @@ async fn write_text(
         "layout": {"origin": [0.0, 0.1], "box": box_m, "spacing": box_m / 6.0,
                    "line_height": box_m * 4.0 / 3.0},
     });
-    let composed: Composed =
-        post(http, &format!("{base}/v1/writings"), request.to_string()).await?;
+    let composed = quill.write(&request).await?.body;
     let ids: Vec<String> = composed.parts.iter().map(|p| p.rollout.clone()).collect();
     eprintln!(
         "writing {}: {} characters in {} part(s), {:.1} s of writing",

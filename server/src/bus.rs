@@ -288,8 +288,12 @@ impl Bus {
     }
 }
 
+/// The problem document (the HTTP API's, RFC 9457) that a queryable replies with.
 fn problem(status: u16, detail: &str) -> String {
-    serde_json::json!({ "status": status, "detail": detail }).to_string()
+    let status = axum::http::StatusCode::from_u16(status)
+        .unwrap_or(axum::http::StatusCode::INTERNAL_SERVER_ERROR);
+    let problem = crate::problem::ApiError::new(status, detail).problem();
+    serde_json::to_string(&problem).unwrap_or_default()
 }
 
 /// The skill a demo-upload query names.

@@ -19,28 +19,26 @@ const HEARTBEAT: Duration = Duration::from_secs(2);
 
 /// A progress or state event of one job (the wire contract's), as sent to SSE clients and
 /// published on Zenoh.
-pub use quill_wire::JobEvent;
+pub use quill_wire::{JobEvent, JobProgress};
 
 /// The final event of an ended job, from its stored record (its progress keeps the
 /// selection or the problem).
 pub fn final_event(record: &crate::store::JobRecord) -> JobEvent {
-    JobEvent::ended(
-        &record.id,
-        record.state,
-        record.error.clone(),
-        &record.progress,
-    )
+    // The server wrote it; a row that does not read back keeps only its state and error.
+    let progress = serde_json::from_value(record.progress.clone()).unwrap_or_default();
+    JobEvent::ended(&record.id, record.state, record.error.clone(), &progress)
 }
 
 /// The problem document of a job that failed because its demonstrations disagree.
-fn disagreement_problem(detail: &str, groups: &[Vec<usize>]) -> serde_json::Value {
-    serde_json::json!({
-        "type": "https://quill.invalid/problems/demonstrations-disagree",
-        "title": "The demonstrations disagree",
-        "status": 422,
-        "detail": detail,
-        "groups": groups,
-    })
+fn disagreement_problem(detail: &str, groups: &[Vec<usize>]) -> quill_wire::api::Problem {
+    quill_wire::api::Problem {
+        kind: "https://quill.invalid/problems/demonstrations-disagree".into(),
+        title: "The demonstrations disagree".into(),
+        status: 422,
+        detail: detail.into(),
+        missing_glyphs: Vec::new(),
+        groups: groups.to_vec(),
+    }
 }
 
 /// Counters for `/metrics`.
@@ -233,14 +231,14 @@ impl JobRunner {
 
         let outcome = self.learn(&job, Arc::clone(&cancel)).await;
         let stopping = self.stopping.load(Ordering::Relaxed);
-        let mut progress = serde_json::json!({});
+        let mut progress = JobProgress::default();
         let (state, error, model) = match outcome {
             Ok((skill, selection)) => {
-                progress["selection"] = selection;
+                progress.selection = Some(selection);
                 (JobState::Succeeded, None, Some(skill))
             }
             Err(LearnFailure::Disagreement { message, groups }) => {
-                progress["problem"] = disagreement_problem(&message, &groups);
+                progress.problem = Some(disagreement_problem(&message, &groups));
                 (JobState::Failed, Some(message), None)
             }
             Err(LearnFailure::Cancelled) if stopping => {
@@ -273,7 +271,8 @@ impl JobRunner {
             _ => &self.metrics.failed,
         };
         counter.fetch_add(1, Ordering::Relaxed);
-        progress["state"] = state.as_str().into();
+        // Kept with the job: what its final event says, read back by `final_event`.
+        let stored = serde_json::to_value(&progress).unwrap_or_default();
         match self
             .store
             .finish_job(
@@ -281,7 +280,7 @@ impl JobRunner {
                 &self.owner,
                 state,
                 error.as_deref(),
-                &progress,
+                &stored,
                 model.as_deref(),
             )
             .await
@@ -439,14 +438,14 @@ impl JobObserver {
 impl Observer for JobObserver {
     fn event(&self, event: &Event) {
         let mut e = JobEvent::state(&self.job, JobState::Running, None);
-        e.mixtures_total = Some(self.totals.mixtures);
-        e.strokes_total = Some(self.totals.strokes);
-        e.iterations_max = Some(self.totals.iterations);
-        e.mixtures_done = Some(self.mixtures_done.load(Ordering::Relaxed));
+        e.progress.mixtures_total = Some(self.totals.mixtures);
+        e.progress.strokes_total = Some(self.totals.strokes);
+        e.progress.iterations_max = Some(self.totals.iterations);
+        e.progress.mixtures_done = Some(self.mixtures_done.load(Ordering::Relaxed));
         match event {
             Event::Stage { stroke, stage } => {
-                e.stage = Some(stage.name().to_string());
-                e.stroke = Some(*stroke);
+                e.progress.stage = Some(stage.name().to_string());
+                e.progress.stroke = Some(*stroke);
             }
             Event::EmIteration {
                 stroke,
@@ -459,17 +458,18 @@ impl Observer for JobObserver {
                 if iteration % 5 != 1 {
                     return;
                 }
-                e.stage = Some(Stage::Mixture.name().to_string());
-                e.stroke = Some(*stroke);
-                e.dim = Some(*dim);
-                e.iteration = Some(*iteration);
-                e.log_likelihood = Some(*log_likelihood);
+                e.progress.stage = Some(Stage::Mixture.name().to_string());
+                e.progress.stroke = Some(*stroke);
+                e.progress.dim = Some(*dim);
+                e.progress.iteration = Some(*iteration);
+                e.progress.log_likelihood = Some(*log_likelihood);
             }
             Event::MixtureDone { stroke, dim } => {
-                e.stage = Some(Stage::Mixture.name().to_string());
-                e.stroke = Some(*stroke);
-                e.dim = Some(*dim);
-                e.mixtures_done = Some(self.mixtures_done.fetch_add(1, Ordering::Relaxed) + 1);
+                e.progress.stage = Some(Stage::Mixture.name().to_string());
+                e.progress.stroke = Some(*stroke);
+                e.progress.dim = Some(*dim);
+                e.progress.mixtures_done =
+                    Some(self.mixtures_done.fetch_add(1, Ordering::Relaxed) + 1);
             }
         }
         if let Ok(mut latest) = self.latest.lock() {

@@ -3,25 +3,9 @@
 
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
 
-/// A problem response.
-#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
-pub struct Problem {
-    /// A URI naming the kind of problem.
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// Short summary of the kind.
-    pub title: String,
-    /// HTTP status.
-    pub status: u16,
-    /// What exactly is wrong.
-    pub detail: String,
-    /// A writing's characters that have no learned skill, every one, in the text's order
-    /// (an extension member, present only on that 422).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub missing_glyphs: Vec<String>,
-}
+/// A problem response (the wire contract's).
+pub use quill_wire::api::Problem;
 
 /// An API error: status plus detail.
 #[derive(Debug, Clone)]
@@ -95,21 +79,30 @@ impl From<crate::intake::IntakeError> for ApiError {
     }
 }
 
-impl IntoResponse for ApiError {
-    fn into_response(self) -> Response {
+impl ApiError {
+    /// The RFC 9457 document of this error, as the API answers it (and the Zenoh
+    /// queryables reply it).
+    pub fn problem(&self) -> Problem {
         let title = self
             .status
             .canonical_reason()
             .unwrap_or("Error")
             .to_string();
         let slug = title.to_lowercase().replace(' ', "-");
-        let problem = Problem {
+        Problem {
             kind: format!("https://quill.invalid/problems/{slug}"),
             title,
             status: self.status.as_u16(),
-            detail: self.detail,
-            missing_glyphs: self.missing_glyphs,
-        };
+            detail: self.detail.clone(),
+            missing_glyphs: self.missing_glyphs.clone(),
+            groups: Vec::new(),
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let problem = self.problem();
         let body = serde_json::to_string(&problem).unwrap_or_default();
         let mut response = (self.status, body).into_response();
         response.headers_mut().insert(

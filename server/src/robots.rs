@@ -13,125 +13,39 @@ use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::sync::Mutex;
 
 use quill_wire::keys::RobotTopic;
-use quill_wire::{BridgeState, Key, KeySpace, PenSample, PlanReport, StatusEvent};
-use serde::Serialize;
+use quill_wire::{BridgeState, Key, KeySpace, PenSample, StatusEvent};
 use tokio::sync::broadcast;
 
-/// What the server knows of one robot.
-#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
-pub struct RobotPresence {
-    /// The robot's name, as in its Zenoh keys.
-    pub robot: String,
-    /// Whether its bridge's liveliness token is present now.
-    pub alive: bool,
-    /// When the token appeared (ms since the Unix epoch).
-    pub since_ms: Option<i64>,
-    /// When the token went away (ms since the Unix epoch), if it has.
-    pub gone_ms: Option<i64>,
-    /// The bridge's last status event (`{state, trajectory, progress, ...}`), if any:
-    /// `executing` progress included, 10 times a second while the arm moves.
-    #[schema(value_type = Option<Object>)]
-    pub status: Option<StatusEvent>,
-    /// When that status arrived (ms since the Unix epoch).
-    pub status_ms: Option<i64>,
-    /// The bridge's last outcome: its last status event other than `executing` progress
-    /// (`accepted` with its report, `queued`, `rejected` with its reason, `done`,
-    /// `stopped`), kept apart so that progress does not hide it. Cleared when a new bridge
-    /// process appears.
-    #[schema(value_type = Option<Object>)]
-    pub outcome: Option<StatusEvent>,
-    /// When that outcome arrived (ms since the Unix epoch).
-    pub outcome_ms: Option<i64>,
-}
+pub use quill_wire::api::{RobotPresence, RolloutOutcome, Verdict};
 
-impl RobotPresence {
-    fn new(robot: &str) -> RobotPresence {
-        RobotPresence {
-            robot: robot.to_string(),
-            alive: false,
-            since_ms: None,
-            gone_ms: None,
-            status: None,
-            status_ms: None,
-            outcome: None,
-            outcome_ms: None,
+/// Takes the bridge's `event` about a rollout into its outcome.
+fn apply(outcome: &mut RolloutOutcome, event: &StatusEvent, now_ms: i64) {
+    match event.state {
+        BridgeState::Accepted => {
+            outcome.verdict = Verdict::Accepted;
+            outcome.report.clone_from(&event.report);
         }
-    }
-}
-
-/// Where a rollout sent to a robot stands, as the robot's bridge reported it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Verdict {
-    /// Sent; the bridge has not answered yet (or no bridge runs for the robot).
-    Pending,
-    /// Passed every check; the arm moves (or has moved).
-    Accepted,
-    /// Waiting behind the running trajectory (busy policy `queue`).
-    Queued,
-    /// Refused; nothing moved. `reason` says why.
-    Rejected,
-}
-
-/// The outcome of one rollout sent to a robot (`GET /v1/robots/{robot}/rollouts/{rollout}`).
-#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
-pub struct RolloutOutcome {
-    /// The robot it was sent to.
-    pub robot: String,
-    /// The rollout's id (`rollout` of the trajectory).
-    pub rollout: String,
-    /// When the server published it (ms since the Unix epoch).
-    pub sent_ms: i64,
-    /// The bridge's verdict.
-    pub verdict: Verdict,
-    /// Why it was refused (`rejected`) or stopped (`stopped`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub reason: Option<String>,
-    /// The checks' report, once accepted.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub report: Option<PlanReport>,
-    /// The latest state the bridge reported for it (`executing`, `done`, `stopped`, ...);
-    /// absent while pending.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<String>)]
-    pub state: Option<BridgeState>,
-    /// Fraction of the plan executed.
-    pub progress: f64,
-    /// When the bridge last reported on it (ms since the Unix epoch).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub updated_ms: Option<i64>,
-}
-
-impl RolloutOutcome {
-    fn apply(&mut self, event: &StatusEvent, now_ms: i64) {
-        match event.state {
-            BridgeState::Accepted => {
-                self.verdict = Verdict::Accepted;
-                self.report.clone_from(&event.report);
-            }
-            BridgeState::Queued => self.verdict = Verdict::Queued,
-            BridgeState::Rejected => {
-                self.verdict = Verdict::Rejected;
-                self.reason.clone_from(&event.reason);
-            }
-            // Executing or ended: it was accepted, whether or not that event was heard.
-            BridgeState::Executing | BridgeState::Done => {
-                if self.verdict != Verdict::Rejected {
-                    self.verdict = Verdict::Accepted;
-                }
-            }
-            BridgeState::Stopped => {
-                if self.verdict != Verdict::Rejected {
-                    self.verdict = Verdict::Accepted;
-                }
-                self.reason.clone_from(&event.reason);
+        BridgeState::Queued => outcome.verdict = Verdict::Queued,
+        BridgeState::Rejected => {
+            outcome.verdict = Verdict::Rejected;
+            outcome.reason.clone_from(&event.reason);
+        }
+        // Executing or ended: it was accepted, whether or not that event was heard.
+        BridgeState::Executing | BridgeState::Done => {
+            if outcome.verdict != Verdict::Rejected {
+                outcome.verdict = Verdict::Accepted;
             }
         }
-        self.state = Some(event.state);
-        self.progress = event.progress;
-        self.updated_ms = Some(now_ms);
+        BridgeState::Stopped => {
+            if outcome.verdict != Verdict::Rejected {
+                outcome.verdict = Verdict::Accepted;
+            }
+            outcome.reason.clone_from(&event.reason);
+        }
     }
+    outcome.state = Some(event.state);
+    outcome.progress = event.progress;
+    outcome.updated_ms = Some(now_ms);
 }
 
 /// What a robot reported, as relayed to waiters and event streams.
@@ -216,7 +130,7 @@ impl RobotRegistry {
                 .by_key
                 .get_mut(&(robot.to_string(), status.trajectory.clone()))
         {
-            outcome.apply(&status, now_ms);
+            apply(outcome, &status, now_ms);
         }
         let event = RobotEvent {
             robot: robot.to_string(),
@@ -440,7 +354,7 @@ mod tests {
         assert!(registry.outcome("arm", "r3").is_none());
         assert!(registry.outcome("other", "r1").is_none());
         let mut accepted = StatusEvent::new(BridgeState::Accepted, "r1", 0.0);
-        accepted.report = Some(PlanReport {
+        accepted.report = Some(quill_wire::PlanReport {
             trajectory_samples: 10,
             points: 12,
             max_ik_error_m: 1e-6,

@@ -6,7 +6,6 @@
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use serde::Serialize;
 use sqlx::any::{AnyPoolOptions, AnyRow};
 use sqlx::{AnyPool, Row};
 use thiserror::Error;
@@ -44,7 +43,7 @@ pub fn new_id() -> String {
 }
 
 /// A skill as stored.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SkillRecord {
     /// Identifier.
     pub id: String,
@@ -53,14 +52,13 @@ pub struct SkillRecord {
     /// The character (or short label) the skill writes, if given.
     pub glyph: Option<String>,
     /// The skill's learning settings (a complete `LearnConfig` as JSON).
-    #[schema(value_type = Object)]
     pub config: serde_json::Value,
     /// Creation time (ms since the epoch).
     pub created_at: i64,
 }
 
 /// A demonstration as listed.
-#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DemoRecord {
     /// Identifier.
     pub id: String,
@@ -76,20 +74,17 @@ pub struct DemoRecord {
 pub use quill_wire::JobState;
 
 /// A learning job as stored.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct JobRecord {
     /// Identifier.
     pub id: String,
     /// The skill it learns.
     pub skill: String,
     /// Where it is in its life: `queued`, `running`, `succeeded`, `failed` or `cancelled`.
-    #[schema(value_type = String)]
     pub state: JobState,
     /// The complete learning settings of this job.
-    #[schema(value_type = Object)]
     pub config: serde_json::Value,
     /// Latest progress (stage, EM iteration, log-likelihood, ...).
-    #[schema(value_type = Object)]
     pub progress: serde_json::Value,
     /// Why it failed or was cancelled.
     pub error: Option<String>,
@@ -103,6 +98,49 @@ pub struct JobRecord {
     pub finished_at: Option<i64>,
     /// The model it produced.
     pub model: Option<String>,
+}
+
+impl From<SkillRecord> for quill_wire::api::Skill {
+    fn from(row: SkillRecord) -> Self {
+        quill_wire::api::Skill {
+            id: row.id,
+            name: row.name,
+            glyph: row.glyph,
+            config: row.config,
+            created_at: row.created_at,
+        }
+    }
+}
+
+impl From<DemoRecord> for quill_wire::api::DemoSummary {
+    fn from(row: DemoRecord) -> Self {
+        quill_wire::api::DemoSummary {
+            id: row.id,
+            strokes: row.strokes,
+            samples: row.samples,
+            created_at: row.created_at,
+        }
+    }
+}
+
+impl From<JobRecord> for quill_wire::api::Job {
+    fn from(row: JobRecord) -> Self {
+        quill_wire::api::Job {
+            // The server wrote it (a progress event, or the final state with its selection
+            // or problem), so it reads back; a row from an older server shows none.
+            progress: serde_json::from_value(row.progress).unwrap_or_default(),
+            id: row.id,
+            skill: row.skill,
+            state: row.state,
+            config: row.config,
+            error: row.error,
+            attempts: row.attempts,
+            created_at: row.created_at,
+            started_at: row.started_at,
+            finished_at: row.finished_at,
+            model: row.model,
+        }
+    }
 }
 
 impl JobRecord {

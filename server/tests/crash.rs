@@ -4,6 +4,7 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use quill_wire::JobState;
 
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -53,14 +54,15 @@ async fn a_job_interrupted_by_sigkill_runs_again_after_restart() {
     )
     .await;
     assert_eq!(status, 202);
-    let job = job["id"].as_str().unwrap().to_string();
+    let job = common::typed::<quill_wire::api::Job>(&job).id;
+    let quill = quill_client::Client::with_http(base.clone(), client.clone());
     let started = Instant::now();
     loop {
-        let (_, record) = get(&client, &format!("{base}/v1/jobs/{job}")).await;
-        if record["state"] == "running" {
+        let record = quill.job(&job).await.unwrap();
+        if record.state == JobState::Running {
             break;
         }
-        assert_eq!(record["state"], "queued");
+        assert_eq!(record.state, JobState::Queued);
         assert!(started.elapsed() < Duration::from_secs(20));
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
@@ -69,16 +71,12 @@ async fn a_job_interrupted_by_sigkill_runs_again_after_restart() {
 
     let mut server = spawn(&dir, port);
     wait_healthy(&client, &base).await;
-    let (_, demos) = get(&client, &format!("{base}/v1/skills/{id}/demos")).await;
-    assert_eq!(
-        demos.as_array().unwrap().len(),
-        7,
-        "every acknowledged demo is still there"
-    );
+    let demos = quill.demos(&id).await.unwrap();
+    assert_eq!(demos.len(), 7, "every acknowledged demo is still there");
     let done = wait_for_job(&client, &base, &job, Duration::from_secs(300)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(
-        done["attempts"], 2,
+        done.attempts, 2,
         "it ran once before the kill and once after"
     );
     assert_eq!(

@@ -4,6 +4,9 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use common::problem_of;
+use quill_wire::JobState;
+use quill_wire::api::{CreateSkill, WritingState};
 
 use std::time::Duration;
 
@@ -19,21 +22,19 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     let h = Harness::start("flow").await;
     let c = &h.client;
     let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
-    let (status, demos) = get(c, &h.url(&format!("/v1/skills/{id}/demos"))).await;
-    assert_eq!(status, 200);
-    assert_eq!(demos.as_array().unwrap().len(), 3);
-    assert_eq!(demos[0]["strokes"], 5);
+    let demos = h.quill.demos(&id).await.unwrap();
+    assert_eq!(demos.len(), 3);
+    assert_eq!(demos[0].strokes, 5);
     // One stored demo comes back as uploaded: the first demo of the file, stroke by stroke.
-    let first = demos[0]["id"].as_str().unwrap();
-    let (status, stored) = get(c, &h.url(&format!("/v1/skills/{id}/demos/{first}"))).await;
-    assert_eq!(status, 200, "{stored}");
-    let file: serde_json::Value = serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
-    let uploaded = &file["demos"][0]["strokes"];
-    assert_eq!(stored["strokes"].as_array().unwrap().len(), 5);
-    assert_eq!(stored["strokes"][2]["t"], uploaded[2]["t"]);
-    assert_eq!(stored["strokes"][2]["p"], uploaded[2]["xy"]);
-    let (status, _) = get(c, &h.url(&format!("/v1/skills/{id}/demos/nope"))).await;
-    assert_eq!(status, 404);
+    let stored = h.quill.demo(&id, &demos[0].id).await.unwrap();
+    let file: quill_wire::demo::DemoSetUpload =
+        serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
+    let uploaded = &file.demos[0].strokes;
+    assert_eq!(stored.strokes.len(), 5);
+    assert_eq!(stored.strokes[2].t, uploaded[2].t);
+    assert_eq!(stored.strokes[2].p, uploaded[2].p);
+    let missing = h.quill.demo(&id, "nope").await;
+    assert_eq!(missing.unwrap_err().status(), Some(404));
 
     let response = c
         .post(h.url(&format!("/v1/skills/{id}/jobs")))
@@ -45,8 +46,9 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(response.status().as_u16(), 202);
     let location = response.headers()["location"].to_str().unwrap().to_string();
     assert!(location.starts_with("/v1/jobs/"));
-    let job: serde_json::Value = response.json().await.unwrap();
-    assert_eq!(job["config"]["components"], 4);
+    let job: quill_wire::api::Job = response.json().await.unwrap();
+    let config: lfd::LearnConfig = serde_json::from_value(job.config.clone()).unwrap();
+    assert_eq!(config.components, lfd::ComponentCount::Fixed(4));
 
     // Follow the server-sent events to the end.
     let events = c
@@ -65,18 +67,14 @@ async fn upload_learn_follow_fetch_and_roll_out() {
         }
     }
     assert!(text.contains("\"state\":\"succeeded\""), "events: {text}");
-    let job_id = job["id"].as_str().unwrap();
-    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(10)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
-    assert_eq!(done["attempts"], 1);
+    let done = wait_for_job(c, &h.base, &job.id, Duration::from_secs(10)).await;
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
+    assert_eq!(done.attempts, 1);
 
     // The finished job's rerun recording: an .rrd stream (rerun's magic bytes) big enough to
     // hold the demos and the mixtures (the viewer's tests read such files with rerun itself).
     let recording = c
-        .get(h.url(&format!(
-            "/v1/jobs/{}/recording",
-            job["id"].as_str().unwrap()
-        )))
+        .get(h.url(&format!("/v1/jobs/{}/recording", job.id)))
         .send()
         .await
         .unwrap();
@@ -115,7 +113,7 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     .await;
     assert_eq!(status, 409, "{problem}");
     assert!(
-        problem["detail"].as_str().unwrap().contains("--zenoh off"),
+        problem_of(&problem).detail.contains("--zenoh off"),
         "{problem}"
     );
     let (status, trajectory) = post(
@@ -125,17 +123,12 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     )
     .await;
     assert_eq!(status, 200, "{trajectory}");
-    assert_eq!(trajectory["format"], "quill.trajectory/1");
-    assert_eq!(trajectory["skill"], id.as_str());
-    let t = trajectory["t"].as_array().unwrap();
-    assert_eq!(t.len(), trajectory["p"].as_array().unwrap().len());
-    assert!(
-        trajectory["pen_down"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|v| v == false)
-    );
+    let trajectory: quill_wire::Trajectory = common::typed(&trajectory);
+    assert_eq!(trajectory.format, "quill.trajectory/1");
+    assert_eq!(trajectory.skill, id);
+    let t = &trajectory.t;
+    assert_eq!(t.len(), trajectory.p.len());
+    assert!(trajectory.pen_down.iter().any(|down| !down));
     let expected = skill
         .rollout(&lfd::RolloutRequest {
             origin: Some(vec![0.1, 0.2]),
@@ -144,7 +137,7 @@ async fn upload_learn_follow_fetch_and_roll_out() {
         })
         .unwrap();
     assert_eq!(t.len(), expected.t.len());
-    assert_eq!(trajectory["p"][10][0].as_f64().unwrap(), expected.p[10][0]);
+    assert_eq!(trajectory.p[10][0], expected.p[10][0]);
 
     let (_, metrics) = get(c, &h.url("/metrics")).await;
     let metrics = metrics.as_str().unwrap().to_string();
@@ -166,7 +159,7 @@ async fn errors_are_problem_details_with_the_right_status() {
     let h = Harness::with_config(Some(dir), config).await;
     let c = &h.client;
     let (status, body) = get(c, &h.url("/v1/skills/nope")).await;
-    assert_eq!((status, body["status"].as_u64()), (404, Some(404)));
+    assert_eq!((status, problem_of(&body).status), (404, 404));
     let r = c.get(h.url("/v1/jobs/nope")).send().await.unwrap();
     assert_eq!(r.status().as_u16(), 404);
     assert_eq!(r.headers()["content-type"], "application/problem+json");
@@ -197,10 +190,7 @@ async fn errors_are_problem_details_with_the_right_status() {
     for body in [r#"["a"]"#, r#"{"name": "a", "config": []}"#, "null", "3"] {
         let (status, problem) = post(c, &h.url("/v1/skills"), body).await;
         assert_eq!(status, 422, "{body}: {problem}");
-        assert!(
-            problem["detail"].as_str().unwrap().contains("object"),
-            "{problem}"
-        );
+        assert!(problem_of(&problem).detail.contains("object"), "{problem}");
     }
     let r = c
         .post(h.url("/v1/skills"))
@@ -212,7 +202,7 @@ async fn errors_are_problem_details_with_the_right_status() {
     assert_eq!(r.status().as_u16(), 415);
 
     let (_, skill) = post(c, &h.url("/v1/skills"), r#"{"name": "s"}"#).await;
-    let id = skill["id"].as_str().unwrap();
+    let id = &common::typed::<quill_wire::api::Skill>(&skill).id;
     let demos = h.url(&format!("/v1/skills/{id}/demos"));
     // A job before any demo.
     assert_eq!(
@@ -226,10 +216,7 @@ async fn errors_are_problem_details_with_the_right_status() {
     let (status, body) = post(c, &demos, bad).await;
     assert_eq!(status, 422);
     assert!(
-        body["detail"]
-            .as_str()
-            .unwrap()
-            .starts_with("demo.strokes[0].t[3]"),
+        problem_of(&body).detail.starts_with("demo.strokes[0].t[3]"),
         "{body}"
     );
     let set = r#"{"demos": [{"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}, {"strokes": [{"t": [0,1,2,3,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,"x"]]}]}]}"#;
@@ -422,12 +409,12 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
     let slow = r#"{"components": "auto", "restarts": 20, "tolerance_abs": 0}"#;
     let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
     assert_eq!(status, 202);
-    let job_id = job["id"].as_str().unwrap();
+    let job_id = &common::typed::<quill_wire::api::Job>(&job).id;
     let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
-    assert_eq!(done["state"], "failed");
+    assert_eq!(done.state, JobState::Failed);
     assert!(
-        done["error"].as_str().unwrap().contains("time limit"),
-        "{done}"
+        done.error.as_deref().unwrap().contains("time limit"),
+        "{done:?}"
     );
     // A failed job has no recording, and says why.
     assert_problem(
@@ -444,11 +431,11 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
     let id = skill_with_demos(c, &h.base, "u6c38_n7.json").await;
     let (_, running) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
     let (_, queued) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
-    let running = running["id"].as_str().unwrap().to_string();
-    let queued = queued["id"].as_str().unwrap().to_string();
+    let running = common::typed::<quill_wire::api::Job>(&running).id;
+    let queued = common::typed::<quill_wire::api::Job>(&queued).id;
     // Wait until the first runs, then cancel both.
     for _ in 0..200 {
-        if get(c, &h.url(&format!("/v1/jobs/{running}"))).await.1["state"] == "running" {
+        if h.quill.job(&running).await.unwrap().state == JobState::Running {
             break;
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
@@ -467,9 +454,9 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
     assert_eq!(r.status().as_u16(), 202);
     let a = wait_for_job(c, &h.base, &running, Duration::from_secs(30)).await;
     let b = wait_for_job(c, &h.base, &queued, Duration::from_secs(5)).await;
-    assert_eq!(a["state"], "cancelled", "{a}");
-    assert_eq!(b["state"], "cancelled", "{b}");
-    assert_eq!(b["attempts"], 0, "a job cancelled in the queue never ran");
+    assert_eq!(a.state, JobState::Cancelled, "{a:?}");
+    assert_eq!(b.state, JobState::Cancelled, "{b:?}");
+    assert_eq!(b.attempts, 0, "a job cancelled in the queue never ran");
     h.stop().await;
 }
 
@@ -480,11 +467,13 @@ async fn deleting_a_skill_removes_its_demos_jobs_and_models() {
     let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
     let job = submit_job(&h, &id, "{}").await;
     assert_eq!(
-        wait_for_job(c, &h.base, &job, Duration::from_secs(30)).await["state"],
-        "succeeded"
+        wait_for_job(c, &h.base, &job, Duration::from_secs(30))
+            .await
+            .state,
+        JobState::Succeeded
     );
-    let (_, demos) = get(c, &h.url(&format!("/v1/skills/{id}/demos"))).await;
-    let first = demos[0]["id"].as_str().unwrap();
+    let demos = h.quill.demos(&id).await.unwrap();
+    let first = &demos[0].id;
     let r = c
         .delete(h.url(&format!("/v1/skills/{id}/demos/{first}")))
         .send()
@@ -530,10 +519,7 @@ async fn everything_survives_a_graceful_restart() {
     let (status, skill) = get(&h.client, &h.url(&format!("/v1/skills/{id}"))).await;
     assert_eq!(status, 200, "{skill}");
     assert_eq!(demo_count(&h, &id).await, 3);
-    assert_eq!(
-        get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"],
-        "succeeded"
-    );
+    assert_eq!(h.quill.job(&job).await.unwrap().state, JobState::Succeeded);
     assert_eq!(
         get(&h.client, &h.url(&format!("/v1/skills/{id}/model")))
             .await
@@ -631,7 +617,7 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
     let id = skill_with_demos(&h.client, &h.base, "u6c38_n7.json").await;
     let job = submit_job(&h, &id, r#"{"components": "auto", "restarts": 4}"#).await;
     for _ in 0..500 {
-        if get(&h.client, &h.url(&format!("/v1/jobs/{job}"))).await.1["state"] == "running" {
+        if h.quill.job(&job).await.unwrap().state == JobState::Running {
             break;
         }
         tokio::time::sleep(Duration::from_millis(10)).await;
@@ -639,10 +625,10 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
     h.stop().await;
     let h = Harness::with_config(Some(dir), config).await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(
-        done["attempts"], 2,
-        "stopped once while running, then run again: {done}"
+        done.attempts, 2,
+        "stopped once while running, then run again: {done:?}"
     );
     h.stop().await;
 }
@@ -660,9 +646,9 @@ async fn a_server_without_the_viewer_says_how_to_get_recordings() {
     let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
     let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
     assert_eq!(status, 202, "{job}");
-    let job_id = job["id"].as_str().unwrap();
+    let job_id = &common::typed::<quill_wire::api::Job>(&job).id;
     let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     // The skill is there; only its recording cannot be made here, and the answer says why
     // and what to do.
     let (status, _) = get(c, &h.url(&format!("/v1/skills/{id}/model"))).await;
@@ -675,22 +661,24 @@ async fn a_server_without_the_viewer_says_how_to_get_recordings() {
 
 /// Creates a skill that writes `glyph`, uploads `file` and learns it; returns its id.
 async fn learned_glyph(h: &Harness, glyph: &str, file: &str) -> String {
-    let c = &h.client;
-    let body = serde_json::json!({"name": glyph, "glyph": glyph}).to_string();
-    let (status, skill) = post(c, &h.url("/v1/skills"), &body).await;
-    assert_eq!(status, 201, "{skill}");
-    assert_eq!(skill["glyph"], glyph);
-    let id = skill["id"].as_str().unwrap().to_string();
-    let (status, body) = post(
-        c,
-        &h.url(&format!("/v1/skills/{id}/demos")),
-        &common::data(file),
-    )
-    .await;
-    assert_eq!(status, 201, "{body}");
+    let skill = h
+        .quill
+        .create_skill(&CreateSkill {
+            name: glyph.into(),
+            glyph: Some(glyph.into()),
+            config: None,
+        })
+        .await
+        .unwrap();
+    assert_eq!(skill.glyph.as_deref(), Some(glyph));
+    let id = skill.id;
+    h.quill
+        .upload_demos(&id, &common::data(file))
+        .await
+        .unwrap();
     let job = submit_job(h, &id, "{}").await;
-    let done = wait_for_job(c, &h.base, &job, Duration::from_secs(120)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
+    let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     id
 }
 
@@ -705,62 +693,61 @@ async fn a_text_is_written_with_the_latest_learned_skill_of_each_glyph_and_every
     // Every glyph without a learned skill, in the text's order, once each; nothing composed.
     let missing = post(c, &h.url("/v1/writings"), r#"{"text": "永人口x人"}"#).await;
     assert_problem(&missing, 422, "'人', 'x'");
-    assert_eq!(missing.1["missing_glyphs"], serde_json::json!(["人", "x"]));
+    assert_eq!(problem_of(&missing.1).missing_glyphs, ["人", "x"]);
     // A skill without a model does not write its glyph either.
     let (status, unlearned) =
         post(c, &h.url("/v1/skills"), r#"{"name": "ren", "glyph": "人"}"#).await;
     assert_eq!(status, 201, "{unlearned}");
     let still = post(c, &h.url("/v1/writings"), r#"{"text": "人"}"#).await;
-    assert_eq!(
-        still.1["missing_glyphs"],
-        serde_json::json!(["人"]),
-        "{}",
-        still.1
-    );
+    assert_eq!(problem_of(&still.1).missing_glyphs, ["人"], "{}", still.1);
 
     let request = r#"{"text": "永 口\n口", "layout": {"origin": [0.02, 0.2], "box": 0.03}}"#;
-    let (status, written) = post(c, &h.url("/v1/writings"), request).await;
-    assert_eq!(status, 200, "{written}");
-    let parts = written["parts"].as_array().unwrap();
+    let answer = h
+        .quill
+        .write(&serde_json::from_str(request).unwrap())
+        .await
+        .unwrap();
+    assert_eq!(answer.status, 200);
+    let written = answer.body;
+    let parts = &written.parts;
     assert_eq!(parts.len(), 1);
-    assert_eq!(parts[0]["format"], "quill.trajectory/1");
+    assert_eq!(parts[0].format, "quill.trajectory/1");
     // The bridge is told which writing it is, and where each character goes.
-    assert_eq!(parts[0]["writing"]["parts"], 1);
-    assert_eq!(parts[0]["writing"]["characters"][2]["glyph"], "口");
-    let characters = written["characters"].as_array().unwrap();
-    let glyphs: Vec<&str> = characters
-        .iter()
-        .map(|c| c["glyph"].as_str().unwrap())
-        .collect();
+    let place = parts[0].writing.as_ref().unwrap();
+    assert_eq!(place.parts, 1);
+    assert_eq!(place.characters[2].glyph, "口");
+    let characters = &written.characters;
+    let glyphs: Vec<&str> = characters.iter().map(|c| c.glyph.as_str()).collect();
     assert_eq!(glyphs, ["永", "口", "口"]);
     // The space advanced one box (3 cm + 5 mm), the line break went down one line (4 cm).
-    let corner = |k: usize, d: usize| characters[k]["box_min"][d].as_f64().unwrap();
+    let corner = |k: usize, d: usize| characters[k].box_min[d];
     assert!(
         (corner(1, 0) - corner(0, 0) - 0.07).abs() < 1e-9,
-        "{written}"
+        "{written:?}"
     );
     assert!(
         (corner(0, 1) - corner(2, 1) - 0.04).abs() < 1e-9,
-        "{written}"
+        "{written:?}"
     );
-    assert_eq!(characters[0]["skill"], yong.as_str());
-    assert_eq!(characters[1]["skill"], kou.as_str());
-    let id = written["writing"].as_str().unwrap();
-    let (status, stored) = get(c, &h.url(&format!("/v1/writings/{id}"))).await;
-    assert_eq!(status, 200, "{stored}");
-    assert_eq!(stored["state"], "composed");
-    assert_eq!(stored["text"], "永 口\n口");
-    assert_eq!(stored["parts"][0]["rollout"], parts[0]["rollout"]);
-    assert_eq!(stored["characters"], written["characters"]);
+    assert_eq!(characters[0].skill, yong);
+    assert_eq!(characters[1].skill, kou);
+    let stored = h.quill.writing(&written.writing).await.unwrap();
+    assert_eq!(stored.state, WritingState::Composed);
+    assert_eq!(stored.text, "永 口\n口");
+    assert_eq!(stored.parts[0].rollout, parts[0].rollout);
+    assert_eq!(stored.characters, written.characters);
 
     // The latest learned skill of a glyph writes it, unless the request names one.
     let newer = learned_glyph(&h, "永", "u6c38_n7.json").await;
-    let (_, latest) = post(c, &h.url("/v1/writings"), r#"{"text": "永"}"#).await;
-    assert_eq!(latest["characters"][0]["skill"], newer.as_str(), "{latest}");
-    let named = serde_json::json!({"text": "永", "skills": {"永": yong}}).to_string();
-    let (status, chosen) = post(c, &h.url("/v1/writings"), &named).await;
-    assert_eq!(status, 200, "{chosen}");
-    assert_eq!(chosen["characters"][0]["skill"], yong.as_str());
+    let quill = &h.quill;
+    let first_skill = |request: serde_json::Value| async move {
+        let answer = quill.write(&request).await.unwrap();
+        assert_eq!(answer.status, 200);
+        answer.body.characters[0].skill.clone()
+    };
+    assert_eq!(first_skill(serde_json::json!({"text": "永"})).await, newer);
+    let named = serde_json::json!({"text": "永", "skills": {"永": yong}});
+    assert_eq!(first_skill(named).await, yong);
     // A skill's glyph can be changed: 口's skill now writes 人 (and no longer 口).
     let response = c
         .patch(h.url(&format!("/v1/skills/{kou}")))
@@ -770,19 +757,11 @@ async fn a_text_is_written_with_the_latest_learned_skill_of_each_glyph_and_every
         .await
         .unwrap();
     assert_eq!(response.status(), 200);
-    let (_, listed) = get(c, &h.url("/v1/skills?glyph=%E4%BA%BA")).await;
-    let listed: Vec<&str> = listed
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["id"].as_str().unwrap())
-        .collect();
-    assert!(listed.contains(&kou.as_str()), "{listed:?}");
-    let (status, swapped) = post(c, &h.url("/v1/writings"), r#"{"text": "人"}"#).await;
-    assert_eq!(status, 200, "{swapped}");
-    assert_eq!(swapped["characters"][0]["skill"], kou.as_str());
+    let listed = h.quill.skills(Some("人")).await.unwrap();
+    assert!(listed.iter().any(|s| s.id == kou), "{listed:?}");
+    assert_eq!(first_skill(serde_json::json!({"text": "人"})).await, kou);
     let gone = post(c, &h.url("/v1/writings"), r#"{"text": "口"}"#).await;
-    assert_eq!(gone.1["missing_glyphs"], serde_json::json!(["口"]));
+    assert_eq!(problem_of(&gone.1).missing_glyphs, ["口"]);
 
     // What is wrong with a request is said.
     for (body, word) in [

@@ -6,6 +6,8 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use common::problem_of;
+use quill_wire::JobState;
 
 use std::time::{Duration, Instant};
 
@@ -39,7 +41,7 @@ async fn limited(
 async fn new_skill(h: &Harness) -> String {
     let (status, skill) = post(&h.client, &h.url("/v1/skills"), r#"{"name": "limits"}"#).await;
     assert_eq!(status, 201, "{skill}");
-    skill["id"].as_str().unwrap().to_string()
+    common::typed::<quill_wire::api::Skill>(&skill).id
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -75,13 +77,8 @@ async fn uploads_are_bounded_in_bytes_samples_demos_and_samples_per_skill() {
     // Demos of the skill: three stored.
     assert_problem(&post(c, &demos, &demo(8)).await, 413, "max_demos_per_skill");
     // Nothing refused was stored, nothing stored was lost.
-    let (_, listed) = get(c, &demos).await;
-    let samples: Vec<i64> = listed
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|d| d["samples"].as_i64().unwrap())
-        .collect();
+    let listed = h.quill.demos(&id).await.unwrap();
+    let samples: Vec<i64> = listed.iter().map(|d| d.samples).collect();
     assert_eq!(samples, vec![100, 100, 50]);
     h.stop().await;
 }
@@ -127,13 +124,8 @@ async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
         let (status, answer) = post(&h.client, &demos, &body).await;
         assert_eq!(status, 201, "upload {upload}: {answer}");
     }
-    let (_, listed) = get(&h.client, &demos).await;
-    let stored: i64 = listed
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|d| d["samples"].as_i64().unwrap())
-        .sum();
+    let listed = h.quill.demos(&id).await.unwrap();
+    let stored: i64 = listed.iter().map(|d| d.samples).sum();
     assert_eq!(stored, 600_000);
     // Every demo, linear alignment and a fixed capacity keep the job short; the set's size,
     // not the method, is what is under test.
@@ -144,11 +136,10 @@ async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
     )
     .await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(300)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
-    let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;
-    assert_eq!(status, 200, "{model}");
-    assert_eq!(model["strokes"].as_array().unwrap().len(), 10);
-    assert_eq!(model["stats"]["demos"], 3, "{}", model["stats"]);
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
+    let model = lfd::Skill::from_json(&h.quill.model(&id).await.unwrap()).unwrap();
+    assert_eq!(model.strokes.len(), 10);
+    assert_eq!(model.stats.demos, 3, "{:?}", model.stats);
     h.stop().await;
 }
 
@@ -169,7 +160,7 @@ async fn learning_settings_are_bounded() {
         let (status, body) = post(&h.client, &jobs, overrides).await;
         assert_eq!(status, 422, "{overrides}: {body}");
         assert!(
-            body["detail"].as_str().unwrap().contains(setting),
+            problem_of(&body).detail.contains(setting),
             "{overrides}: {body}"
         );
     }
@@ -210,7 +201,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
         let retry = r.headers().get("retry-after").cloned();
         let body: serde_json::Value = r.json().await.unwrap();
         match status {
-            202 => accepted.push(body["id"].as_str().unwrap().to_string()),
+            202 => accepted.push(common::typed::<quill_wire::api::Job>(&body).id),
             503 => {
                 refused = Some((body, retry));
                 break;
@@ -220,7 +211,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
     }
     let (body, retry) = refused.expect("the fifth job at the latest is refused");
     assert!(
-        body["detail"].as_str().unwrap().contains("max_queued_jobs"),
+        problem_of(&body).detail.contains("max_queued_jobs"),
         "{body}"
     );
     assert_eq!(retry.unwrap(), "10");
@@ -247,7 +238,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
     }
     for job in &accepted {
         let record = wait_for_job(c, &h.base, job, Duration::from_secs(1)).await;
-        assert_eq!(record["state"], "succeeded", "{record}");
+        assert_eq!(record.state, JobState::Succeeded, "{record:?}");
     }
     // With the queue drained, jobs are accepted again.
     assert_eq!(post(c, &jobs, "{}").await.0, 202);
@@ -265,9 +256,9 @@ async fn rollouts_are_bounded_in_length() {
         r#"{"model": "gmm", "components": 3}"#,
     )
     .await;
-    let job = job["id"].as_str().unwrap();
+    let job = &common::typed::<quill_wire::api::Job>(&job).id;
     let record = wait_for_job(c, &h.base, job, Duration::from_secs(60)).await;
-    assert_eq!(record["state"], "succeeded", "{record}");
+    assert_eq!(record.state, JobState::Succeeded, "{record:?}");
     let rollouts = h.url(&format!("/v1/skills/{id}/rollouts"));
     assert_problem(
         &post(c, &rollouts, r#"{"duration": 100, "dt": 0.0001}"#).await,
@@ -277,7 +268,7 @@ async fn rollouts_are_bounded_in_length() {
     // Just inside the limit is served, and is what the bridge accepts.
     let (status, body) = post(c, &rollouts, r#"{"dt": 0.001, "duration": 10}"#).await;
     assert_eq!(status, 200, "{body}");
-    let samples = body["t"].as_array().unwrap().len();
+    let samples = common::typed::<quill_wire::Trajectory>(&body).t.len();
     assert!(
         (10_000..=lfd::rollout::MAX_ROLLOUT_SAMPLES).contains(&samples),
         "{samples} samples"

@@ -4,6 +4,7 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use quill_wire::JobState;
 
 use std::time::Duration;
 
@@ -28,7 +29,7 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
     let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
     let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(60)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     let (status, trajectory) = post(
         &h.client,
         &h.url(&format!("/v1/skills/{id}/rollouts")),
@@ -70,8 +71,8 @@ async fn two_servers_share_one_queue_and_run_each_job_once() {
     }
     for job in &jobs {
         let done = wait_for_job(&a.client, &a.base, job, Duration::from_secs(120)).await;
-        assert_eq!(done["state"], "succeeded", "{done}");
-        assert_eq!(done["attempts"], 1, "job {job} ran more than once: {done}");
+        assert_eq!(done.state, JobState::Succeeded, "{done:?}");
+        assert_eq!(done.attempts, 1, "job {job} ran more than once: {done:?}");
     }
     let succeeded = |text: &serde_json::Value| -> u64 {
         text.as_str()

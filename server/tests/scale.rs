@@ -7,6 +7,8 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use common::problem_of;
+use quill_wire::JobState;
 
 use std::time::Duration;
 
@@ -71,7 +73,7 @@ fn upload_body(demos: &[Value]) -> String {
 async fn new_skill(h: &Harness) -> String {
     let (status, skill) = post(&h.client, &h.url("/v1/skills"), r#"{"name": "永 ×100"}"#).await;
     assert_eq!(status, 201, "{skill}");
-    skill["id"].as_str().unwrap().to_string()
+    common::typed::<quill_wire::api::Skill>(&skill).id
 }
 
 async fn stored_demos(h: &Harness, id: &str) -> usize {
@@ -98,17 +100,15 @@ async fn a_hundred_demos_in_one_request_are_stored_and_learned_from() {
 
     let job = submit_job(&h, &id, "{}").await;
     let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
-    assert_eq!(done["state"], "succeeded", "{done}");
-    let (status, model) = get(&h.client, &h.url(&format!("/v1/skills/{id}/model"))).await;
-    assert_eq!(status, 200, "{model}");
-    let used = model["selection"]["used"].as_array().unwrap();
+    assert_eq!(done.state, JobState::Succeeded, "{done:?}");
+    let model = lfd::Skill::from_json(&h.quill.model(&id).await.unwrap()).unwrap();
     assert_eq!(
-        used.len(),
+        model.selection.used.len(),
         100,
-        "one motion: every demo used: {}",
-        model["selection"]
+        "one motion: every demo used: {:?}",
+        model.selection
     );
-    assert_eq!(model["stats"]["demos"], 100);
+    assert_eq!(model.stats.demos, 100);
     h.stop().await;
 }
 
@@ -168,13 +168,7 @@ async fn a_hundred_requests_of_one_demo_fill_a_skill_up_to_its_limits() {
     )
     .await;
     assert_eq!(status, 422, "{body}");
-    assert!(
-        body["detail"]
-            .as_str()
-            .unwrap_or_default()
-            .contains("demos[57]"),
-        "{body}"
-    );
+    assert!(problem_of(&body).detail.contains("demos[57]"), "{body}");
     assert_eq!(stored_demos(&h, &other).await, 0);
     // Nothing refused was stored, nothing stored was lost.
     assert_eq!(stored_demos(&h, &id).await, 200);

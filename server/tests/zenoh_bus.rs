@@ -6,6 +6,10 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
+use common::problem_of;
+use quill_wire::BridgeState;
+use quill_wire::JobState;
+use quill_wire::api::RobotPresence;
 
 use std::time::Duration;
 
@@ -131,8 +135,10 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
 
     let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     assert_eq!(
-        wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
-        "succeeded"
+        wait_for_job(c, &h.base, &job, Duration::from_secs(60))
+            .await
+            .state,
+        JobState::Succeeded
     );
     let mut states = Vec::new();
     while let Ok(Ok(sample)) =
@@ -194,7 +200,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     let refusal: serde_json::Value = serde_json::from_slice(&refusal).unwrap();
     assert_eq!(refusal["status"], 422);
     assert!(
-        refusal["detail"].as_str().unwrap().contains("at least 8"),
+        problem_of(&refusal).detail.contains("at least 8"),
         "{refusal}"
     );
     assert_eq!(demo_count(&h, &id).await, 4);
@@ -215,8 +221,10 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
     let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
     let job = submit_job(&h, &id, r#"{"components": 3}"#).await;
     assert_eq!(
-        wait_for_job(c, &h.base, &job, Duration::from_secs(60)).await["state"],
-        "succeeded"
+        wait_for_job(c, &h.base, &job, Duration::from_secs(60))
+            .await
+            .state,
+        JobState::Succeeded
     );
     let (robot, rollouts) = rollout_subscribers(&session, &id).await;
     tokio::time::sleep(Duration::from_millis(1000)).await;
@@ -231,7 +239,7 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
             rollout.to_string().len() > 65_535,
             "a rollout this small fits in one 64 KB batch and does not test the queue"
         );
-        sent.insert(rollout["rollout"].as_str().unwrap().to_string());
+        sent.insert(common::typed::<quill_wire::Trajectory>(&rollout).rollout);
     }
     assert_eq!(sent.len(), burst, "every rollout has its own id");
     for (name, subscriber) in [("robot", &robot), ("skill", &rollouts)] {
@@ -256,21 +264,24 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
 
 /// Polls `GET /v1/robots/{robot}` until `check` holds, for up to 10 s.
 async fn robot_until(
-    c: &reqwest::Client,
     h: &Harness,
     robot: &str,
-    check: impl Fn(&serde_json::Value) -> bool,
-) -> serde_json::Value {
-    let mut last = serde_json::Value::Null;
+    check: impl Fn(&RobotPresence) -> bool,
+) -> RobotPresence {
+    let mut last = None;
     for _ in 0..100 {
-        let (status, presence) = get(c, &h.url(&format!("/v1/robots/{robot}"))).await;
-        if status == 200 && check(&presence) {
-            return presence;
+        match h.quill.robot(robot).await {
+            Ok(presence) if check(&presence) => return presence,
+            other => last = Some(other),
         }
-        last = presence;
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    panic!("{robot} never matched; last seen {last}");
+    panic!("{robot} never matched; last seen {last:?}");
+}
+
+/// The state of the robot's last status, as the server reports it.
+fn status_state(presence: &RobotPresence) -> Option<BridgeState> {
+    presence.status.as_ref().map(|s| s.state)
 }
 
 /// A session on `json5` that says, as a bridge does, that `robot` is alive.
@@ -299,12 +310,12 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
     };
     let h = Harness::with_config(Some(dir), config).await;
     let c = &h.client;
-    let right = robot_until(c, &h, "baxter-right", |p| p["alive"] == true).await;
-    assert!(right["since_ms"].as_i64().is_some(), "{right}");
+    let right = robot_until(&h, "baxter-right", |p| p.alive).await;
+    assert!(right.since_ms.is_some(), "{right:?}");
 
     // One that comes later, reports, and goes away.
     let (late, token) = bridge_peer(&peer_config(None, Some(server_port)), "baxter-left").await;
-    robot_until(c, &h, "baxter-left", |p| p["alive"] == true).await;
+    robot_until(&h, "baxter-left", |p| p.alive).await;
     late.put(
         "quill/robots/baxter-left/status",
         r#"{"state": "executing", "trajectory": "r1", "progress": 0.5}"#,
@@ -315,23 +326,18 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
     late.put("quill/robots/baxter-left/status", "garbage")
         .await
         .unwrap();
-    let presence = robot_until(c, &h, "baxter-left", |p| {
-        p["status"]["state"] == "executing"
+    let presence = robot_until(&h, "baxter-left", |p| {
+        status_state(p) == Some(BridgeState::Executing)
     })
     .await;
-    assert_eq!(presence["status"]["progress"], 0.5);
+    assert_eq!(presence.status.map(|s| s.progress), Some(0.5));
     drop(token);
-    let gone = robot_until(c, &h, "baxter-left", |p| p["alive"] == false).await;
-    assert!(gone["gone_ms"].as_i64().unwrap() >= gone["since_ms"].as_i64().unwrap());
-    assert_eq!(gone["status"]["state"], "executing");
+    let gone = robot_until(&h, "baxter-left", |p| !p.alive).await;
+    assert!(gone.gone_ms.unwrap() >= gone.since_ms.unwrap());
+    assert_eq!(status_state(&gone), Some(BridgeState::Executing));
 
-    let (_, list) = get(c, &h.url("/v1/robots")).await;
-    let names: Vec<&str> = list["robots"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["robot"].as_str().unwrap())
-        .collect();
+    let list = h.quill.robots().await.unwrap();
+    let names: Vec<&str> = list.robots.iter().map(|r| r.robot.as_str()).collect();
     assert_eq!(names, vec!["baxter-left", "baxter-right"]);
     assert_problem(
         &get(c, &h.url("/v1/robots/baxter-middle")).await,

@@ -29,10 +29,12 @@ const PROGRAMS: [&str; 5] = [
 ];
 
 /// What the programs are built from, relative to the workspace root.
-const SOURCES: [&str; 18] = [
+const SOURCES: [&str; 20] = [
     "Cargo.lock",
     "Cargo.toml",
     "lfd",
+    "client/src",
+    "client/Cargo.toml",
     "process/src",
     "process/Cargo.toml",
     "cli/src",

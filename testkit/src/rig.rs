@@ -69,10 +69,7 @@ impl Rig {
             })
             .await
             .expect("server starts");
-            let api = Api {
-                base: format!("http://{}", server.addr),
-                http: reqwest::Client::new(),
-            };
+            let api = Api::new(format!("http://{}", server.addr), reqwest::Client::new());
             (Some(server), Some(api))
         } else {
             (None, None)
@@ -106,6 +103,11 @@ impl Rig {
         }
     }
 
+    /// The typed client of the rig's server.
+    pub fn quill(&self) -> &quill_client::Client {
+        &self.api().quill
+    }
+
     /// The server's HTTP side; a rig started without a server has none.
     pub fn api(&self) -> &Api {
         self.api.as_ref().expect("this rig runs no server")
@@ -129,7 +131,7 @@ impl Rig {
     }
 
     /// Runs a learning job to the end; returns the job, which must have succeeded.
-    pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
+    pub async fn learn(&self, skill: &str, settings: &str) -> quill_wire::api::Job {
         self.api().learn(skill, settings).await
     }
 
@@ -180,8 +182,8 @@ pub fn pen_trace(pen: &mut Collector) -> Vec<[f64; 2]> {
 
 /// The farthest `trace` strays from the whole requested path of `rollout` (pen-up moves
 /// included: where a stroke ends moving, the pen lifts off along them), m.
-pub fn worst_distance(trace: &[[f64; 2]], rollout: &serde_json::Value) -> f64 {
-    let path: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap();
+pub fn worst_distance(trace: &[[f64; 2]], rollout: &Trajectory) -> f64 {
+    let path: Vec<[f64; 2]> = (0..rollout.t.len()).map(|i| rollout.xy(i)).collect();
     let everywhere = vec![true; path.len()];
     trace
         .iter()

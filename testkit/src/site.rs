@@ -13,9 +13,20 @@ use crate::{Collector, TempDir, client_config, data, free_port, open, router_con
 pub struct Api {
     pub base: String,
     pub http: reqwest::Client,
+    /// The typed client of the same server: what a test reads a response through.
+    pub quill: quill_client::Client,
 }
 
 impl Api {
+    /// The HTTP side of the server at `base`.
+    pub fn new(base: String, http: reqwest::Client) -> Api {
+        Api {
+            quill: quill_client::Client::with_http(base.clone(), http.clone()),
+            base,
+            http,
+        }
+    }
+
     /// Sends a request; the body, when present, as JSON. The response body is parsed as JSON
     /// when it is JSON, otherwise kept as a string.
     pub async fn request(
@@ -61,14 +72,15 @@ impl Api {
 
     /// Creates a skill; returns its id.
     pub async fn skill(&self, name: &str) -> String {
-        let (status, skill) = self
-            .post(
-                "/v1/skills",
-                &serde_json::json!({ "name": name }).to_string(),
-            )
-            .await;
-        assert_eq!(status, 201, "{skill}");
-        skill["id"].as_str().unwrap().to_string()
+        let skill = self
+            .quill
+            .create_skill(&quill_wire::api::CreateSkill {
+                name: name.into(),
+                ..Default::default()
+            })
+            .await
+            .unwrap_or_else(|e| panic!("creating skill {name}: {e}"));
+        skill.id
     }
 
     /// Waits for `/healthz` to answer.
@@ -86,46 +98,39 @@ impl Api {
         }
     }
 
-    /// Waits until job `job` ends; returns its record.
-    pub async fn wait_job(&self, job: &str, timeout: Duration) -> serde_json::Value {
-        let deadline = Instant::now() + timeout;
-        loop {
-            let (_, record) = self.get(&format!("/v1/jobs/{job}")).await;
-            if matches!(
-                record["state"].as_str(),
-                Some("succeeded" | "failed" | "cancelled")
-            ) {
-                return record;
-            }
-            assert!(Instant::now() < deadline, "job {job} still {record}");
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
+    /// Waits until job `job` ends; returns it.
+    pub async fn wait_job(&self, job: &str, timeout: Duration) -> quill_wire::api::Job {
+        self.quill
+            .wait_for_job(job, timeout)
+            .await
+            .unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// Uploads the shipped demos `file` to a new skill `name` and learns it with `settings`;
     /// returns the skill id.
     pub async fn learned(&self, name: &str, file: &str, settings: &str) -> String {
         let skill = self.skill(name).await;
-        let (status, body) = self
-            .post(&format!("/v1/skills/{skill}/demos"), &data(file))
-            .await;
-        assert_eq!(status, 201, "{body}");
+        self.quill
+            .upload_demos(&skill, &data(file))
+            .await
+            .unwrap_or_else(|e| panic!("uploading {file}: {e}"));
         self.learn(&skill, settings).await;
         skill
     }
 
     /// Runs a learning job of `skill` with `settings` to the end; returns the job, which
     /// must have succeeded.
-    pub async fn learn(&self, skill: &str, settings: &str) -> serde_json::Value {
-        let (status, job) = self
-            .post(&format!("/v1/skills/{skill}/jobs"), settings)
-            .await;
-        assert_eq!(status, 202, "{job}");
-        let record = self
-            .wait_job(job["id"].as_str().unwrap(), Duration::from_secs(120))
-            .await;
-        assert_eq!(record["state"], "succeeded", "{record}");
-        record
+    pub async fn learn(&self, skill: &str, settings: &str) -> quill_wire::api::Job {
+        let settings: serde_json::Value =
+            serde_json::from_str(settings).unwrap_or_else(|e| panic!("settings {settings}: {e}"));
+        let job = self
+            .quill
+            .start_job_with(skill, &settings)
+            .await
+            .unwrap_or_else(|e| panic!("{e}"));
+        let job = self.wait_job(&job.id, Duration::from_secs(120)).await;
+        assert_eq!(job.state, quill_wire::JobState::Succeeded, "{job:?}");
+        job
     }
 
     /// Uploads the shipped 永 demos to a new skill and learns it; returns the skill id.
@@ -152,20 +157,20 @@ impl Api {
         skill: &str,
         robot: &str,
         status: &mut Collector,
-    ) -> (serde_json::Value, Vec<serde_json::Value>) {
-        let (code, rollout) = self
-            .post(
-                &format!("/v1/skills/{skill}/rollouts"),
-                &serde_json::json!({ "robot": robot }).to_string(),
-            )
-            .await;
-        assert_eq!(code, 202, "{rollout}");
+    ) -> (quill_wire::Trajectory, Vec<serde_json::Value>) {
+        let sent = self
+            .quill
+            .rollout(skill, &serde_json::json!({ "robot": robot }))
+            .await
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(sent.status, 202, "{:?}", sent.location);
+        let rollout = sent.body;
         let seen = status
             .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
             .await;
         let last = seen.last().unwrap();
         assert_eq!(last["state"], "done", "{seen:?}");
-        assert_eq!(last["trajectory"], rollout["rollout"]);
+        assert_eq!(last["trajectory"], rollout.rollout.as_str());
         (rollout, seen)
     }
 
@@ -181,13 +186,13 @@ impl Api {
     pub async fn wait_robot(&self, robot: &str, alive: bool, timeout: Duration) -> Duration {
         let started = Instant::now();
         loop {
-            let (status, presence) = self.get(&format!("/v1/robots/{robot}")).await;
-            if status == 200 && presence["alive"] == alive {
+            let presence = self.quill.robot(robot).await;
+            if presence.as_ref().is_ok_and(|p| p.alive == alive) {
                 return started.elapsed();
             }
             assert!(
                 started.elapsed() < timeout,
-                "the server does not report {robot} alive={alive} within {timeout:?}: {status} {presence}"
+                "the server does not report {robot} alive={alive} within {timeout:?}: {presence:?}"
             );
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
@@ -286,13 +291,13 @@ impl Site {
             ],
             self.dir(),
         );
-        let api = Api {
-            base: format!("http://{listen}"),
-            http: reqwest::Client::builder()
+        let api = Api::new(
+            format!("http://{listen}"),
+            reqwest::Client::builder()
                 .timeout(Duration::from_secs(60))
                 .build()
                 .unwrap(),
-        };
+        );
         (child, api)
     }
 

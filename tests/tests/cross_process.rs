@@ -10,6 +10,7 @@ use quill_testkit::process::Child;
 use quill_testkit::rerun_read_back;
 use quill_testkit::rig::{pen_trace, worst_distance};
 use quill_testkit::site::Site;
+use quill_wire::BridgeState;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_server() {
@@ -17,8 +18,8 @@ async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_
     let (mut server, api) = site.server();
     api.wait_up(&mut server).await;
     let skill = api.learned_yong().await;
-    let (_, robots) = api.get("/v1/robots").await;
-    assert_eq!(robots["robots"], serde_json::json!([]), "no bridge yet");
+    let robots = api.quill.robots().await.unwrap();
+    assert!(robots.robots.is_empty(), "no bridge yet: {robots:?}");
 
     // The bridge and the recorder start after the server has learned.
     let mut bridge = site.bridge();
@@ -56,8 +57,9 @@ async fn the_whole_loop_runs_across_processes_with_the_bridge_started_after_the_
     );
 
     // The server's view of the robot carries the bridge's last status.
-    let (_, presence) = api.get("/v1/robots/baxter-left").await;
-    assert_eq!(presence["status"]["state"], "done", "{presence}");
+    let presence = api.quill.robot("baxter-left").await.unwrap();
+    let last = presence.status.as_ref().map(|s| s.state);
+    assert_eq!(last, Some(BridgeState::Done), "{presence:?}");
 
     recorder.signal("INT");
     let exit = recorder.wait(Duration::from_secs(20));
@@ -96,19 +98,19 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
 
     // The router goes away and comes back on the same port: the server reports the robot
     // gone, then back once the clients have reconnected.
-    let (_, before) = api.get("/v1/robots/baxter-left").await;
-    let since_before = before["since_ms"].as_i64().unwrap();
+    let before = api.quill.robot("baxter-left").await.unwrap();
+    let since_before = before.since_ms.unwrap();
     site.restart_router(Duration::from_millis(500)).await;
     let restarted = Instant::now();
     // Back means a new token seen after the restart, not the old one never noticed gone.
     loop {
-        let (_, presence) = api.get("/v1/robots/baxter-left").await;
-        if presence["alive"] == true && presence["since_ms"].as_i64().unwrap() > since_before {
+        let presence = api.quill.robot("baxter-left").await.unwrap();
+        if presence.alive && presence.since_ms.unwrap() > since_before {
             break;
         }
         assert!(
             restarted.elapsed() < Duration::from_secs(60),
-            "the robot never came back after the router restart: {presence}"
+            "the robot never came back after the router restart: {presence:?}"
         );
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
@@ -123,15 +125,13 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
     let mut status = site.collect("quill/robots/baxter-left/status").await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     // A small, quick 永 after the restart still arrives and is written.
-    let small = r#"{"robot": "baxter-left", "scale": 0.5, "duration": 0.6}"#;
+    let small = serde_json::json!({"robot": "baxter-left", "scale": 0.5, "duration": 0.6});
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut posted = Vec::new();
     let event = loop {
-        let (code, rollout) = api
-            .post(&format!("/v1/skills/{skill}/rollouts"), small)
-            .await;
-        assert_eq!(code, 202, "{rollout}");
-        posted.push(rollout["rollout"].clone());
+        let sent = api.quill.rollout(&skill, &small).await.unwrap();
+        assert_eq!(sent.status, 202);
+        posted.push(serde_json::Value::from(sent.body.rollout));
         // The server's publisher may still be rejoining the new router: retry until the
         // bridge acknowledges a rollout.
         match status.next(Duration::from_secs(5)).await {
@@ -152,20 +152,20 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
     eprintln!("{} rollout(s) posted before one arrived", posted.len());
 
     // Killed while writing: the router drops the bridge's session and the server says so.
-    let (code, rollout) = api
-        .post(
-            &format!("/v1/skills/{skill}/rollouts"),
-            r#"{"robot": "baxter-left"}"#,
-        )
-        .await;
-    assert_eq!(code, 202, "{rollout}");
+    let sent = api
+        .quill
+        .rollout(&skill, &serde_json::json!({"robot": "baxter-left"}))
+        .await
+        .unwrap();
+    assert_eq!(sent.status, 202);
+    let rollout = sent.body;
     loop {
         let seen = status
             .until_state(&["executing", "rejected"], Duration::from_secs(30))
             .await;
         let last = seen.last().unwrap();
         assert_eq!(last["state"], "executing", "{seen:?}");
-        if last["trajectory"] == rollout["rollout"] {
+        if last["trajectory"] == rollout.rollout.as_str() {
             break;
         }
     }
@@ -175,9 +175,10 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
         .wait_robot("baxter-left", false, Duration::from_secs(30))
         .await;
     eprintln!("robot reported gone {gone_after:?} after SIGKILL");
-    let (_, presence) = api.get("/v1/robots/baxter-left").await;
-    assert!(presence["gone_ms"].as_i64().is_some(), "{presence}");
-    assert_eq!(presence["status"]["state"], "executing", "{presence}");
+    let presence = api.quill.robot("baxter-left").await.unwrap();
+    assert!(presence.gone_ms.is_some(), "{presence:?}");
+    let last = presence.status.as_ref().map(|s| s.state);
+    assert_eq!(last, Some(BridgeState::Executing), "{presence:?}");
 
     server.terminate_cleanly(Duration::from_secs(30));
     site.stop().await;

@@ -15,6 +15,8 @@ use std::time::{Duration, Instant};
 use quill_testkit::process::Child;
 use quill_testkit::site::Api;
 use quill_testkit::{TempDir, rerun_read_back};
+use quill_wire::BridgeState;
+use quill_wire::api::Verdict;
 
 /// The defaults' ports must be free, or the programs would meet something else.
 fn assert_free(port: u16) {
@@ -74,13 +76,13 @@ async fn every_program_hears_the_others_with_its_defaults_in_any_start_order() {
     );
 
     let mut server = Child::spawn("quill-server", "server", &["serve"], &dir.0);
-    let api = Api {
-        base: "http://127.0.0.1:8080".into(),
-        http: reqwest::Client::builder()
+    let api = Api::new(
+        "http://127.0.0.1:8080".into(),
+        reqwest::Client::builder()
             .timeout(Duration::from_secs(60))
             .build()
             .unwrap(),
-    };
+    );
     api.wait_up(&mut server).await;
     wait_for_log(
         &mut bridge,
@@ -109,36 +111,38 @@ async fn every_program_hears_the_others_with_its_defaults_in_any_start_order() {
         Duration::from_secs(30),
     );
 
-    let (code, rollout) = api
-        .post(
-            &format!("/v1/skills/{skill}/rollouts"),
-            r#"{"robot": "baxter-left"}"#,
-        )
-        .await;
-    assert_eq!(code, 202, "{rollout}");
-    let outcome_path = format!(
-        "/v1/robots/baxter-left/rollouts/{}",
-        rollout["rollout"].as_str().unwrap()
-    );
-    let (code, outcome) = api.get(&format!("{outcome_path}?wait=20")).await;
-    assert_eq!(code, 200, "{outcome}");
-    assert_eq!(outcome["verdict"], "accepted", "{outcome}");
-    assert!(
-        outcome["report"]["duration_s"].as_f64().unwrap() > 0.5,
-        "{outcome}"
-    );
+    let sent = api
+        .quill
+        .rollout(&skill, &serde_json::json!({"robot": "baxter-left"}))
+        .await
+        .unwrap();
+    assert_eq!(sent.status, 202);
+    let rollout = sent.body.rollout;
+    let outcome = api
+        .quill
+        .rollout_outcome("baxter-left", &rollout, Some(Duration::from_secs(20)))
+        .await
+        .unwrap();
+    assert_eq!(outcome.verdict, Verdict::Accepted, "{outcome:?}");
+    let report = outcome.report.as_ref().unwrap();
+    assert!(report.duration_s > 0.5, "{outcome:?}");
     let deadline = Instant::now() + Duration::from_secs(90);
     loop {
-        let (_, outcome) = api.get(&outcome_path).await;
-        if outcome["state"] == "done" {
+        let outcome = api
+            .quill
+            .rollout_outcome("baxter-left", &rollout, None)
+            .await
+            .unwrap();
+        if outcome.state == Some(BridgeState::Done) {
             break;
         }
-        assert!(Instant::now() < deadline, "not done: {outcome}");
+        assert!(Instant::now() < deadline, "not done: {outcome:?}");
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     // Progress no longer hides what the robot last said.
-    let (_, presence) = api.get("/v1/robots/baxter-left").await;
-    assert_eq!(presence["outcome"]["state"], "done", "{presence}");
+    let presence = api.quill.robot("baxter-left").await.unwrap();
+    let last = presence.outcome.as_ref().map(|o| o.state);
+    assert_eq!(last, Some(BridgeState::Done), "{presence:?}");
 
     // Teaching ends on Ctrl-C and uploads what the arm wrote.
     tokio::time::sleep(Duration::from_millis(500)).await;
@@ -147,15 +151,11 @@ async fn every_program_hears_the_others_with_its_defaults_in_any_start_order() {
     let log = teacher.log();
     assert!(exit.success(), "teach: {exit}\n{log}");
     assert!(!log.contains("no joint states were recorded"), "{log}");
-    let (code, demos) = api.get(&format!("/v1/skills/{taught}/demos")).await;
-    assert_eq!(code, 200, "{demos}");
-    assert_eq!(demos.as_array().map(Vec::len), Some(1), "{demos}");
-    assert_eq!(demos[0]["strokes"], 2, "人 has two strokes: {demos}");
-    let demo_id = demos[0]["id"].as_str().unwrap();
-    let (_, demo) = api
-        .get(&format!("/v1/skills/{taught}/demos/{demo_id}"))
-        .await;
-    assert_eq!(demo["strokes"].as_array().map(Vec::len), Some(2), "{demo}");
+    let demos = api.quill.demos(&taught).await.unwrap();
+    assert_eq!(demos.len(), 1, "{demos:?}");
+    assert_eq!(demos[0].strokes, 2, "人 has two strokes: {demos:?}");
+    let demo = api.quill.demo(&taught, &demos[0].id).await.unwrap();
+    assert_eq!(demo.strokes.len(), 2, "{demo:?}");
 
     // The recorder heard the arm, the pen, the bridge's status and the server's rollout.
     recorder.signal("INT");

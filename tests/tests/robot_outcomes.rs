@@ -10,40 +10,46 @@ use std::time::{Duration, Instant};
 use quill_bridge::Simulator;
 use quill_testkit::open;
 use quill_testkit::rig::Rig;
+use quill_wire::api::{RolloutOutcome, Verdict};
+use quill_wire::{BridgeState, PenSample, StatusEvent};
 
-/// Sends a rollout of `skill` with `body` (which names the robot); returns the rollout id and
-/// the outcome path that the 202 gave.
-async fn send(rig: &Rig, skill: &str, body: &str) -> (String, String) {
-    let response = rig
-        .api()
-        .http
-        .post(rig.url(&format!("/v1/skills/{skill}/rollouts")))
-        .header("content-type", "application/json")
-        .body(body.to_string())
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(response.status(), 202);
-    let location = response.headers()["location"].to_str().unwrap().to_string();
-    let trajectory: serde_json::Value = response.json().await.unwrap();
-    let rollout = trajectory["rollout"].as_str().unwrap().to_string();
+/// Sends a rollout of `skill` with `body` (which names the robot); returns the rollout id, which
+/// the outcome path that the 202 gave names.
+async fn send(rig: &Rig, skill: &str, body: serde_json::Value) -> String {
+    let sent = rig.quill().rollout(skill, &body).await.unwrap();
+    assert_eq!(sent.status, 202);
+    let rollout = sent.body.rollout;
     assert_eq!(
-        location,
-        format!("/v1/robots/baxter-left/rollouts/{rollout}")
+        sent.location.as_deref(),
+        Some(format!("/v1/robots/baxter-left/rollouts/{rollout}").as_str())
     );
-    (rollout, location)
+    rollout
 }
 
-async fn wait_state(rig: &Rig, path: &str, state: &str) -> serde_json::Value {
+/// The outcome of `rollout`, waiting up to `wait` for the bridge's verdict.
+async fn outcome(rig: &Rig, rollout: &str, wait: Option<u64>) -> RolloutOutcome {
+    rig.quill()
+        .rollout_outcome("baxter-left", rollout, wait.map(Duration::from_secs))
+        .await
+        .unwrap()
+}
+
+async fn wait_state(rig: &Rig, rollout: &str, state: BridgeState) -> RolloutOutcome {
     let deadline = Instant::now() + Duration::from_secs(90);
     loop {
-        let (_, outcome) = rig.get(path).await;
-        if outcome["state"] == state {
+        let outcome = outcome(rig, rollout, None).await;
+        if outcome.state == Some(state) {
             return outcome;
         }
-        assert!(Instant::now() < deadline, "never {state}: {outcome}");
+        assert!(Instant::now() < deadline, "never {state:?}: {outcome:?}");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
+}
+
+/// The state of the robot's last outcome and of its last status, as the server tells them.
+async fn last_outcome_and_status(rig: &Rig) -> (Option<StatusEvent>, Option<StatusEvent>) {
+    let presence = rig.quill().robot("baxter-left").await.unwrap();
+    (presence.outcome, presence.status)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -54,34 +60,30 @@ async fn the_robot_s_verdict_reaches_the_http_client() {
     rig.settle().await;
 
     // Out of reach: refused before anything moves, with the reason, at the 202's address.
-    let (_, far) = send(
+    let far = send(
         &rig,
         &skill,
-        r#"{"robot": "baxter-left", "origin": [3.0, 3.0]}"#,
+        serde_json::json!({"robot": "baxter-left", "origin": [3.0, 3.0]}),
     )
     .await;
-    let (code, outcome) = rig.get(&format!("{far}?wait=15")).await;
-    assert_eq!(code, 200, "{outcome}");
-    assert_eq!(outcome["verdict"], "rejected", "{outcome}");
-    let reason = outcome["reason"].as_str().unwrap();
-    assert!(!reason.is_empty(), "{outcome}");
-    let (_, presence) = rig.get("/v1/robots/baxter-left").await;
-    assert_eq!(presence["outcome"]["state"], "rejected", "{presence}");
+    let refused = outcome(&rig, &far, Some(15)).await;
+    assert_eq!(refused.verdict, Verdict::Rejected, "{refused:?}");
+    assert!(!refused.reason.unwrap_or_default().is_empty());
+    let (last, _) = last_outcome_and_status(&rig).await;
+    assert_eq!(last.map(|e| e.state), Some(BridgeState::Rejected));
 
     // Accepted with its report; a second rollout meanwhile is refused as busy.
-    let (first, accepted) = send(&rig, &skill, r#"{"robot": "baxter-left"}"#).await;
-    let (_, outcome) = rig.get(&format!("{accepted}?wait=15")).await;
-    assert_eq!(outcome["verdict"], "accepted", "{outcome}");
+    let to_robot = serde_json::json!({"robot": "baxter-left"});
+    let accepted = send(&rig, &skill, to_robot.clone()).await;
+    let verdict = outcome(&rig, &accepted, Some(15)).await;
+    assert_eq!(verdict.verdict, Verdict::Accepted, "{verdict:?}");
+    assert!(verdict.report.as_ref().unwrap().points > 10, "{verdict:?}");
+    let busy = send(&rig, &skill, to_robot).await;
+    let verdict = outcome(&rig, &busy, Some(15)).await;
+    assert_eq!(verdict.verdict, Verdict::Rejected, "{verdict:?}");
     assert!(
-        outcome["report"]["points"].as_u64().unwrap() > 10,
-        "{outcome}"
-    );
-    let (_, busy) = send(&rig, &skill, r#"{"robot": "baxter-left"}"#).await;
-    let (_, outcome) = rig.get(&format!("{busy}?wait=15")).await;
-    assert_eq!(outcome["verdict"], "rejected", "{outcome}");
-    assert!(
-        outcome["reason"].as_str().unwrap().contains("busy"),
-        "{outcome}"
+        verdict.reason.as_deref().unwrap().contains("busy"),
+        "{verdict:?}"
     );
 
     // The event stream: the robot as it stands, then its status and its pen while it moves.
@@ -118,35 +120,34 @@ async fn the_robot_s_verdict_reaches_the_http_client() {
         .skip_while(|l| *l != "event: pen")
         .nth(1)
         .unwrap();
-    let pen: serde_json::Value =
-        serde_json::from_str(pen_line.strip_prefix("data: ").unwrap()).unwrap();
-    assert!(pen["xy"][0].as_f64().unwrap().is_finite(), "{pen}");
-    assert!(pen["down"].is_boolean(), "{pen}");
+    let pen: PenSample = serde_json::from_str(pen_line.strip_prefix("data: ").unwrap()).unwrap();
+    assert!(pen.xy.iter().all(|x| x.is_finite()), "{pen:?}");
     drop(events);
 
     // Progress does not hide the outcome; a stop over HTTP stops the arm.
-    let executing = wait_state(&rig, &accepted, "executing").await;
-    assert_eq!(executing["verdict"], "accepted");
-    let (_, presence) = rig.get("/v1/robots/baxter-left").await;
-    assert_eq!(presence["status"]["state"], "executing", "{presence}");
-    assert_eq!(
-        presence["outcome"]["trajectory"],
-        busy.rsplit('/').next().unwrap(),
-        "{presence}"
-    );
-    let (code, stop) = rig.post("/v1/robots/baxter-left/stop", "").await;
-    assert_eq!(code, 202, "{stop}");
-    assert_eq!(stop["alive"], true, "{stop}");
-    let stopped = wait_state(&rig, &accepted, "stopped").await;
-    assert_eq!(stopped["rollout"], first.as_str());
-    let (_, presence) = rig.get("/v1/robots/baxter-left").await;
-    assert_eq!(presence["outcome"]["state"], "stopped", "{presence}");
+    let executing = wait_state(&rig, &accepted, BridgeState::Executing).await;
+    assert_eq!(executing.verdict, Verdict::Accepted);
+    let (last, status) = last_outcome_and_status(&rig).await;
+    assert_eq!(status.map(|e| e.state), Some(BridgeState::Executing));
+    assert_eq!(last.map(|e| e.trajectory), Some(busy.clone()));
+    let stop = rig.quill().stop("baxter-left").await.unwrap();
+    assert!(stop.alive, "{stop:?}");
+    let stopped = wait_state(&rig, &accepted, BridgeState::Stopped).await;
+    assert_eq!(stopped.rollout, accepted);
+    let (last, _) = last_outcome_and_status(&rig).await;
+    assert_eq!(last.map(|e| e.state), Some(BridgeState::Stopped));
 
     // Unknown rollouts, bad waits.
-    let (code, _) = rig.get("/v1/robots/baxter-left/rollouts/nope").await;
-    assert_eq!(code, 404);
-    let (code, problem) = rig.get(&format!("{accepted}?wait=31")).await;
-    assert_eq!(code, 422, "{problem}");
+    let unknown = rig
+        .quill()
+        .rollout_outcome("baxter-left", "nope", None)
+        .await;
+    assert_eq!(unknown.unwrap_err().status(), Some(404));
+    let too_long = rig
+        .quill()
+        .rollout_outcome("baxter-left", &accepted, Some(Duration::from_secs(31)))
+        .await;
+    assert_eq!(too_long.unwrap_err().status(), Some(422));
 
     // A new bridge process starts with a clean slate: no `stopped` from the last one.
     rig.bridge.take().unwrap().shutdown().await.unwrap();
@@ -163,8 +164,7 @@ async fn the_robot_s_verdict_reaches_the_http_client() {
     rig.simulator = Some(simulator);
     rig.bridge = Some(bridge);
     rig.api().wait_bridge().await;
-    let (_, presence) = rig.get("/v1/robots/baxter-left").await;
-    assert!(presence["outcome"].is_null(), "{presence}");
-    assert!(presence["status"].is_null(), "{presence}");
+    let (last, status) = last_outcome_and_status(&rig).await;
+    assert!(last.is_none() && status.is_none(), "{last:?} {status:?}");
     rig.stop().await;
 }

@@ -12,6 +12,7 @@ use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::{IkSettings, IkSolver, Orientation};
 use quill_testkit::rig::Rig;
 use quill_testkit::{data, distance_to_polyline};
+use quill_wire::api::DemoIds;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_dragged_demo_comes_back_from_the_server_within_half_a_millimetre() {
@@ -105,15 +106,11 @@ async fn a_dragged_demo_comes_back_from_the_server_within_half_a_millimetre() {
         outcome.samples,
         postures.len()
     );
-    let reply: serde_json::Value = serde_json::from_str(&outcome.reply).unwrap();
-    let demo = reply["demos"][0].as_str().unwrap();
-
-    let (status, stored) = world.get(&format!("/v1/skills/{skill}/demos/{demo}")).await;
-    assert_eq!(status, 200, "{stored}");
-    let stored_strokes = stored["strokes"].as_array().unwrap();
-    assert_eq!(stored_strokes.len(), 2);
-    for (stored, path) in stored_strokes.iter().zip(&strokes) {
-        let points: Vec<[f64; 2]> = serde_json::from_value(stored["p"].clone()).unwrap();
+    let reply: DemoIds = serde_json::from_str(&outcome.reply).unwrap();
+    let stored = world.quill().demo(&skill, &reply.demos[0]).await.unwrap();
+    assert_eq!(stored.strokes.len(), 2);
+    for (stored, path) in stored.strokes.iter().zip(&strokes) {
+        let points: Vec<[f64; 2]> = stored.p.rows().map(|r| [r[0], r[1]]).collect();
         assert!(
             points.len() >= path.len(),
             "{} points for a path of {}",
@@ -128,8 +125,7 @@ async fn a_dragged_demo_comes_back_from_the_server_within_half_a_millimetre() {
                 "stored point {point:?} is {distance} m off the path"
             );
         }
-        let t: Vec<f64> = serde_json::from_value(stored["t"].clone()).unwrap();
-        assert!(t.windows(2).all(|w| w[1] > w[0]));
+        assert!(stored.t.windows(2).all(|w| w[1] > w[0]));
     }
     world.stop().await;
 }

@@ -8,15 +8,17 @@ use std::time::Duration;
 
 use quill_testkit::rig::{Rig, pen_trace, worst_distance};
 use quill_testkit::{data, nearest_distance};
+use quill_wire::api::{Composed, CreateSkill, WritingState};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_millimetre() {
     let world = Rig::start(true).await;
     let skill = world.skill("永").await;
-    let (status, body) = world
-        .post(&format!("/v1/skills/{skill}/demos"), &data("u6c38_n3.json"))
-        .await;
-    assert_eq!(status, 201, "{body}");
+    world
+        .quill()
+        .upload_demos(&skill, &data("u6c38_n3.json"))
+        .await
+        .unwrap();
     world.learn(&skill, "{}").await;
 
     let keys = world.bridge_config.keys();
@@ -34,13 +36,13 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
     assert!(accepted["report"]["max_ik_error_m"].as_f64().unwrap() < 1e-4);
     tokio::time::sleep(Duration::from_millis(200)).await;
 
-    let path: Vec<[f64; 2]> = serde_json::from_value(rollout["p"].clone()).unwrap();
-    let down: Vec<bool> = serde_json::from_value(rollout["pen_down"].clone()).unwrap();
+    let path: Vec<[f64; 2]> = (0..rollout.t.len()).map(|i| rollout.xy(i)).collect();
+    let down = &rollout.pen_down;
     let trace = pen_trace(&mut pen);
     assert!(trace.len() > 100, "{} pen-down samples", trace.len());
     let worst = worst_distance(&trace, &rollout);
     assert!(worst < 1e-3, "the pen strays {worst} m from the rollout");
-    for (point, _) in path.iter().zip(&down).filter(|(_, d)| **d) {
+    for (point, _) in path.iter().zip(down).filter(|(_, d)| **d) {
         let nearest = nearest_distance(*point, &trace);
         assert!(
             nearest < 1e-3,
@@ -69,15 +71,21 @@ async fn learn_three(world: &Rig) {
         ("口", "u53e3_n3.json"),
         ("人", "u4eba_n3.json"),
     ] {
-        let body = serde_json::json!({"name": glyph, "glyph": glyph}).to_string();
-        let (status, skill) = world.post("/v1/skills", &body).await;
-        assert_eq!(status, 201, "{skill}");
-        let id = skill["id"].as_str().unwrap();
-        let (status, body) = world
-            .post(&format!("/v1/skills/{id}/demos"), &data(file))
-            .await;
-        assert_eq!(status, 201, "{body}");
-        world.learn(id, "{}").await;
+        let skill = world
+            .quill()
+            .create_skill(&CreateSkill {
+                name: glyph.into(),
+                glyph: Some(glyph.into()),
+                config: None,
+            })
+            .await
+            .unwrap();
+        world
+            .quill()
+            .upload_demos(&skill.id, &data(file))
+            .await
+            .unwrap();
+        world.learn(&skill.id, "{}").await;
     }
 }
 
@@ -87,17 +95,13 @@ async fn write_on_baxter(
     world: &Rig,
     request: serde_json::Value,
     status: &mut quill_testkit::Collector,
-) -> (serde_json::Value, Vec<quill_testkit::Received>) {
+) -> (Composed, Vec<quill_testkit::Received>) {
     let mut request = request;
     request["robot"] = "baxter-left".into();
-    let (code, written) = world.post("/v1/writings", &request.to_string()).await;
-    assert_eq!(code, 202, "{written}");
-    let parts: Vec<String> = written["parts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["rollout"].as_str().unwrap().to_string())
-        .collect();
+    let sent = world.quill().write(&request).await.unwrap();
+    assert_eq!(sent.status, 202, "{:?}", sent.location);
+    let written = sent.body;
+    let parts: Vec<String> = written.parts.iter().map(|p| p.rollout.clone()).collect();
     let last = parts.last().unwrap().clone();
     let mut seen = Vec::new();
     let deadline = std::time::Instant::now() + Duration::from_secs(180);
@@ -147,26 +151,19 @@ async fn write_on_baxter(
             "the next part started {gap:?} after the one before ended"
         );
     }
-    let id = written["writing"].as_str().unwrap();
-    let (_, stored) = world.get(&format!("/v1/writings/{id}")).await;
-    assert_eq!(stored["state"], "done", "{stored}");
+    let stored = world.quill().writing(&written.writing).await.unwrap();
+    assert_eq!(stored.state, WritingState::Done, "{stored:?}");
     (written, seen)
 }
 
 /// The pen-down trace of one writing lies in the characters' boxes (so the pen was up for
 /// every move between them), at most 1 mm from the composed path on average, and every box
 /// was written in; the boxes do not overlap.
-fn check_written(written: &serde_json::Value, trace: &[[f64; 2]]) {
-    let boxes: Vec<([f64; 2], [f64; 2])> = written["characters"]
-        .as_array()
-        .unwrap()
+fn check_written(written: &Composed, trace: &[[f64; 2]]) {
+    let boxes: Vec<([f64; 2], [f64; 2])> = written
+        .characters
         .iter()
-        .map(|c| {
-            (
-                serde_json::from_value(c["box_min"].clone()).unwrap(),
-                serde_json::from_value(c["box_max"].clone()).unwrap(),
-            )
-        })
+        .map(|c| (c.box_min, c.box_max))
         .collect();
     for (i, a) in boxes.iter().enumerate() {
         for b in &boxes[i + 1..] {
@@ -194,18 +191,12 @@ fn check_written(written: &serde_json::Value, trace: &[[f64; 2]]) {
             "box {b:?} has {written_in} pen-down samples"
         );
     }
-    let path: Vec<Vec<[f64; 2]>> = written["parts"]
-        .as_array()
-        .unwrap()
+    let path: Vec<Vec<[f64; 2]>> = written
+        .parts
         .iter()
-        .map(|p| serde_json::from_value(p["p"].clone()).unwrap())
+        .map(|p| (0..p.t.len()).map(|i| p.xy(i)).collect())
         .collect();
-    let downs: Vec<Vec<bool>> = written["parts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| serde_json::from_value(p["pen_down"].clone()).unwrap())
-        .collect();
+    let downs: Vec<&Vec<bool>> = written.parts.iter().map(|p| &p.pen_down).collect();
     let mean = trace
         .iter()
         .map(|p| {
@@ -246,14 +237,9 @@ async fn yong_kou_ren_is_written_in_its_boxes_across_down_and_wrapped_on_the_sim
         pen.drain();
         let (written, _) = write_on_baxter(&world, request, &mut status).await;
         tokio::time::sleep(Duration::from_millis(200)).await;
-        assert_eq!(written["parts"].as_array().unwrap().len(), 1, "{what}");
-        let lines: Vec<u64> = written["characters"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|c| c["line"].as_u64().unwrap())
-            .collect();
-        let expected: &[u64] = if what == "wrapped" {
+        assert_eq!(written.parts.len(), 1, "{what}");
+        let lines: Vec<usize> = written.characters.iter().map(|c| c.line).collect();
+        let expected: &[usize] = if what == "wrapped" {
             &[0, 0, 1]
         } else {
             &[0, 0, 0]
@@ -273,11 +259,12 @@ async fn a_writing_cut_into_parts_is_checked_whole_and_written_back_to_back() {
     let request = serde_json::json!({"text": "口人\n人口\n口人\n人口", "dt": 0.0001, "duration": 0.4,
         "layout": {"origin": [0.0, 0.12], "box": 0.025, "line_height": 0.03}});
     let (written, _) = write_on_baxter(&world, request, &mut status).await;
-    let parts = written["parts"].as_array().unwrap();
+    let parts = &written.parts;
     assert!(parts.len() >= 2, "{} parts", parts.len());
     for (k, part) in parts.iter().enumerate() {
-        assert_eq!(part["writing"]["part"], k);
-        assert_eq!(part["writing"]["parts"], parts.len());
+        let place = part.writing.as_ref().unwrap();
+        assert_eq!(place.part, k);
+        assert_eq!(place.parts, parts.len());
     }
     tokio::time::sleep(Duration::from_millis(200)).await;
     check_written(&written, &pen_trace(&mut pen));
@@ -287,17 +274,16 @@ async fn a_writing_cut_into_parts_is_checked_whole_and_written_back_to_back() {
     let far = serde_json::json!({"text": "口人\n人口\n口人\n人口", "dt": 0.0001, "duration": 0.4,
         "robot": "baxter-left",
         "layout": {"origin": [0.0, 0.12], "box": 0.025, "line_height": 0.6}});
-    let (code, refused) = world.post("/v1/writings", &far.to_string()).await;
-    assert_eq!(code, 202, "{refused}");
+    let refused = world.quill().write(&far).await.unwrap();
+    assert_eq!(refused.status, 202);
     let seen = status
         .until_state(&["rejected"], Duration::from_secs(60))
         .await;
     let reason = seen.last().unwrap()["reason"].as_str().unwrap().to_string();
     assert!(reason.contains("character"), "{reason}");
     tokio::time::sleep(Duration::from_millis(500)).await;
-    let id = refused["writing"].as_str().unwrap();
-    let (_, stored) = world.get(&format!("/v1/writings/{id}")).await;
-    assert_eq!(stored["state"], "rejected", "{stored}");
+    let stored = world.quill().writing(&refused.body.writing).await.unwrap();
+    assert_eq!(stored.state, WritingState::Rejected, "{stored:?}");
     assert!(
         status
             .values()

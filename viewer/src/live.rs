@@ -61,7 +61,7 @@ pub fn log_sample(
         }
         Key::JobProgress { job } => {
             let event: JobEvent = serde_json::from_slice(payload).ok()?;
-            if let Some(ll) = event.log_likelihood {
+            if let Some(ll) = event.progress.log_likelihood {
                 rec.log(
                     format!("live/jobs/{job}/log_likelihood"),
                     &Scalars::new([ll]),

@@ -60,13 +60,12 @@ impl std::fmt::Display for JobState {
     }
 }
 
-/// A progress or state event of one job.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct JobEvent {
-    /// Job id.
-    pub job: String,
-    /// Where the job is in its life.
-    pub state: JobState,
+/// How far a job has come: what a progress event says beside the job and its state, and
+/// what a job keeps once it has ended (its selection, or the problem that failed it). Every
+/// field is optional: an event carries the ones its moment has.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct JobProgress {
     /// Stage of learning (`align`, `mixture`, `gmr`, `dmp`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stage: Option<String>,
@@ -101,11 +100,25 @@ pub struct JobEvent {
     /// On success: which demonstrations were learned from and which were set aside
     /// (the skill's `selection`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<Object>))]
     pub selection: Option<serde_json::Value>,
     /// On a failure that the demonstrations cause (they disagree): an RFC 9457 problem with
     /// status 422 and the `groups` of demonstrations that are one motion.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub problem: Option<serde_json::Value>,
+    pub problem: Option<crate::problem::Problem>,
+}
+
+/// A progress or state event of one job: the job, its state and its progress, side by side
+/// in one JSON object.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct JobEvent {
+    /// Job id.
+    pub job: String,
+    /// Where the job is in its life.
+    pub state: JobState,
+    /// How far it has come.
+    #[serde(flatten)]
+    pub progress: JobProgress,
 }
 
 impl JobEvent {
@@ -114,18 +127,10 @@ impl JobEvent {
         JobEvent {
             job: job.to_string(),
             state,
-            stage: None,
-            stroke: None,
-            dim: None,
-            iteration: None,
-            log_likelihood: None,
-            mixtures_done: None,
-            mixtures_total: None,
-            strokes_total: None,
-            iterations_max: None,
-            error,
-            selection: None,
-            problem: None,
+            progress: JobProgress {
+                error,
+                ..JobProgress::default()
+            },
         }
     }
 
@@ -136,11 +141,11 @@ impl JobEvent {
         job: &str,
         state: JobState,
         error: Option<String>,
-        progress: &serde_json::Value,
+        progress: &JobProgress,
     ) -> Self {
         let mut event = JobEvent::state(job, state, error);
-        event.selection = progress.get("selection").cloned();
-        event.problem = progress.get("problem").cloned();
+        event.progress.selection.clone_from(&progress.selection);
+        event.progress.problem.clone_from(&progress.problem);
         event
     }
 }
@@ -163,7 +168,10 @@ mod tests {
             "j",
             JobState::Succeeded,
             None,
-            &serde_json::json!({"selection": {"used": [0, 1]}}),
+            &JobProgress {
+                selection: Some(serde_json::json!({"used": [0, 1]})),
+                ..JobProgress::default()
+            },
         );
         let text = serde_json::to_string(&event).unwrap();
         assert!(!text.contains("problem"), "{text}");

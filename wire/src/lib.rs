@@ -3,6 +3,7 @@
 //! the robot bridge, the viewer and `quill-demo` all read and write these types; none
 //! of them spells a key or looks up a JSON field by name.
 //!
+//! - [`api`]: the HTTP API's requests and responses.
 //! - [`demo::Upload`]: a demonstration upload (architecture.md §1).
 //! - [`Trajectory`]: a rollout on the paper (`quill.trajectory/1`).
 //! - [`JointCommand`] and [`JointState`]: what goes to the robot and comes back (JSON, and
@@ -12,17 +13,19 @@
 //! - [`JobEvent`]: a learning job's progress and final state.
 //! - [`KeySpace`], [`RobotKeys`] and [`Key`]: the keys, built and parsed.
 
+pub mod api;
 pub mod demo;
 mod error;
 pub mod job;
 pub mod joints;
 pub mod keys;
 pub mod pen;
+pub mod problem;
 pub mod status;
 pub mod trajectory;
 
 pub use error::PayloadError;
-pub use job::{JobEvent, JobState};
+pub use job::{JobEvent, JobProgress, JobState};
 pub use joints::{JointCommand, JointState};
 pub use keys::{Key, KeySpace, RobotKeys};
 pub use pen::PenSample;

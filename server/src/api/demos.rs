@@ -13,12 +13,7 @@ use super::skills::skill_or_404;
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
-/// The ids of uploaded demonstrations.
-#[derive(serde::Serialize, utoipa::ToSchema)]
-pub struct DemoIds {
-    /// In upload order.
-    pub demos: Vec<String>,
-}
+use quill_wire::api::{DemoIds, DemoSummary};
 
 /// Upload demonstrations
 #[utoipa::path(post, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
@@ -39,22 +34,22 @@ pub(crate) async fn add_demos(
         .and_then(|v| v.to_str().ok());
     let demos = state.intake.parse(content_type, &bytes)?;
     let ids = state.intake.store_demos(&id, demos).await?;
-    Ok((
-        StatusCode::CREATED,
-        Json(serde_json::json!({ "demos": ids })),
-    )
-        .into_response())
+    Ok((StatusCode::CREATED, Json(DemoIds { demos: ids })).into_response())
 }
 
 /// List a skill's demonstrations
 #[utoipa::path(get, path = "/v1/skills/{id}/demos", tag = "demos", params(("id" = String, Path, description = "skill id")),
-    responses((status = 200, description = "OK", body = Vec<crate::store::DemoRecord>), (status = 404, description = "Not found", body = problem::Problem)))]
+    responses((status = 200, description = "OK", body = Vec<DemoSummary>), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn list_demos(
     State(state): Shared,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     skill_or_404(&state, &id).await?;
-    Ok(Json(state.store.list_demos(&id).await?).into_response())
+    let demos: Vec<DemoSummary> = (state.store.list_demos(&id).await?)
+        .into_iter()
+        .map(DemoSummary::from)
+        .collect();
+    Ok(Json(demos).into_response())
 }
 
 /// A demonstration

@@ -27,7 +27,7 @@ use crate::store::{JobRecord, JobState};
 /// Learn the skill (start a job)
 #[utoipa::path(post, path = "/v1/skills/{id}/jobs", tag = "jobs", params(("id" = String, Path, description = "skill id")),
     request_body(content = Object, description = "Learning settings over the skill's (any field of LearnConfig)"),
-    responses((status = 202, description = "Queued; Location names the job", body = crate::store::JobRecord),
+    responses((status = 202, description = "Queued; Location names the job", body = quill_wire::api::Job),
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn start_job(
     State(state): Shared,
@@ -78,7 +78,7 @@ pub(crate) async fn start_job(
     Ok((
         StatusCode::ACCEPTED,
         [(header::LOCATION, location)],
-        Json(job),
+        Json(quill_wire::api::Job::from(job)),
     )
         .into_response())
 }
@@ -89,12 +89,12 @@ pub(crate) async fn job_or_404(state: &AppState, id: &str) -> Result<JobRecord, 
 
 /// A learning job
 #[utoipa::path(get, path = "/v1/jobs/{job}", tag = "jobs", params(("job" = String, Path, description = "job id")),
-    responses((status = 200, description = "OK", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
+    responses((status = 200, description = "OK", body = quill_wire::api::Job), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn get_job(
     State(state): Shared,
     Path(job): Path<String>,
 ) -> Result<Response, ApiError> {
-    Ok(Json(job_or_404(&state, &job).await?).into_response())
+    Ok(Json(quill_wire::api::Job::from(job_or_404(&state, &job).await?)).into_response())
 }
 
 /// A job's rerun recording
@@ -155,8 +155,8 @@ pub(crate) async fn job_recording(
 
 /// Cancel a learning job
 #[utoipa::path(post, path = "/v1/jobs/{job}/cancel", tag = "jobs", params(("job" = String, Path, description = "job id")),
-    responses((status = 200, description = "Ended (cancelled, or already over)", body = crate::store::JobRecord),
-              (status = 202, description = "Asked to stop", body = crate::store::JobRecord), (status = 404, description = "Not found", body = problem::Problem)))]
+    responses((status = 200, description = "Ended (cancelled, or already over)", body = quill_wire::api::Job),
+              (status = 202, description = "Asked to stop", body = quill_wire::api::Job), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn cancel_job(
     State(state): Shared,
     Path(job): Path<String>,
@@ -172,7 +172,7 @@ pub(crate) async fn cancel_job(
     } else {
         StatusCode::ACCEPTED
     };
-    Ok((status, Json(record)).into_response())
+    Ok((status, Json(quill_wire::api::Job::from(record))).into_response())
 }
 
 /// Follow a learning job (server-sent events)
@@ -245,7 +245,7 @@ pub(crate) async fn job_events(
 pub(crate) fn sse(event: &JobEvent) -> SseEvent {
     let kind = if event.state.is_final() {
         "state"
-    } else if event.stage.is_some() {
+    } else if event.progress.stage.is_some() {
         "progress"
     } else {
         "state"

@@ -6,17 +6,12 @@ use std::time::Duration;
 use axum::Json;
 use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
-/// The robots list.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub(crate) struct RobotList {
-    /// Every robot whose bridge has been seen, by name.
-    robots: Vec<crate::robots::RobotPresence>,
-}
+use quill_wire::api::{RobotList, StopSent};
 
 /// List robots
 #[utoipa::path(get, path = "/v1/robots", tag = "robots",
@@ -92,16 +87,6 @@ pub(crate) async fn get_rollout_outcome(
                 ),
             )
         })
-}
-
-/// What `POST /v1/robots/{robot}/stop` did.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub(crate) struct StopSent {
-    /// The robot asked to stop.
-    robot: String,
-    /// Whether its bridge's liveliness token is present: a stop sent to no bridge stops
-    /// nothing.
-    alive: bool,
 }
 
 /// Stop a robot

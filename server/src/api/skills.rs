@@ -17,28 +17,11 @@ use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
 use crate::store::SkillRecord;
-
-/// A new skill.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct CreateSkill {
-    /// Human name, 1 to 200 characters (not all white space).
-    #[schema(min_length = 1, max_length = 200, pattern = r"\S")]
-    name: String,
-    /// The character the skill writes (one Unicode scalar, like `永`), or a short label:
-    /// 1 to 16 characters, no control characters.
-    #[serde(default)]
-    #[schema(min_length = 1, max_length = 16)]
-    glyph: Option<String>,
-    /// Learning settings over the defaults (any field of `LearnConfig`).
-    #[serde(default)]
-    #[schema(value_type = Option<Object>)]
-    config: Option<serde_json::Value>,
-}
+use quill_wire::api::{self, CreateSkill, UpdateSkill};
 
 /// Create a skill
 #[utoipa::path(post, path = "/v1/skills", tag = "skills", request_body = CreateSkill,
-    responses((status = 201, description = "Created", body = crate::store::SkillRecord),
+    responses((status = 201, description = "Created", body = api::Skill),
               (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn create_skill(
     State(state): Shared,
@@ -72,7 +55,7 @@ pub(crate) async fn create_skill(
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(skill),
+        Json(api::Skill::from(skill)),
     )
         .into_response())
 }
@@ -94,7 +77,7 @@ pub(crate) struct SkillFilter {
 
 /// List skills
 #[utoipa::path(get, path = "/v1/skills", tag = "skills", params(SkillFilter),
-    responses((status = 200, description = "The skills, oldest first (with `glyph`, only those that write it)", body = Vec<crate::store::SkillRecord>),
+    responses((status = 200, description = "The skills, oldest first (with `glyph`, only those that write it)", body = Vec<api::Skill>),
               (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn list_skills(
     State(state): Shared,
@@ -107,7 +90,7 @@ pub(crate) async fn list_skills(
     if let Some(glyph) = &filter.glyph {
         skills.retain(|s| s.glyph.as_deref() == Some(glyph.as_str()));
     }
-    Ok(Json(skills).into_response())
+    Ok(Json(skills.into_iter().map(api::Skill::from).collect::<Vec<_>>()).into_response())
 }
 
 pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillRecord, ApiError> {
@@ -116,28 +99,17 @@ pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillReco
 
 /// A skill
 #[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
-    responses((status = 200, description = "OK", body = crate::store::SkillRecord), (status = 404, description = "Not found", body = problem::Problem)))]
+    responses((status = 200, description = "OK", body = api::Skill), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn get_skill(
     State(state): Shared,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    Ok(Json(skill_or_404(&state, &id).await?).into_response())
-}
-
-/// A change to a skill: the glyph it writes.
-#[derive(Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct UpdateSkill {
-    /// The character the skill writes (1 to 16 characters, no control character), or null
-    /// to clear it. Required: an empty change is not taken for a clearing.
-    #[schema(min_length = 1, max_length = 16)]
-    #[serde(deserialize_with = "Option::deserialize")]
-    glyph: Option<String>,
+    Ok(Json(api::Skill::from(skill_or_404(&state, &id).await?)).into_response())
 }
 
 /// Set the glyph a skill writes
 #[utoipa::path(patch, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")), request_body = UpdateSkill,
-    responses((status = 200, description = "The skill as it now is", body = crate::store::SkillRecord),
+    responses((status = 200, description = "The skill as it now is", body = api::Skill),
               (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 404, description = "Not found", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn update_skill(
     State(state): Shared,
@@ -156,7 +128,7 @@ pub(crate) async fn update_skill(
         ));
     }
     let skill = state.store.set_skill_glyph(&id, glyph).await?;
-    Ok(Json(ApiError::found(skill, "skill", &id)?).into_response())
+    Ok(Json(api::Skill::from(ApiError::found(skill, "skill", &id)?)).into_response())
 }
 
 /// Delete a skill

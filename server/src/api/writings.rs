@@ -15,8 +15,9 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use lfd::Skill;
 use lfd::writing::{Layout, PlacedCharacter, Timing, WritingError};
+use quill_wire::api::{CharacterPlace, Composed, PartStatus, WritingState, WritingStatus};
 use quill_wire::{CharacterBox, WritingPart};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 use super::request::{body, parse_json, require_json};
 use super::skills::latest_skill;
@@ -56,60 +57,23 @@ pub struct WritingBody {
     robot: Option<String>,
 }
 
-/// A character's place in a writing, as the API shows it.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub struct CharacterPlace {
-    /// The character.
-    glyph: String,
-    /// Its position in the text (characters from 0).
-    index: usize,
-    /// The line (or column) it is on, from 0.
-    line: usize,
-    /// The part it is written in, from 0.
-    part: usize,
-    /// Its box's lower-left corner on the paper (m).
-    box_min: [f64; 2],
-    /// Its box's upper-right corner (m).
-    box_max: [f64; 2],
-    /// When its first sample is written, s from its part's start.
-    t_start: f64,
-    /// When its last sample is written, s from its part's start.
-    t_end: f64,
-    /// The skill it was written with.
-    skill: String,
-}
-
-impl CharacterPlace {
-    fn new(placed: &PlacedCharacter, skills: &[(char, String)]) -> Self {
-        CharacterPlace {
-            glyph: placed.glyph.to_string(),
-            index: placed.index,
-            line: placed.line,
-            part: placed.part,
-            box_min: placed.box_min,
-            box_max: placed.box_max,
-            t_start: placed.t_start,
-            t_end: placed.t_end,
-            skill: skills
-                .iter()
-                .find(|(g, _)| *g == placed.glyph)
-                .map(|(_, s)| s.clone())
-                .unwrap_or_default(),
-        }
+/// A composed character as the API shows it, with the skill it was written with.
+fn character_place(placed: &PlacedCharacter, skills: &[(char, String)]) -> CharacterPlace {
+    CharacterPlace {
+        glyph: placed.glyph.to_string(),
+        index: placed.index,
+        line: placed.line,
+        part: placed.part,
+        box_min: placed.box_min,
+        box_max: placed.box_max,
+        t_start: placed.t_start,
+        t_end: placed.t_end,
+        skill: skills
+            .iter()
+            .find(|(g, _)| *g == placed.glyph)
+            .map(|(_, s)| s.clone())
+            .unwrap_or_default(),
     }
-}
-
-/// A composed writing.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub struct Composed {
-    /// The writing's id (`GET /v1/writings/{writing}`).
-    writing: String,
-    /// The trajectories (quill.trajectory/1), to be written one after the other: one unless
-    /// the text was cut at line ends to fit.
-    #[schema(value_type = Vec<Object>)]
-    parts: Vec<quill_wire::Trajectory>,
-    /// Every written character with its box, in the text's order.
-    characters: Vec<CharacterPlace>,
 }
 
 /// The skill each glyph of `text` is written with: the one `named` gives it, else the latest
@@ -296,7 +260,7 @@ pub(crate) async fn create_writing(
     let characters = writing
         .characters
         .iter()
-        .map(|c| CharacterPlace::new(c, &writing.skills))
+        .map(|c| character_place(c, &writing.skills))
         .collect();
     state.writings.insert(writing);
     state.rollouts.fetch_add(count as u64, Ordering::Relaxed);
@@ -331,59 +295,6 @@ pub(crate) async fn create_writing(
             .into_response(),
         None => Json(response).into_response(),
     })
-}
-
-/// Where a writing sent to a robot stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum WritingState {
-    /// Composed only: no robot was named.
-    Composed,
-    /// Sent; the bridge has not accepted every part yet.
-    Pending,
-    /// The robot writes it: `writing_part` says which part.
-    Writing,
-    /// Every part was written to the end.
-    Done,
-    /// A part was refused: nothing moved (the bridge checks every part before the first).
-    Rejected,
-    /// Stopped before the end.
-    Stopped,
-}
-
-/// One part of a writing and the robot's outcome for it.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub struct PartStatus {
-    /// The rollout id its trajectory carries (`GET /v1/robots/{robot}/rollouts/{rollout}`).
-    rollout: String,
-    /// Its samples.
-    samples: usize,
-    /// First to last sample, s.
-    duration_s: f64,
-    /// The bridge's outcome for it, once sent to a robot.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    outcome: Option<RolloutOutcome>,
-}
-
-/// A writing and where the robot stands in it.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub struct WritingStatus {
-    /// Identifier.
-    writing: String,
-    /// The text.
-    text: String,
-    /// The robot it was sent to.
-    robot: Option<String>,
-    /// When it was composed (ms since the Unix epoch).
-    created_ms: i64,
-    /// Where it stands.
-    state: WritingState,
-    /// The part being written, from 0, while `writing`.
-    writing_part: Option<usize>,
-    /// Its parts.
-    parts: Vec<PartStatus>,
-    /// Every written character with its box.
-    characters: Vec<CharacterPlace>,
 }
 
 fn state_of(parts: &[PartStatus], robot: bool) -> (WritingState, Option<usize>) {
@@ -456,7 +367,7 @@ pub(crate) async fn get_writing(
         characters: writing
             .characters
             .iter()
-            .map(|c| CharacterPlace::new(c, &writing.skills))
+            .map(|c| character_place(c, &writing.skills))
             .collect(),
         parts,
     }))

@@ -15,6 +15,8 @@ pub struct Harness {
     pub server: Option<RunningServer>,
     pub base: String,
     pub client: reqwest::Client,
+    /// The typed client of the same server: what a test reads a response through.
+    pub quill: quill_client::Client,
     pub dir: Option<TempDir>,
 }
 
@@ -42,10 +44,12 @@ impl Harness {
     pub async fn with_config(dir: Option<TempDir>, config: ServerConfig) -> Self {
         let server = quill_server::start(config).await.expect("server starts");
         let base = format!("http://{}", server.addr);
+        let client = reqwest::Client::new();
         Harness {
             server: Some(server),
+            quill: quill_client::Client::with_http(base.clone(), client.clone()),
             base,
-            client: reqwest::Client::new(),
+            client,
             dir,
         }
     }
@@ -105,38 +109,47 @@ pub async fn docs_page(h: &Harness) -> String {
 /// Submits a learning job with `body` on the skill `id`; asserts the 202 and returns the
 /// job's id.
 pub async fn submit_job(h: &Harness, id: &str, body: &str) -> String {
-    let (status, job) = post(&h.client, &h.url(&format!("/v1/skills/{id}/jobs")), body).await;
-    assert_eq!(status, 202, "{job}");
-    job["id"].as_str().expect("a job id").to_string()
+    let settings: serde_json::Value = serde_json::from_str(body).expect("settings are JSON");
+    let job = h.quill.start_job_with(id, &settings).await;
+    job.unwrap_or_else(|e| panic!("{e}")).id
 }
 
 /// How many demonstrations the skill `id` holds, read over HTTP.
 pub async fn demo_count(h: &Harness, id: &str) -> usize {
-    let demos = get(&h.client, &h.url(&format!("/v1/skills/{id}/demos")))
-        .await
-        .1;
-    match demos.as_array() {
-        Some(demos) => demos.len(),
-        None => panic!("the demos of skill {id} are not a list: {demos}"),
-    }
+    let demos = h.quill.demos(id).await;
+    demos.unwrap_or_else(|e| panic!("{e}")).len()
 }
 
 /// Asserts that a response is an RFC 9457 problem with `status` whose `detail` names `word`.
 pub fn assert_problem(response: &(u16, serde_json::Value), status: u16, word: &str) {
     let (got, body) = response;
     assert_eq!(*got, status, "{body}");
-    let detail = body["detail"].as_str().unwrap_or_default();
-    assert!(detail.contains(word), "detail should name {word:?}: {body}");
+    let problem = problem_of(body);
+    assert_eq!(problem.status, status, "{body}");
+    assert!(
+        problem.detail.contains(word),
+        "detail should name {word:?}: {body}"
+    );
+}
+
+/// An error body read as the RFC 9457 problem it must be.
+pub fn problem_of(body: &serde_json::Value) -> quill_wire::api::Problem {
+    serde_json::from_value(body.clone()).unwrap_or_else(|e| panic!("not a problem ({e}): {body}"))
 }
 
 /// Creates a skill and uploads a shipped demonstration set; returns the skill id.
 pub async fn skill_with_demos(client: &reqwest::Client, base: &str, file: &str) -> String {
-    let (status, skill) = post(client, &format!("{base}/v1/skills"), r#"{"name": "永"}"#).await;
-    assert_eq!(status, 201, "{skill}");
-    let id = skill["id"].as_str().expect("id").to_string();
-    let (status, body) = post(client, &format!("{base}/v1/skills/{id}/demos"), &data(file)).await;
-    assert_eq!(status, 201, "{body}");
-    id
+    let quill = quill_client::Client::with_http(base, client.clone());
+    let skill = quill
+        .create_skill(&quill_wire::api::CreateSkill {
+            name: "永".into(),
+            ..Default::default()
+        })
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let uploaded = quill.upload_demos(&skill.id, &data(file)).await;
+    uploaded.unwrap_or_else(|e| panic!("{file}: {e}"));
+    skill.id
 }
 
 /// Polls a job until it ends (or panics after `limit`).
@@ -145,24 +158,12 @@ pub async fn wait_for_job(
     base: &str,
     job: &str,
     limit: Duration,
-) -> serde_json::Value {
-    let started = Instant::now();
-    loop {
-        let (status, body) = get(client, &format!("{base}/v1/jobs/{job}")).await;
-        assert_eq!(status, 200, "{body}");
-        if matches!(
-            body["state"].as_str(),
-            Some("succeeded" | "failed" | "cancelled")
-        ) {
-            return body;
-        }
-        assert!(
-            started.elapsed() < limit,
-            "job {job} still {} after {limit:?}",
-            body["state"]
-        );
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+) -> quill_wire::api::Job {
+    let quill = quill_client::Client::with_http(base, client.clone());
+    quill
+        .wait_for_job(job, limit)
+        .await
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The admin URL of the test PostgreSQL (`QUILL_TEST_POSTGRES`, started by
@@ -204,4 +205,10 @@ pub async fn fresh_postgres_database(admin: &str) -> String {
     pool.close().await;
     let base = admin.rsplit_once('/').map_or(admin, |(b, _)| b);
     format!("{base}/{name}")
+}
+
+/// A response body read as the API type `T` it must be.
+pub fn typed<T: serde::de::DeserializeOwned>(body: &serde_json::Value) -> T {
+    serde_json::from_value(body.clone())
+        .unwrap_or_else(|e| panic!("not a {} ({e}): {body}", std::any::type_name::<T>()))
 }

@@ -12,6 +12,7 @@ use anyhow::{Context, Result, bail, ensure};
 use clap::{Parser, Subcommand};
 use quill_testkit::site::Site;
 use quill_testkit::{data, free_port, open, router_config};
+use quill_wire::JobState;
 
 mod soak;
 
@@ -247,28 +248,29 @@ async fn kill_server(cycles: usize, seed: u64) -> Result<()> {
     let mut models = std::collections::BTreeSet::new();
     for (_, job) in &acked.jobs {
         let record = api.wait_job(job, Duration::from_secs(900)).await;
-        match record["state"].as_str() {
-            Some("succeeded") => {
+        match record.state {
+            JobState::Succeeded => {
                 succeeded += 1;
-                let model = record["model"]
-                    .as_str()
+                let model = record
+                    .model
+                    .as_deref()
                     .context("a succeeded job names its model")?;
                 ensure!(
                     models.insert(model.to_string()),
                     "model {model} claimed twice"
                 );
             }
-            Some("failed") => {
+            JobState::Failed => {
                 failed += 1;
-                let reason = record["error"].as_str().unwrap_or_default();
+                let reason = record.error.as_deref().unwrap_or_default();
                 ensure!(
                     !reason.is_empty(),
-                    "job {job} failed without a reason: {record}"
+                    "job {job} failed without a reason: {record:?}"
                 );
             }
-            _ => bail!("job {job} ended {record}"),
+            _ => bail!("job {job} ended {record:?}"),
         }
-        if record["attempts"].as_u64().unwrap_or(0) > 1 {
+        if record.attempts > 1 {
             rerun += 1;
         }
     }
