@@ -233,8 +233,8 @@ impl JobRunner {
         let stopping = self.stopping.load(Ordering::Relaxed);
         let mut progress = JobProgress::default();
         let (state, error, model) = match outcome {
-            Ok((skill, selection)) => {
-                progress.selection = Some(selection);
+            Ok((skill, done)) => {
+                progress = done;
                 (JobState::Succeeded, None, Some(skill))
             }
             Err(LearnFailure::Disagreement { message, groups }) => {
@@ -308,7 +308,7 @@ impl JobRunner {
         &self,
         job: &crate::store::JobRecord,
         cancel: Arc<AtomicBool>,
-    ) -> Result<(String, serde_json::Value), LearnFailure> {
+    ) -> Result<(String, JobProgress), LearnFailure> {
         let config = lfd::CheckedConfig::from_stored(&job.config)
             .map_err(|e| LearnFailure::Error(format!("stored config is invalid: {e}")))?;
         let bodies = self
@@ -372,9 +372,18 @@ impl JobRunner {
             .learn_ms
             .fetch_add(started.elapsed().as_millis() as u64, Ordering::Relaxed);
         match result {
+            // The whole of what was done, with the selection, in the final event: a client
+            // that starts following a quick job only after it has ended still sees its size.
             Ok(Ok(skill)) => Ok((
                 skill.to_json(),
-                serde_json::to_value(&skill.selection).unwrap_or_default(),
+                JobProgress {
+                    mixtures_done: Some(observer.totals.mixtures),
+                    mixtures_total: Some(observer.totals.mixtures),
+                    strokes_total: Some(observer.totals.strokes),
+                    iterations_max: Some(observer.totals.iterations),
+                    selection: Some(serde_json::to_value(&skill.selection).unwrap_or_default()),
+                    ..JobProgress::default()
+                },
             )),
             Ok(Err(LearnError::Disagreement { groups, reason })) => {
                 let message = LearnError::Disagreement {

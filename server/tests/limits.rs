@@ -11,9 +11,7 @@ use quill_wire::JobState;
 
 use std::time::{Duration, Instant};
 
-use common::{
-    Harness, TempDir, assert_problem, get, post, skill_with_demos, submit_job, wait_for_job,
-};
+use common::{Harness, TempDir, assert_problem, post, skill_with_demos, submit_job, wait_for_job};
 
 /// One demonstration of one stroke with `n` samples.
 fn demo(n: usize) -> String {
@@ -222,11 +220,11 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
         let mut running = 0;
         let mut ended = 0;
         for job in &accepted {
-            let (_, record) = get(c, &h.url(&format!("/v1/jobs/{job}"))).await;
-            match record["state"].as_str().unwrap() {
-                "running" => running += 1,
-                "succeeded" | "failed" | "cancelled" => ended += 1,
-                _ => {}
+            let state = h.quill.job(job).await.unwrap().state;
+            if state == JobState::Running {
+                running += 1;
+            } else if state.is_final() {
+                ended += 1;
             }
         }
         assert!(running <= 1, "{running} jobs running with one worker");

@@ -6,7 +6,6 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 mod common;
-use common::problem_of;
 use quill_wire::BridgeState;
 use quill_wire::JobState;
 use quill_wire::api::RobotPresence;
@@ -144,14 +143,14 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     while let Ok(Ok(sample)) =
         tokio::time::timeout(Duration::from_secs(5), progress.recv_async()).await
     {
-        let event: serde_json::Value =
+        let event: quill_wire::JobEvent =
             serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
         assert_eq!(
             sample.key_expr().as_str(),
             format!("quill/jobs/{job}/progress")
         );
-        states.push(event["state"].as_str().unwrap().to_string());
-        if event["state"] == "succeeded" {
+        states.push(event.state.as_str().to_string());
+        if event.state == JobState::Succeeded {
             break;
         }
     }
@@ -184,25 +183,23 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     assert_eq!(skill.strokes.len(), 5);
 
     // Uploading a demonstration through the demos queryable.
-    let set: serde_json::Value = serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
-    let one = set["demos"][0].to_string();
+    let set: quill_wire::demo::DemoSetUpload =
+        serde_json::from_str(&common::data("u6c38_n3.json")).unwrap();
+    let one = serde_json::to_string(&set.demos[0]).unwrap();
     let answer = query(&session, format!("quill/skills/{id}/demos"), Some(&one))
         .await
         .expect("accepted");
-    let answer: serde_json::Value = serde_json::from_slice(&answer).unwrap();
-    assert_eq!(answer["demos"].as_array().unwrap().len(), 1);
+    let answer: quill_wire::api::DemoIds = serde_json::from_slice(&answer).unwrap();
+    assert_eq!(answer.demos.len(), 1);
     assert_eq!(demo_count(&h, &id).await, 4);
     // A bad one is refused with the reason.
     let bad = r#"{"strokes": [{"t": [0, 1], "p": [[0, 0], [1, 1]]}]}"#;
     let refusal = query(&session, format!("quill/skills/{id}/demos"), Some(bad))
         .await
         .expect_err("refused");
-    let refusal: serde_json::Value = serde_json::from_slice(&refusal).unwrap();
-    assert_eq!(refusal["status"], 422);
-    assert!(
-        problem_of(&refusal).detail.contains("at least 8"),
-        "{refusal}"
-    );
+    let refusal: quill_wire::api::Problem = serde_json::from_slice(&refusal).unwrap();
+    assert_eq!(refusal.status, 422);
+    assert!(refusal.detail.contains("at least 8"), "{refusal:?}");
     assert_eq!(demo_count(&h, &id).await, 4);
 
     drop((progress, rollouts, robot));
@@ -247,9 +244,9 @@ async fn a_burst_of_rollouts_reaches_the_robot_whole() {
         while received.len() < burst {
             match tokio::time::timeout(Duration::from_secs(10), subscriber.recv_async()).await {
                 Ok(Ok(sample)) => {
-                    let value: serde_json::Value =
-                        serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
-                    received.insert(value["rollout"].as_str().unwrap().to_string());
+                    let rollout =
+                        quill_wire::Trajectory::from_payload(&sample.payload().to_bytes());
+                    received.insert(rollout.unwrap().rollout);
                 }
                 _ => break,
             }

@@ -135,18 +135,22 @@ impl JobEvent {
     }
 
     /// The final event of a job that ended in `state` with its final `progress` (which keeps
-    /// the selection or the problem): the same whether it is sent as the job ends or read back
-    /// from the store later.
+    /// the selection or the problem, and on success what was done in all): the same whether
+    /// it is sent as the job ends or read back from the store later.
     pub fn ended(
         job: &str,
         state: JobState,
         error: Option<String>,
         progress: &JobProgress,
     ) -> Self {
-        let mut event = JobEvent::state(job, state, error);
-        event.progress.selection.clone_from(&progress.selection);
-        event.progress.problem.clone_from(&progress.problem);
-        event
+        JobEvent {
+            job: job.to_string(),
+            state,
+            progress: JobProgress {
+                error,
+                ..progress.clone()
+            },
+        }
     }
 }
 
