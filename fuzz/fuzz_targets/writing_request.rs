@@ -35,7 +35,7 @@ fuzz_target!(|data: &[u8]| {
         Ok(composition) => {
             for part in &composition.parts {
                 quill_fuzz::assert_sound_trajectory(part, 2);
-                assert!(part.t.len() <= lfd::rollout::MAX_ROLLOUT_SAMPLES);
+                assert!(part.t.len() <= lfd::skill::rollout::MAX_ROLLOUT_SAMPLES);
             }
             for c in &composition.characters {
                 assert!(c.glyph != 'x' && !c.glyph.is_whitespace(), "{c:?}");

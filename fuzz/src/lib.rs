@@ -47,7 +47,7 @@ pub fn small_skill() -> &'static Skill {
             restarts: 1,
             ..LearnConfig::default()
         };
-        lfd::learn_with_threads(&set, &config, &lfd::progress::Silent, 1)
+        lfd::learn_with_threads(&set, &config, &lfd::skill::progress::Silent, 1)
             .expect("the sample learns")
     })
 }

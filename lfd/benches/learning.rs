@@ -4,9 +4,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lfd::em::{self, EmSettings};
-use lfd::gmr::{VarianceMode, regress};
 use lfd::mixture::Mixture;
+use lfd::mixture::em::{self, EmSettings};
+use lfd::regression::gmr::{VarianceMode, regress};
 use lfd::{DemoSet, Dmp, DmpSettings, LearnConfig, ModelKind};
 
 #[path = "em_points.rs"]
@@ -49,7 +49,7 @@ fn ggmm_k4_7000(c: &mut Criterion) {
 }
 
 /// The generalized K = 4 mixture of the stretched benchmark points, fitted with defaults.
-fn ggmm_k4_fit(points: &[[f64; 2]]) -> lfd::em::MixtureFit {
+fn ggmm_k4_fit(points: &[[f64; 2]]) -> lfd::mixture::em::MixtureFit {
     let settings = EmSettings {
         components: 4,
         model: ModelKind::Ggmm,
@@ -88,7 +88,7 @@ fn gmr_acag_1000(c: &mut Criterion) {
 fn projection_7000(c: &mut Criterion) {
     let points = em_points::stretched();
     let fit = ggmm_k4_fit(&points);
-    let acags: Vec<lfd::acag::AcaG> = fit
+    let acags: Vec<lfd::mixture::acag::AcaG> = fit
         .mixture
         .components
         .iter()

@@ -3,7 +3,7 @@
 //!   cargo run --release -p quill-lfd --example aligned_mean -- DEMOS.json > mean.json
 use lfd::DemoSet;
 use lfd::align::{Alignment, align};
-use lfd::capacity::pointwise;
+use lfd::mixture::capacity::pointwise;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()

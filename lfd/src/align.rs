@@ -5,8 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::demo::Stroke;
-use crate::vectorised::vectorised;
+use crate::input::demo::Stroke;
+use crate::runtime::vectorised::vectorised;
 
 /// Alignment method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -131,10 +131,10 @@ pub enum DemoError {
         value: f64,
     },
     /// A number beyond what any robot or recording reaches (architecture.md §1): a
-    /// coordinate farther than [`crate::demo::MAX_POSITION_M`], a time beyond
-    /// [`crate::demo::MAX_TIME_S`], a stroke longer than
-    /// [`crate::demo::MAX_STROKE_DURATION_S`] or time steps shorter than
-    /// [`crate::demo::MIN_TIME_STEP_S`].
+    /// coordinate farther than [`crate::input::demo::MAX_POSITION_M`], a time beyond
+    /// [`crate::input::demo::MAX_TIME_S`], a stroke longer than
+    /// [`crate::input::demo::MAX_STROKE_DURATION_S`] or time steps shorter than
+    /// [`crate::input::demo::MIN_TIME_STEP_S`].
     #[error("{location}: {what} {value:e} {unit} is {relation}{limit:e} {unit}; {hint}")]
     OutOfRange {
         /// Where, e.g. `demos[0].strokes[1].p[4][1]`.

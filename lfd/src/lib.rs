@@ -16,48 +16,29 @@
 //!
 //! This crate is pure computation: no I/O, no async, no networking.
 
-pub mod acag;
+// The stages, in the order a learn runs them (architecture.md §0 has the map). Each is
+// public for the benchmarks, the fuzz targets and readers of the mathematics; what a user
+// needs is re-exported below.
 pub mod align;
-pub mod aligned_mean;
-pub mod capacity;
-pub mod config;
-pub mod coreset;
-pub mod demo;
-mod demo_csv;
 pub mod dmp;
-pub mod em;
-pub mod end_pin;
-pub mod error;
-mod fastmath;
-mod gather;
-pub mod gaussian;
-pub mod geometry;
-pub mod gmr;
-pub mod kmeans;
-pub mod learn;
+pub mod input;
 pub mod mixture;
-pub mod overrelax;
-pub mod parabola;
-mod placement;
-pub mod preprocess;
-pub mod progress;
-pub mod random;
-pub mod rate;
-pub mod rest;
-pub mod rollout;
-mod schedule;
-pub mod selection;
+pub mod regression;
 pub mod skill;
-mod vectorised;
 pub mod writing;
 
+pub mod error;
+pub mod geometry;
+pub mod random;
+mod runtime;
+
 pub use align::Alignment;
-pub use config::{CheckedConfig, ComponentCount, LearnConfig, ModelKind};
-pub use demo::{Demo, DemoSet, Limits, Stroke, demos_from_json};
 pub use dmp::{BasisCount, Dmp, DmpForm, DmpRunner, DmpSettings, Integration, WeightFit};
 pub use error::{DemoError, LearnError, SkillError};
-pub use learn::{learn, learn_with, learn_with_threads};
-pub use progress::{Event, Observer, Stage};
-pub use rollout::{RolloutRequest, Trajectory};
-pub use selection::{Selection, SelectionMode};
+pub use input::demo::{Demo, DemoSet, Limits, Stroke, demos_from_json};
+pub use input::selection::{Selection, SelectionMode};
 pub use skill::Skill;
+pub use skill::config::{CheckedConfig, ComponentCount, LearnConfig, ModelKind};
+pub use skill::learn::{learn, learn_with, learn_with_threads};
+pub use skill::progress::{Event, Observer, Silent, Stage};
+pub use skill::rollout::{RolloutRequest, Trajectory};

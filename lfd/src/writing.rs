@@ -10,13 +10,14 @@
 //! come out the same size. The moves between characters are of the same kind as those
 //! between strokes: quintic, leaving and joining at the strokes' own velocities.
 
-use serde::{Deserialize, Serialize};
-
-use crate::rollout::{
+use crate::skill::model::Skill;
+use crate::skill::rollout::{
     MAX_ROLLOUT_DURATION_S, MAX_ROLLOUT_SAMPLES, RolloutRequest, Trajectory, empty_on_paper,
     end_velocity, pen_up_move,
 };
-use crate::skill::Skill;
+
+/// The layout and the placed characters are payloads: the wire contract defines them.
+pub use quill_wire::writing::{Direction, Layout, PlacedCharacter};
 
 /// The format tag of a composed text as files and HTTP carry it.
 pub const WRITING_FORMAT: &str = "quill.writing/1";
@@ -30,49 +31,6 @@ const FILL: f64 = 0.85;
 /// slows the whole plan if an arm cannot follow.
 const PEN_UP_SPEED_M_S: f64 = 0.1;
 const SHORTEST_MOVE_S: f64 = 0.3;
-
-/// Which way a text runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Direction {
-    /// Lines left to right, stacked top to bottom.
-    #[default]
-    Horizontal,
-    /// Columns top to bottom, stacked right to left (as Chinese is traditionally written).
-    Vertical,
-}
-
-/// Where the characters go on the paper (m, paper frame, y up).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Layout {
-    /// The first box's corner: its top-left for horizontal text, its top-right for vertical.
-    pub origin: [f64; 2],
-    /// A character's box: its side (m).
-    #[serde(rename = "box")]
-    pub box_m: f64,
-    /// The gap between neighbouring boxes along a line (m).
-    pub spacing: f64,
-    /// From one line (or column) to the next (m); at least `box`.
-    pub line_height: f64,
-    /// The longest a line (or column) may run before the text wraps (m); none: no wrapping.
-    pub max_width: Option<f64>,
-    /// Lines or columns.
-    pub direction: Direction,
-}
-
-impl Default for Layout {
-    fn default() -> Self {
-        Layout {
-            origin: [0.0, 0.0],
-            box_m: 0.03,
-            spacing: 0.005,
-            line_height: 0.04,
-            max_width: None,
-            direction: Direction::Horizontal,
-        }
-    }
-}
 
 /// Why a text cannot be written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -119,27 +77,6 @@ fn quoted(glyphs: &[char]) -> String {
         .map(|g| format!("{g:?}"))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// One character as it was placed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlacedCharacter {
-    /// The character.
-    pub glyph: char,
-    /// Its position in the text (characters from 0).
-    pub index: usize,
-    /// The line (or column) it is on, from 0.
-    pub line: usize,
-    /// Which part (trajectory) it is written in, from 0.
-    pub part: usize,
-    /// Its box: lower-left corner and upper-right corner (m).
-    pub box_min: [f64; 2],
-    /// See `box_min`.
-    pub box_max: [f64; 2],
-    /// When its first sample is written, s from its part's start.
-    pub t_start: f64,
-    /// When its last sample is written, s from its part's start.
-    pub t_end: f64,
 }
 
 /// A text composed for writing: one trajectory per part, and where each character went.

@@ -5,12 +5,12 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use lfd::ModelKind;
-use lfd::acag::GmrMode;
-use lfd::em::{self, EmSettings, MixtureFit};
-use lfd::gmr::{VarianceMode, regress_with};
 use lfd::mixture::Component;
-use lfd::preprocess::Scaling;
+use lfd::mixture::acag::GmrMode;
+use lfd::mixture::em::{self, EmSettings, MixtureFit};
+use lfd::mixture::preprocess::Scaling;
 use lfd::random::Rng;
+use lfd::regression::gmr::{VarianceMode, regress_with};
 
 /// 3 demos of `periods` sine periods, 120 samples each, noise 0.03, per-demo offset 0.02.
 fn sine_demos(periods: f64, seed: u64) -> Vec<[f64; 2]> {

@@ -53,7 +53,12 @@ fn set_json(
 
 /// Learns `set` on one thread; a skill must be finite and roll out.
 fn learn_soundly(set: &DemoSet) {
-    match lfd::learn_with_threads(set, &LearnConfig::default(), &lfd::progress::Silent, 1) {
+    match lfd::learn_with_threads(
+        set,
+        &LearnConfig::default(),
+        &lfd::skill::progress::Silent,
+        1,
+    ) {
         Ok(skill) => {
             for stroke in &skill.strokes {
                 assert!(stroke.gmr.mean.iter().flatten().all(|x| x.is_finite()));

@@ -83,8 +83,9 @@ fn the_skill_does_not_depend_on_the_number_of_threads() {
     let set = common::demos("u6c38_n3.json");
     let config = LearnConfig::default();
     let learn = |threads| {
-        let mut skill = lfd::learn_with_threads(&set, &config, &lfd::progress::Silent, threads)
-            .expect("learns");
+        let mut skill =
+            lfd::learn_with_threads(&set, &config, &lfd::skill::progress::Silent, threads)
+                .expect("learns");
         skill.stats.learn_ms = 0.0;
         skill
     };

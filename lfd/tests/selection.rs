@@ -6,7 +6,7 @@
 
 mod common;
 
-use lfd::selection::{DemoDistances, ExclusionReason};
+use lfd::input::selection::{DemoDistances, ExclusionReason};
 use lfd::{
     BasisCount, ComponentCount, Demo, DemoSet, LearnConfig, LearnError, SelectionMode, Stroke,
 };

@@ -237,7 +237,7 @@ impl ServerConfig {
         if self.max_body_bytes < 1024 {
             return bad("max_body_bytes", "must be at least 1024");
         }
-        let min_samples = lfd::demo::MIN_SAMPLES_PER_STROKE;
+        let min_samples = lfd::input::demo::MIN_SAMPLES_PER_STROKE;
         if self.max_samples_per_upload < min_samples {
             return bad(
                 "max_samples_per_upload",

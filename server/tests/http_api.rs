@@ -717,10 +717,10 @@ async fn a_text_is_written_with_the_latest_learned_skill_of_each_glyph_and_every
     assert_eq!(place.parts, 1);
     assert_eq!(place.characters[2].glyph, "口");
     let characters = &written.characters;
-    let glyphs: Vec<&str> = characters.iter().map(|c| c.glyph.as_str()).collect();
-    assert_eq!(glyphs, ["永", "口", "口"]);
+    let glyphs: Vec<char> = characters.iter().map(|c| c.placed.glyph).collect();
+    assert_eq!(glyphs, ['永', '口', '口']);
     // The space advanced one box (3 cm + 5 mm), the line break went down one line (4 cm).
-    let corner = |k: usize, d: usize| characters[k].box_min[d];
+    let corner = |k: usize, d: usize| characters[k].placed.box_min[d];
     assert!(
         (corner(1, 0) - corner(0, 0) - 0.07).abs() < 1e-9,
         "{written:?}"

@@ -268,7 +268,7 @@ async fn rollouts_are_bounded_in_length() {
     assert_eq!(status, 200, "{body}");
     let samples = common::typed::<quill_wire::Trajectory>(&body).t.len();
     assert!(
-        (10_000..=lfd::rollout::MAX_ROLLOUT_SAMPLES).contains(&samples),
+        (10_000..=lfd::skill::rollout::MAX_ROLLOUT_SAMPLES).contains(&samples),
         "{samples} samples"
     );
     h.stop().await;

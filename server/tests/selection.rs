@@ -54,7 +54,7 @@ async fn a_mixed_set_is_learned_from_its_larger_motion() {
     assert!(
         excluded
             .iter()
-            .all(|e| e.reason == lfd::selection::ExclusionReason::OtherMotion)
+            .all(|e| e.reason == lfd::input::selection::ExclusionReason::OtherMotion)
     );
     assert!(events.contains("\"selection\""), "events: {events}");
     assert!(events.contains("\"other_motion\""), "events: {events}");

@@ -163,7 +163,7 @@ fn check_written(written: &Composed, trace: &[[f64; 2]]) {
     let boxes: Vec<([f64; 2], [f64; 2])> = written
         .characters
         .iter()
-        .map(|c| (c.box_min, c.box_max))
+        .map(|c| (c.placed.box_min, c.placed.box_max))
         .collect();
     for (i, a) in boxes.iter().enumerate() {
         for b in &boxes[i + 1..] {
@@ -238,7 +238,7 @@ async fn yong_kou_ren_is_written_in_its_boxes_across_down_and_wrapped_on_the_sim
         let (written, _) = write_on_baxter(&world, request, &mut status).await;
         tokio::time::sleep(Duration::from_millis(200)).await;
         assert_eq!(written.parts.len(), 1, "{what}");
-        let lines: Vec<usize> = written.characters.iter().map(|c| c.line).collect();
+        let lines: Vec<usize> = written.characters.iter().map(|c| c.placed.line).collect();
         let expected: &[usize] = if what == "wrapped" {
             &[0, 0, 1]
         } else {

@@ -134,10 +134,10 @@ pub fn log_demos(
 }
 
 /// The selection's word for why a demo was set aside.
-pub fn reason_name(reason: lfd::selection::ExclusionReason) -> &'static str {
+pub fn reason_name(reason: lfd::input::selection::ExclusionReason) -> &'static str {
     match reason {
-        lfd::selection::ExclusionReason::OtherMotion => "other_motion",
-        lfd::selection::ExclusionReason::Outlier => "outlier",
+        lfd::input::selection::ExclusionReason::OtherMotion => "other_motion",
+        lfd::input::selection::ExclusionReason::Outlier => "outlier",
     }
 }
 

@@ -3,8 +3,8 @@
 //! parabola `v = a u² + b` and normal distance d from it, through the inverse arc length),
 //! mapped from the fitted space through the mixture's scaling.
 
-use lfd::parabola::inverse_arc_length;
-use lfd::preprocess::Scaling;
+use lfd::mixture::parabola::inverse_arc_length;
+use lfd::mixture::preprocess::Scaling;
 use lfd::skill::{AcagFrame, ComponentReport};
 
 /// The k-σ ellipse of a 2-D Gaussian, `n` points, closed (the first point repeated).

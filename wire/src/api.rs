@@ -5,6 +5,8 @@
 //!
 //! Times are ms since the Unix epoch where a name ends in `_at` or `_ms`; durations are s.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 pub use crate::job::JobProgress;
@@ -12,6 +14,7 @@ use crate::job::JobState;
 pub use crate::problem::Problem;
 use crate::status::{BridgeState, PlanReport, StatusEvent};
 use crate::trajectory::Trajectory;
+use crate::writing::{Layout, PlacedCharacter};
 
 /// `POST /v1/skills`: a new skill.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -226,26 +229,43 @@ pub struct RolloutOutcome {
     pub updated_ms: Option<i64>,
 }
 
-/// A character's place in a writing, as the API shows it.
+/// `POST /v1/writings`: a text to write.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct CreateWriting {
+    /// What to write (1 to 2000 characters): spaces advance one box, `\n` starts a new line
+    /// (or column).
+    #[cfg_attr(feature = "openapi", schema(min_length = 1, max_length = 2000))]
+    pub text: String,
+    /// Where the characters go, in metres on the paper. Every field has a default (origin
+    /// [0, 0], 3 cm boxes 5 mm apart, lines 4 cm apart, no wrapping, horizontal).
+    #[serde(default)]
+    pub layout: Layout,
+    /// The skill to write a glyph with, by glyph (`{"永": "SKILL_ID"}`); any other glyph is
+    /// written with the latest learned skill that writes it.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub skills: BTreeMap<String, String>,
+    /// Duration factor: 2 writes twice as slowly (0.05 to 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    /// Sample step (s); each skill's own by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Robot whose bridge should write it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(pattern = "^[A-Za-z0-9_-]{1,64}$"))]
+    pub robot: Option<String>,
+}
+
+/// A character's place in a writing, as the API shows it: where it was placed, and the skill
+/// it was written with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct CharacterPlace {
-    /// The character.
-    pub glyph: String,
-    /// Its position in the text (characters from 0).
-    pub index: usize,
-    /// The line (or column) it is on, from 0.
-    pub line: usize,
-    /// The part it is written in, from 0.
-    pub part: usize,
-    /// Its box's lower-left corner on the paper (m).
-    pub box_min: [f64; 2],
-    /// Its box's upper-right corner (m).
-    pub box_max: [f64; 2],
-    /// When its first sample is written, s from its part's start.
-    pub t_start: f64,
-    /// When its last sample is written, s from its part's start.
-    pub t_end: f64,
+    /// Where it went.
+    #[serde(flatten)]
+    pub placed: PlacedCharacter,
     /// The skill it was written with.
     pub skill: String,
 }

@@ -5,6 +5,8 @@
 //!
 //! - [`api`]: the HTTP API's requests and responses.
 //! - [`demo::Upload`]: a demonstration upload (architecture.md §1).
+//! - [`rollout::RolloutRequest`] and [`writing::Layout`]: how to roll a skill out, and where a
+//!   text goes on the paper.
 //! - [`Trajectory`]: a rollout on the paper (`quill.trajectory/1`).
 //! - [`JointCommand`] and [`JointState`]: what goes to the robot and comes back (JSON, and
 //!   the ROS1 bytes `zenoh-bridge-ros1` carries).
@@ -21,8 +23,10 @@ pub mod joints;
 pub mod keys;
 pub mod pen;
 pub mod problem;
+pub mod rollout;
 pub mod status;
 pub mod trajectory;
+pub mod writing;
 
 pub use error::PayloadError;
 pub use job::{JobEvent, JobProgress, JobState};

@@ -9,7 +9,8 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use lfd::{RolloutRequest, Skill};
+use lfd::Skill;
+use quill_wire::rollout::RolloutRequest;
 use serde::Deserialize;
 
 use super::request::{body, parse_json, require_json};
@@ -179,32 +180,9 @@ pub(crate) async fn get_model(
     Ok(response)
 }
 
-/// A rollout request: `lfd::RolloutRequest` plus the robot to send it to.
-#[derive(Debug, Deserialize, Default, utoipa::ToSchema)]
-#[serde(deny_unknown_fields, default)]
-pub struct RolloutBody {
-    /// Where the skill frame's origin lands (m).
-    origin: Option<Vec<f64>>,
-    /// Uniform scale (0.001 to 1000).
-    scale: Option<f64>,
-    /// Rotation about the origin (rad; 2-D skills).
-    rotation: Option<f64>,
-    /// Duration factor: 2 writes twice as slowly.
-    duration: Option<f64>,
-    /// Per stroke, an explicit start (null keeps the learned one).
-    start: Option<Vec<Option<Vec<f64>>>>,
-    /// Per stroke, an explicit goal (null keeps the learned one).
-    goal: Option<Vec<Option<Vec<f64>>>>,
-    /// Sample step (s).
-    dt: Option<f64>,
-    /// Robot whose bridge should execute the trajectory.
-    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
-    pub robot: Option<String>,
-}
-
 /// Roll the skill out, or send it to a robot
 #[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
-    request_body = RolloutBody,
+    request_body = RolloutRequest,
     responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
               (status = 202, description = "Sent to `robot`: the trajectory, with `Location: /v1/robots/{robot}/rollouts/{rollout}`, where the bridge's verdict (`accepted` with its report, or `rejected` with its reason) can be read, or waited for with `?wait=S`", body = Object),
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
@@ -215,7 +193,7 @@ pub(crate) async fn rollout(
     raw: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     require_json(&headers)?;
-    let request: RolloutBody = parse_json(&body(raw)?, "the rollout request")?;
+    let request: RolloutRequest = parse_json(&body(raw)?, "the rollout request")?;
     if let Some(robot) = &request.robot
         && !crate::robots::is_robot_name(robot)
     {
@@ -234,19 +212,10 @@ pub(crate) async fn rollout(
         ));
     }
     let skill = latest_skill(&state, &id).await?;
-    let lfd_request = RolloutRequest {
-        origin: request.origin,
-        scale: request.scale,
-        rotation: request.rotation,
-        duration: request.duration,
-        start: request.start,
-        goal: request.goal,
-        dt: request.dt,
-    };
     // A rollout is a millisecond of arithmetic (bounded by MAX_ROLLOUT_SAMPLES): cheaper on
     // this worker than a hop to the blocking pool.
     let mut trajectory = skill
-        .rollout(&lfd_request)
+        .rollout(&request)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
     trajectory.skill = id.clone();
     trajectory.rollout = crate::store::new_id();

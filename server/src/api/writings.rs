@@ -14,10 +14,11 @@ use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use lfd::Skill;
-use lfd::writing::{Layout, PlacedCharacter, Timing, WritingError};
-use quill_wire::api::{CharacterPlace, Composed, PartStatus, WritingState, WritingStatus};
+use lfd::writing::{PlacedCharacter, Timing, WritingError};
+use quill_wire::api::{
+    CharacterPlace, Composed, CreateWriting, PartStatus, WritingState, WritingStatus,
+};
 use quill_wire::{CharacterBox, WritingPart};
-use serde::Deserialize;
 
 use super::request::{body, parse_json, require_json};
 use super::skills::latest_skill;
@@ -29,45 +30,10 @@ use crate::writings::{SentPart, Writing};
 /// The longest text one writing takes, in characters (line breaks and spaces included).
 pub const MAX_TEXT_CHARS: usize = 2000;
 
-/// A writing request.
-#[derive(Debug, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct WritingBody {
-    /// What to write (1 to 2000 characters): spaces advance one box, `\n` starts a new line
-    /// (or column).
-    #[schema(min_length = 1, max_length = 2000)]
-    text: String,
-    /// Where the characters go, in metres on the paper: `{origin: [x, y], box, spacing,
-    /// line_height, max_width, direction}` (`horizontal`, or `vertical`: columns top to
-    /// bottom, read right to left). Every field has a default (origin [0, 0], 3 cm boxes
-    /// 5 mm apart, lines 4 cm apart, no wrapping, horizontal).
-    #[serde(default)]
-    #[schema(value_type = Object)]
-    layout: Layout,
-    /// The skill to write a glyph with, by glyph (`{"永": "SKILL_ID"}`); any other glyph is
-    /// written with the latest learned skill that writes it.
-    #[serde(default)]
-    skills: BTreeMap<String, String>,
-    /// Duration factor: 2 writes twice as slowly (0.05 to 100).
-    duration: Option<f64>,
-    /// Sample step (s); each skill's own by default.
-    dt: Option<f64>,
-    /// Robot whose bridge should write it.
-    #[schema(pattern = "^[A-Za-z0-9_-]{1,64}$")]
-    robot: Option<String>,
-}
-
 /// A composed character as the API shows it, with the skill it was written with.
 fn character_place(placed: &PlacedCharacter, skills: &[(char, String)]) -> CharacterPlace {
     CharacterPlace {
-        glyph: placed.glyph.to_string(),
-        index: placed.index,
-        line: placed.line,
-        part: placed.part,
-        box_min: placed.box_min,
-        box_max: placed.box_max,
-        t_start: placed.t_start,
-        t_end: placed.t_end,
+        placed: placed.clone(),
         skill: skills
             .iter()
             .find(|(g, _)| *g == placed.glyph)
@@ -148,7 +114,7 @@ async fn skills_for(
 }
 
 /// Write a text
-#[utoipa::path(post, path = "/v1/writings", tag = "writings", request_body = WritingBody,
+#[utoipa::path(post, path = "/v1/writings", tag = "writings", request_body = CreateWriting,
     responses((status = 200, description = "The text composed from the learned characters: its parts and where each character went", body = Composed),
               (status = 202, description = "Sent to `robot`, with `Location: /v1/writings/{writing}`, where the robot's progress through it can be read", body = Composed),
               (status = 404, description = "Not found", body = problem::Problem),
@@ -161,7 +127,7 @@ pub(crate) async fn create_writing(
     raw: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     require_json(&headers)?;
-    let request: WritingBody = parse_json(&body(raw)?, "the writing request")?;
+    let request: CreateWriting = parse_json(&body(raw)?, "the writing request")?;
     let length = request.text.chars().count();
     if !(1..=MAX_TEXT_CHARS).contains(&length) {
         return Err(ApiError::invalid(format!(

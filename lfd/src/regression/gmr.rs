@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::acag::GmrMode;
-use crate::mixture::{Component, Mixture};
+use crate::mixture::acag::GmrMode;
+use crate::mixture::model::{Component, Mixture};
 
 /// How the regression variance is formed (acag-spec §9.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -65,7 +65,7 @@ pub fn regress(mixture: &Mixture, t: f64, mode: VarianceMode) -> Prediction {
 ///
 /// In `Tangent` mode an AcaG that needs the numerical quadrature (the time line misses its
 /// axis, or crosses it at `|τ_t| < 0.8`) gets it only if a cheap estimate of its weight —
-/// the bound of [`crate::acag::AcaG::miss_bound`], or the tangent Gaussian's — comes within
+/// the bound of [`crate::mixture::acag::AcaG::miss_bound`], or the tangent Gaussian's — comes within
 /// e^−30 of the strongest component; otherwise the estimate stands in, at a weight below
 /// 1e-13 of the others', which no output can tell apart from the exact one.
 pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode) -> Prediction {
@@ -135,8 +135,8 @@ pub fn regress_with(mixture: &Mixture, t: f64, mode: VarianceMode, gmr: GmrMode)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gaussian::{Covariance2, Gaussian};
-    use crate::mixture::Component;
+    use crate::mixture::gaussian::{Covariance2, Gaussian};
+    use crate::mixture::model::Component;
 
     /// A mixture of Gaussians of `(weight, mean)` sharing the covariance `[tt, tx, xx]`.
     fn gaussians(parts: &[(f64, [f64; 2])], [tt, tx, xx]: [f64; 3]) -> Mixture {

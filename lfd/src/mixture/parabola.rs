@@ -3,8 +3,8 @@
 
 use std::f64::consts::PI;
 
-use crate::fastmath::{ln_at_least_one, rough_cbrt};
-use crate::vectorised::vectorised;
+use crate::runtime::fastmath::{ln_at_least_one, rough_cbrt};
+use crate::runtime::vectorised::vectorised;
 
 /// Below this |a| (in units of the data scale, which is 1 after preprocessing) the axis is
 /// treated as a straight line (acag-spec §11.4).

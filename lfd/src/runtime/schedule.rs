@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, OnceLock};
 
 use crate::error::LearnError;
-use crate::placement::spawn_placed;
+use crate::runtime::placement::spawn_placed;
 
 /// `f` of every item on up to `threads` threads (scoped, taking items in order from a
 /// shared counter), results in the items' order; `None` where a worker stopped before

@@ -75,7 +75,7 @@ pub trait Observer: Sync {
     /// learned it, while the other strokes may still be learning: the place for per-stroke
     /// work that need not wait for the whole skill, such as its JSON (see
     /// [`crate::Skill::to_json_with_strokes`]). The default ignores it.
-    fn stroke_learned(&self, _stroke: usize, _learned: &crate::skill::SkillStroke) {}
+    fn stroke_learned(&self, _stroke: usize, _learned: &crate::skill::model::SkillStroke) {}
 }
 
 /// An observer that ignores everything.

@@ -5,8 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::gaussian::{Conditional, Moments, weighted_moments};
-use crate::parabola::{
+use crate::mixture::gaussian::{Conditional, Moments, weighted_moments};
+use crate::mixture::parabola::{
     arc_length, foot_points, inverse_arc_length, nearest_foot_point, scratch, tube_coordinates,
     tube_coordinates_many,
 };
@@ -281,7 +281,7 @@ impl AcaG {
 
     /// Projects `points[i]` for every `i` in `index` and writes its `(s, d)` into `tube[i]`,
     /// all at once: the same values as [`AcaG::tube_coordinates`], computed by the
-    /// vectorised [`crate::parabola::tube_coordinates_many`].
+    /// vectorised [`crate::mixture::parabola::tube_coordinates_many`].
     pub fn project_into(&self, points: &[[f64; 2]], index: &[usize], tube: &mut [(f64, f64)]) {
         PROJECTION.with_borrow_mut(|(local, found)| {
             local.clear();
@@ -441,7 +441,7 @@ impl AcaG {
         }
         let n = points.len().min(weights.len());
         let mut missing = Vec::new();
-        crate::gather::indices_where(n, &mut missing, |i| {
+        crate::runtime::gather::indices_where(n, &mut missing, |i| {
             (weights[i] > NEGLIGIBLE_WEIGHT) & tube[i].0.is_nan()
         });
         self.project_into(points, &missing, tube);
@@ -1021,9 +1021,9 @@ mod tests {
         let q = rotation(0.4);
         // Σ = Qᵀ diag(Σ1, Σ2) Q.
         let cov = |i: usize, j: usize| 0.8 * q[0][i] * q[0][j] + 0.05 * q[1][i] * q[1][j];
-        let gauss = crate::gaussian::Gaussian::new(
+        let gauss = crate::mixture::gaussian::Gaussian::new(
             [1.0, 2.0],
-            crate::gaussian::Covariance2 {
+            crate::mixture::gaussian::Covariance2 {
                 tt: cov(0, 0),
                 tx: cov(0, 1),
                 xx: cov(1, 1),

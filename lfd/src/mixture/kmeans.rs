@@ -2,7 +2,7 @@
 //! mixture fit.
 
 use crate::random::Rng;
-use crate::vectorised::vectorised;
+use crate::runtime::vectorised::vectorised;
 
 /// A k-means partition.
 #[derive(Debug, Clone, PartialEq)]

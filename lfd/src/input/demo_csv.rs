@@ -1,8 +1,8 @@
 //! The CSV form of a demonstration set (architecture.md §1): header `demo,stroke,t,x,y`
 //! (position columns `x,y,z` or `p0,p1,...`), one sample per row.
 
-use crate::demo::{Demo, DemoSet, Limits, StrokeRules};
 use crate::error::DemoError;
+use crate::input::demo::{Demo, DemoSet, Limits, StrokeRules};
 use quill_wire::demo::{Positions, StrokeUpload};
 
 // Here rather than in `demo`, so that the set's module does not import its CSV reader and

@@ -2,7 +2,7 @@
 //! every sample of every demonstration): beyond a few thousand points, the (t, x) plane is cut
 //! into cells small next to what the mixture resolves (a fraction of the demonstrations'
 //! spread across, a few time steps along), and each occupied cell becomes one point at its
-//! points' mean, weighted by their number. EM on the cells ([`crate::em::fit_weighted`]) then
+//! points' mean, weighted by their number. EM on the cells ([`crate::mixture::em::fit_weighted`]) then
 //! costs what a handful of demonstrations cost, however many were recorded, while the
 //! points' mean and mass per cell, and so the mixture's means, weights and most of its
 //! covariances, stay as they were. What a cell loses is its own scatter, at most

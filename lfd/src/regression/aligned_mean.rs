@@ -17,7 +17,7 @@
 //! variance is left as it is.
 
 use crate::align::{AlignedStroke, resample};
-use crate::capacity::pointwise;
+use crate::mixture::capacity::pointwise;
 
 /// Moves `mean` (one row per time in `t`, s from the stroke's start) toward the aligned
 /// demonstrations' pointwise mean by `weight`, in place: 0 leaves `mean` as it is, 1 makes
@@ -45,7 +45,7 @@ pub fn blend(t: &[f64], mean: &mut [Vec<f64>], stroke: &AlignedStroke, weight: f
 mod tests {
     use super::*;
     use crate::align::{Alignment, align};
-    use crate::demo::Stroke;
+    use crate::input::demo::Stroke;
 
     fn stroke(offsets: &[f64]) -> AlignedStroke {
         // Straight strokes along x, each demo shifted in y: the aligned mean is the mean

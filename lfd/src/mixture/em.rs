@@ -2,13 +2,13 @@
 //! initialisation, log-domain E-step, M-step with a variance floor, dead-component removal,
 //! convergence test and `n_init` restarts keeping the best log-likelihood.
 
-use crate::acag::{AcaG, AcagSettings, DensityMode};
-use crate::config::ModelKind;
 use crate::error::LearnError;
-use crate::gaussian::{Gaussian, weighted_moments, weighted_moments_of};
-use crate::kmeans::kmeans_weighted;
-use crate::mixture::{Component, Mixture, TubeCache, ordered_row_sums};
-use crate::overrelax;
+use crate::mixture::acag::{AcaG, AcagSettings, DensityMode};
+use crate::mixture::gaussian::{Gaussian, weighted_moments, weighted_moments_of};
+use crate::mixture::kmeans::kmeans_weighted;
+use crate::mixture::model::{Component, Mixture, TubeCache, ordered_row_sums};
+use crate::mixture::overrelax;
+use crate::skill::config::ModelKind;
 
 /// Settings of one mixture fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,7 +31,7 @@ pub struct EmSettings {
     pub model: ModelKind,
     /// AcaG settings (used by `Ggmm`).
     pub acag: AcagSettings,
-    /// Over-relaxed steps where EM crawls (see [`crate::overrelax`]); `false` is plain EM.
+    /// Over-relaxed steps where EM crawls (see [`crate::mixture::overrelax`]); `false` is plain EM.
     pub overrelax: bool,
     /// Where in time (z-space, increasing) the first EM run's components meet: one
     /// component starts from the points of each time piece instead of from k-means, and the
@@ -661,7 +661,7 @@ fn m_step(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gaussian::Covariance2;
+    use crate::mixture::gaussian::Covariance2;
     use crate::random::Rng;
 
     fn sample(g: &Gaussian, rng: &mut Rng) -> [f64; 2] {

@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::align::{average, dtw, shape_features};
-use crate::demo::DemoSet;
+use crate::input::demo::DemoSet;
 
 /// What to do when the demonstrations are not all one motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -13,7 +13,7 @@
 
 use std::borrow::Cow;
 
-use crate::demo::{DemoSet, MIN_SAMPLES_PER_STROKE, Stroke};
+use crate::input::demo::{DemoSet, MIN_SAMPLES_PER_STROKE, Stroke};
 
 /// The averaging factor for `stroke` at `max_rate_hz`: `⌊rate / max_rate_hz⌋` for the rate of
 /// its median sample step, 1 when it is recorded at or below the working rate.
@@ -101,7 +101,7 @@ pub fn to_working_rate(set: &DemoSet, max_rate_hz: f64) -> Cow<'_, DemoSet> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::demo::Demo;
+    use crate::input::demo::Demo;
 
     fn stroke(rate_hz: f64, seconds: f64) -> Stroke {
         let n = (seconds * rate_hz) as usize + 1;

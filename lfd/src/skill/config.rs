@@ -4,14 +4,14 @@
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
-use crate::acag::AcagSettings;
 use crate::align::Alignment;
-use crate::capacity::CapacitySettings;
-use crate::coreset::CoresetSettings;
 use crate::dmp::DmpSettings;
 use crate::error::LearnError;
-use crate::gmr::VarianceMode;
-use crate::selection::SelectionMode;
+use crate::input::selection::SelectionMode;
+use crate::mixture::acag::AcagSettings;
+use crate::mixture::capacity::CapacitySettings;
+use crate::mixture::coreset::CoresetSettings;
+use crate::regression::gmr::VarianceMode;
 
 /// Which mixture model is fitted per output coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -43,7 +43,7 @@ pub enum ComponentCount {
     /// The K in `1..=max_components` with the lowest BIC, per mixture.
     Auto,
     /// As many as the demonstrations resolve, per mixture (`capacity`, see
-    /// [`crate::capacity`]): the default.
+    /// [`crate::mixture::capacity`]): the default.
     #[default]
     Data,
 }
@@ -257,8 +257,8 @@ impl LearnConfig {
             return bad("rollout_dt", "must lie in [0.0001, 1] s");
         }
         match self.acag.curvature_test {
-            crate::acag::CurvatureTest::ScaleFree { epsilon }
-            | crate::acag::CurvatureTest::Raw { epsilon }
+            crate::mixture::acag::CurvatureTest::ScaleFree { epsilon }
+            | crate::mixture::acag::CurvatureTest::Raw { epsilon }
                 if !(epsilon >= 0.0 && epsilon.is_finite()) =>
             {
                 return bad(

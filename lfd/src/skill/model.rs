@@ -3,11 +3,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::LearnConfig;
 use crate::dmp::Dmp;
 use crate::error::SkillError;
-use crate::preprocess::Scaling;
-use crate::selection::Selection;
+use crate::input::selection::Selection;
+use crate::mixture::preprocess::Scaling;
+use crate::skill::config::LearnConfig;
 
 /// The skill document's format tag.
 pub const SKILL_FORMAT: &str = "quill.skill/1";

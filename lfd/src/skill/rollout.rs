@@ -2,10 +2,8 @@
 //! (origin, scale, rotation) and a duration factor, with optional explicit starts and goals,
 //! joined by smooth pen-up moves into one timed trajectory.
 
-use serde::{Deserialize, Serialize};
-
 use crate::error::LearnError;
-use crate::skill::Skill;
+use crate::skill::model::Skill;
 
 /// The trajectory document and its format tag live in the wire contract.
 pub use quill_wire::{TRAJECTORY_FORMAT, Trajectory};
@@ -16,25 +14,9 @@ pub const MAX_ROLLOUT_SAMPLES: usize = quill_wire::MAX_TRAJECTORY_SAMPLES;
 /// The longest rollout (s): what a bridge accepts ([`quill_wire::MAX_TRAJECTORY_DURATION_S`]).
 pub const MAX_ROLLOUT_DURATION_S: f64 = quill_wire::MAX_TRAJECTORY_DURATION_S;
 
-/// How to roll a skill out. Every field is optional.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RolloutRequest {
-    /// Where the skill frame's origin lands (m); zero by default.
-    pub origin: Option<Vec<f64>>,
-    /// Uniform scale of the shape (1 by default).
-    pub scale: Option<f64>,
-    /// Rotation about the origin (rad, counter-clockwise; 2-D skills only).
-    pub rotation: Option<f64>,
-    /// Duration factor: 2 writes twice as slowly (1 by default).
-    pub duration: Option<f64>,
-    /// Per stroke, an explicit start in the output frame (`null` keeps the learned one).
-    pub start: Option<Vec<Option<Vec<f64>>>>,
-    /// Per stroke, an explicit goal in the output frame (`null` keeps the learned one).
-    pub goal: Option<Vec<Option<Vec<f64>>>>,
-    /// Sample step (s), the skill's `rollout_dt` by default.
-    pub dt: Option<f64>,
-}
+/// How to roll a skill out: a payload (`POST /v1/skills/{id}/rollouts`), so the wire contract
+/// defines it. Rolling out reads every field but `robot`.
+pub use quill_wire::rollout::RolloutRequest;
 
 /// The similarity transform from the skill frame to the output frame.
 struct Similarity {

@@ -8,7 +8,7 @@
 
 use std::borrow::Cow;
 
-use crate::demo::{DemoSet, MIN_SAMPLES_PER_STROKE, Stroke};
+use crate::input::demo::{DemoSet, MIN_SAMPLES_PER_STROKE, Stroke};
 
 /// The set with every stroke's leading and trailing rest cut to one sample (borrowed as it
 /// is when no stroke has one). A stroke that would keep fewer than
@@ -61,7 +61,7 @@ fn moving_range(stroke: &Stroke) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::demo::Demo;
+    use crate::input::demo::Demo;
 
     fn stroke(rest_before: usize, rest_after: usize) -> Stroke {
         let mut p: Vec<Vec<f64>> = Vec::new();

@@ -8,27 +8,29 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use crate::align::{AlignedStroke, Alignment, align_with, resample};
-use crate::aligned_mean::blend;
-use crate::capacity::{components_of, piece_breaks, pointwise, rms_spread};
-use crate::config::{ComponentCount, LearnConfig};
-use crate::coreset;
-use crate::demo::{DemoSet, Limits};
 use crate::dmp::{BasisCount, Dmp};
-use crate::em::{self, EmSettings, MixtureFit};
-use crate::end_pin::pin_ends;
 use crate::error::LearnError;
-use crate::gmr::regress_with;
-use crate::mixture::{Component, Mixture};
-use crate::preprocess::Scaling;
-use crate::progress::{Event, Observer, Silent, Stage};
-use crate::rate::to_working_rate;
-use crate::rest::trim_rests;
-use crate::schedule::{StrokeSteps, parallel_map, stroke_pipeline};
-use crate::selection::{DemoDistances, Selection, SelectionMode, StrokePairs, select, take_pair};
-use crate::skill::{
+use crate::input::demo::{DemoSet, Limits};
+use crate::input::rate::to_working_rate;
+use crate::input::rest::trim_rests;
+use crate::input::selection::{
+    DemoDistances, Selection, SelectionMode, StrokePairs, select, take_pair,
+};
+use crate::mixture::capacity::{components_of, piece_breaks, pointwise, rms_spread};
+use crate::mixture::coreset;
+use crate::mixture::em::{self, EmSettings, MixtureFit};
+use crate::mixture::model::{Component, Mixture};
+use crate::mixture::preprocess::Scaling;
+use crate::regression::aligned_mean::blend;
+use crate::regression::end_pin::pin_ends;
+use crate::regression::gmr::regress_with;
+use crate::runtime::schedule::{StrokeSteps, parallel_map, stroke_pipeline};
+use crate::skill::config::{ComponentCount, LearnConfig};
+use crate::skill::model::{
     AcagFrame, AlignmentReport, ComponentReport, GmrCurve, MixtureReport, Path, SKILL_FORMAT,
     Skill, SkillStroke, Stats, Transition,
 };
+use crate::skill::progress::{Event, Observer, Silent, Stage};
 
 /// Learns a skill from a demonstration set.
 pub fn learn(set: &DemoSet, config: &LearnConfig) -> Result<Skill, LearnError> {

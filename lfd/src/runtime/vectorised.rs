@@ -43,17 +43,17 @@ macro_rules! vectorised {
                 fn wide($($arg: $type),*) $(-> $ret)? {
                     body($($arg),*)
                 }
-                match $crate::vectorised::width() {
+                match $crate::runtime::vectorised::width() {
                     // SAFETY: `wider` differs from `body` only in being compiled for AVX-512
                     // (F, DQ, VL), AVX2 and FMA, and `width` names it only when the running
                     // CPU supports all of them.
                     #[allow(unsafe_code)]
-                    $crate::vectorised::Width::Avx512 => return unsafe { wider($($arg),*) },
+                    $crate::runtime::vectorised::Width::Avx512 => return unsafe { wider($($arg),*) },
                     // SAFETY: `wide` differs from `body` only in being compiled for AVX2 and
                     // FMA, and `width` names it only when the running CPU supports both.
                     #[allow(unsafe_code)]
-                    $crate::vectorised::Width::Avx2 => return unsafe { wide($($arg),*) },
-                    $crate::vectorised::Width::Baseline => {}
+                    $crate::runtime::vectorised::Width::Avx2 => return unsafe { wide($($arg),*) },
+                    $crate::runtime::vectorised::Width::Baseline => {}
                 }
             }
             body($($arg),*)

@@ -7,9 +7,9 @@
 //! tolerance; otherwise it falls back to the plain update, so monotonicity, the stopping
 //! rule and the rounding rule of §8.5 are judged on plain EM steps as before.
 
-use crate::acag::{AcaG, Frame};
-use crate::gaussian::{Covariance2, Gaussian};
-use crate::mixture::{Component, Mixture};
+use crate::mixture::acag::{AcaG, Frame};
+use crate::mixture::gaussian::{Covariance2, Gaussian};
+use crate::mixture::model::{Component, Mixture};
 
 /// How much longer each accepted step makes the next one.
 pub const GROWTH: f64 = 1.5;
@@ -113,7 +113,7 @@ fn moved_acag(old: &AcaG, new: &AcaG, step: f64) -> Option<AcaG> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::acag::DensityMode;
+    use crate::mixture::acag::DensityMode;
 
     fn gaussian(mean: [f64; 2], tt: f64) -> Component {
         Component::Gaussian(

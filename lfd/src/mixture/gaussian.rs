@@ -106,7 +106,7 @@ impl Gaussian {
 
     /// `Σ_n w_n log p(ξ_n)` over the points of positive weight under this Gaussian and
     /// under `other`, in one pass: each sum is the one
-    /// [`crate::mixture::Component::weighted_log_likelihood`] gives, in the same order, but
+    /// [`crate::mixture::model::Component::weighted_log_likelihood`] gives, in the same order, but
     /// the two running sums advance side by side instead of one pass after the other.
     #[inline(never)]
     pub fn weighted_log_likelihood_beside(
@@ -263,8 +263,8 @@ mod tests {
 
     #[test]
     fn two_log_likelihoods_in_one_pass_are_the_two_passes_to_the_bit() {
-        use crate::acag::DensityMode;
-        use crate::mixture::Component;
+        use crate::mixture::acag::DensityMode;
+        use crate::mixture::model::Component;
         let points: Vec<[f64; 2]> = (0..301)
             .map(|i| [i as f64 * 0.01, (i as f64 * 0.37).sin()])
             .collect();

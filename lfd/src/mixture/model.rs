@@ -1,11 +1,11 @@
 //! A mixture over (t, x) whose components are conventional Gaussians (or, with the
 //! generalized model, AcaGs): density, responsibilities (acag-spec §8.1) and BIC.
 
-use crate::acag::{AcaG, DensityMode, GmrMode};
-use crate::fastmath::exp_nonpositive;
-use crate::gather::indices_where;
-use crate::gaussian::{Conditional, Gaussian};
-use crate::vectorised::vectorised;
+use crate::mixture::acag::{AcaG, DensityMode, GmrMode};
+use crate::mixture::gaussian::{Conditional, Gaussian};
+use crate::runtime::fastmath::exp_nonpositive;
+use crate::runtime::gather::indices_where;
+use crate::runtime::vectorised::vectorised;
 
 /// One mixture component.
 #[derive(Debug, Clone, PartialEq)]
