@@ -56,7 +56,7 @@ status=0
 # positive_data_acceptance is left out on purpose: a demonstration's rules (time strictly
 # increasing, at least 8 samples, one dimension throughout) cannot be said in JSON Schema,
 # so schema-valid bodies are rightly refused with 422. The event stream stays open until its
-# job ends, so it is tested in server/tests/http_api.rs instead.
+# job ends, so it is tested in server/tests/server/http_api.rs instead.
 run() { # NAME CONFIG SECONDS [OPTIONS...]
   local name=$1 config=$2 time=$3; shift 3
   local code=0

@@ -46,6 +46,12 @@ MAY_LINK = {
         {"quill-lfd", "quill-wire", "quill-process", "quill-robot-bridge", "rerun"},
         "the viewer only reads: it never links the server",
     ),
+    "quill-testkit": (
+        {"quill-wire", "quill-lfd", "quill-client"},
+        "the test helpers use only the libraries below the programs: the server and the "
+        "bridge, whose own tests take the helpers as a dev-dependency, would link a second "
+        "copy of themselves into those tests",
+    ),
     "quill-server": (
         {"quill-lfd", "quill-wire", "quill-process", "quill-cli"},
         "the server's binary links neither the bridge nor the viewer nor rerun: the whole "
@@ -233,7 +239,7 @@ def self_test():
     def node(pid, deps):
         return {"id": pid, "deps": [{"pkg": d, "dep_kinds": [{"kind": k}]} for d, k in deps]}
 
-    def metadata(bridge_deps):
+    def metadata(bridge_deps, testkit_deps=(("wire", None),)):
         ids = ["wire", "lfd", "process", "bridge", "testkit"]
         return {
             "packages": [{"id": i, "name": {"bridge": "quill-robot-bridge", "testkit":
@@ -241,7 +247,7 @@ def self_test():
             "workspace_members": ids,
             "resolve": {"nodes": [
                 node("wire", []), node("lfd", [("wire", None)]), node("process", []),
-                node("bridge", bridge_deps), node("testkit", [("bridge", None)]),
+                node("bridge", bridge_deps), node("testkit", list(testkit_deps)),
             ]},
         }
 
@@ -253,6 +259,9 @@ def self_test():
         "quill-robot-bridge links quill-lfd (through quill-robot-bridge -> quill-lfd)"), broken
     helpers = crate_violations(normal_links(metadata([("wire", None), ("testkit", None)])))
     assert any("quill-robot-bridge links quill-testkit" in p for p in helpers), helpers
+    second_copy = crate_violations(normal_links(metadata(allowed, [("bridge", None)])))
+    assert any(p.startswith("quill-testkit links quill-robot-bridge (through quill-testkit -> "
+                            "quill-robot-bridge)") for p in second_copy), second_copy
 
     with tempfile.TemporaryDirectory() as src:
         for layer in BRIDGE_LAYERS:
@@ -273,8 +282,8 @@ def self_test():
         # model -> sim -> plan -> model: one loop of the three files.
         assert len(loops) == 1 and [os.path.basename(f) for f in loops[0]] == \
             ["model.rs", "sim.rs", "plan.rs"], loops
-    print("self-test: a forbidden crate edge, a test helper linked, a layer import upward "
-          "and an import loop are each found and named")
+    print("self-test: a forbidden crate edge, a test helper linked, test helpers linking a "
+          "program, a layer import upward and an import loop are each found and named")
 
 
 def main():

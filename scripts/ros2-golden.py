@@ -1,4 +1,4 @@
-"""Writes the ROS 2 CDR test vectors of robot-bridge/tests/ros2_wire.rs with an independent
+"""Writes the ROS 2 CDR test vectors of robot-bridge/tests/bridge/ros2_wire.rs with an independent
 serializer (rosbags, which zenoh-ros2-sdk uses), from the shipped .msg files, and prints the
 type hashes zenoh-ros2-sdk computes from the same files.
 
@@ -34,7 +34,7 @@ MultiArrayLayout = store.types["std_msgs/msg/MultiArrayLayout"]
 
 f64 = lambda values: np.array(values, dtype=np.float64)
 vectors = {
-    # The same messages as robot-bridge/tests/ros2_wire.rs builds.
+    # The same messages as robot-bridge/tests/bridge/ros2_wire.rs builds.
     "joint_state": JointState(
         header=Header(stamp=Time(sec=1700000000, nanosec=123456789), frame_id="base"),
         name=["head_pan", "left_s0", "left_s1"],

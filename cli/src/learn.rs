@@ -142,16 +142,14 @@ impl Observer for Progress {
 /// The one line `learn` prints on standard error when it is done: what was learned from
 /// what, and where it went.
 pub fn summary(skill: &lfd::Skill, demos_given: usize, out: Option<&std::path::Path>) -> String {
-    let mixtures = skill.strokes.iter().flat_map(|s| &s.mixtures);
-    let (mut components, mut acag) = (0, 0);
-    for mixture in mixtures {
-        components += mixture.components.len();
-        acag += mixture
-            .components
-            .iter()
-            .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
-            .count();
-    }
+    let components = skill.component_count();
+    let acag = skill
+        .strokes
+        .iter()
+        .flat_map(|s| &s.mixtures)
+        .flat_map(|m| &m.components)
+        .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
+        .count();
     let strokes = skill.strokes.len();
     let place = out.map_or_else(
         || "standard output".to_string(),

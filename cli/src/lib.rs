@@ -6,3 +6,36 @@
 pub mod learn;
 pub mod rollout;
 pub mod write;
+
+/// The offline commands: what `quill` runs alone, and `quill-server` beside `serve`.
+#[derive(Debug, clap::Subcommand)]
+pub enum OfflineCommand {
+    /// Learn a skill from a demonstration set (JSON or CSV) and write the skill JSON.
+    Learn(learn::LearnArgs),
+    /// Roll a skill file out to a trajectory file (what the server publishes on Zenoh).
+    Rollout(rollout::RolloutArgs),
+    /// Compose a text from a folder of skill files into the trajectories that write it.
+    Write(write::WriteArgs),
+}
+
+impl OfflineCommand {
+    /// Runs the command to its end.
+    pub fn run(self) -> anyhow::Result<()> {
+        match self {
+            OfflineCommand::Learn(args) => learn::run(args),
+            OfflineCommand::Rollout(args) => rollout::run(args),
+            OfflineCommand::Write(args) => write::run(args),
+        }
+    }
+}
+
+/// The timing options `rollout` and `write` share.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TimingArgs {
+    /// Duration factor (2 = twice as slow).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Sample period, s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+}

@@ -25,12 +25,9 @@ pub struct RolloutArgs {
     /// Rotation about the origin, rad.
     #[arg(long, allow_negative_numbers = true)]
     pub rotation: Option<f64>,
-    /// Duration factor (2 = twice as slow).
-    #[arg(long, allow_negative_numbers = true)]
-    pub duration: Option<f64>,
-    /// Sample period, s.
-    #[arg(long, allow_negative_numbers = true)]
-    pub dt: Option<f64>,
+    /// How fast and how finely.
+    #[command(flatten)]
+    pub timing: crate::TimingArgs,
 }
 
 /// Runs the subcommand.
@@ -42,8 +39,8 @@ pub fn run(args: RolloutArgs) -> Result<()> {
         origin: args.origin,
         scale: args.scale,
         rotation: args.rotation,
-        duration: args.duration,
-        dt: args.dt,
+        duration: args.timing.duration,
+        dt: args.timing.dt,
         ..RolloutRequest::default()
     };
     let mut trajectory = skill.rollout(&request)?;

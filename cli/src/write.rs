@@ -45,12 +45,9 @@ pub struct WriteArgs {
     /// Columns top to bottom, right to left, instead of lines.
     #[arg(long)]
     pub vertical: bool,
-    /// Duration factor (2 = twice as slow).
-    #[arg(long, allow_negative_numbers = true)]
-    pub duration: Option<f64>,
-    /// Sample period, s.
-    #[arg(long, allow_negative_numbers = true)]
-    pub dt: Option<f64>,
+    /// How fast and how finely.
+    #[command(flatten)]
+    pub timing: crate::TimingArgs,
 }
 
 /// The composed text as `quill write` writes it.
@@ -153,8 +150,8 @@ pub fn run(args: WriteArgs) -> Result<()> {
     let skills = skills_by_glyph(&args.skills)?;
     let layout = layout_of(&args)?;
     let timing = Timing {
-        duration: args.duration,
-        dt: args.dt,
+        duration: args.timing.duration,
+        dt: args.timing.dt,
     };
     let composition: Composition = lfd::writing::compose(
         &args.text,

@@ -234,12 +234,7 @@ fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
     let line = stderr.lines().last().expect("a summary line");
     let skill = lfd::Skill::from_json(&std::fs::read_to_string(&skill_path).expect("written"))
         .expect("a skill");
-    let components: usize = skill
-        .strokes
-        .iter()
-        .flat_map(|s| &s.mixtures)
-        .map(|m| m.components.len())
-        .sum();
+    let components = skill.component_count();
     assert!(
         line.starts_with(&format!(
             "learned \"永\": 5 strokes, {components} components ("

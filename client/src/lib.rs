@@ -148,13 +148,27 @@ impl Client {
         path: &str,
         body: Option<(&'static str, String)>,
     ) -> Result<Answer<String>, ClientError> {
+        self.send_with_query(method, path, &[], body).await
+    }
+
+    /// [`Client::send`] with a query string, each pair encoded.
+    async fn send_with_query(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        query: &[(&str, &str)],
+        body: Option<(&'static str, String)>,
+    ) -> Result<Answer<String>, ClientError> {
         let name = method_name(&method);
         let transport = |source| ClientError::Transport {
             method: name,
             path: path.to_string(),
             source,
         };
-        let mut request = self.http.request(method, format!("{}{path}", self.base));
+        let mut request = self
+            .http
+            .request(method, format!("{}{path}", self.base))
+            .query(query);
         if let Some(token) = &self.token {
             request = request.bearer_auth(token);
         }
@@ -197,8 +211,19 @@ impl Client {
         path: &str,
         body: Option<(&'static str, String)>,
     ) -> Result<Answer<T>, ClientError> {
+        self.call_with_query(method, path, &[], body).await
+    }
+
+    /// [`Client::call`] with a query string.
+    async fn call_with_query<T: DeserializeOwned>(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        query: &[(&str, &str)],
+        body: Option<(&'static str, String)>,
+    ) -> Result<Answer<T>, ClientError> {
         let name = method_name(&method);
-        let answer = self.send(method, path, body).await?;
+        let answer = self.send_with_query(method, path, query, body).await?;
         let body = serde_json::from_str(&answer.body).map_err(|e| ClientError::Unexpected {
             method: name,
             path: path.to_string(),
@@ -214,6 +239,10 @@ impl Client {
 
     async fn get<T: DeserializeOwned>(&self, path: &str) -> Result<T, ClientError> {
         Ok(self.call(reqwest::Method::GET, path, None).await?.body)
+    }
+
+    async fn post_nothing<T: DeserializeOwned>(&self, path: &str) -> Result<T, ClientError> {
+        Ok(self.call(reqwest::Method::POST, path, None).await?.body)
     }
 
     async fn post_json<T: DeserializeOwned>(
@@ -236,16 +265,10 @@ impl Client {
 
     /// `GET /v1/skills`, or with a glyph only the skills that write it.
     pub async fn skills(&self, glyph: Option<&str>) -> Result<Vec<Skill>, ClientError> {
-        match glyph {
-            Some(glyph) => {
-                let query =
-                    reqwest::Url::parse_with_params("http://q/v1/skills", [("glyph", glyph)])
-                        .map(|url| format!("/v1/skills?{}", url.query().unwrap_or_default()))
-                        .unwrap_or_else(|_| "/v1/skills".into());
-                self.get(&query).await
-            }
-            None => self.get("/v1/skills").await,
-        }
+        let query = glyph.map(|glyph| ("glyph", glyph));
+        let answer =
+            self.call_with_query(reqwest::Method::GET, "/v1/skills", query.as_slice(), None);
+        Ok(answer.await?.body)
     }
 
     /// `GET /v1/skills/{id}`.
@@ -330,14 +353,7 @@ impl Client {
 
     /// `POST /v1/jobs/{id}/cancel`: asks a job to stop (it answers the job as it then is).
     pub async fn cancel_job(&self, id: &str) -> Result<Job, ClientError> {
-        Ok(self
-            .call(
-                reqwest::Method::POST,
-                &format!("/v1/jobs/{id}/cancel"),
-                None,
-            )
-            .await?
-            .body)
+        self.post_nothing(&format!("/v1/jobs/{id}/cancel")).await
     }
 
     /// Polls a job every 20 ms until it has ended (succeeded, failed or cancelled), for at
@@ -373,34 +389,28 @@ impl Client {
     /// `GET /v1/skills/{id}/model`: the latest learned skill, as the server stores it
     /// (`quill.skill/1` JSON, which `lfd::Skill::from_json` reads).
     pub async fn model(&self, skill: &str) -> Result<String, ClientError> {
-        Ok(self
-            .send(
-                reqwest::Method::GET,
-                &format!("/v1/skills/{skill}/model"),
-                None,
-            )
-            .await?
-            .body)
+        let path = format!("/v1/skills/{skill}/model");
+        Ok(self.send(reqwest::Method::GET, &path, None).await?.body)
     }
 
-    /// `POST /v1/skills/{id}/rollouts` with a rollout request (`origin`, `scale`, `robot`,
-    /// ...): the trajectory, with status 200, or 202 and the outcome's `location` when it
+    /// `POST /v1/skills/{id}/rollouts` with a rollout request (a `RolloutRequest`, or any
+    /// JSON object, `{"origin": ..., "robot": ...}`): the trajectory, with status 200, or 202 and the outcome's `location` when it
     /// was sent to a robot.
     pub async fn rollout(
         &self,
         skill: &str,
-        request: &serde_json::Value,
+        request: &impl serde::Serialize,
     ) -> Result<Answer<Trajectory>, ClientError> {
-        self.post_json(&format!("/v1/skills/{skill}/rollouts"), request.to_string())
+        self.post_json(&format!("/v1/skills/{skill}/rollouts"), to_json(request))
             .await
     }
 
-    /// `POST /v1/writings` with a writing request (`text`, `layout`, `robot`, ...).
+    /// `POST /v1/writings` with a writing request (a `CreateWriting`, or any JSON object).
     pub async fn write(
         &self,
-        request: &serde_json::Value,
+        request: &impl serde::Serialize,
     ) -> Result<Answer<Composed>, ClientError> {
-        self.post_json("/v1/writings", request.to_string()).await
+        self.post_json("/v1/writings", to_json(request)).await
     }
 
     /// `GET /v1/writings/{id}`.
@@ -433,14 +443,7 @@ impl Client {
 
     /// `POST /v1/robots/{robot}/stop`.
     pub async fn stop(&self, robot: &str) -> Result<StopSent, ClientError> {
-        Ok(self
-            .call(
-                reqwest::Method::POST,
-                &format!("/v1/robots/{robot}/stop"),
-                None,
-            )
-            .await?
-            .body)
+        self.post_nothing(&format!("/v1/robots/{robot}/stop")).await
     }
 }
 

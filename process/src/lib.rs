@@ -32,6 +32,20 @@ impl<C: clap::Subcommand> CommandLine<C> {
     }
 }
 
+/// Parses the process's arguments as a [`CommandLine`] of the subcommand enum `$command`, for
+/// the program `$name`, with the calling crate's version and description
+/// ([`CommandLine::parse_as`]).
+#[macro_export]
+macro_rules! parse_command_line {
+    ($command:ty, $name:expr) => {
+        $crate::CommandLine::<$command>::parse_as(
+            $name,
+            env!("CARGO_PKG_VERSION"),
+            env!("CARGO_PKG_DESCRIPTION"),
+        )
+    };
+}
+
 /// The `--log-format` option every program takes (flattened into its command line).
 #[derive(Debug, Clone, clap::Args)]
 pub struct LogArgs {

@@ -9,7 +9,6 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use quill_bridge::teach::{RecordingLimits, TeachSettings, teach};
 use quill_bridge::{Arm, Bridge, BridgeConfig, JointTrajectory, Simulator, paper_trajectory, plan};
-use quill_process::CommandLine;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -148,11 +147,7 @@ struct TeachArgs {
 }
 
 fn main() {
-    let cli = CommandLine::<Command>::parse_as(
-        "quill-bridge",
-        env!("CARGO_PKG_VERSION"),
-        env!("CARGO_PKG_DESCRIPTION"),
-    );
+    let cli = quill_process::parse_command_line!(Command, "quill-bridge");
     cli.log.init("info");
     let result = match cli.command {
         Command::Run(args) => run(args),

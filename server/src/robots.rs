@@ -357,14 +357,8 @@ mod tests {
         accepted.report = Some(quill_wire::PlanReport {
             trajectory_samples: 10,
             points: 12,
-            max_ik_error_m: 1e-6,
-            min_limit_distance_rad: vec![0.1],
-            peak_velocity_fraction: vec![0.5],
-            peak_acceleration_fraction: vec![0.5],
-            max_step_rad: 0.01,
-            slowdown: 1.0,
-            move_duration_s: 1.0,
             duration_s: 3.0,
+            ..quill_wire::PlanReport::default()
         });
         registry.status("arm", accepted, 4);
         registry.status("arm", StatusEvent::rejected("r2", "busy: r1 runs"), 5);

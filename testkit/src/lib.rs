@@ -2,13 +2,14 @@
 //! way: free loopback ports, Zenoh router and client configurations (explicit `127.0.0.1`
 //! endpoints, multicast and gossip scouting off), sessions, temporary directories removed on
 //! drop, the shipped data files, a collector of JSON payloads on a key, a test circle, path
-//! distances, and reading a rerun recording back with rerun's own tools; the in-process
-//! [`rig`] (router, server, bridge and simulated Baxter, torn down in order); Quill's programs
-//! as child processes ([`process`]) and a loopback site of them ([`site`]).
+//! distances, and reading a rerun recording back with rerun's own tools; Quill's programs as
+//! child processes ([`process`]) and a loopback site of them ([`site`]). It links no program's
+//! library but `lfd`'s, so that no crate's own tests link a second copy of that crate.
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
 
+pub mod http;
+pub mod postgres;
 pub mod process;
-pub mod rig;
 pub mod site;
 
 use std::path::PathBuf;

@@ -110,12 +110,33 @@ impl Api {
     /// returns the skill id.
     pub async fn learned(&self, name: &str, file: &str, settings: &str) -> String {
         let skill = self.skill(name).await;
+        self.upload_and_learn(&skill, file, settings).await;
+        skill
+    }
+
+    /// Uploads the shipped demos `file` to a new skill that writes `glyph` (named after it)
+    /// and learns it on the defaults; returns the skill id.
+    pub async fn learned_glyph(&self, glyph: &str, file: &str) -> String {
+        let skill = self
+            .quill
+            .create_skill(&quill_wire::api::CreateSkill {
+                name: glyph.into(),
+                glyph: Some(glyph.into()),
+                config: None,
+            })
+            .await
+            .unwrap_or_else(|e| panic!("creating skill {glyph}: {e}"));
+        assert_eq!(skill.glyph.as_deref(), Some(glyph), "{skill:?}");
+        self.upload_and_learn(&skill.id, file, "{}").await;
+        skill.id
+    }
+
+    async fn upload_and_learn(&self, skill: &str, file: &str, settings: &str) {
         self.quill
-            .upload_demos(&skill, &data(file))
+            .upload_demos(skill, &data(file))
             .await
             .unwrap_or_else(|e| panic!("uploading {file}: {e}"));
-        self.learn(&skill, settings).await;
-        skill
+        self.learn(skill, settings).await;
     }
 
     /// Runs a learning job of `skill` with `settings` to the end; returns the job, which
@@ -149,6 +170,18 @@ impl Api {
         .await
     }
 
+    /// Rolls `skill` out to `robot` (the server publishes it on the robot's trajectory key),
+    /// which the server must accept for it (202); returns the rollout document.
+    pub async fn send_rollout(&self, skill: &str, robot: &str) -> quill_wire::Trajectory {
+        let sent = self
+            .quill
+            .rollout(skill, &serde_json::json!({ "robot": robot }))
+            .await
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(sent.status, 202, "{:?}", sent.location);
+        sent.body
+    }
+
     /// Rolls `skill` out to `robot` (the server publishes it on the robot's trajectory key)
     /// and waits on `status` for the bridge's final state, which must be `done` for this
     /// rollout; returns the rollout document and the status events seen.
@@ -158,13 +191,7 @@ impl Api {
         robot: &str,
         status: &mut Collector,
     ) -> (quill_wire::Trajectory, Vec<serde_json::Value>) {
-        let sent = self
-            .quill
-            .rollout(skill, &serde_json::json!({ "robot": robot }))
-            .await
-            .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(sent.status, 202, "{:?}", sent.location);
-        let rollout = sent.body;
+        let rollout = self.send_rollout(skill, robot).await;
         let seen = status
             .until_state(&["done", "rejected", "stopped"], Duration::from_secs(90))
             .await;

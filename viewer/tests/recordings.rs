@@ -63,12 +63,7 @@ fn a_rendered_recording_has_the_documented_entities_with_the_expected_rows() {
     .unwrap();
     rec.flush_blocking().unwrap();
     drop(rec);
-    let components: usize = skill
-        .strokes
-        .iter()
-        .flat_map(|s| &s.mixtures)
-        .map(|m| m.components.len())
-        .sum();
+    let components = skill.component_count();
     assert_eq!(summary.components, components);
     assert_eq!(summary.demo_strokes, 15);
     let Some(entities) = read_back(&file) else {

@@ -36,8 +36,8 @@ impl BridgeState {
 }
 
 /// What the checks found, sent with the `accepted` status and printed by `quill-bridge ik
-/// --check`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// --check`. `Default` is all zeros and empty, for building one field by field.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanReport {
     /// Samples of the incoming trajectory.
     pub trajectory_samples: usize,

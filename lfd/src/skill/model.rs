@@ -201,6 +201,16 @@ pub struct Stats {
 }
 
 impl Skill {
+    /// How many mixture components the skill holds in all: every stroke's, every output
+    /// coordinate's.
+    pub fn component_count(&self) -> usize {
+        self.strokes
+            .iter()
+            .flat_map(|s| &s.mixtures)
+            .map(|m| m.components.len())
+            .sum()
+    }
+
     /// Serializes to JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()

@@ -27,7 +27,7 @@ use crate::io::stoppable::Stoppable;
 use crate::io::writing::{Assembly, plan_writing};
 use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::planning::executor::{Executor, State, StatusEvent};
-use crate::planning::plan::{JointPlan, plan};
+use crate::planning::plan::{JointPlan, PlanSettings, plan};
 use crate::planning::trajectory::{Trajectory, paper_trajectory};
 
 /// The longest `state_timeout_s` a bridge takes, s.
@@ -333,7 +333,10 @@ async fn run(
                         Err(rejection) => publish_status(&session, &keys, &StatusEvent::rejected(&id, &rejection)).await,
                         Ok(()) if gathering.is_complete() => {
                             if let Some(complete) = assembly.take() {
-                                writing_planning = start_writing_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, complete, &session, &keys).await;
+                                let ids = complete.ids();
+                                let parts = complete.into_parts();
+                                writing_planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, (&session, &keys), &ids,
+                                    move |chain, plane, posture, settings| plan_writing(chain, plane, &parts, posture, settings)).await;
                             }
                         }
                         Ok(()) => {}
@@ -369,7 +372,8 @@ async fn run(
                     }
                     continue;
                 }
-                planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
+                planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, (&session, &keys), std::slice::from_ref(&id),
+                    { let id = id.clone(); move |chain, plane, posture, settings| (id, plan(chain, plane, &trajectory, posture, settings)) }).await;
             }
             planned = wait_for_writing(&mut writing_planning), if writing_planning.is_some() => {
                 writing_planning = None;
@@ -506,7 +510,8 @@ async fn run(
                 if done && planning.is_none() && let Some((id, plan)) = writing_ready.pop_front() {
                     planning = Some(tokio::spawn(async move { (id, Ok(plan)) }));
                 } else if done && planning.is_none() && let Some((id, trajectory)) = queue.pop_front() {
-                    planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, id, trajectory, &session, &keys).await;
+                    planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, (&session, &keys), std::slice::from_ref(&id),
+                    { let id = id.clone(); move |chain, plane, posture, settings| (id, plan(chain, plane, &trajectory, posture, settings)) }).await;
                 }
             }
         }
@@ -690,62 +695,31 @@ fn fresh_posture(
     }
 }
 
-/// Plans every part of a complete writing on a blocking thread, from the latest fresh joint
-/// state; a missing or stale state refuses every part.
+/// Runs `work` (a plan, or every part of a writing) on a blocking thread from the latest
+/// fresh joint state; a missing or stale state rejects every one of `ids` instead.
 #[allow(clippy::too_many_arguments)]
-async fn start_writing_planning(
+async fn start_planning<T: Send + 'static>(
     latest: &Option<Latest>,
     problem: Option<String>,
     state_timeout: Duration,
     chain: &Chain,
     plane: &PlaneFrame,
     config: &BridgeConfig,
-    assembly: Assembly,
-    session: &zenoh::Session,
-    keys: &Keys,
-) -> Option<WritingPlanning> {
-    let ids = assembly.ids();
+    (session, keys): (&zenoh::Session, &Keys),
+    ids: &[String],
+    work: impl FnOnce(&Chain, &PlaneFrame, &[f64], &PlanSettings) -> T + Send + 'static,
+) -> Option<tokio::task::JoinHandle<T>> {
     let posture = match fresh_posture(latest, problem, state_timeout, config, keys) {
         Ok(posture) => posture,
         Err(rejection) => {
             for id in ids {
-                publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
+                publish_status(session, keys, &StatusEvent::rejected(id, &rejection)).await;
             }
             return None;
         }
     };
     let (chain, plane, settings) = (chain.clone(), *plane, config.plan.clone());
-    let parts = assembly.into_parts();
     Some(tokio::task::spawn_blocking(move || {
-        plan_writing(&chain, &plane, &parts, &posture, &settings)
-    }))
-}
-
-/// Plans on a blocking thread from the latest fresh joint state; a missing or stale state is
-/// a rejection.
-#[allow(clippy::too_many_arguments)]
-async fn start_planning(
-    latest: &Option<Latest>,
-    problem: Option<String>,
-    state_timeout: Duration,
-    chain: &Chain,
-    plane: &PlaneFrame,
-    config: &BridgeConfig,
-    id: String,
-    trajectory: Trajectory,
-    session: &zenoh::Session,
-    keys: &Keys,
-) -> Option<Planning> {
-    let posture = match fresh_posture(latest, problem, state_timeout, config, keys) {
-        Ok(posture) => posture,
-        Err(rejection) => {
-            publish_status(session, keys, &StatusEvent::rejected(&id, &rejection)).await;
-            return None;
-        }
-    };
-    let (chain, plane, settings) = (chain.clone(), *plane, config.plan.clone());
-    Some(tokio::task::spawn_blocking(move || {
-        let result = plan(&chain, &plane, &trajectory, &posture, &settings);
-        (id, result)
+        work(&chain, &plane, &posture, &settings)
     }))
 }

@@ -178,14 +178,10 @@ mod tests {
             report: PlanReport {
                 trajectory_samples: rows,
                 points: rows,
-                max_ik_error_m: 0.0,
                 min_limit_distance_rad: vec![1.0],
-                peak_velocity_fraction: vec![0.1],
-                peak_acceleration_fraction: vec![0.0],
-                max_step_rad: 0.001,
                 slowdown: 1.0,
-                move_duration_s: 0.0,
                 duration_s: rows as f64 * 0.01,
+                ..PlanReport::default()
             },
         }
     }

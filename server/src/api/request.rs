@@ -57,3 +57,41 @@ pub(crate) fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
         )),
     }
 }
+
+/// What a JSON request body is called in the errors about it ("the rollout request is not
+/// valid JSON at ...").
+pub(crate) trait RequestBody: serde::de::DeserializeOwned {
+    /// Its name in an error, with its article.
+    const WHAT: &'static str;
+}
+
+impl RequestBody for quill_wire::api::CreateSkill {
+    const WHAT: &'static str = "the skill";
+}
+
+impl RequestBody for quill_wire::api::UpdateSkill {
+    const WHAT: &'static str = "the change";
+}
+
+impl RequestBody for quill_wire::rollout::RolloutRequest {
+    const WHAT: &'static str = "the rollout request";
+}
+
+impl RequestBody for quill_wire::api::CreateWriting {
+    const WHAT: &'static str = "the writing request";
+}
+
+/// A JSON body read as `T`: the content type checked ([`require_json`]), the body read under
+/// the server's limit ([`body`]) and parsed as an object ([`parse_json`]), each refusal the
+/// problem document it always was.
+pub(crate) struct JsonBody<T>(pub T);
+
+impl<S: Send + Sync, T: RequestBody> axum::extract::FromRequest<S> for JsonBody<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(request: axum::extract::Request, state: &S) -> Result<Self, ApiError> {
+        require_json(request.headers())?;
+        let raw = Bytes::from_request(request, state).await;
+        Ok(JsonBody(parse_json(&body(raw)?, T::WHAT)?))
+    }
+}

@@ -4,16 +4,14 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use axum::Json;
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use lfd::Skill;
 use quill_wire::rollout::RolloutRequest;
 use serde::Deserialize;
 
-use super::request::{body, parse_json, require_json};
+use super::request::JsonBody;
 use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
@@ -26,11 +24,8 @@ use quill_wire::api::{self, CreateSkill, UpdateSkill};
               (status = 400, description = "The request cannot be read", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn create_skill(
     State(state): Shared,
-    headers: HeaderMap,
-    raw: Result<Bytes, BytesRejection>,
+    JsonBody(request): JsonBody<CreateSkill>,
 ) -> Result<Response, ApiError> {
-    require_json(&headers)?;
-    let request: CreateSkill = parse_json(&body(raw)?, "the skill")?;
     if request.config.as_ref().is_some_and(|c| !c.is_object()) {
         return Err(ApiError::invalid(
             "`config` must be a JSON object of learning settings",
@@ -115,11 +110,8 @@ pub(crate) async fn get_skill(
 pub(crate) async fn update_skill(
     State(state): Shared,
     Path(id): Path<String>,
-    headers: HeaderMap,
-    raw: Result<Bytes, BytesRejection>,
+    JsonBody(request): JsonBody<UpdateSkill>,
 ) -> Result<Response, ApiError> {
-    require_json(&headers)?;
-    let request: UpdateSkill = parse_json(&body(raw)?, "the change")?;
     let glyph = request.glyph.as_deref().map(str::trim);
     if let Some(glyph) = glyph
         && !is_glyph(glyph)
@@ -189,11 +181,8 @@ pub(crate) async fn get_model(
 pub(crate) async fn rollout(
     State(state): Shared,
     Path(id): Path<String>,
-    headers: HeaderMap,
-    raw: Result<Bytes, BytesRejection>,
+    JsonBody(request): JsonBody<RolloutRequest>,
 ) -> Result<Response, ApiError> {
-    require_json(&headers)?;
-    let request: RolloutRequest = parse_json(&body(raw)?, "the rollout request")?;
     if let Some(robot) = &request.robot
         && !crate::robots::is_robot_name(robot)
     {

@@ -8,10 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use axum::Json;
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use lfd::Skill;
 use lfd::writing::{PlacedCharacter, Timing, WritingError};
@@ -20,7 +18,7 @@ use quill_wire::api::{
 };
 use quill_wire::{CharacterBox, WritingPart};
 
-use super::request::{body, parse_json, require_json};
+use super::request::JsonBody;
 use super::skills::latest_skill;
 use crate::problem::{self, ApiError};
 use crate::robots::{RolloutOutcome, Verdict};
@@ -123,11 +121,8 @@ async fn skills_for(
               (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn create_writing(
     State(state): Shared,
-    headers: HeaderMap,
-    raw: Result<Bytes, BytesRejection>,
+    JsonBody(request): JsonBody<CreateWriting>,
 ) -> Result<Response, ApiError> {
-    require_json(&headers)?;
-    let request: CreateWriting = parse_json(&body(raw)?, "the writing request")?;
     let length = request.text.chars().count();
     if !(1..=MAX_TEXT_CHARS).contains(&length) {
         return Err(ApiError::invalid(format!(

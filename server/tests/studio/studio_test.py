@@ -2,7 +2,7 @@
 through the browser's own input pipeline (mouse and keyboard events that Chromium
 dispatches), never through calls into the page's scripts.
 
-Run by server/tests/studio.rs, which passes the programs' directory, the workspace and an
+Run by server/tests/server/studio.rs, which passes the programs' directory, the workspace and an
 output directory. It starts `quill-server serve` (a Zenoh router on a free loopback port)
 and `quill-bridge run --sim`, and then:
 
