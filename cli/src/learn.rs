@@ -143,13 +143,7 @@ impl Observer for Progress {
 /// what, and where it went.
 pub fn summary(skill: &lfd::Skill, demos_given: usize, out: Option<&std::path::Path>) -> String {
     let components = skill.component_count();
-    let acag = skill
-        .strokes
-        .iter()
-        .flat_map(|s| &s.mixtures)
-        .flat_map(|m| &m.components)
-        .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
-        .count();
+    let acag = skill.acag_count();
     let strokes = skill.strokes.len();
     let place = out.map_or_else(
         || "standard output".to_string(),

@@ -430,6 +430,11 @@ mod tests {
         move |glyph| skills.iter().find(|(g, _)| *g == glyph).map(|(_, s)| s)
     }
 
+    /// `text` composed from `skills` on the default layout and timing.
+    fn compose_default(text: &str, skills: &[(char, Skill)]) -> Result<Composition, WritingError> {
+        compose(text, &Layout::default(), lookup(skills), Timing::default())
+    }
+
     fn boxes_overlap(a: &PlacedCharacter, b: &PlacedCharacter) -> bool {
         a.box_min[0] < b.box_max[0]
             && b.box_min[0] < a.box_max[0]
@@ -560,13 +565,7 @@ mod tests {
     #[test]
     fn velocity_is_continuous_across_every_join_between_characters() {
         let skills = three();
-        let written = compose(
-            "永口人",
-            &Layout::default(),
-            lookup(&skills),
-            Timing::default(),
-        )
-        .unwrap();
+        let written = compose_default("永口人", &skills).unwrap();
         let part = &written.parts[0];
         let velocity = |i: usize| -> [f64; 2] {
             let h = part.t[i + 1] - part.t[i];
@@ -654,13 +653,7 @@ mod tests {
     #[test]
     fn every_missing_glyph_is_named_and_nothing_is_composed() {
         let skills = three();
-        let error = compose(
-            "永x口y人x",
-            &Layout::default(),
-            lookup(&skills),
-            Timing::default(),
-        )
-        .unwrap_err();
+        let error = compose_default("永x口y人x", &skills).unwrap_err();
         assert_eq!(error, WritingError::MissingGlyphs(vec!['x', 'y']));
         assert!(error.to_string().contains("'x', 'y'"), "{error}");
         assert_eq!(

@@ -173,42 +173,37 @@ impl Bus {
                 }
             }
         }));
-        let statuses = session
-            .declare_subscriber(keys.robot(quill_wire::keys::ANY).status())
+        let status_robots = Arc::clone(&robots);
+        tasks.push(
+            follow_robots(
+                &session,
+                keys.robot(quill_wire::keys::ANY).status(),
+                &keys,
+                move |robot, payload| {
+                    // Anything that is not a status event is not a bridge's.
+                    if let Some(status) = StatusEvent::from_payload(payload) {
+                        status_robots.status(robot, status, crate::store::now_ms());
+                    }
+                },
+            )
             .await
-            .map_err(err)?;
-        let status_robots_for_pen = Arc::clone(&robots);
-        let status_robots = robots;
-        let status_keys = keys.clone();
-        tasks.push(tokio::spawn(async move {
-            while let Ok(sample) = statuses.recv_async().await {
-                let Some(robot) = robot_of(sample.key_expr().as_str(), &status_keys) else {
-                    continue;
-                };
-                // Anything that is not a status event is not a bridge's.
-                if let Some(status) = StatusEvent::from_payload(&sample.payload().to_bytes()) {
-                    status_robots.status(&robot, status, crate::store::now_ms());
-                }
-            }
-        }));
-
+            .map_err(err)?,
+        );
         // Pen samples, relayed to `GET /v1/robots/{robot}/events` (nothing is stored).
-        let pens = session
-            .declare_subscriber(keys.robot(quill_wire::keys::ANY).pen())
+        tasks.push(
+            follow_robots(
+                &session,
+                keys.robot(quill_wire::keys::ANY).pen(),
+                &keys,
+                move |robot, payload| {
+                    if let Some(pen) = PenSample::from_payload(payload) {
+                        robots.pen(robot, pen);
+                    }
+                },
+            )
             .await
-            .map_err(err)?;
-        let pen_robots = Arc::clone(&status_robots_for_pen);
-        let pen_keys = keys.clone();
-        tasks.push(tokio::spawn(async move {
-            while let Ok(sample) = pens.recv_async().await {
-                let Some(robot) = robot_of(sample.key_expr().as_str(), &pen_keys) else {
-                    continue;
-                };
-                if let Some(pen) = PenSample::from_payload(&sample.payload().to_bytes()) {
-                    pen_robots.pen(&robot, pen);
-                }
-            }
-        }));
+            .map_err(err)?,
+        );
 
         let token = session
             .liveliness()
@@ -317,4 +312,23 @@ async fn upload(
         .upload(&skill, Some("application/json"), payload)
         .await
         .map_err(|e| (e.status(), e.to_string()))
+}
+
+/// Subscribes to `key` (a key of every robot) and hands each sample's payload, with the
+/// robot it came from, to `each`, on a task of its own.
+async fn follow_robots(
+    session: &zenoh::Session,
+    key: String,
+    keys: &KeySpace,
+    each: impl Fn(&str, &[u8]) + Send + 'static,
+) -> zenoh::Result<tokio::task::JoinHandle<()>> {
+    let subscriber = session.declare_subscriber(key).await?;
+    let keys = keys.clone();
+    Ok(tokio::spawn(async move {
+        while let Ok(sample) = subscriber.recv_async().await {
+            if let Some(robot) = robot_of(sample.key_expr().as_str(), &keys) {
+                each(&robot, &sample.payload().to_bytes());
+            }
+        }
+    }))
 }

@@ -211,6 +211,16 @@ impl Skill {
             .sum()
     }
 
+    /// How many of those components are AcaGs.
+    pub fn acag_count(&self) -> usize {
+        self.strokes
+            .iter()
+            .flat_map(|s| &s.mixtures)
+            .flat_map(|m| &m.components)
+            .filter(|c| matches!(c, ComponentReport::Acag { .. }))
+            .count()
+    }
+
     /// Serializes to JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()

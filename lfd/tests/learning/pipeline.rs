@@ -183,13 +183,7 @@ fn the_generalized_mixture_is_the_default_and_not_worse_than_the_conventional_on
         "ggmm {generalized} vs gmm {conventional}"
     );
     let skill = lfd::learn(&crate::common::demos("u6c38_n3.json"), &defaults).expect("learns");
-    let acags = skill
-        .strokes
-        .iter()
-        .flat_map(|s| &s.mixtures)
-        .flat_map(|m| &m.components)
-        .filter(|c| matches!(c, lfd::skill::ComponentReport::Acag { .. }))
-        .count();
+    let acags = skill.acag_count();
     assert!(
         acags > 0,
         "the curved strokes of 永 should use AcaG components"

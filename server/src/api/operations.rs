@@ -46,39 +46,43 @@ pub(crate) async fn ready(State(state): Shared) -> Response {
 pub(crate) async fn metrics(State(state): Shared) -> Response {
     let m = &state.runner.metrics;
     let mut text = String::new();
-    let mut counter = |name: &str, help: &str, value: String| {
+    let count =
+        |counter: &std::sync::atomic::AtomicU64| counter.load(Ordering::Relaxed).to_string();
+    let counters = [
+        (
+            "quill_http_requests_total",
+            "HTTP requests served.",
+            count(&state.requests),
+        ),
+        (
+            "quill_rollouts_total",
+            "Rollouts computed.",
+            count(&state.rollouts),
+        ),
+        (
+            "quill_jobs_succeeded_total",
+            "Learning jobs that succeeded here.",
+            count(&m.succeeded),
+        ),
+        (
+            "quill_jobs_failed_total",
+            "Learning jobs that failed here.",
+            count(&m.failed),
+        ),
+        (
+            "quill_jobs_cancelled_total",
+            "Learning jobs cancelled while running here.",
+            count(&m.cancelled),
+        ),
+        (
+            "quill_learn_seconds_total",
+            "Time spent learning.",
+            format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
+        ),
+    ];
+    for (name, help, value) in counters {
         text += &format!("# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}\n");
-    };
-    counter(
-        "quill_http_requests_total",
-        "HTTP requests served.",
-        state.requests.load(Ordering::Relaxed).to_string(),
-    );
-    counter(
-        "quill_rollouts_total",
-        "Rollouts computed.",
-        state.rollouts.load(Ordering::Relaxed).to_string(),
-    );
-    counter(
-        "quill_jobs_succeeded_total",
-        "Learning jobs that succeeded here.",
-        m.succeeded.load(Ordering::Relaxed).to_string(),
-    );
-    counter(
-        "quill_jobs_failed_total",
-        "Learning jobs that failed here.",
-        m.failed.load(Ordering::Relaxed).to_string(),
-    );
-    counter(
-        "quill_jobs_cancelled_total",
-        "Learning jobs cancelled while running here.",
-        m.cancelled.load(Ordering::Relaxed).to_string(),
-    );
-    counter(
-        "quill_learn_seconds_total",
-        "Time spent learning.",
-        format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
-    );
+    }
     if let Ok(counts) = state.store.job_counts().await {
         text += "# HELP quill_jobs Jobs in the store by state.\n# TYPE quill_jobs gauge\n";
         for (s, n) in counts {
