@@ -211,30 +211,8 @@ impl Client {
         path: &str,
         body: Option<(&'static str, String)>,
     ) -> Result<Answer<T>, ClientError> {
-        self.call_with_query(method, path, &[], body).await
-    }
-
-    /// [`Client::call`] with a query string.
-    async fn call_with_query<T: DeserializeOwned>(
-        &self,
-        method: reqwest::Method,
-        path: &str,
-        query: &[(&str, &str)],
-        body: Option<(&'static str, String)>,
-    ) -> Result<Answer<T>, ClientError> {
         let name = method_name(&method);
-        let answer = self.send_with_query(method, path, query, body).await?;
-        let body = serde_json::from_str(&answer.body).map_err(|e| ClientError::Unexpected {
-            method: name,
-            path: path.to_string(),
-            status: answer.status,
-            detail: format!("{e}: {}", start_of(&answer.body)),
-        })?;
-        Ok(Answer {
-            status: answer.status,
-            location: answer.location,
-            body,
-        })
+        decoded(self.send(method, path, body).await?, name, path)
     }
 
     async fn get<T: DeserializeOwned>(&self, path: &str) -> Result<T, ClientError> {
@@ -267,8 +245,8 @@ impl Client {
     pub async fn skills(&self, glyph: Option<&str>) -> Result<Vec<Skill>, ClientError> {
         let query = glyph.map(|glyph| ("glyph", glyph));
         let answer =
-            self.call_with_query(reqwest::Method::GET, "/v1/skills", query.as_slice(), None);
-        Ok(answer.await?.body)
+            self.send_with_query(reqwest::Method::GET, "/v1/skills", query.as_slice(), None);
+        Ok(decoded(answer.await?, "GET", "/v1/skills")?.body)
     }
 
     /// `GET /v1/skills/{id}`.
@@ -445,6 +423,25 @@ impl Client {
     pub async fn stop(&self, robot: &str) -> Result<StopSent, ClientError> {
         self.post_nothing(&format!("/v1/robots/{robot}/stop")).await
     }
+}
+
+/// A success's body read as `T`; a body that is not one is [`ClientError::Unexpected`].
+fn decoded<T: DeserializeOwned>(
+    answer: Answer<String>,
+    method: &'static str,
+    path: &str,
+) -> Result<Answer<T>, ClientError> {
+    let body = serde_json::from_str(&answer.body).map_err(|e| ClientError::Unexpected {
+        method,
+        path: path.to_string(),
+        status: answer.status,
+        detail: format!("{e}: {}", start_of(&answer.body)),
+    })?;
+    Ok(Answer {
+        status: answer.status,
+        location: answer.location,
+        body,
+    })
 }
 
 fn method_name(method: &reqwest::Method) -> &'static str {

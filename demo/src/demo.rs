@@ -396,9 +396,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
-    bar.finish();
-    let execute_s = execute_started.elapsed().as_secs_f64();
-    tokio::time::sleep(Duration::from_millis(200)).await;
+    let execute_s = executed(&bar, execute_started).await;
 
     let joints = recorded_joints(&states, &pen, &bridge_config)?;
     let chain = bridge_config.pen_chain()?;
@@ -712,9 +710,7 @@ async fn write_text(
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
-    bar.finish();
-    let execute_s = execute_started.elapsed().as_secs_f64();
-    tokio::time::sleep(Duration::from_millis(200)).await;
+    let execute_s = executed(&bar, execute_started).await;
     let joints = recorded_joints(states, pen, bridge_config)?;
     let chain = bridge_config.pen_chain()?;
     let plane = bridge_config.plane.frame()?;
@@ -750,4 +746,13 @@ async fn write_text(
     println!("  recording: {}", rrd.display());
     println!("  total: {:.1} s", started.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Ends an execution's progress bar; returns how long it ran (s), once the last joint states
+/// and pen samples (published just after the end) have had 200 ms to arrive.
+async fn executed(bar: &Meter, started: Instant) -> f64 {
+    bar.finish();
+    let execute_s = started.elapsed().as_secs_f64();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    execute_s
 }

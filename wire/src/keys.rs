@@ -185,6 +185,19 @@ pub enum Key<'a> {
     },
 }
 
+/// A method per robot topic, `name => RobotTopic variant`, each the key [`RobotKeys::topic`]
+/// builds for it.
+macro_rules! topic_keys {
+    ($($(#[$doc:meta])* $name:ident => $topic:ident,)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(&self) -> String {
+                self.topic(RobotTopic::$topic)
+            }
+        )*
+    };
+}
+
 /// One robot's keys.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RobotKeys {
@@ -199,29 +212,19 @@ impl RobotKeys {
     pub fn topic(&self, topic: RobotTopic) -> String {
         format!("{}/robots/{}/{}", self.prefix, self.robot, topic.leaf())
     }
-    /// Incoming trajectories.
-    pub fn trajectory(&self) -> String {
-        self.topic(RobotTopic::Trajectory)
-    }
-    /// Outgoing joint commands.
-    pub fn joint_command(&self) -> String {
-        self.topic(RobotTopic::JointCommand)
-    }
-    /// The robot's (or simulator's) joint states.
-    pub fn joint_states(&self) -> String {
-        self.topic(RobotTopic::JointStates)
-    }
-    /// Bridge status events.
-    pub fn status(&self) -> String {
-        self.topic(RobotTopic::Status)
-    }
-    /// Stop requests.
-    pub fn stop(&self) -> String {
-        self.topic(RobotTopic::Stop)
-    }
-    /// The simulator's pen-tip trace.
-    pub fn pen(&self) -> String {
-        self.topic(RobotTopic::Pen)
+    topic_keys! {
+        /// Incoming trajectories.
+        trajectory => Trajectory,
+        /// Outgoing joint commands.
+        joint_command => JointCommand,
+        /// The robot's (or simulator's) joint states.
+        joint_states => JointStates,
+        /// Bridge status events.
+        status => Status,
+        /// Stop requests.
+        stop => Stop,
+        /// The simulator's pen-tip trace.
+        pen => Pen,
     }
     /// The bridge's liveliness token.
     pub fn alive(&self) -> String {

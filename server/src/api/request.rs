@@ -95,3 +95,37 @@ impl<S: Send + Sync, T: RequestBody> axum::extract::FromRequest<S> for JsonBody<
         Ok(JsonBody(parse_json(&body(raw)?, T::WHAT)?))
     }
 }
+
+/// A robot's name from the path (`/v1/robots/{robot}/...`), checked: 1 to 64 letters,
+/// digits, `-` or `_`, or a 422 saying so.
+pub(crate) struct RobotName(pub String);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for RobotName {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> Result<Self, ApiError> {
+        let axum::extract::Path(robot) =
+            axum::extract::Path::<String>::from_request_parts(parts, state)
+                .await
+                .map_err(|e| ApiError::bad_request(e.to_string()))?;
+        if !crate::robots::is_robot_name(&robot) {
+            return Err(ApiError::invalid(
+                "a robot name is 1 to 64 letters, digits, `-` or `_`",
+            ));
+        }
+        Ok(RobotName(robot))
+    }
+}
+
+/// Refuses a request's `robot` field unless it is a robot's name (or absent).
+pub(crate) fn check_robot_field(robot: Option<&str>) -> Result<(), ApiError> {
+    match robot {
+        Some(robot) if !crate::robots::is_robot_name(robot) => Err(ApiError::invalid(
+            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
+        )),
+        _ => Ok(()),
+    }
+}

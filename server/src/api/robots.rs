@@ -8,6 +8,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use serde::Deserialize;
 
+use super::request::RobotName;
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
@@ -97,13 +98,8 @@ pub(crate) async fn get_rollout_outcome(
               (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn stop_robot(
     State(state): Shared,
-    Path(robot): Path<String>,
+    RobotName(robot): RobotName,
 ) -> Result<(StatusCode, Json<StopSent>), ApiError> {
-    if !crate::robots::is_robot_name(&robot) {
-        return Err(ApiError::invalid(
-            "a robot name is 1 to 64 letters, digits, `-` or `_`",
-        ));
-    }
     let bus = state.bus.get().ok_or_else(|| {
         // 409, not 503: the server was started so (a conflict with its state), which no
         // retry mends.
@@ -134,7 +130,7 @@ pub(crate) async fn stop_robot(
               (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn robot_events(
     State(state): Shared,
-    Path(robot): Path<String>,
+    RobotName(robot): RobotName,
 ) -> Result<
     axum::response::sse::Sse<
         impl futures_util::Stream<Item = Result<axum::response::sse::Event, std::convert::Infallible>>,
@@ -143,11 +139,6 @@ pub(crate) async fn robot_events(
 > {
     use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
     use tokio::sync::broadcast::error::RecvError;
-    if !crate::robots::is_robot_name(&robot) {
-        return Err(ApiError::invalid(
-            "a robot name is 1 to 64 letters, digits, `-` or `_`",
-        ));
-    }
     if state.bus.get().is_none() {
         return Err(ApiError::new(
             StatusCode::CONFLICT,

@@ -11,7 +11,7 @@ use lfd::Skill;
 use quill_wire::rollout::RolloutRequest;
 use serde::Deserialize;
 
-use super::request::JsonBody;
+use super::request::{JsonBody, check_robot_field};
 use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
@@ -183,13 +183,7 @@ pub(crate) async fn rollout(
     Path(id): Path<String>,
     JsonBody(request): JsonBody<RolloutRequest>,
 ) -> Result<Response, ApiError> {
-    if let Some(robot) = &request.robot
-        && !crate::robots::is_robot_name(robot)
-    {
-        return Err(ApiError::invalid(
-            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
-        ));
-    }
+    check_robot_field(request.robot.as_deref())?;
     skill_or_404(&state, &id).await?;
     // Before any work: a rollout for a robot that no bus can reach is not computed (nor
     // counted) at all.

@@ -18,7 +18,7 @@ use quill_wire::api::{
 };
 use quill_wire::{CharacterBox, WritingPart};
 
-use super::request::JsonBody;
+use super::request::{JsonBody, check_robot_field};
 use super::skills::latest_skill;
 use crate::problem::{self, ApiError};
 use crate::robots::{RolloutOutcome, Verdict};
@@ -129,13 +129,7 @@ pub(crate) async fn create_writing(
             "`text` has {length} characters; a writing takes 1 to {MAX_TEXT_CHARS}"
         )));
     }
-    if let Some(robot) = &request.robot
-        && !crate::robots::is_robot_name(robot)
-    {
-        return Err(ApiError::invalid(
-            "`robot` must be 1 to 64 letters, digits, `-` or `_`",
-        ));
-    }
+    check_robot_field(request.robot.as_deref())?;
     if request.robot.is_some() && state.bus.get().is_none() {
         return Err(ApiError::new(
             StatusCode::CONFLICT,

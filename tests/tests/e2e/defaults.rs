@@ -63,16 +63,9 @@ async fn every_program_hears_the_others_with_its_defaults_in_any_start_order() {
         &dir.0,
     );
     let mut bridge = Child::spawn("quill-bridge", "bridge", &["run", "--sim"], &dir.0);
-    wait_for_log(
-        &mut bridge,
-        "no quill-server on Zenoh",
-        Duration::from_secs(20),
-    );
-    wait_for_log(
-        &mut recorder,
-        "no quill-server on Zenoh",
-        Duration::from_secs(20),
-    );
+    for child in [&mut bridge, &mut recorder] {
+        wait_for_log(child, "no quill-server on Zenoh", Duration::from_secs(20));
+    }
 
     let mut server = Child::spawn("quill-server", "server", &["serve"], &dir.0);
     let api = Api::new(
@@ -83,16 +76,9 @@ async fn every_program_hears_the_others_with_its_defaults_in_any_start_order() {
             .unwrap(),
     );
     api.wait_up(&mut server).await;
-    wait_for_log(
-        &mut bridge,
-        "connected to quill-server",
-        Duration::from_secs(30),
-    );
-    wait_for_log(
-        &mut recorder,
-        "connected to quill-server",
-        Duration::from_secs(30),
-    );
+    for child in [&mut bridge, &mut recorder] {
+        wait_for_log(child, "connected to quill-server", Duration::from_secs(30));
+    }
     api.wait_bridge().await;
     let skill = api.learned_ren().await;
 
