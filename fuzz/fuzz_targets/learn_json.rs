@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
         restarts: 1,
         ..LearnConfig::default()
     };
-    match lfd::learn_with_threads(&set, &config, &lfd::progress::Silent, 1) {
+    match lfd::learn_with_threads(&set, &config, &lfd::Silent, 1) {
         Ok(skill) => {
             for stroke in &skill.strokes {
                 assert!(stroke.gmr.mean.iter().flatten().all(|x| x.is_finite()));

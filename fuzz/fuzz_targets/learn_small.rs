@@ -113,7 +113,7 @@ fuzz_target!(|input: Input| {
         seed: u64::from(input.seed),
         ..LearnConfig::default()
     };
-    match lfd::learn_with_threads(&set, &config, &lfd::progress::Silent, 1) {
+    match lfd::learn_with_threads(&set, &config, &lfd::Silent, 1) {
         Ok(skill) => {
             assert!(
                 all_finite(&skill),

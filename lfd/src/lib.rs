@@ -16,9 +16,10 @@
 //!
 //! This crate is pure computation: no I/O, no async, no networking.
 
-// The stages, in the order a learn runs them (architecture.md §0 has the map). Each is
-// public for the benchmarks, the fuzz targets and readers of the mathematics; what a user
-// needs is re-exported below.
+// The stages (a learn runs input → align → mixture → regression → dmp, and `skill` holds the
+// pipeline and its result; architecture.md's module map has them). Each is public for the
+// benchmarks, the fuzz targets and readers of the mathematics; what a user needs is
+// re-exported below.
 pub mod align;
 pub mod dmp;
 pub mod input;

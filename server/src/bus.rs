@@ -115,7 +115,8 @@ impl Bus {
                 let result = upload(&demo_intake, skill_of(&demo_keys, &key), &payload).await;
                 let sent = match result {
                     Ok(ids) => {
-                        let body = serde_json::json!({ "demos": ids }).to_string();
+                        let body = serde_json::to_string(&quill_wire::api::DemoIds { demos: ids })
+                            .unwrap_or_default();
                         query
                             .reply(&key, body)
                             .encoding(Encoding::APPLICATION_JSON)
