@@ -174,37 +174,22 @@ impl Bus {
                 }
             }
         }));
+        let every = keys.robot(quill_wire::keys::ANY);
         let status_robots = Arc::clone(&robots);
-        tasks.push(
-            follow_robots(
-                &session,
-                keys.robot(quill_wire::keys::ANY).status(),
-                &keys,
-                move |robot, payload| {
-                    // Anything that is not a status event is not a bridge's.
-                    if let Some(status) = StatusEvent::from_payload(payload) {
-                        status_robots.status(robot, status, crate::store::now_ms());
-                    }
-                },
-            )
-            .await
-            .map_err(err)?,
-        );
+        let on_status = move |robot: &str, payload: &[u8]| {
+            // Anything that is not a status event is not a bridge's.
+            if let Some(status) = StatusEvent::from_payload(payload) {
+                status_robots.status(robot, status, crate::store::now_ms());
+            }
+        };
+        follow_robots(&session, &mut tasks, every.status(), &keys, on_status).await?;
         // Pen samples, relayed to `GET /v1/robots/{robot}/events` (nothing is stored).
-        tasks.push(
-            follow_robots(
-                &session,
-                keys.robot(quill_wire::keys::ANY).pen(),
-                &keys,
-                move |robot, payload| {
-                    if let Some(pen) = PenSample::from_payload(payload) {
-                        robots.pen(robot, pen);
-                    }
-                },
-            )
-            .await
-            .map_err(err)?,
-        );
+        let on_pen = move |robot: &str, payload: &[u8]| {
+            if let Some(pen) = PenSample::from_payload(payload) {
+                robots.pen(robot, pen);
+            }
+        };
+        follow_robots(&session, &mut tasks, every.pen(), &keys, on_pen).await?;
 
         let token = session
             .liveliness()
@@ -316,20 +301,22 @@ async fn upload(
 }
 
 /// Subscribes to `key` (a key of every robot) and hands each sample's payload, with the
-/// robot it came from, to `each`, on a task of its own.
+/// robot it came from, to `each`, on a task of its own (added to `tasks`).
 async fn follow_robots(
     session: &zenoh::Session,
+    tasks: &mut Vec<tokio::task::JoinHandle<()>>,
     key: String,
     keys: &KeySpace,
     each: impl Fn(&str, &[u8]) + Send + 'static,
-) -> zenoh::Result<tokio::task::JoinHandle<()>> {
-    let subscriber = session.declare_subscriber(key).await?;
+) -> Result<(), BusError> {
+    let subscriber = session.declare_subscriber(key).await.map_err(err)?;
     let keys = keys.clone();
-    Ok(tokio::spawn(async move {
+    tasks.push(tokio::spawn(async move {
         while let Ok(sample) = subscriber.recv_async().await {
             if let Some(robot) = robot_of(sample.key_expr().as_str(), &keys) {
                 each(&robot, &sample.payload().to_bytes());
             }
         }
-    }))
+    }));
+    Ok(())
 }
