@@ -24,8 +24,7 @@ pub use quill_wire::{JobEvent, JobProgress};
 /// The final event of an ended job, from its stored record (its progress keeps the
 /// selection or the problem).
 pub fn final_event(record: &crate::store::JobRecord) -> JobEvent {
-    // The server wrote it; a row that does not read back keeps only its state and error.
-    let progress = serde_json::from_value(record.progress.clone()).unwrap_or_default();
+    let progress = record.stored_progress();
     JobEvent::ended(&record.id, record.state, record.error.clone(), &progress)
 }
 

@@ -100,6 +100,15 @@ pub struct JobRecord {
     pub model: Option<String>,
 }
 
+impl JobRecord {
+    /// The progress the job last stored, read back as the API types it. The server wrote it
+    /// (a progress event, or the final state with its selection or problem), so it reads
+    /// back; a row from an older server shows none.
+    pub fn stored_progress(&self) -> quill_wire::JobProgress {
+        serde_json::from_value(self.progress.clone()).unwrap_or_default()
+    }
+}
+
 impl From<SkillRecord> for quill_wire::api::Skill {
     fn from(row: SkillRecord) -> Self {
         quill_wire::api::Skill {
@@ -126,9 +135,7 @@ impl From<DemoRecord> for quill_wire::api::DemoSummary {
 impl From<JobRecord> for quill_wire::api::Job {
     fn from(row: JobRecord) -> Self {
         quill_wire::api::Job {
-            // The server wrote it (a progress event, or the final state with its selection
-            // or problem), so it reads back; a row from an older server shows none.
-            progress: serde_json::from_value(row.progress).unwrap_or_default(),
+            progress: row.stored_progress(),
             id: row.id,
             skill: row.skill,
             state: row.state,

@@ -101,8 +101,7 @@ pub async fn demo_count(h: &Harness, id: &str) -> usize {
 }
 
 /// Creates a skill and uploads a shipped demonstration set; returns the skill id.
-pub async fn skill_with_demos(client: &reqwest::Client, base: &str, file: &str) -> String {
-    let quill = quill_client::Client::with_http(base, client.clone());
+pub async fn skill_with_demos(quill: &quill_client::Client, file: &str) -> String {
     let skill = quill
         .create_skill(&quill_wire::api::CreateSkill {
             name: "永".into(),
@@ -117,12 +116,10 @@ pub async fn skill_with_demos(client: &reqwest::Client, base: &str, file: &str) 
 
 /// Polls a job until it ends (or panics after `limit`).
 pub async fn wait_for_job(
-    client: &reqwest::Client,
-    base: &str,
+    quill: &quill_client::Client,
     job: &str,
     limit: Duration,
 ) -> quill_wire::api::Job {
-    let quill = quill_client::Client::with_http(base, client.clone());
     quill
         .wait_for_job(job, limit)
         .await

@@ -40,9 +40,10 @@ async fn a_job_interrupted_by_sigkill_runs_again_after_restart() {
     let port = crate::common::free_port();
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
+    let quill = quill_client::Client::with_http(base.clone(), client.clone());
     let mut server = spawn(&dir, port);
     wait_healthy(&client, &base).await;
-    let id = skill_with_demos(&client, &base, "u6c38_n7.json").await;
+    let id = skill_with_demos(&quill, "u6c38_n7.json").await;
     // Slow enough to be caught running.
     let (status, job) = post(
         &client,
@@ -70,7 +71,7 @@ async fn a_job_interrupted_by_sigkill_runs_again_after_restart() {
     wait_healthy(&client, &base).await;
     let demos = quill.demos(&id).await.unwrap();
     assert_eq!(demos.len(), 7, "every acknowledged demo is still there");
-    let done = wait_for_job(&client, &base, &job, Duration::from_secs(300)).await;
+    let done = wait_for_job(&quill, &job, Duration::from_secs(300)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(
         done.attempts, 2,

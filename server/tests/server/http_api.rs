@@ -18,7 +18,7 @@ use reqwest::Method;
 async fn upload_learn_follow_fetch_and_roll_out() {
     let h = Harness::start("flow").await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n3.json").await;
     let demos = h.quill.demos(&id).await.unwrap();
     assert_eq!(demos.len(), 3);
     assert_eq!(demos[0].strokes, 5);
@@ -64,7 +64,7 @@ async fn upload_learn_follow_fetch_and_roll_out() {
         }
     }
     assert!(text.contains("\"state\":\"succeeded\""), "events: {text}");
-    let done = wait_for_job(c, &h.base, &job.id, Duration::from_secs(10)).await;
+    let done = wait_for_job(&h.quill, &job.id, Duration::from_secs(10)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(done.attempts, 1);
 
@@ -401,13 +401,13 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
     };
     let h = Harness::with_config(Some(dir), config).await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u6c38_n7.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n7.json").await;
     // Slow on purpose: BIC over 1..=10 with many restarts.
     let slow = r#"{"components": "auto", "restarts": 20, "tolerance_abs": 0}"#;
     let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
     assert_eq!(status, 202);
     let job_id = &crate::common::typed::<quill_wire::api::Job>(&job).id;
-    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
+    let done = wait_for_job(&h.quill, job_id, Duration::from_secs(30)).await;
     assert_eq!(done.state, JobState::Failed);
     assert!(
         done.error.as_deref().unwrap().contains("time limit"),
@@ -425,7 +425,7 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
 
     let h = Harness::start("cancel2").await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u6c38_n7.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n7.json").await;
     let (_, running) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
     let (_, queued) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), slow).await;
     let running = crate::common::typed::<quill_wire::api::Job>(&running).id;
@@ -449,8 +449,8 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
         .await
         .unwrap();
     assert_eq!(r.status().as_u16(), 202);
-    let a = wait_for_job(c, &h.base, &running, Duration::from_secs(30)).await;
-    let b = wait_for_job(c, &h.base, &queued, Duration::from_secs(5)).await;
+    let a = wait_for_job(&h.quill, &running, Duration::from_secs(30)).await;
+    let b = wait_for_job(&h.quill, &queued, Duration::from_secs(5)).await;
     assert_eq!(a.state, JobState::Cancelled, "{a:?}");
     assert_eq!(b.state, JobState::Cancelled, "{b:?}");
     assert_eq!(b.attempts, 0, "a job cancelled in the queue never ran");
@@ -461,7 +461,7 @@ async fn jobs_can_be_cancelled_and_are_stopped_at_the_time_limit() {
 async fn deleting_a_skill_removes_its_demos_jobs_and_models() {
     let h = Harness::start("delete").await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let job = h.api.learn(&id, "{}").await.id;
     let demos = h.quill.demos(&id).await.unwrap();
     let first = &demos[0].id;
@@ -502,9 +502,9 @@ async fn everything_survives_a_graceful_restart() {
     let dir = TempDir::new("restart");
     let config = crate::common::config(&dir);
     let h = Harness::with_config(None, config.clone()).await;
-    let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let job = submit_job(&h, &id, "{}").await;
-    wait_for_job(&h.client, &h.base, &job, Duration::from_secs(30)).await;
+    wait_for_job(&h.quill, &job, Duration::from_secs(30)).await;
     h.stop().await;
     let h = Harness::with_config(Some(dir), config).await;
     let (status, skill) = get(&h.client, &h.url(&format!("/v1/skills/{id}"))).await;
@@ -605,7 +605,7 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
     let dir = TempDir::new("requeue");
     let config = crate::common::config(&dir);
     let h = Harness::with_config(None, config.clone()).await;
-    let id = skill_with_demos(&h.client, &h.base, "u6c38_n7.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n7.json").await;
     let job = submit_job(&h, &id, r#"{"components": "auto", "restarts": 4}"#).await;
     for _ in 0..500 {
         if h.quill.job(&job).await.unwrap().state == JobState::Running {
@@ -615,7 +615,7 @@ async fn a_graceful_stop_hands_a_running_job_back_to_the_queue() {
     }
     h.stop().await;
     let h = Harness::with_config(Some(dir), config).await;
-    let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(120)).await;
+    let done = wait_for_job(&h.quill, &job, Duration::from_secs(120)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(
         done.attempts, 2,
@@ -634,11 +634,11 @@ async fn a_server_without_the_viewer_says_how_to_get_recordings() {
     };
     let h = Harness::with_config(Some(dir), config).await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n3.json").await;
     let (status, job) = post(c, &h.url(&format!("/v1/skills/{id}/jobs")), "{}").await;
     assert_eq!(status, 202, "{job}");
     let job_id = &crate::common::typed::<quill_wire::api::Job>(&job).id;
-    let done = wait_for_job(c, &h.base, job_id, Duration::from_secs(30)).await;
+    let done = wait_for_job(&h.quill, job_id, Duration::from_secs(30)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     // The skill is there; only its recording cannot be made here, and the answer says why
     // and what to do.

@@ -132,7 +132,7 @@ async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
         r#"{"selection": "all", "align": "normalize", "components": 3, "dmp": {"basis": 30}}"#,
     )
     .await;
-    let done = wait_for_job(&h.client, &h.base, &job, Duration::from_secs(300)).await;
+    let done = wait_for_job(&h.quill, &job, Duration::from_secs(300)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     let model = lfd::Skill::from_json(&h.quill.model(&id).await.unwrap()).unwrap();
     assert_eq!(model.strokes.len(), 10);
@@ -143,7 +143,7 @@ async fn a_skill_the_server_accepted_is_learned_under_the_same_limits() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn learning_settings_are_bounded() {
     let h = Harness::start("setting-limits").await;
-    let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let jobs = h.url(&format!("/v1/skills/{id}/jobs"));
     for (overrides, setting) in [
         (r#"{"components": 65}"#, "components"),
@@ -180,7 +180,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
     })
     .await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u4eba_n7.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n7.json").await;
     let jobs = h.url(&format!("/v1/skills/{id}/jobs"));
     // Slow enough to overlap: K chosen by BIC over 1..=6 with the generalized mixture.
     let slow = r#"{"components": "auto", "max_components": 6}"#;
@@ -234,7 +234,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     for job in &accepted {
-        let record = wait_for_job(c, &h.base, job, Duration::from_secs(1)).await;
+        let record = wait_for_job(&h.quill, job, Duration::from_secs(1)).await;
         assert_eq!(record.state, JobState::Succeeded, "{record:?}");
     }
     // With the queue drained, jobs are accepted again.
@@ -246,7 +246,7 @@ async fn jobs_run_one_per_worker_and_the_queue_is_bounded() {
 async fn rollouts_are_bounded_in_length() {
     let h = Harness::start("rollout-limits").await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let (_, job) = post(
         c,
         &h.url(&format!("/v1/skills/{id}/jobs")),
@@ -254,7 +254,7 @@ async fn rollouts_are_bounded_in_length() {
     )
     .await;
     let job = &crate::common::typed::<quill_wire::api::Job>(&job).id;
-    let record = wait_for_job(c, &h.base, job, Duration::from_secs(60)).await;
+    let record = wait_for_job(&h.quill, job, Duration::from_secs(60)).await;
     assert_eq!(record.state, JobState::Succeeded, "{record:?}");
     let rollouts = h.url(&format!("/v1/skills/{id}/rollouts"));
     assert_problem(

@@ -25,7 +25,7 @@ async fn the_whole_flow_on_postgresql_survives_a_restart() {
         return;
     };
     let h = server_on(&url, "pg-flow").await;
-    let id = skill_with_demos(&h.client, &h.base, "u4eba_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let done = h.api.learn(&id, r#"{"components": 3}"#).await;
     let job = done.id.clone();
     let (status, trajectory) = post(
@@ -60,7 +60,7 @@ async fn two_servers_share_one_queue_and_run_each_job_once() {
     };
     let a = server_on(&url, "pg-a").await;
     let b = server_on(&url, "pg-b").await;
-    let id = skill_with_demos(&a.client, &a.base, "u6c38_n3.json").await;
+    let id = skill_with_demos(&a.quill, "u6c38_n3.json").await;
     let mut jobs = Vec::new();
     for i in 0..8 {
         // Submitted through both servers.
@@ -68,7 +68,7 @@ async fn two_servers_share_one_queue_and_run_each_job_once() {
         jobs.push(submit_job(h, &id, r#"{"components": 3}"#).await);
     }
     for job in &jobs {
-        let done = wait_for_job(&a.client, &a.base, job, Duration::from_secs(120)).await;
+        let done = wait_for_job(&a.quill, job, Duration::from_secs(120)).await;
         assert_eq!(done.state, JobState::Succeeded, "{done:?}");
         assert_eq!(done.attempts, 1, "job {job} ran more than once: {done:?}");
     }

@@ -15,7 +15,7 @@ use reqwest::Method;
 /// Starts a job with `overrides` and returns its final state and the text of its events.
 async fn run_job(h: &Harness, skill: &str, overrides: &str) -> (Job, String) {
     let id = crate::common::submit_job(h, skill, overrides).await;
-    let done = wait_for_job(&h.client, &h.base, &id, Duration::from_secs(60)).await;
+    let done = wait_for_job(&h.quill, &id, Duration::from_secs(60)).await;
     // The events of an ended job: its final state, with what the job's record keeps.
     let events = h.send(Method::GET, &format!("/v1/jobs/{id}/events")).await;
     let mut stream = events.bytes_stream();
@@ -40,7 +40,7 @@ fn selection_of(job: &Job) -> lfd::Selection {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_mixed_set_is_learned_from_its_larger_motion() {
     let h = Harness::start("selection").await;
-    let skill = skill_with_demos(&h.client, &h.base, "lasa_multi_models_2.json").await;
+    let skill = skill_with_demos(&h.quill, "lasa_multi_models_2.json").await;
     let (done, events) = run_job(&h, &skill, "{}").await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     let selection = selection_of(&done);

@@ -117,7 +117,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     }
     assert_eq!(alive.len(), 1, "{alive:?}");
 
-    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n3.json").await;
     let progress = session
         .declare_subscriber("quill/jobs/*/progress")
         .await
@@ -203,7 +203,7 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
 async fn a_burst_of_rollouts_reaches_the_robot_whole() {
     let (h, session) = server_on_zenoh("zenoh-burst").await;
     let c = &h.client;
-    let id = skill_with_demos(c, &h.base, "u6c38_n3.json").await;
+    let id = skill_with_demos(&h.quill, "u6c38_n3.json").await;
     h.api.learn(&id, r#"{"components": 3}"#).await;
     let (robot, rollouts) = rollout_subscribers(&session, &id).await;
     tokio::time::sleep(Duration::from_millis(1000)).await;
