@@ -11,22 +11,24 @@ pub async fn post(client: &reqwest::Client, url: &str, body: &str) -> (u16, serd
         .send()
         .await
         .expect("request");
-    let status = response.status().as_u16();
-    let text = response.text().await.expect("body");
-    (
-        status,
-        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-    )
+    answer(response).await.expect("body")
 }
 
+/// GETs, returning status and body.
 pub async fn get(client: &reqwest::Client, url: &str) -> (u16, serde_json::Value) {
     let response = client.get(url).send().await.expect("request");
+    answer(response).await.expect("body")
+}
+
+/// A response's status and its body, parsed as JSON when it is JSON, otherwise kept as a
+/// string.
+pub async fn answer(
+    response: reqwest::Response,
+) -> Result<(u16, serde_json::Value), reqwest::Error> {
     let status = response.status().as_u16();
-    let text = response.text().await.expect("body");
-    (
-        status,
-        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-    )
+    let text = response.text().await?;
+    let body = serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text));
+    Ok((status, body))
 }
 
 /// A response body read as the API type `T` it must be.

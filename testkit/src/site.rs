@@ -53,13 +53,7 @@ impl Api {
                 .header("content-type", "application/json")
                 .body(body.to_string());
         }
-        let response = request.send().await?;
-        let status = response.status().as_u16();
-        let text = response.text().await?;
-        Ok((
-            status,
-            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-        ))
+        crate::http::answer(request.send().await?).await
     }
 
     pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
