@@ -23,13 +23,44 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
     dir
 }
 
-/// The skill a successful `learn` wrote on standard output.
-fn skill_on_stdout(output: &std::process::Output) -> lfd::Skill {
+/// Fails the test with what the run said unless it succeeded.
+fn assert_succeeded(output: &std::process::Output) {
     assert!(
         output.status.success(),
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+}
+
+/// Runs `quill learn` on the shipped `set` with `options` into `dir/skill.json`, which it
+/// must write; that path, and what the run printed.
+fn learn_into(
+    dir: &std::path::Path,
+    set: &str,
+    options: &[&str],
+) -> (std::path::PathBuf, std::process::Output) {
+    let skill_path = dir.join("skill.json");
+    let output = bin()
+        .args(["learn", &data(set)])
+        .args(options)
+        .arg("--out")
+        .arg(&skill_path)
+        .output()
+        .expect("runs");
+    assert_succeeded(&output);
+    (skill_path, output)
+}
+
+/// What a run that must fail said on standard error.
+fn refusal(command: &mut Command) -> String {
+    let output = command.output().expect("runs");
+    assert!(!output.status.success(), "{command:?} succeeded");
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// The skill a successful `learn` wrote on standard output.
+fn skill_on_stdout(output: &std::process::Output) -> lfd::Skill {
+    assert_succeeded(output);
     lfd::Skill::from_json(&String::from_utf8_lossy(&output.stdout)).expect("a skill on stdout")
 }
 
@@ -42,11 +73,7 @@ fn rollout_on_stdout(skill: &std::path::Path, options: &[&str]) -> serde_json::V
         .args(options)
         .output()
         .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_succeeded(&output);
     serde_json::from_slice(&output.stdout).expect("a trajectory on stdout")
 }
 
@@ -139,9 +166,7 @@ fn bad_input_fails_with_one_line_naming_the_sample() {
                       {"strokes": [{"t": [0,1,2,2,4,5,6,7], "p": [[0,0],[1,0],[2,0],[3,0],[4,0],[5,0],[6,0],[7,0]]}]}]}"#,
     )
     .expect("write");
-    let output = bin().args(["learn"]).arg(&bad).output().expect("runs");
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = refusal(bin().args(["learn"]).arg(&bad));
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("demos[1].strokes[0].t[3]"), "{stderr}");
 
@@ -149,33 +174,22 @@ fn bad_input_fails_with_one_line_naming_the_sample() {
         vec!["learn", "/nonexistent/demos.json"],
         vec!["learn", "--components", "zero", "x.json"],
     ] {
-        let output = bin().args(&args).output().expect("runs");
-        assert!(!output.status.success(), "{args:?}");
+        refusal(bin().args(&args));
     }
-    let output = bin()
-        .args([
-            "learn",
-            &data("u4eba_n3.json"),
-            "--config",
-            r#"{"time_stretch": -3}"#,
-        ])
-        .output()
-        .expect("runs");
-    assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("time_stretch"));
+    let stderr = refusal(bin().args([
+        "learn",
+        &data("u4eba_n3.json"),
+        "--config",
+        r#"{"time_stretch": -3}"#,
+    ]));
+    assert!(stderr.contains("time_stretch"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn learns_what_the_library_learns_and_rolls_it_out() {
     let dir = temp_dir("rollout");
-    let skill_path = dir.join("skill.json");
-    let status = bin()
-        .args(["learn", &data("u4eba_n3.json"), "-q", "--out"])
-        .arg(&skill_path)
-        .status()
-        .expect("runs");
-    assert!(status.success());
+    let (skill_path, _) = learn_into(&dir, "u4eba_n3.json", &["-q"]);
     let written = lfd::Skill::from_json(&std::fs::read_to_string(&skill_path).expect("written"))
         .expect("a skill");
     let set =
@@ -201,12 +215,7 @@ fn learns_what_the_library_learns_and_rolls_it_out() {
     assert_eq!(trajectory["t"], serde_json::json!(expected.t));
     assert_eq!(trajectory["p"], serde_json::json!(expected.p));
 
-    let output = bin()
-        .args(["rollout", "/nonexistent/skill.json"])
-        .output()
-        .expect("runs");
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = refusal(bin().args(["rollout", "/nonexistent/skill.json"]));
     assert!(
         stderr.starts_with("quill: ") && stderr.contains("/nonexistent/skill.json"),
         "{stderr}"
@@ -214,21 +223,14 @@ fn learns_what_the_library_learns_and_rolls_it_out() {
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
 
     // The lean binary has the offline commands only.
-    let output = bin().args(["serve"]).output().expect("runs");
-    assert!(!output.status.success());
+    refusal(bin().args(["serve"]));
     let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
     let dir = temp_dir("summary");
-    let skill_path = dir.join("skill.json");
-    let output = bin()
-        .args(["learn", &data("u6c38_n3.json"), "--out"])
-        .arg(&skill_path)
-        .output()
-        .expect("runs");
-    assert!(output.status.success());
+    let (skill_path, output) = learn_into(&dir, "u6c38_n3.json", &[]);
     assert!(output.stdout.is_empty(), "the skill went to the file");
     let stderr = String::from_utf8_lossy(&output.stderr);
     let line = stderr.lines().last().expect("a summary line");
@@ -255,14 +257,12 @@ fn learn_says_what_it_made_and_rollout_takes_negative_numbers() {
         .expect("rolls out");
     assert_eq!(trajectory["p"], serde_json::json!(expected.p));
     // A negative scale reaches the skill's own check, which says what is allowed.
-    let output = bin()
-        .args(["rollout"])
-        .arg(&skill_path)
-        .args(["--scale", "-2"])
-        .output()
-        .expect("runs");
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = refusal(
+        bin()
+            .args(["rollout"])
+            .arg(&skill_path)
+            .args(["--scale", "-2"]),
+    );
     assert!(stderr.contains("scale"), "{stderr}");
     assert!(!stderr.contains("tip:"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);

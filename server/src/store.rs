@@ -109,46 +109,27 @@ impl JobRecord {
     }
 }
 
-impl From<SkillRecord> for quill_wire::api::Skill {
-    fn from(row: SkillRecord) -> Self {
-        quill_wire::api::Skill {
-            id: row.id,
-            name: row.name,
-            glyph: row.glyph,
-            config: row.config,
-            created_at: row.created_at,
+/// `From<row>` for the API type that shows it: the fields named are moved over as they are,
+/// those given with a function are read from the row by it.
+macro_rules! shown_as {
+    ($row:ty => $api:ty { $($field:ident),* $(; $($read:ident: $by:path),*)? }) => {
+        impl From<$row> for $api {
+            fn from(row: $row) -> Self {
+                Self {
+                    $($($read: $by(&row),)*)?
+                    $($field: row.$field),*
+                }
+            }
         }
-    }
+    };
 }
 
-impl From<DemoRecord> for quill_wire::api::DemoSummary {
-    fn from(row: DemoRecord) -> Self {
-        quill_wire::api::DemoSummary {
-            id: row.id,
-            strokes: row.strokes,
-            samples: row.samples,
-            created_at: row.created_at,
-        }
-    }
-}
-
-impl From<JobRecord> for quill_wire::api::Job {
-    fn from(row: JobRecord) -> Self {
-        quill_wire::api::Job {
-            progress: row.stored_progress(),
-            id: row.id,
-            skill: row.skill,
-            state: row.state,
-            config: row.config,
-            error: row.error,
-            attempts: row.attempts,
-            created_at: row.created_at,
-            started_at: row.started_at,
-            finished_at: row.finished_at,
-            model: row.model,
-        }
-    }
-}
+shown_as!(SkillRecord => quill_wire::api::Skill { id, name, glyph, config, created_at });
+shown_as!(DemoRecord => quill_wire::api::DemoSummary { id, strokes, samples, created_at });
+shown_as!(JobRecord => quill_wire::api::Job {
+    id, skill, state, config, error, attempts, created_at, started_at, finished_at, model;
+    progress: JobRecord::stored_progress
+});
 
 impl JobRecord {
     /// Whether the job has ended.
@@ -181,6 +162,15 @@ pub struct Store {
 
 fn json(text: &str) -> serde_json::Value {
     serde_json::from_str(text).unwrap_or(serde_json::Value::Null)
+}
+
+fn demo_from_row(row: &AnyRow) -> Result<DemoRecord, sqlx::Error> {
+    Ok(DemoRecord {
+        id: row.try_get("id")?,
+        strokes: row.try_get("strokes")?,
+        samples: row.try_get("samples")?,
+        created_at: row.try_get("created_at")?,
+    })
 }
 
 fn job_from_row(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
@@ -447,17 +437,7 @@ impl Store {
             .bind(skill)
             .fetch_all(&self.pool)
             .await?;
-        Ok(rows
-            .iter()
-            .map(|r| {
-                Ok(DemoRecord {
-                    id: r.try_get("id")?,
-                    strokes: r.try_get("strokes")?,
-                    samples: r.try_get("samples")?,
-                    created_at: r.try_get("created_at")?,
-                })
-            })
-            .collect::<Result<_, sqlx::Error>>()?)
+        Ok(rows.iter().map(demo_from_row).collect::<Result<_, _>>()?)
     }
 
     /// The demonstration bodies of a skill, in upload order.

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// What `POST /v1/skills/{id}/demos` takes: a set `{"demos": [...]}` or one demonstration
+/// What `POST /v1/skills/{id}/demos` takes, and what a file holds (`data/*.json`): a set `{"demos": [...]}` or one demonstration
 /// `{"strokes": [...]}`, told apart by its keys in one parse (so that an error names its
 /// place in either shape). `demos` wins when both are given.
 #[derive(Debug, Default, Serialize, Deserialize)]
@@ -32,22 +32,6 @@ pub struct Upload {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub strokes: Option<Vec<StrokeUpload>>,
-}
-
-/// A demonstration set as a file holds it (`data/*.json`): `{"demos": [...]}`.
-#[derive(Debug, Default, Serialize, Deserialize)]
-pub struct DemoSetUpload {
-    /// The skill's name.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    /// The positions' units.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub units: Option<String>,
-    /// The sample rate (Hz) of the demos recorded without time stamps.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rate_hz: Option<f64>,
-    /// The demonstrations.
-    pub demos: Vec<DemoUpload>,
 }
 
 /// One demonstration: `{"strokes": [...]}`.

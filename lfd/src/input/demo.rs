@@ -2,7 +2,7 @@
 //! validated once, so that everything downstream can rely on finite, strictly increasing time
 //! and positions of one fixed dimension.
 
-use quill_wire::demo::{DemoSetUpload, DemoUpload, Positions, StrokeUpload, Upload};
+use quill_wire::demo::{DemoUpload, Positions, StrokeUpload, Upload};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DemoError;
@@ -25,6 +25,81 @@ pub const MAX_STROKE_DURATION_S: f64 = 3600.0;
 /// The shortest step between consecutive time stamps, s: one sample at the highest rate
 /// accepted (`rate_hz` ≤ 10⁶).
 pub const MIN_TIME_STEP_S: f64 = 1e-6;
+
+/// A bound a recorded value must keep, and what its [`DemoError::OutOfRange`] says of it.
+struct Bound {
+    what: &'static str,
+    relation: &'static str,
+    limit: f64,
+    unit: &'static str,
+    hint: &'static str,
+}
+
+impl Bound {
+    /// A finite value within the bound; the location is written only for an error, since
+    /// this runs once per sample.
+    #[inline]
+    fn check(&self, value: f64, location: impl FnOnce() -> String) -> Result<(), DemoError> {
+        if !value.is_finite() {
+            return Err(DemoError::NonFinite {
+                location: location(),
+                value: value.to_string(),
+            });
+        }
+        if value.abs() > self.limit {
+            return Err(self.error(location(), value));
+        }
+        Ok(())
+    }
+
+    fn error(&self, location: String, value: f64) -> DemoError {
+        DemoError::OutOfRange {
+            location,
+            what: self.what,
+            value,
+            relation: self.relation,
+            limit: self.limit,
+            unit: self.unit,
+            hint: self.hint,
+        }
+    }
+}
+
+/// The bound on a time.
+const TIME: Bound = Bound {
+    what: "time",
+    relation: "beyond ±",
+    limit: MAX_TIME_S,
+    unit: "s",
+    hint: "times are in seconds (Unix time stamps fit)",
+};
+
+/// The bound on a time step.
+const TIME_STEP: Bound = Bound {
+    what: "time step",
+    relation: "below ",
+    limit: MIN_TIME_STEP_S,
+    unit: "s",
+    hint: "samples must be at least a microsecond apart (times are in seconds)",
+};
+
+/// The bound on a stroke duration.
+const STROKE_DURATION: Bound = Bound {
+    what: "stroke duration",
+    relation: "beyond ±",
+    limit: MAX_STROKE_DURATION_S,
+    unit: "s",
+    hint: "a stroke may last at most an hour (times are in seconds)",
+};
+
+/// The bound on a position.
+const POSITION: Bound = Bound {
+    what: "position",
+    relation: "beyond ±",
+    limit: MAX_POSITION_M,
+    unit: "m",
+    hint: "positions are in metres, and no robot or recording reaches farther",
+};
 
 /// Upper bounds on what one demonstration set may contain, so that no input can demand
 /// unbounded memory or time.
@@ -88,8 +163,7 @@ impl Stroke {
             p: Positions::from_rows(p.iter().map(Vec::as_slice)),
             pressure: Vec::new(),
         };
-        let mut dims = None;
-        raw.validate("strokes[0]", &mut dims, &Limits::default())
+        raw.validate("strokes[0]", &mut Reading::new(&Limits::default()))
     }
 
     /// Time stamps in seconds, strictly increasing.
@@ -172,6 +246,23 @@ impl Stroke {
     }
 }
 
+/// The two JSON readers of an upload's type, `from_json` (the default [`Limits`]) and
+/// `from_json_with_limits`, over the function that validates its wire shape.
+macro_rules! from_json_methods {
+    ($what:literal, $validate:path) => {
+        #[doc = concat!("Parses and validates ", $what, " under the default limits.")]
+        pub fn from_json(text: &str) -> Result<Self, DemoError> {
+            Self::from_json_with_limits(text, &Limits::default())
+        }
+
+        #[doc = concat!("Parses and validates ", $what, " under `limits`.")]
+        pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
+            let upload = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
+            $validate(upload, limits)
+        }
+    };
+}
+
 /// One demonstration: its strokes in order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demo {
@@ -180,17 +271,10 @@ pub struct Demo {
 }
 
 impl Demo {
-    /// Parses and validates a single demonstration, `{"strokes": [...]}`.
-    pub fn from_json(text: &str) -> Result<Self, DemoError> {
-        Self::from_json_with_limits(text, &Limits::default())
-    }
-
-    /// Like [`Demo::from_json`] with explicit limits.
-    pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: DemoUpload =
-            serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
-        raw.validate_alone(limits)
-    }
+    from_json_methods!(
+        "a single demonstration, `{\"strokes\": [...]}`",
+        DemoUpload::validate_alone
+    );
 
     /// Position dimension of the demo.
     pub fn dims(&self) -> usize {
@@ -213,24 +297,7 @@ impl Demo {
 /// Parses and validates an upload in one pass: a demonstration set `{"demos": [...]}` or one
 /// demonstration `{"strokes": [...]}`, under `limits`. What a server stores from a client.
 pub fn demos_from_json(text: &str, limits: &Limits) -> Result<Vec<Demo>, DemoError> {
-    let raw: Upload = serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
-    match (raw.demos, raw.strokes) {
-        (Some(demos), _) => DemoSetUpload {
-            name: raw.name,
-            units: raw.units,
-            rate_hz: raw.rate_hz,
-            demos,
-        }
-        .validate(limits)
-        .map(|set| set.demos),
-        (None, Some(strokes)) => DemoUpload {
-            rate_hz: raw.rate_hz,
-            strokes,
-        }
-        .validate_alone(limits)
-        .map(|d| vec![d]),
-        (None, None) => Err(DemoError::NotDemonstrations),
-    }
+    DemoSet::from_json_with_limits(text, limits).map(|set| set.demos)
 }
 
 /// A set of demonstrations of one skill: every demo has the same strokes in the same order
@@ -268,17 +335,11 @@ impl DemoSet {
         Ok(set)
     }
 
-    /// Parses and validates a demonstration set (architecture.md §1) with default limits.
-    pub fn from_json(text: &str) -> Result<Self, DemoError> {
-        Self::from_json_with_limits(text, &Limits::default())
-    }
-
-    /// Parses and validates a demonstration set with explicit limits.
-    pub fn from_json_with_limits(text: &str, limits: &Limits) -> Result<Self, DemoError> {
-        let raw: DemoSetUpload =
-            serde_json::from_str(text).map_err(|e| DemoError::from_json(text, &e))?;
-        raw.validate(limits)
-    }
+    from_json_methods!(
+        "a demonstration set (architecture.md §1), `{\"demos\": [...]}`, or one demonstration \
+         `{\"strokes\": [...]}` as a set of one,",
+        Upload::validate
+    );
 
     /// Position dimension of the set.
     pub fn dims(&self) -> usize {
@@ -301,11 +362,11 @@ impl DemoSet {
 
     /// Serializes the set (architecture.md §1, with `p` arrays).
     pub fn to_json(&self) -> String {
-        let raw = DemoSetUpload {
+        let raw = Upload {
             name: Some(self.name.clone()),
             units: Some(self.units.clone()),
-            rate_hz: None,
-            demos: self.demos.iter().map(Demo::to_raw).collect(),
+            demos: Some(self.demos.iter().map(Demo::to_raw).collect()),
+            ..Upload::default()
         };
         serde_json::to_string(&raw).unwrap_or_default()
     }
@@ -376,41 +437,49 @@ trait SetRules {
 
 trait DemoRules {
     fn validate_alone(self, limits: &Limits) -> Result<Demo, DemoError>;
-    fn validate(
-        self,
-        location: &str,
-        dims: &mut Option<usize>,
-        limits: &Limits,
-        total: &mut usize,
-    ) -> Result<Demo, DemoError>;
+    fn validate(self, location: &str, reading: &mut Reading) -> Result<Demo, DemoError>;
+}
+
+/// What a pass over one upload has read so far, and the limits it reads under.
+pub(crate) struct Reading<'a> {
+    /// The bounds of this upload.
+    pub(crate) limits: &'a Limits,
+    /// The position dimension, once the first sample has fixed it.
+    pub(crate) dims: Option<usize>,
+    /// Samples read so far in the set.
+    pub(crate) samples: usize,
+}
+
+impl<'a> Reading<'a> {
+    /// A pass that has read nothing yet.
+    pub(crate) fn new(limits: &'a Limits) -> Self {
+        Reading {
+            limits,
+            dims: None,
+            samples: 0,
+        }
+    }
 }
 
 pub(crate) trait StrokeRules {
-    fn validate(
-        self,
-        location: &str,
-        dims: &mut Option<usize>,
-        limits: &Limits,
-    ) -> Result<Stroke, DemoError>;
+    fn validate(self, location: &str, reading: &mut Reading) -> Result<Stroke, DemoError>;
 }
 
-impl SetRules for DemoSetUpload {
+impl SetRules for Upload {
+    /// A set when `demos` is given (it wins over `strokes`), else one demonstration as a set
+    /// of one.
     fn validate(self, limits: &Limits) -> Result<DemoSet, DemoError> {
-        if self.demos.is_empty() {
-            return Err(DemoError::NoDemos);
-        }
-        check_limit("demos in the set", self.demos.len(), limits.max_demos)?;
-        let mut dims = None;
-        let mut total = 0;
-        let rate = check_rate("rate_hz", self.rate_hz)?;
-        let mut demos = Vec::with_capacity(self.demos.len());
-        for (i, mut raw) in self.demos.into_iter().enumerate() {
-            let location = format!("demos[{i}]");
-            if raw.rate_hz.is_none() {
-                raw.rate_hz = rate;
-            }
-            demos.push(raw.validate(&location, &mut dims, limits, &mut total)?);
-        }
+        let demos = match (self.demos, self.strokes) {
+            (Some(uploads), _) => validate_demos(uploads, self.rate_hz, limits)?,
+            (None, Some(strokes)) => vec![
+                DemoUpload {
+                    rate_hz: self.rate_hz,
+                    strokes,
+                }
+                .validate_alone(limits)?,
+            ],
+            (None, None) => return Err(DemoError::NotDemonstrations),
+        };
         let set = DemoSet {
             name: self.name.unwrap_or_else(|| "skill".into()),
             units: self.units.unwrap_or_else(|| "m".into()),
@@ -421,21 +490,37 @@ impl SetRules for DemoSetUpload {
     }
 }
 
+/// A set's demonstrations, each located as `demos[i]`, its untimed strokes at the set's
+/// `rate_hz` unless it gives its own.
+fn validate_demos(
+    uploads: Vec<DemoUpload>,
+    rate_hz: Option<f64>,
+    limits: &Limits,
+) -> Result<Vec<Demo>, DemoError> {
+    if uploads.is_empty() {
+        return Err(DemoError::NoDemos);
+    }
+    check_limit("demos in the set", uploads.len(), limits.max_demos)?;
+    let mut reading = Reading::new(limits);
+    let rate = check_rate("rate_hz", rate_hz)?;
+    let mut demos = Vec::with_capacity(uploads.len());
+    for (i, mut raw) in uploads.into_iter().enumerate() {
+        let location = format!("demos[{i}]");
+        if raw.rate_hz.is_none() {
+            raw.rate_hz = rate;
+        }
+        demos.push(raw.validate(&location, &mut reading)?);
+    }
+    Ok(demos)
+}
+
 impl DemoRules for DemoUpload {
     /// Validates a demonstration that stands alone (not in a set), located as `demo`.
     fn validate_alone(self, limits: &Limits) -> Result<Demo, DemoError> {
-        let mut dims = None;
-        let mut total = 0;
-        self.validate("demo", &mut dims, limits, &mut total)
+        self.validate("demo", &mut Reading::new(limits))
     }
 
-    fn validate(
-        self,
-        location: &str,
-        dims: &mut Option<usize>,
-        limits: &Limits,
-        total: &mut usize,
-    ) -> Result<Demo, DemoError> {
+    fn validate(self, location: &str, reading: &mut Reading) -> Result<Demo, DemoError> {
         if self.strokes.is_empty() {
             return Err(DemoError::NoStrokes {
                 location: location.to_string(),
@@ -444,7 +529,7 @@ impl DemoRules for DemoUpload {
         check_limit(
             &format!("strokes in {location}"),
             self.strokes.len(),
-            limits.max_strokes,
+            reading.limits.max_strokes,
         )?;
         let rate = check_rate(&format!("{location}.rate_hz"), self.rate_hz)?;
         let mut strokes: Vec<Stroke> = Vec::with_capacity(self.strokes.len());
@@ -459,32 +544,31 @@ impl DemoRules for DemoUpload {
                 check_limit(
                     &format!("samples in {here}"),
                     raw.p.len(),
-                    limits.max_samples_per_stroke,
+                    reading.limits.max_samples_per_stroke,
                 )?;
                 let t0 = strokes
                     .last()
                     .map_or(0.0, |s: &Stroke| s.t[s.t.len() - 1] + 1.0 / rate);
                 raw.t = (0..raw.p.len()).map(|i| t0 + i as f64 / rate).collect();
             }
-            *total += raw.t.len();
-            check_limit("samples in the set", *total, limits.max_total_samples)?;
-            strokes.push(raw.validate(&here, dims, limits)?);
+            reading.samples += raw.t.len();
+            check_limit(
+                "samples in the set",
+                reading.samples,
+                reading.limits.max_total_samples,
+            )?;
+            strokes.push(raw.validate(&here, reading)?);
         }
         Ok(Demo { strokes })
     }
 }
 
 impl StrokeRules for StrokeUpload {
-    fn validate(
-        self,
-        location: &str,
-        dims: &mut Option<usize>,
-        limits: &Limits,
-    ) -> Result<Stroke, DemoError> {
+    fn validate(self, location: &str, reading: &mut Reading) -> Result<Stroke, DemoError> {
         check_limit(
             &format!("samples in {location}"),
             self.t.len().max(self.p.len()),
-            limits.max_samples_per_stroke,
+            reading.limits.max_samples_per_stroke,
         )?;
         if self.t.len() != self.p.len() {
             return Err(DemoError::LengthMismatch {
@@ -501,23 +585,7 @@ impl StrokeRules for StrokeUpload {
             });
         }
         for (j, &t) in self.t.iter().enumerate() {
-            if !t.is_finite() {
-                return Err(DemoError::NonFinite {
-                    location: format!("{location}.t[{j}]"),
-                    value: t.to_string(),
-                });
-            }
-            if t.abs() > MAX_TIME_S {
-                return Err(DemoError::OutOfRange {
-                    location: format!("{location}.t[{j}]"),
-                    what: "time",
-                    value: t,
-                    relation: "beyond ±",
-                    limit: MAX_TIME_S,
-                    unit: "s",
-                    hint: "times are in seconds (Unix time stamps fit)",
-                });
-            }
+            TIME.check(t, || format!("{location}.t[{j}]"))?;
             if j > 0 && t <= self.t[j - 1] {
                 return Err(DemoError::NonIncreasingTime {
                     location: format!("{location}.t[{j}]"),
@@ -526,30 +594,14 @@ impl StrokeRules for StrokeUpload {
                 });
             }
             if j > 0 && t - self.t[j - 1] < MIN_TIME_STEP_S {
-                return Err(DemoError::OutOfRange {
-                    location: format!("{location}.t[{j}]"),
-                    what: "time step",
-                    value: t - self.t[j - 1],
-                    relation: "below ",
-                    limit: MIN_TIME_STEP_S,
-                    unit: "s",
-                    hint: "samples must be at least a microsecond apart (times are in seconds)",
-                });
+                return Err(TIME_STEP.error(format!("{location}.t[{j}]"), t - self.t[j - 1]));
             }
         }
         let duration = self.t[self.t.len() - 1] - self.t[0];
         if duration > MAX_STROKE_DURATION_S {
-            return Err(DemoError::OutOfRange {
-                location: format!("{location}.t"),
-                what: "stroke duration",
-                value: duration,
-                relation: "beyond ±",
-                limit: MAX_STROKE_DURATION_S,
-                unit: "s",
-                hint: "a stroke may last at most an hour (times are in seconds)",
-            });
+            return Err(STROKE_DURATION.error(format!("{location}.t"), duration));
         }
-        let expected = match *dims {
+        let expected = match reading.dims {
             Some(d) => d,
             None => {
                 let d = self.p.rows().next().map_or(0, <[f64]>::len);
@@ -558,8 +610,8 @@ impl StrokeRules for StrokeUpload {
                         location: format!("{location}.p[0]"),
                     });
                 }
-                check_limit("position dimension", d, limits.max_dims)?;
-                *dims = Some(d);
+                check_limit("position dimension", d, reading.limits.max_dims)?;
+                reading.dims = Some(d);
                 d
             }
         };
@@ -578,23 +630,7 @@ impl StrokeRules for StrokeUpload {
                 });
             }
             for (c, &x) in point.iter().enumerate() {
-                if !x.is_finite() {
-                    return Err(DemoError::NonFinite {
-                        location: format!("{location}.p[{j}][{c}]"),
-                        value: x.to_string(),
-                    });
-                }
-                if x.abs() > MAX_POSITION_M {
-                    return Err(DemoError::OutOfRange {
-                        location: format!("{location}.p[{j}][{c}]"),
-                        what: "position",
-                        value: x,
-                        relation: "beyond ±",
-                        limit: MAX_POSITION_M,
-                        unit: "m",
-                        hint: "positions are in metres, and no robot or recording reaches farther",
-                    });
-                }
+                POSITION.check(x, || format!("{location}.p[{j}][{c}]"))?;
             }
         }
         if !self.pressure.is_empty() {
@@ -669,6 +705,11 @@ mod tests {
         let one = format!(r#"{{"strokes": [{}]}}"#, stroke_json(8, 0.0));
         let demos = demos_from_json(&one, &Limits::default()).expect("one demo");
         assert_eq!(demos, vec![Demo::from_json(&one).expect("valid")]);
+        // Wherever a set is read, one demonstration is a set of one.
+        let named = format!(r#"{{"name": "一", "strokes": [{}]}}"#, stroke_json(8, 0.0));
+        let of_one = DemoSet::from_json(&named).expect("a set of one");
+        assert_eq!((of_one.name.as_str(), of_one.demos.len()), ("一", 1));
+        assert_eq!(of_one.demos[0], Demo::from_json(&named).expect("valid"));
         assert!(matches!(
             demos_from_json(r#"{"name": "x"}"#, &Limits::default()),
             Err(DemoError::NotDemonstrations)

@@ -2,7 +2,7 @@
 //! (position columns `x,y,z` or `p0,p1,...`), one sample per row.
 
 use crate::error::DemoError;
-use crate::input::demo::{Demo, DemoSet, Limits, StrokeRules};
+use crate::input::demo::{Demo, DemoSet, Limits, Reading, StrokeRules};
 use quill_wire::demo::{Positions, StrokeUpload};
 
 // Here rather than in `demo`, so that the set's module does not import its CSV reader and
@@ -111,7 +111,7 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
     if demos.is_empty() {
         return Err(DemoError::NoDemos);
     }
-    let mut dims = None;
+    let mut reading = Reading::new(limits);
     let mut validated = Vec::with_capacity(demos.len());
     for (i, mut strokes) in demos.into_iter().enumerate() {
         strokes.sort_by_key(|(k, _)| *k);
@@ -128,7 +128,7 @@ pub(crate) fn parse(name: &str, text: &str, limits: &Limits) -> Result<DemoSet, 
         }
         let mut out = Vec::with_capacity(strokes.len());
         for (k, raw) in strokes {
-            out.push(raw.validate(&format!("demos[{i}].strokes[{k}]"), &mut dims, limits)?);
+            out.push(raw.validate(&format!("demos[{i}].strokes[{k}]"), &mut reading)?);
         }
         validated.push(Demo { strokes: out });
     }

@@ -148,20 +148,22 @@ fn explicit_start_and_goal_are_reached() {
     ));
 }
 
+/// Rollout requests a skill refuses, each with the word its error must name.
+const BAD_ROLLOUTS: [(&str, &str); 8] = [
+    (r#"{"scale": 0}"#, "scale"),
+    (r#"{"scale": -2}"#, "scale"),
+    (r#"{"duration": 1000}"#, "duration"),
+    (r#"{"dt": 0}"#, "dt"),
+    (r#"{"origin": [1, 2, 3]}"#, "origin"),
+    (r#"{"start": [[0, 0]]}"#, "start"),
+    (r#"{"goal": [null, [1], null]}"#, "goal[1]"),
+    (r#"{"dt": 0.0001, "duration": 100}"#, "samples"),
+];
+
 #[test]
 fn bad_requests_are_rejected_with_a_reason() {
     let skill = skill();
-    let cases = [
-        (r#"{"scale": 0}"#, "scale"),
-        (r#"{"scale": -2}"#, "scale"),
-        (r#"{"duration": 1000}"#, "duration"),
-        (r#"{"dt": 0}"#, "dt"),
-        (r#"{"origin": [1, 2, 3]}"#, "origin"),
-        (r#"{"start": [[0, 0]]}"#, "start"),
-        (r#"{"goal": [null, [1], null]}"#, "goal[1]"),
-        (r#"{"dt": 0.0001, "duration": 100}"#, "samples"),
-    ];
-    for (json, word) in cases {
+    for (json, word) in BAD_ROLLOUTS {
         let request: RolloutRequest = serde_json::from_str(json).expect("parses");
         let err = skill.rollout(&request).expect_err(json).to_string();
         assert!(err.contains(word), "{json}: {err}");

@@ -7,8 +7,7 @@ use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
-use super::request::body;
-use super::skills::skill_or_404;
+use super::request::{StoredSkill, body};
 
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
@@ -23,17 +22,16 @@ use quill_wire::api::{DemoIds, DemoSummary};
               (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 413, description = "Too large", body = problem::Problem), (status = 415, description = "Unsupported content type", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn add_demos(
     State(state): Shared,
-    Path(id): Path<String>,
+    StoredSkill(skill): StoredSkill,
     headers: HeaderMap,
     raw: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
-    skill_or_404(&state, &id).await?;
     let bytes = body(raw)?;
     let content_type = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok());
     let demos = state.intake.parse(content_type, &bytes)?;
-    let ids = state.intake.store_demos(&id, demos).await?;
+    let ids = state.intake.store_demos(&skill.id, demos).await?;
     Ok((StatusCode::CREATED, Json(DemoIds { demos: ids })).into_response())
 }
 
@@ -42,46 +40,48 @@ pub(crate) async fn add_demos(
     responses((status = 200, description = "OK", body = Vec<DemoSummary>), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn list_demos(
     State(state): Shared,
-    Path(id): Path<String>,
+    StoredSkill(skill): StoredSkill,
 ) -> Result<Response, ApiError> {
-    skill_or_404(&state, &id).await?;
-    let demos: Vec<DemoSummary> = (state.store.list_demos(&id).await?)
+    let demos: Vec<DemoSummary> = (state.store.list_demos(&skill.id).await?)
         .into_iter()
         .map(DemoSummary::from)
         .collect();
     Ok(Json(demos).into_response())
 }
 
+/// The path of one demonstration.
+#[derive(serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+pub(crate) struct DemoPath {
+    /// skill id
+    id: String,
+    /// demo id
+    demo: String,
+}
+
 /// A demonstration
-#[utoipa::path(get, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
-    params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
+#[utoipa::path(get, path = "/v1/skills/{id}/demos/{demo}", tag = "demos", params(DemoPath),
     responses((status = 200, description = "The stored demonstration, `{\"strokes\": [...]}`", body = Object), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn get_demo(
     State(state): Shared,
-    Path((id, demo)): Path<(String, String)>,
-) -> Result<Response, ApiError> {
-    skill_or_404(&state, &id).await?;
-    match state.store.demo_body(&id, &demo).await? {
-        Some(body) => Ok((
-            [(axum::http::header::CONTENT_TYPE, "application/json")],
-            body,
-        )
-            .into_response()),
-        None => Err(ApiError::not_found("demo of this skill", &demo)),
-    }
+    _skill: StoredSkill,
+    Path(DemoPath { id, demo }): Path<DemoPath>,
+) -> Result<impl IntoResponse, ApiError> {
+    let body = state.store.demo_body(&id, &demo).await?;
+    let body = body.ok_or_else(|| ApiError::not_found("demo of this skill", &demo))?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body))
 }
 
 /// Delete a demonstration
-#[utoipa::path(delete, path = "/v1/skills/{id}/demos/{demo}", tag = "demos",
-    params(("id" = String, Path, description = "skill id"), ("demo" = String, Path, description = "demo id")),
+#[utoipa::path(delete, path = "/v1/skills/{id}/demos/{demo}", tag = "demos", params(DemoPath),
     responses((status = 204, description = "Deleted"), (status = 404, description = "Not found", body = problem::Problem)))]
 pub(crate) async fn delete_demo(
     State(state): Shared,
-    Path((id, demo)): Path<(String, String)>,
-) -> Result<Response, ApiError> {
-    skill_or_404(&state, &id).await?;
+    _skill: StoredSkill,
+    Path(DemoPath { id, demo }): Path<DemoPath>,
+) -> Result<StatusCode, ApiError> {
     if state.store.delete_demo(&id, &demo).await? {
-        Ok(StatusCode::NO_CONTENT.into_response())
+        Ok(StatusCode::NO_CONTENT)
     } else {
         Err(ApiError::not_found("demo of this skill", &demo))
     }

@@ -6,17 +6,14 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::Json;
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{StatusCode, header};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::{self, Stream};
 use lfd::Skill;
 
-use super::request::{body, parse_json, require_json};
-use super::skills::skill_or_404;
+use super::request::{ConfigOverrides, JsonBody, StoredSkill};
 use crate::jobs::JobEvent;
 use crate::problem::{self, ApiError};
 use crate::recording::{self, RecordingError};
@@ -31,13 +28,9 @@ use crate::store::{JobRecord, JobState};
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem)))]
 pub(crate) async fn start_job(
     State(state): Shared,
-    Path(id): Path<String>,
-    headers: HeaderMap,
-    raw: Result<Bytes, BytesRejection>,
+    StoredSkill(skill): StoredSkill,
+    JsonBody(ConfigOverrides(overrides)): JsonBody<ConfigOverrides>,
 ) -> Result<Response, ApiError> {
-    require_json(&headers)?;
-    let skill = skill_or_404(&state, &id).await?;
-    let overrides: serde_json::Value = parse_json(&body(raw)?, "the job's config overrides")?;
     let base = lfd::CheckedConfig::from_stored(&skill.config).map_err(|e| {
         ApiError::new(
             StatusCode::INTERNAL_SERVER_ERROR,
@@ -47,7 +40,7 @@ pub(crate) async fn start_job(
     let config = base
         .with_overrides(&overrides)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
-    let demos = state.store.list_demos(&id).await?;
+    let demos = state.store.list_demos(&skill.id).await?;
     if demos.is_empty() {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -56,7 +49,7 @@ pub(crate) async fn start_job(
     }
     let Some(job) = state
         .store
-        .create_job(&id, &config, state.max_queued_jobs)
+        .create_job(&skill.id, &config, state.max_queued_jobs)
         .await?
     else {
         let mut response = ApiError::new(

@@ -4,7 +4,9 @@
 
 use utoipa::OpenApi;
 
-/// The OpenAPI 3.1 document of this API, generated from the handlers.
+/// The OpenAPI 3.1 document of this API, generated from the handlers. Its schemas are
+/// collected from the types the handlers' bodies and responses name (and the types those
+/// contain), so that no list here can fall out of step with them.
 #[derive(utoipa::OpenApi)]
 #[openapi(
     info(
@@ -40,32 +42,7 @@ use utoipa::OpenApi;
         super::operations::metrics,
         super::operations::openapi_json
     ),
-    modifiers(&SharedResponses),
-    components(schemas(
-        quill_wire::api::Problem,
-        quill_wire::api::CreateSkill,
-        quill_wire::api::UpdateSkill,
-        quill_wire::api::DemoIds,
-        quill_wire::rollout::RolloutRequest,
-        quill_wire::api::CreateWriting,
-        quill_wire::writing::Layout,
-        quill_wire::writing::Direction,
-        quill_wire::writing::PlacedCharacter,
-        quill_wire::api::Composed,
-        quill_wire::api::CharacterPlace,
-        quill_wire::api::WritingStatus,
-        quill_wire::api::PartStatus,
-        quill_wire::api::WritingState,
-        quill_wire::api::Skill,
-        quill_wire::api::DemoSummary,
-        quill_wire::api::Job,
-        quill_wire::api::JobProgress,
-        quill_wire::api::RobotList,
-        quill_wire::api::StopSent,
-        quill_wire::api::RobotPresence,
-        quill_wire::api::RolloutOutcome,
-        quill_wire::api::Verdict
-    ))
+    modifiers(&SharedResponses)
 )]
 pub struct ApiDoc;
 
@@ -78,6 +55,10 @@ pub struct SharedResponses;
 
 /// Operations whose body may be left out: an empty body means `{}` (all defaults).
 const OPTIONAL_BODIES: &[&str] = &["start_job", "rollout"];
+
+/// Operations that reach a robot over Zenoh by the name in their path (`RobotName`): 409
+/// when Zenoh is off on the server, 422 when the name is not a robot's.
+const TO_A_ROBOT: &[&str] = &["stop_robot", "robot_events"];
 
 /// An OpenAPI link: from an operation's response (operation id, status) to the operation
 /// that uses what it created, with that operation's parameters as runtime expressions.
@@ -294,6 +275,15 @@ fn complete_operation(operation: &mut utoipa::openapi::path::Operation, stored: 
             (413, "The request body is over the server's limit"),
             (415, "Unsupported content type"),
             (422, "Invalid content"),
+        ]);
+    }
+    if TO_A_ROBOT.contains(&id.as_str()) {
+        shared.extend([
+            (409, "Zenoh is off on this server (`--zenoh off`)"),
+            (
+                422,
+                "The robot's name is not 1 to 64 letters, digits, `-` or `_`",
+            ),
         ]);
     }
     if stored {

@@ -41,6 +41,22 @@ pub(crate) async fn ready(State(state): Shared) -> Response {
     }
 }
 
+/// The counters `/metrics` reports, with their help texts, in the order of their values.
+const COUNTERS: [(&str, &str); 6] = [
+    ("quill_http_requests_total", "HTTP requests served."),
+    ("quill_rollouts_total", "Rollouts computed."),
+    (
+        "quill_jobs_succeeded_total",
+        "Learning jobs that succeeded here.",
+    ),
+    ("quill_jobs_failed_total", "Learning jobs that failed here."),
+    (
+        "quill_jobs_cancelled_total",
+        "Learning jobs cancelled while running here.",
+    ),
+    ("quill_learn_seconds_total", "Time spent learning."),
+];
+
 /// Prometheus metrics
 #[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text format", body = String)))]
 pub(crate) async fn metrics(State(state): Shared) -> Response {
@@ -48,39 +64,15 @@ pub(crate) async fn metrics(State(state): Shared) -> Response {
     let mut text = String::new();
     let count =
         |counter: &std::sync::atomic::AtomicU64| counter.load(Ordering::Relaxed).to_string();
-    let counters = [
-        (
-            "quill_http_requests_total",
-            "HTTP requests served.",
-            count(&state.requests),
-        ),
-        (
-            "quill_rollouts_total",
-            "Rollouts computed.",
-            count(&state.rollouts),
-        ),
-        (
-            "quill_jobs_succeeded_total",
-            "Learning jobs that succeeded here.",
-            count(&m.succeeded),
-        ),
-        (
-            "quill_jobs_failed_total",
-            "Learning jobs that failed here.",
-            count(&m.failed),
-        ),
-        (
-            "quill_jobs_cancelled_total",
-            "Learning jobs cancelled while running here.",
-            count(&m.cancelled),
-        ),
-        (
-            "quill_learn_seconds_total",
-            "Time spent learning.",
-            format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
-        ),
+    let values = [
+        count(&state.requests),
+        count(&state.rollouts),
+        count(&m.succeeded),
+        count(&m.failed),
+        count(&m.cancelled),
+        format!("{:.3}", m.learn_ms.load(Ordering::Relaxed) as f64 / 1e3),
     ];
-    for (name, help, value) in counters {
+    for ((name, help), value) in COUNTERS.into_iter().zip(values) {
         text += &format!("# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}\n");
     }
     if let Ok(counts) = state.store.job_counts().await {

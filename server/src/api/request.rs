@@ -4,7 +4,10 @@ use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::http::{HeaderMap, StatusCode, header};
 
+use crate::bus::Bus;
 use crate::problem::ApiError;
+use crate::state::AppState;
+use crate::store::SkillRecord;
 
 pub(crate) fn body(result: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
     result.map_err(|e| {
@@ -77,6 +80,16 @@ impl RequestBody for quill_wire::rollout::RolloutRequest {
     const WHAT: &'static str = "the rollout request";
 }
 
+/// A job's learning settings over its skill's: any fields of `LearnConfig`, checked when
+/// merged.
+#[derive(serde::Deserialize)]
+#[serde(transparent)]
+pub(crate) struct ConfigOverrides(pub serde_json::Value);
+
+impl RequestBody for ConfigOverrides {
+    const WHAT: &'static str = "the job's config overrides";
+}
+
 impl RequestBody for quill_wire::api::CreateWriting {
     const WHAT: &'static str = "the writing request";
 }
@@ -128,4 +141,44 @@ pub(crate) fn check_robot_field(robot: Option<&str>) -> Result<(), ApiError> {
         )),
         _ => Ok(()),
     }
+}
+
+/// The skill that the path's `{id}` names, read from the store; a 404 when there is none.
+pub(crate) struct StoredSkill(pub SkillRecord);
+
+impl axum::extract::FromRequestParts<std::sync::Arc<AppState>> for StoredSkill {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &std::sync::Arc<AppState>,
+    ) -> Result<Self, ApiError> {
+        let axum::extract::Path(params) = axum::extract::Path::<
+            std::collections::HashMap<String, String>,
+        >::from_request_parts(parts, state)
+        .await
+        .map_err(|e| ApiError::bad_request(e.to_string()))?;
+        let id = params
+            .get("id")
+            .ok_or_else(|| ApiError::bad_request("the path names no skill"))?;
+        Ok(StoredSkill(ApiError::found(
+            state.store.get_skill(id).await?,
+            "skill",
+            id,
+        )?))
+    }
+}
+
+/// The Zenoh session, or a 409 saying what cannot be done without it: 409, not 503, since
+/// the server was started so (a conflict with its state), which no retry mends.
+pub(crate) fn bus_or_conflict<'a>(
+    state: &'a AppState,
+    without_it: &str,
+) -> Result<&'a std::sync::Arc<Bus>, ApiError> {
+    state.bus.get().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            format!("Zenoh is off on this server (`--zenoh off`), so {without_it}"),
+        )
+    })
 }

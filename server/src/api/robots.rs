@@ -8,7 +8,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use serde::Deserialize;
 
-use super::request::RobotName;
+use super::request::{RobotName, bus_or_conflict};
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
@@ -93,21 +93,12 @@ pub(crate) async fn get_rollout_outcome(
 /// Stop a robot
 #[utoipa::path(post, path = "/v1/robots/{robot}/stop", tag = "robots", params(("robot" = String, Path, description = "robot name")),
     responses((status = 202, description = "The stop was published; the bridge holds position and reports `stopped` on the robot's status", body = StopSent),
-              (status = 409, description = "Zenoh is off on this server (`--zenoh off`)", body = problem::Problem),
-              (status = 422, description = "Invalid content", body = problem::Problem),
-              (status = 503, description = "Unavailable", body = problem::Problem)))]
+              (status = 503, description = "The stop could not be published on Zenoh", body = problem::Problem)))]
 pub(crate) async fn stop_robot(
     State(state): Shared,
     RobotName(robot): RobotName,
 ) -> Result<(StatusCode, Json<StopSent>), ApiError> {
-    let bus = state.bus.get().ok_or_else(|| {
-        // 409, not 503: the server was started so (a conflict with its state), which no
-        // retry mends.
-        ApiError::new(
-            StatusCode::CONFLICT,
-            "Zenoh is off on this server (`--zenoh off`), so it cannot reach any robot",
-        )
-    })?;
+    let bus = bus_or_conflict(&state, "it cannot reach any robot")?;
     bus.publish_stop(&robot).await.map_err(|e| {
         ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,
@@ -124,10 +115,7 @@ pub(crate) async fn stop_robot(
 /// /v1/robots/{robot}` says), then every `status` event of its bridge and every `pen` sample
 /// as they come over Zenoh, JSON each; the stream stays open until the client leaves.
 #[utoipa::path(get, path = "/v1/robots/{robot}/events", tag = "robots", params(("robot" = String, Path, description = "robot name")),
-    responses((status = 200, description = "Server-sent events: `presence` (the robot as `GET /v1/robots/{robot}` gives it, or null), then `status` (the bridge's status events) and `pen` (`{stamp, xy, height_m, down}`) as they arrive; `lagged` (`{missed}`) when the client fell behind and events were dropped for it", content_type = "text/event-stream", body = String),
-              (status = 409, description = "Zenoh is off on this server (`--zenoh off`)", body = problem::Problem),
-              (status = 422, description = "Invalid content", body = problem::Problem),
-              (status = 503, description = "Unavailable", body = problem::Problem)))]
+    responses((status = 200, description = "Server-sent events: `presence` (the robot as `GET /v1/robots/{robot}` gives it, or null), then `status` (the bridge's status events) and `pen` (`{stamp, xy, height_m, down}`) as they arrive; `lagged` (`{missed}`) when the client fell behind and events were dropped for it", content_type = "text/event-stream", body = String)))]
 pub(crate) async fn robot_events(
     State(state): Shared,
     RobotName(robot): RobotName,
@@ -139,12 +127,7 @@ pub(crate) async fn robot_events(
 > {
     use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
     use tokio::sync::broadcast::error::RecvError;
-    if state.bus.get().is_none() {
-        return Err(ApiError::new(
-            StatusCode::CONFLICT,
-            "Zenoh is off on this server (`--zenoh off`), so it hears no robot",
-        ));
-    }
+    bus_or_conflict(&state, "it hears no robot")?;
     // Subscribed before the presence is read, so that nothing falls between the two.
     let receiver = state.robots.subscribe();
     let presence = serde_json::to_string(&state.robots.get(&robot)).unwrap_or_default();

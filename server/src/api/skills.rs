@@ -11,11 +11,10 @@ use lfd::Skill;
 use quill_wire::rollout::RolloutRequest;
 use serde::Deserialize;
 
-use super::request::{JsonBody, check_robot_field};
+use super::request::{JsonBody, StoredSkill, bus_or_conflict, check_robot_field};
 use crate::problem::{self, ApiError};
 use crate::state::AppState;
 use crate::state::Shared;
-use crate::store::SkillRecord;
 use quill_wire::api::{self, CreateSkill, UpdateSkill};
 
 /// Create a skill
@@ -89,18 +88,11 @@ pub(crate) async fn list_skills(
     Ok(Json(skills.into_iter().map(api::Skill::from).collect::<Vec<_>>()).into_response())
 }
 
-pub(crate) async fn skill_or_404(state: &AppState, id: &str) -> Result<SkillRecord, ApiError> {
-    ApiError::found(state.store.get_skill(id).await?, "skill", id)
-}
-
 /// A skill
 #[utoipa::path(get, path = "/v1/skills/{id}", tag = "skills", params(("id" = String, Path, description = "skill id")),
     responses((status = 200, description = "OK", body = api::Skill), (status = 404, description = "Not found", body = problem::Problem)))]
-pub(crate) async fn get_skill(
-    State(state): Shared,
-    Path(id): Path<String>,
-) -> Result<Response, ApiError> {
-    Ok(Json(api::Skill::from(skill_or_404(&state, &id).await?)).into_response())
+pub(crate) async fn get_skill(StoredSkill(skill): StoredSkill) -> Json<api::Skill> {
+    Json(api::Skill::from(skill))
 }
 
 /// Set the glyph a skill writes
@@ -148,9 +140,9 @@ pub(crate) async fn delete_skill(
               (status = 409, description = "The skill has no learned model yet", body = problem::Problem)))]
 pub(crate) async fn get_model(
     State(state): Shared,
-    Path(id): Path<String>,
+    StoredSkill(skill): StoredSkill,
 ) -> Result<Response, ApiError> {
-    skill_or_404(&state, &id).await?;
+    let id = skill.id;
     // 409 like a rollout of such a skill: the skill exists, its state does not allow this yet.
     let model = state.store.latest_model(&id).await?.ok_or_else(|| {
         ApiError::new(
@@ -180,19 +172,18 @@ pub(crate) async fn get_model(
               (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn rollout(
     State(state): Shared,
-    Path(id): Path<String>,
+    StoredSkill(stored): StoredSkill,
     JsonBody(request): JsonBody<RolloutRequest>,
 ) -> Result<Response, ApiError> {
     check_robot_field(request.robot.as_deref())?;
-    skill_or_404(&state, &id).await?;
+    let id = stored.id;
     // Before any work: a rollout for a robot that no bus can reach is not computed (nor
     // counted) at all.
-    if request.robot.is_some() && state.bus.get().is_none() {
-        // 409, not 503: the server was started so, which no retry mends.
-        return Err(ApiError::new(
-            StatusCode::CONFLICT,
-            "Zenoh is off on this server (`--zenoh off`), so the rollout cannot reach a robot; leave `robot` out for the trajectory alone",
-        ));
+    if request.robot.is_some() {
+        bus_or_conflict(
+            &state,
+            "the rollout cannot reach a robot; leave `robot` out for the trajectory alone",
+        )?;
     }
     let skill = latest_skill(&state, &id).await?;
     // A rollout is a millisecond of arithmetic (bounded by MAX_ROLLOUT_SAMPLES): cheaper on

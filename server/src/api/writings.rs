@@ -18,7 +18,7 @@ use quill_wire::api::{
 };
 use quill_wire::{CharacterBox, WritingPart};
 
-use super::request::{JsonBody, check_robot_field};
+use super::request::{JsonBody, bus_or_conflict, check_robot_field};
 use super::skills::latest_skill;
 use crate::problem::{self, ApiError};
 use crate::robots::{RolloutOutcome, Verdict};
@@ -130,11 +130,11 @@ pub(crate) async fn create_writing(
         )));
     }
     check_robot_field(request.robot.as_deref())?;
-    if request.robot.is_some() && state.bus.get().is_none() {
-        return Err(ApiError::new(
-            StatusCode::CONFLICT,
-            "Zenoh is off on this server (`--zenoh off`), so the writing cannot reach a robot; leave `robot` out for the trajectories alone",
-        ));
+    if request.robot.is_some() {
+        bus_or_conflict(
+            &state,
+            "the writing cannot reach a robot; leave `robot` out for the trajectories alone",
+        )?;
     }
     let skills = skills_for(&state, &request.text, &request.skills).await?;
     let timing = Timing {

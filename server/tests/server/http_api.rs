@@ -24,9 +24,10 @@ async fn upload_learn_follow_fetch_and_roll_out() {
     assert_eq!(demos[0].strokes, 5);
     // One stored demo comes back as uploaded: the first demo of the file, stroke by stroke.
     let stored = h.quill.demo(&id, &demos[0].id).await.unwrap();
-    let file: quill_wire::demo::DemoSetUpload =
+    let file: quill_wire::demo::Upload =
         serde_json::from_str(&crate::common::data("u6c38_n3.json")).unwrap();
-    let uploaded = &file.demos[0].strokes;
+    let file_demos = file.demos.expect("a set");
+    let uploaded = &file_demos[0].strokes;
     assert_eq!(stored.strokes.len(), 5);
     assert_eq!(stored.strokes[2].t, uploaded[2].t);
     assert_eq!(stored.strokes[2].p, uploaded[2].p);

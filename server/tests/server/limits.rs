@@ -6,6 +6,7 @@
 use crate::common::problem_of;
 use quill_wire::JobState;
 
+use serde_json::json;
 use std::time::{Duration, Instant};
 
 use crate::common::{
@@ -146,15 +147,15 @@ async fn learning_settings_are_bounded() {
     let id = skill_with_demos(&h.quill, "u4eba_n3.json").await;
     let jobs = h.url(&format!("/v1/skills/{id}/jobs"));
     for (overrides, setting) in [
-        (r#"{"components": 65}"#, "components"),
-        (r#"{"components": 0}"#, "components"),
-        (r#"{"max_components": 65}"#, "max_components"),
-        (r#"{"iterations": 10001}"#, "iterations"),
-        (r#"{"restarts": 101}"#, "restarts"),
-        (r#"{"gmr_dt": 0.00001}"#, "gmr_dt"),
-        (r#"{"dmp": {"basis": 100000}}"#, "basis"),
+        (json!({"components": 65}), "components"),
+        (json!({"components": 0}), "components"),
+        (json!({"max_components": 65}), "max_components"),
+        (json!({"iterations": 10001}), "iterations"),
+        (json!({"restarts": 101}), "restarts"),
+        (json!({"gmr_dt": 0.00001}), "gmr_dt"),
+        (json!({"dmp": {"basis": 100000}}), "basis"),
     ] {
-        let (status, body) = post(&h.client, &jobs, overrides).await;
+        let (status, body) = post(&h.client, &jobs, &overrides.to_string()).await;
         assert_eq!(status, 422, "{overrides}: {body}");
         assert!(
             problem_of(&body).detail.contains(setting),

@@ -171,9 +171,9 @@ async fn rollouts_models_demos_progress_and_liveliness_over_zenoh() {
     assert_eq!(skill.strokes.len(), 5);
 
     // Uploading a demonstration through the demos queryable.
-    let set: quill_wire::demo::DemoSetUpload =
+    let set: quill_wire::demo::Upload =
         serde_json::from_str(&crate::common::data("u6c38_n3.json")).unwrap();
-    let one = serde_json::to_string(&set.demos[0]).unwrap();
+    let one = serde_json::to_string(&set.demos.expect("a set")[0]).unwrap();
     let answer = query(&session, format!("quill/skills/{id}/demos"), Some(&one))
         .await
         .expect("accepted");
