@@ -161,6 +161,10 @@ pub enum Rejection {
     /// another part of its writing) failed a check.
     #[error("writing: {0}")]
     Writing(String),
+    /// The rest of the running plan cannot be replaced now (the plan has not reached the
+    /// paper, or ends before the switch, or the switch came too late).
+    #[error("adjust: {0}")]
+    Adjust(String),
 }
 
 /// The bridge (or simulator, or teacher) could not run.

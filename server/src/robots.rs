@@ -30,8 +30,12 @@ fn apply(outcome: &mut RolloutOutcome, event: &StatusEvent, now_ms: i64) {
             outcome.verdict = Verdict::Rejected;
             outcome.reason.clone_from(&event.reason);
         }
-        // Executing or ended: it was accepted, whether or not that event was heard.
-        BridgeState::Executing | BridgeState::Done => {
+        // Executing (its rest replaced, or a replacement refused, it still runs) or ended: it
+        // was accepted, whether or not that event was heard.
+        BridgeState::Executing
+        | BridgeState::Done
+        | BridgeState::Adjusted
+        | BridgeState::AdjustRefused => {
             if outcome.verdict != Verdict::Rejected {
                 outcome.verdict = Verdict::Accepted;
             }

@@ -114,6 +114,8 @@ pub enum RobotTopic {
     Pen,
     /// Stop requests.
     Stop,
+    /// The paper's pose in the robot's base frame, from a tracker ([`crate::PlanePose`]).
+    Plane,
 }
 
 impl RobotTopic {
@@ -126,6 +128,7 @@ impl RobotTopic {
             RobotTopic::Status => "status",
             RobotTopic::Pen => "pen",
             RobotTopic::Stop => "stop",
+            RobotTopic::Plane => "plane",
         }
     }
 
@@ -137,6 +140,7 @@ impl RobotTopic {
             RobotTopic::Status,
             RobotTopic::Pen,
             RobotTopic::Stop,
+            RobotTopic::Plane,
         ]
         .into_iter()
         .find(|t| t.leaf() == leaf)
@@ -225,6 +229,8 @@ impl RobotKeys {
         stop => Stop,
         /// The simulator's pen-tip trace.
         pen => Pen,
+        /// The paper's pose, from a tracker.
+        plane => Plane,
     }
     /// The bridge's liveliness token.
     pub fn alive(&self) -> String {

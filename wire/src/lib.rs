@@ -22,6 +22,7 @@ pub mod job;
 pub mod joints;
 pub mod keys;
 pub mod pen;
+pub mod plane;
 pub mod problem;
 pub mod rollout;
 pub mod status;
@@ -33,7 +34,8 @@ pub use job::{JobEvent, JobProgress, JobState};
 pub use joints::{JointCommand, JointState};
 pub use keys::{Key, KeySpace, RobotKeys};
 pub use pen::PenSample;
-pub use status::{BridgeState, PlanReport, StatusEvent};
+pub use plane::PlanePose;
+pub use status::{BridgeState, PlanReport, SpliceReport, StatusEvent};
 pub use trajectory::{
     CharacterBox, MAX_PAYLOAD_BYTES, MAX_TRAJECTORY_DURATION_S, MAX_TRAJECTORY_SAMPLES,
     MAX_WRITING_PARTS, TRAJECTORY_FORMAT, Trajectory, WritingPart,

@@ -19,6 +19,12 @@ pub enum BridgeState {
     Done,
     /// Stopped on request (or because the robot's state went stale); holding position.
     Stopped,
+    /// The rest of the running plan was replaced (the sheet moved); `splice` says from when,
+    /// over what blend, and what the checks of the new rest found.
+    Adjusted,
+    /// A replacement of the rest of the running plan was refused before the switch; the old
+    /// plan goes on. `reason` says why.
+    AdjustRefused,
 }
 
 impl BridgeState {
@@ -31,6 +37,8 @@ impl BridgeState {
             BridgeState::Executing => "executing",
             BridgeState::Done => "done",
             BridgeState::Stopped => "stopped",
+            BridgeState::Adjusted => "adjusted",
+            BridgeState::AdjustRefused => "adjust_refused",
         }
     }
 }
@@ -76,6 +84,35 @@ pub struct StatusEvent {
     /// The checks' report, with `accepted`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub report: Option<PlanReport>,
+    /// The splice, with `adjusted`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub splice: Option<SpliceReport>,
+}
+
+/// How the rest of a running plan was replaced: the switch, the blend, and what the checks of
+/// the new rest found (the same checks as a whole plan's, on the commands that will be sent).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SpliceReport {
+    /// What asked for it (`plane`).
+    pub cause: String,
+    /// Plan time of the switch, s from the plan's start.
+    pub from_s: f64,
+    /// Length of the blend from the old commands to the new ones, s.
+    pub blend_s: f64,
+    /// Commands replaced (the rest of the plan).
+    pub commands: usize,
+    /// Time from the request's arrival to the checked new rest, ms.
+    pub checked_ms: f64,
+    /// Of that, the IK of the new rest, ms.
+    pub ik_ms: f64,
+    /// Largest IK position error of the new rest, m.
+    pub max_ik_error_m: f64,
+    /// Smallest distance of any new command to its joint's limit, rad.
+    pub min_limit_distance_rad: f64,
+    /// Peak joint speed of the new commands as a fraction of the URDF limit.
+    pub peak_velocity_fraction: f64,
+    /// Peak joint acceleration of the new commands as a fraction of the limit.
+    pub peak_acceleration_fraction: f64,
 }
 
 impl StatusEvent {
@@ -87,6 +124,7 @@ impl StatusEvent {
             reason: None,
             progress,
             report: None,
+            splice: None,
         }
     }
 

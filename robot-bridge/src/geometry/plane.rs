@@ -62,6 +62,44 @@ impl WritingPlane {
             },
         }
     }
+
+    /// The sheet slid by `shift_m` along its own x and y and turned by `turn_rad` about its
+    /// normal at its origin (counter-clockwise seen from the pen's side): how a nudged sheet
+    /// lies, for the simulator and the tests.
+    pub fn moved(&self, shift_m: [f64; 2], turn_rad: f64) -> Self {
+        let x = Vector3::from(self.x_axis).normalize();
+        let y = Vector3::from(self.y_axis);
+        let y = (y - x * x.dot(&y)).normalize();
+        let origin = Vector3::from(self.origin_m) + x * shift_m[0] + y * shift_m[1];
+        let (sin, cos) = turn_rad.sin_cos();
+        let turned_x = x * cos + y * sin;
+        let turned_y = y * cos - x * sin;
+        Self {
+            origin_m: origin.into(),
+            x_axis: turned_x.into(),
+            y_axis: turned_y.into(),
+            ..self.clone()
+        }
+    }
+
+    /// This plane's settings with the pose a tracker sent.
+    pub fn with_pose(&self, pose: &quill_wire::PlanePose) -> Self {
+        Self {
+            origin_m: pose.origin_m,
+            x_axis: pose.x_axis,
+            y_axis: pose.y_axis,
+            ..self.clone()
+        }
+    }
+
+    /// The pose part of this plane, as a tracker sends it.
+    pub fn pose(&self) -> quill_wire::PlanePose {
+        quill_wire::PlanePose {
+            origin_m: self.origin_m,
+            x_axis: self.x_axis,
+            y_axis: self.y_axis,
+        }
+    }
 }
 
 /// The pen held by the hand: its tip in the hand (tip link) frame; the pen's axis is the

@@ -7,6 +7,7 @@ use crate::geometry::model::JointLimits;
 use crate::planning::command::{JointCommand, POSITION_MODE};
 use crate::planning::plan::JointPlan;
 use crate::planning::safety::CommandGuard;
+use crate::planning::splice::Splice;
 
 /// The bridge's state and its status events are the wire contract's.
 pub use quill_wire::{BridgeState as State, StatusEvent};
@@ -86,6 +87,43 @@ impl Executor {
             next: 0,
         });
         Ok(event)
+    }
+
+    /// The executing plan, its id and the next command it will send: what a splice starts
+    /// from.
+    pub fn running_plan(&self) -> Option<(&str, &JointPlan, usize)> {
+        self.running
+            .as_ref()
+            .map(|r| (r.id.as_str(), &r.plan, r.next))
+    }
+
+    /// Switches the executing plan `id` to `splice` from its first command on: refused
+    /// (and nothing changed) when another plan runs, or when that command has already been
+    /// sent (the splice came too late to blend from where the arm is).
+    pub fn splice(&mut self, id: &str, splice: Splice) -> Result<StatusEvent, Rejection> {
+        let Some(running) = self.running.as_mut().filter(|r| r.id == id) else {
+            return Err(Rejection::Adjust(format!(
+                "trajectory {id} is no longer executing"
+            )));
+        };
+        if running.next > splice.from {
+            return Err(Rejection::Adjust(format!(
+                "the switch at command {} came after command {} was sent",
+                splice.from, running.next
+            )));
+        }
+        let total = running.plan.positions.len();
+        if splice.from + splice.positions.len() != total {
+            return Err(Rejection::Adjust(
+                "the new rest does not end where the plan does".into(),
+            ));
+        }
+        running.plan.positions.truncate(splice.from);
+        running.plan.positions.extend(splice.positions);
+        Ok(StatusEvent {
+            splice: Some(splice.report),
+            ..StatusEvent::new(State::Adjusted, id, running.next as f64 / total as f64)
+        })
     }
 
     /// Asks to hold position: the next tick sends the hold command.
@@ -168,6 +206,7 @@ impl Executor {
 mod tests {
     use super::*;
     use crate::planning::plan::PlanReport;
+    use crate::planning::splice::SpliceReport;
 
     fn plan(rows: usize) -> JointPlan {
         JointPlan {
@@ -175,6 +214,8 @@ mod tests {
             period_s: 0.01,
             positions: (0..rows).map(|k| vec![0.001 * k as f64]).collect(),
             pen_down: vec![true; rows],
+            path_start: 0,
+            paper: vec![[0.0; 3]; rows],
             report: PlanReport {
                 trajectory_samples: rows,
                 points: rows,
@@ -218,6 +259,39 @@ mod tests {
         assert_eq!(states.last(), Some(&State::Done));
         assert!(states.contains(&State::Executing));
         assert!(!executor.is_busy());
+    }
+
+    #[test]
+    fn a_splice_replaces_the_rest_unless_it_comes_too_late() {
+        let mut executor = executor();
+        executor.start("r1", plan(30)).unwrap();
+        for _ in 0..10 {
+            executor.tick();
+        }
+        let (id, running, next) = executor.running_plan().unwrap();
+        assert_eq!((id, next, running.positions.len()), ("r1", 10, 30));
+        let splice = |from: usize| Splice {
+            from,
+            positions: vec![vec![0.5]; 30 - from],
+            report: SpliceReport::default(),
+        };
+        assert!(matches!(
+            executor.splice("r1", splice(5)),
+            Err(Rejection::Adjust(_))
+        ));
+        assert!(executor.splice("other", splice(12)).is_err());
+        let event = executor.splice("r1", splice(12)).unwrap();
+        assert_eq!(event.state, State::Adjusted);
+        assert!(event.splice.is_some());
+        let sent: Vec<f64> = (0..20)
+            .filter_map(|_| executor.tick().command.map(|c| c.positions[0]))
+            .collect();
+        assert!(
+            (sent[1] - 0.011).abs() < 1e-12,
+            "the old plan up to the switch"
+        );
+        // The guard's velocity limit (1 rad/s, 0.01 rad a tick) still holds after it.
+        assert!((sent[2] - 0.021).abs() < 1e-9, "{sent:?}");
     }
 
     #[test]

@@ -6,4 +6,5 @@ pub mod command;
 pub mod executor;
 pub mod plan;
 pub mod safety;
+pub mod splice;
 pub mod trajectory;

@@ -152,6 +152,12 @@ pub struct JointPlan {
     pub positions: Vec<Vec<f64>>,
     /// Pen on the paper at each period.
     pub pen_down: Vec<bool>,
+    /// The first command on the pen's path (the approach included); those before it are
+    /// the joint-space move from where the robot was.
+    pub path_start: usize,
+    /// The pen target of every command from `path_start` on, in the paper's coordinates:
+    /// `[x, y, height above the paper]`, m. What a splice places on a moved sheet.
+    pub paper: Vec<[f64; 3]>,
     /// What the checks found.
     pub report: PlanReport,
 }
@@ -190,11 +196,24 @@ impl JointPlan {
     }
 }
 
-/// One pen-tip target: time (s, before any slow-down), pose, pen state.
+/// One pen-tip target: time (s, before any slow-down), pose, the same point in the paper's
+/// coordinates (x, y, height), pen state.
 struct Waypoint {
     t: f64,
     pose: IsometryMatrix3<f64>,
+    paper: [f64; 3],
     pen_down: bool,
+}
+
+impl Waypoint {
+    fn new(t: f64, plane: &PlaneFrame, xy: [f64; 2], height: f64, pen_down: bool) -> Self {
+        Waypoint {
+            t,
+            pose: plane.pen_pose(xy, height),
+            paper: [xy[0], xy[1], height],
+            pen_down,
+        }
+    }
 }
 
 /// A time map that starts and ends a trajectory at rest without changing its path: the
@@ -243,7 +262,7 @@ impl EaseInOut {
 }
 
 /// Minimum-jerk profile s(u) on [0, 1].
-fn min_jerk(u: f64) -> f64 {
+pub(crate) fn min_jerk(u: f64) -> f64 {
     let u = u.clamp(0.0, 1.0);
     u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
 }
@@ -307,11 +326,7 @@ fn waypoints(
     for k in 0..approach_steps {
         let u = k as f64 / approach_steps as f64;
         let height = plane.approach_height_m - drop * min_jerk(u);
-        points.push(Waypoint {
-            t: k as f64 * dt,
-            pose: plane.pen_pose(first, height),
-            pen_down: false,
-        });
+        points.push(Waypoint::new(k as f64 * dt, plane, first, height, false));
     }
     let offset = approach_steps as f64 * dt;
     // The trajectory itself, resampled on the control grid through an ease-in/ease-out time
@@ -346,11 +361,13 @@ fn waypoints(
         } else {
             trajectory.pen_down[sample + 1]
         };
-        points.push(Waypoint {
-            t: offset + r,
-            pose: plane.pen_pose(xy, height),
-            pen_down: down && height == 0.0,
-        });
+        points.push(Waypoint::new(
+            offset + r,
+            plane,
+            xy,
+            height,
+            down && height == 0.0,
+        ));
     }
     // Retreat: straight up from the last point.
     let last_index = trajectory.t.len() - 1;
@@ -362,11 +379,13 @@ fn waypoints(
     for k in 1..=retreat_steps {
         let u = k as f64 / retreat_steps as f64;
         let height = heights[last_index] + rise * min_jerk(u);
-        points.push(Waypoint {
-            t: end + k as f64 * dt,
-            pose: plane.pen_pose(last, height),
-            pen_down: false,
-        });
+        points.push(Waypoint::new(
+            end + k as f64 * dt,
+            plane,
+            last,
+            height,
+            false,
+        ));
     }
     points
 }
@@ -395,6 +414,22 @@ fn settle(
         }
     }
     Ok(solution)
+}
+
+/// The IK solver of the pen's path under `settings`: the pen's axis along the tool's z, any
+/// turn about it.
+pub(crate) fn path_solver(chain: &Chain, settings: &PlanSettings) -> Result<IkSolver, Rejection> {
+    let ik_settings = IkSettings {
+        position_tolerance_m: settings.ik_tolerance_m,
+        rotation_tolerance_rad: settings.ik_tolerance_m * 10.0,
+        time_budget: std::time::Duration::from_secs_f64(settings.ik_budget_ms / 1e3),
+        orientation: Orientation::AxisFree(Vector3::z_axis()),
+        nullspace_gain: settings.nullspace_gain,
+        preferred: settings.preferred_posture.clone(),
+        limit_margin: settings.limit_margin_rad,
+        ..IkSettings::default()
+    };
+    IkSolver::new(chain.clone(), ik_settings).map_err(|e| Rejection::Settings(e.to_string()))
 }
 
 /// Plans `trajectory` for the arm `chain` (whose tool frame is the pen tip), starting from
@@ -438,18 +473,7 @@ fn plan_within(
     let limits = chain.limits();
     let dt = 1.0 / settings.control_rate_hz;
 
-    let ik_settings = IkSettings {
-        position_tolerance_m: settings.ik_tolerance_m,
-        rotation_tolerance_rad: settings.ik_tolerance_m * 10.0,
-        time_budget: std::time::Duration::from_secs_f64(settings.ik_budget_ms / 1e3),
-        orientation: Orientation::AxisFree(Vector3::z_axis()),
-        nullspace_gain: settings.nullspace_gain,
-        preferred: settings.preferred_posture.clone(),
-        limit_margin: settings.limit_margin_rad,
-        ..IkSettings::default()
-    };
-    let mut solver = IkSolver::new(chain.clone(), ik_settings)
-        .map_err(|e| Rejection::Settings(e.to_string()))?;
+    let mut solver = path_solver(chain, settings)?;
 
     // IK along the path, each point seeded by the one before.
     let targets = waypoints(trajectory, plane, settings);
@@ -582,6 +606,7 @@ fn plan_within(
     let mut positions =
         Vec::with_capacity(move_steps + (times[times.len() - 1] * slowdown / dt) as usize + 2);
     let mut pen_down = Vec::with_capacity(positions.capacity());
+    let mut paper = Vec::with_capacity(positions.capacity());
     for k in 0..move_steps {
         let s = min_jerk(k as f64 / move_steps as f64);
         positions.push(
@@ -608,10 +633,13 @@ fn plan_within(
         let (a, b) = (&solutions[segment], &solutions[segment + 1]);
         positions.push(a.iter().zip(b).map(|(x, y)| x + (y - x) * u).collect());
         pen_down.push(targets[segment].pen_down && (u < 1.0 || targets[segment + 1].pen_down));
+        let (pa, pb) = (targets[segment].paper, targets[segment + 1].paper);
+        paper.push(std::array::from_fn(|i| pa[i] + (pb[i] - pa[i]) * u));
     }
     if steps as f64 * dt < total - 1e-12 {
         positions.push(solutions[solutions.len() - 1].clone());
         pen_down.push(false);
+        paper.push(targets[targets.len() - 1].paper);
     }
 
     // The stream itself, checked against the hard URDF limits: what is sent is what counts.
@@ -664,6 +692,8 @@ fn plan_within(
         period_s: dt,
         positions,
         pen_down,
+        path_start: move_steps,
+        paper,
         report,
     })
 }

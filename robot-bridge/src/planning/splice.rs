@@ -1,0 +1,419 @@
+//! Replacing the rest of a running plan while the arm follows it (issue 42): the pen targets
+//! the plan keeps in the paper's coordinates are placed on a moved sheet and solved again,
+//! warm-started from the old plan's postures, then the old commands are blended into the
+//! new ones with a minimum-jerk weight, so that position, velocity and acceleration stay
+//! continuous. The whole new rest is checked, with the same limits as a whole plan, before
+//! anything is switched; a refusal leaves the old plan as it was.
+//!
+//! Pure: no clock but the one that times the work for the report, no network.
+
+use std::time::Instant;
+
+use crate::error::Rejection;
+use crate::geometry::model::Chain;
+use crate::geometry::plane::PlaneFrame;
+use crate::planning::plan::{JointPlan, PlanSettings, min_jerk, path_solver};
+
+pub use quill_wire::SpliceReport;
+
+/// The shortest and longest blends, s: short enough that the pen is soon on the moved path,
+/// long enough that the joints' acceleration limits hold for moves of a few centimetres.
+pub const MIN_BLEND_S: f64 = 0.1;
+/// See [`MIN_BLEND_S`].
+pub const MAX_BLEND_S: f64 = 1.0;
+
+/// The blends tried, shortest first, s.
+const BLENDS_S: [f64; 8] = [MIN_BLEND_S, 0.15, 0.2, 0.25, 0.3, 0.45, 0.7, MAX_BLEND_S];
+
+/// The old commands carried into the new ones over `steps` commands with a minimum-jerk
+/// weight (0 at the switch, 1 from `steps` on): position, velocity and acceleration are
+/// continuous at both ends.
+fn blend(old: &[Vec<f64>], new: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
+    old.iter()
+        .zip(new)
+        .enumerate()
+        .map(|(i, (a, b))| {
+            if i >= steps {
+                return b.clone();
+            }
+            let s = min_jerk(i as f64 / steps as f64);
+            a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+        })
+        .collect()
+}
+
+/// A checked replacement of a plan's commands from `from` on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Splice {
+    /// The first command replaced.
+    pub from: usize,
+    /// The commands from `from` to the plan's end (the blend first).
+    pub positions: Vec<Vec<f64>>,
+    /// What the checks found.
+    pub report: SpliceReport,
+}
+
+/// The rest of `plan` from command `from` on, with its pen targets placed on `plane`: IK of
+/// every target (on both cores, each half warm-started from the old plan's posture), a blend
+/// as short as the acceleration limits allow, and the checks of the result. `received` is
+/// when the request arrived, for the report's `checked_ms`.
+pub fn splice_plane(
+    chain: &Chain,
+    plan: &JointPlan,
+    from: usize,
+    plane: &PlaneFrame,
+    settings: &PlanSettings,
+    received: Instant,
+) -> Result<Splice, Rejection> {
+    let end = plan.positions.len();
+    if from < plan.path_start {
+        return Err(Rejection::Adjust(
+            "the arm is still moving to the paper; a moved sheet is taken from the next trajectory on"
+                .into(),
+        ));
+    }
+    if from >= end {
+        return Err(Rejection::Adjust(
+            "the plan ends before the switch could happen".into(),
+        ));
+    }
+    if plan.paper.len() != end - plan.path_start {
+        return Err(Rejection::Adjust(
+            "the running plan keeps no pen targets to place again".into(),
+        ));
+    }
+    let started = Instant::now();
+    let solved = solve_rest(chain, plan, from, plane, settings)?;
+    let ik_ms = started.elapsed().as_secs_f64() * 1e3;
+
+    let dt = plan.period_s;
+    let old = &plan.positions[from..];
+    // The velocity into the switch counts: the checks start at the last old commands kept.
+    let before: Vec<&[f64]> = plan.positions[from.saturating_sub(2)..from]
+        .iter()
+        .map(Vec::as_slice)
+        .collect();
+    // The shortest blend whose commands pass every check: the blend's own acceleration
+    // falls with the square of its length.
+    let mut refusal = None;
+    let mut chosen = None;
+    for blend_s in BLENDS_S {
+        let blend_steps = ((blend_s / dt).round() as usize).clamp(1, old.len());
+        let positions = blend(old, &solved.positions, blend_steps);
+        match check_rest(
+            chain,
+            &before,
+            &positions,
+            from,
+            dt,
+            settings,
+            plan.report.slowdown,
+        ) {
+            Ok(figures) => {
+                chosen = Some((blend_steps, positions, figures));
+                break;
+            }
+            // Only the acceleration depends on the blend; anything else stays refused.
+            Err(Rejection::TooFast { .. }) if blend_s < MAX_BLEND_S => {}
+            Err(rejection) => {
+                refusal = Some(rejection);
+                break;
+            }
+        }
+    }
+    let Some((blend_steps, positions, figures)) = chosen else {
+        return Err(refusal.unwrap_or_else(|| {
+            Rejection::Adjust("no blend keeps the joints within their limits".into())
+        }));
+    };
+    Ok(Splice {
+        from,
+        report: SpliceReport {
+            cause: "plane".into(),
+            from_s: from as f64 * dt,
+            blend_s: blend_steps as f64 * dt,
+            commands: positions.len(),
+            checked_ms: received.elapsed().as_secs_f64() * 1e3,
+            ik_ms,
+            max_ik_error_m: solved.max_ik_error_m,
+            min_limit_distance_rad: figures.min_limit_distance_rad,
+            peak_velocity_fraction: figures.peak_velocity_fraction,
+            peak_acceleration_fraction: figures.peak_acceleration_fraction,
+        },
+        positions,
+    })
+}
+
+struct Solved {
+    positions: Vec<Vec<f64>>,
+    max_ik_error_m: f64,
+}
+
+/// IK of the pen targets from `from` on, placed on `plane`: the rest split in two, each half
+/// on its own thread, each point seeded by the one before (the first of each half by the old
+/// plan's posture there, a few millimetres from the answer).
+fn solve_rest(
+    chain: &Chain,
+    plan: &JointPlan,
+    from: usize,
+    plane: &PlaneFrame,
+    settings: &PlanSettings,
+) -> Result<Solved, Rejection> {
+    let end = plan.positions.len();
+    let middle = from + (end - from) / 2;
+    let halves = [(from, middle), (middle, end)];
+    let results: Vec<Result<Solved, Rejection>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = halves
+            .iter()
+            .filter(|(a, b)| a < b)
+            .map(|&(a, b)| scope.spawn(move || solve_span(chain, plan, a, b, plane, settings)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(Rejection::Adjust("the IK of the new rest failed".into()))
+                })
+            })
+            .collect()
+    });
+    let mut positions = Vec::with_capacity(end - from);
+    let mut max_ik_error_m: f64 = 0.0;
+    for result in results {
+        let solved = result?;
+        max_ik_error_m = max_ik_error_m.max(solved.max_ik_error_m);
+        positions.extend(solved.positions);
+    }
+    Ok(Solved {
+        positions,
+        max_ik_error_m,
+    })
+}
+
+fn solve_span(
+    chain: &Chain,
+    plan: &JointPlan,
+    from: usize,
+    to: usize,
+    plane: &PlaneFrame,
+    settings: &PlanSettings,
+) -> Result<Solved, Rejection> {
+    let mut solver = path_solver(chain, settings)?;
+    let mut seed = plan.positions[from].clone();
+    let mut positions = Vec::with_capacity(to - from);
+    let mut max_ik_error_m: f64 = 0.0;
+    let mut unreachable = 0;
+    let mut first: Option<(usize, [f64; 3], String)> = None;
+    for k in from..to {
+        let target = plan.paper[k - plan.path_start];
+        let pose = plane.pen_pose([target[0], target[1]], target[2]);
+        match solver.solve(&pose, &seed) {
+            Ok(solution) => {
+                max_ik_error_m = max_ik_error_m.max(solution.position_error_m);
+                seed.clone_from(&solution.q);
+                positions.push(solution.q);
+            }
+            Err(error) => {
+                unreachable += 1;
+                first.get_or_insert((k, target, error.to_string()));
+                positions.push(seed.clone());
+            }
+        }
+    }
+    if let Some((index, point, detail)) = first {
+        return Err(Rejection::Unreachable {
+            count: unreachable,
+            points: to - from,
+            first_index: index,
+            first_point_m: point,
+            detail,
+        });
+    }
+    Ok(Solved {
+        positions,
+        max_ik_error_m,
+    })
+}
+
+struct Figures {
+    min_limit_distance_rad: f64,
+    peak_velocity_fraction: f64,
+    peak_acceleration_fraction: f64,
+}
+
+/// The checks of a new rest `positions` (command `from` on), after the old commands
+/// `before` it: every command inside the URDF limits, no jump, every step within the
+/// velocity limit, and the acceleration within its limit. The acceleration is measured over
+/// as many commands as the plan's slow-down stretched each path step over, as the planner
+/// measures it on the path itself.
+fn check_rest(
+    chain: &Chain,
+    before: &[&[f64]],
+    positions: &[Vec<f64>],
+    from: usize,
+    dt: f64,
+    settings: &PlanSettings,
+    slowdown: f64,
+) -> Result<Figures, Rejection> {
+    let limits = chain.limits();
+    let names = chain.joint_names();
+    let rows: Vec<&[f64]> = before
+        .iter()
+        .copied()
+        .chain(positions.iter().map(Vec::as_slice))
+        .collect();
+    let offset = before.len();
+    let mut figures = Figures {
+        min_limit_distance_rad: f64::INFINITY,
+        peak_velocity_fraction: 0.0,
+        peak_acceleration_fraction: 0.0,
+    };
+    for (i, row) in rows.iter().enumerate().skip(offset) {
+        let index = from + i - offset;
+        for (j, (&q, l)) in row.iter().zip(limits).enumerate() {
+            if !(l.lower..=l.upper).contains(&q) {
+                return Err(Rejection::JointLimit {
+                    joint: names[j].clone(),
+                    index,
+                    value_rad: q,
+                    lower_rad: l.lower,
+                    upper_rad: l.upper,
+                });
+            }
+            figures.min_limit_distance_rad = figures
+                .min_limit_distance_rad
+                .min((q - l.lower).min(l.upper - q));
+            if i == 0 {
+                continue;
+            }
+            let step = (q - rows[i - 1][j]).abs();
+            if step > settings.max_jump_rad {
+                return Err(Rejection::Jump {
+                    joint: names[j].clone(),
+                    from_index: index - 1,
+                    step_rad: step,
+                    limit_rad: settings.max_jump_rad,
+                });
+            }
+            let velocity = step / dt / l.velocity;
+            figures.peak_velocity_fraction = figures.peak_velocity_fraction.max(velocity);
+        }
+    }
+    if figures.peak_velocity_fraction > 1.0 {
+        return Err(Rejection::TooFast {
+            required_slowdown: figures.peak_velocity_fraction,
+            max_slowdown: 1.0,
+            velocity_fraction: figures.peak_velocity_fraction,
+            acceleration_fraction: 0.0,
+        });
+    }
+    let span = (slowdown.ceil() as usize).max(1);
+    let h = span as f64 * dt;
+    for i in span.max(offset)..rows.len().saturating_sub(span) {
+        for j in 0..rows[i].len() {
+            let a = (rows[i + span][j] - 2.0 * rows[i][j] + rows[i - span][j]) / (h * h);
+            figures.peak_acceleration_fraction = figures
+                .peak_acceleration_fraction
+                .max(a.abs() / settings.acceleration_limit_rad_s2);
+        }
+    }
+    if figures.peak_acceleration_fraction > 1.0 {
+        return Err(Rejection::TooFast {
+            required_slowdown: figures.peak_acceleration_fraction.sqrt(),
+            max_slowdown: 1.0,
+            velocity_fraction: figures.peak_velocity_fraction,
+            acceleration_fraction: figures.peak_acceleration_fraction,
+        });
+    }
+    Ok(figures)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::model::Arm;
+    use crate::geometry::plane::{PenTool, WritingPlane};
+    use crate::planning::plan::plan;
+    use quill_testkit::circle;
+
+    fn planned() -> (Chain, WritingPlane, JointPlan, PlanSettings) {
+        let chain = Chain::baxter(Arm::Left)
+            .unwrap()
+            .with_tool(PenTool::default().tool_frame());
+        let sheet = WritingPlane::default();
+        let current = vec![-0.6, -0.5, -0.2, 1.3, 0.2, 0.9, 0.0];
+        let settings = PlanSettings::default();
+        let planned = plan(
+            &chain,
+            &sheet.frame().unwrap(),
+            &circle(201, 0.03, 4.0),
+            &current,
+            &settings,
+        )
+        .unwrap();
+        (chain, sheet, planned, settings)
+    }
+
+    fn at_40_percent(plan: &JointPlan) -> usize {
+        plan.path_start + (plan.positions.len() - plan.path_start) * 2 / 5
+    }
+
+    #[test]
+    fn a_moved_sheet_is_written_on_after_a_short_blend_that_starts_where_the_arm_is() {
+        let (chain, sheet, plan, settings) = planned();
+        let from = at_40_percent(&plan);
+        let moved = sheet
+            .moved([0.02, 0.01], 10f64.to_radians())
+            .frame()
+            .unwrap();
+        let splice = splice_plane(&chain, &plan, from, &moved, &settings, Instant::now()).unwrap();
+        let report = &splice.report;
+        assert_eq!(splice.from, from);
+        assert_eq!(splice.positions.len(), plan.positions.len() - from);
+        // Carrying the pen about 3 cm over (2 cm, 1 cm and 10° at the circle) within 4 rad/s²
+        // (the planner's acceleration limit) takes 0.45 s; 0.3 s would need about 4.3.
+        assert!((MIN_BLEND_S..=0.45).contains(&report.blend_s), "{report:?}");
+        assert!(report.peak_velocity_fraction <= 1.0 && report.peak_acceleration_fraction <= 1.0);
+        assert!(report.min_limit_distance_rad > 0.0 && report.max_ik_error_m < 1e-4);
+        // The switch itself changes nothing: the blend's weight is 0 there.
+        assert_eq!(splice.positions[0], plan.positions[from]);
+        // After the blend the pen is on the moved sheet, on the plan's own targets.
+        let blend = (report.blend_s / plan.period_s).round() as usize;
+        for (i, q) in splice.positions.iter().enumerate().skip(blend) {
+            let tip = chain.tool_pose(q);
+            let (xy, height) = moved.to_paper(&nalgebra::Point3::from(tip.translation.vector));
+            let target = plan.paper[from + i - plan.path_start];
+            let off = (xy[0] - target[0]).hypot(xy[1] - target[1]);
+            assert!(
+                off < 1e-4 && (height - target[2]).abs() < 1e-4,
+                "command {i}: {off} m"
+            );
+        }
+        // And before the blend ended it was not (the sheet did move).
+        let tip = chain.tool_pose(&splice.positions[1]);
+        let (xy, _) = moved.to_paper(&nalgebra::Point3::from(tip.translation.vector));
+        let target = plan.paper[from + 1 - plan.path_start];
+        assert!((xy[0] - target[0]).hypot(xy[1] - target[1]) > 0.01);
+    }
+
+    #[test]
+    fn a_sheet_moved_out_of_reach_or_a_switch_off_the_path_is_refused() {
+        let (chain, sheet, plan, settings) = planned();
+        let from = at_40_percent(&plan);
+        let far = sheet.moved([1.5, 0.0], 0.0).frame().unwrap();
+        assert!(matches!(
+            splice_plane(&chain, &plan, from, &far, &settings, Instant::now()),
+            Err(Rejection::Unreachable { .. })
+        ));
+        let same = sheet.frame().unwrap();
+        for from in [0, plan.positions.len()] {
+            assert!(matches!(
+                splice_plane(&chain, &plan, from, &same, &settings, Instant::now()),
+                Err(Rejection::Adjust(_))
+            ));
+        }
+        // A sheet turned half round needs more than any blend allows.
+        let turned = sheet.moved([0.0, 0.0], 3.0).frame().unwrap();
+        assert!(splice_plane(&chain, &plan, from, &turned, &settings, Instant::now()).is_err());
+    }
+}
