@@ -20,7 +20,7 @@ pub mod planning;
 // The modules by their own names too, as the crate's users have always reached them.
 pub use geometry::{ik, kinematics, model, plane};
 pub use io::{config, ros2, runtime, server_watch, sim, teach};
-pub use planning::{command, executor, plan, safety, trajectory};
+pub use planning::{command, executor, plan, safety, splice, trajectory};
 
 /// The linear-algebra crate of the public API (poses are `nalgebra` isometries).
 pub use nalgebra;

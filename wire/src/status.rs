@@ -99,6 +99,9 @@ pub struct SpliceReport {
     pub from_s: f64,
     /// Length of the blend from the old commands to the new ones, s.
     pub blend_s: f64,
+    /// Factor by which the rest was slowed down, its path unchanged, so that it keeps within
+    /// the acceleration limits on the moved sheet (1 = its timing unchanged).
+    pub stretch: f64,
     /// Commands replaced (the rest of the plan).
     pub commands: usize,
     /// Time from the request's arrival to the checked new rest, ms.

@@ -28,6 +28,7 @@ use crate::io::writing::{Assembly, plan_writing};
 use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::planning::executor::{Executor, State, StatusEvent};
 use crate::planning::plan::{JointPlan, PlanSettings, plan};
+use crate::planning::splice::{Splice, splice_plane};
 use crate::planning::trajectory::{Trajectory, paper_trajectory};
 
 /// The longest `state_timeout_s` a bridge takes, s.
@@ -114,6 +115,9 @@ struct Wiring {
     ros2: Option<Ros2Link>,
     stop: Arc<AtomicBool>,
     trajectories: mpsc::UnboundedReceiver<Vec<u8>>,
+    /// The latest sheet pose a tracker sent, with when it came: newer ones replace older
+    /// ones not yet taken, so that a fast tracker never queues work.
+    planes: watch::Receiver<Option<(Instant, Vec<u8>)>>,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _token: zenoh::liveliness::LivelinessToken,
 }
@@ -197,7 +201,18 @@ impl Wiring {
             })
             .await
             .map_err(BridgeError::zenoh)?;
-        subscribers.extend([stops, incoming]);
+        let (plane_tx, planes) = watch::channel(None);
+        let poses = session
+            .declare_subscriber(keys.plane())
+            .callback(move |sample| {
+                let _ = plane_tx.send(Some((
+                    Instant::now(),
+                    sample.payload().to_bytes().into_owned(),
+                )));
+            })
+            .await
+            .map_err(BridgeError::zenoh)?;
+        subscribers.extend([stops, incoming, poses]);
         let token = session
             .liveliness()
             .declare_token(keys.alive())
@@ -209,6 +224,7 @@ impl Wiring {
             ros2,
             stop,
             trajectories,
+            planes,
             _subscribers: subscribers,
             _token: token,
         })
@@ -271,6 +287,79 @@ fn trajectory_id(trajectory: &Trajectory, counter: &mut u64) -> String {
 
 type Planning = tokio::task::JoinHandle<(String, Result<JointPlan, Rejection>)>;
 
+/// The rest of an executing plan being placed on a moved sheet: the plan's id and the result.
+type Splicing = tokio::task::JoinHandle<(String, Result<Splice, Rejection>)>;
+
+/// How far ahead of the next command a splice switches, s: time for the IK and the checks
+/// of the new rest (a few milliseconds on the shipped skills), so that the arm never waits.
+const SPLICE_LEAD_S: f64 = 0.1;
+
+/// Takes a sheet pose a tracker sent: from now on the sheet lies there (for every plan to
+/// come), and the rest of the executing plan, if any, is placed on it. Returns the splice
+/// being computed; a pose that cannot be used, or a plan that cannot be spliced, is said in
+/// an `adjust_refused` event and changes nothing.
+#[allow(clippy::too_many_arguments)]
+async fn take_sheet_pose(
+    (received, payload): (Instant, Vec<u8>),
+    sheet: &mut crate::geometry::plane::WritingPlane,
+    plane: &mut PlaneFrame,
+    executor: &Executor,
+    following: bool,
+    chain: &Chain,
+    settings: &PlanSettings,
+    (session, keys): (&zenoh::Session, &Keys),
+) -> Option<Splicing> {
+    let running = executor.running_id().unwrap_or_default().to_string();
+    let refuse = |reason: String| StatusEvent {
+        reason: Some(reason),
+        ..StatusEvent::new(State::AdjustRefused, &running, 0.0)
+    };
+    let moved = quill_wire::PlanePose::from_payload(&payload)
+        .map_err(|e| e.to_string())
+        .and_then(|pose| {
+            let moved = sheet.with_pose(&pose);
+            moved
+                .frame()
+                .map(|frame| (moved, frame))
+                .map_err(|e| e.to_string())
+        });
+    let (moved, frame) = match moved {
+        Ok(placed) => placed,
+        Err(reason) => {
+            publish_status(session, keys, &refuse(format!("sheet pose: {reason}"))).await;
+            return None;
+        }
+    };
+    *sheet = moved;
+    *plane = frame.clone();
+    if following {
+        let reason = "a trajectory a ROS 2 controller follows is not spliced yet; the sheet's new pose holds from the next trajectory on";
+        publish_status(session, keys, &refuse(reason.into())).await;
+        return None;
+    }
+    let (id, plan, next) = executor.running_plan()?;
+    let from = next + (SPLICE_LEAD_S / plan.period_s).ceil() as usize;
+    let (id, plan, chain, settings) = (
+        id.to_string(),
+        plan.clone(),
+        chain.clone(),
+        settings.clone(),
+    );
+    Some(tokio::task::spawn_blocking(move || {
+        let splice = splice_plane(&chain, &plan, from, &frame, &settings, received);
+        (id, splice)
+    }))
+}
+
+async fn wait_for_splice(
+    splicing: &mut Option<Splicing>,
+) -> Result<(String, Result<Splice, Rejection>), tokio::task::JoinError> {
+    match splicing {
+        Some(task) => task.await,
+        None => std::future::pending().await,
+    }
+}
+
 /// Every part of a writing planned, in order.
 type WritingPlanning = tokio::task::JoinHandle<Vec<(String, Result<JointPlan, Rejection>)>>;
 
@@ -284,6 +373,12 @@ async fn run(
     mut shutdown: watch::Receiver<bool>,
 ) -> Result<(), BridgeError> {
     let keys = config.keys();
+    let mut plane = plane;
+    let mut sheet = config.plane.clone();
+    let mut splicing: Option<Splicing> = None;
+    // A sheet pose that came while a splice was being computed: taken when it ends.
+    let mut waiting_pose: Option<(Instant, Vec<u8>)> = None;
+    let mut planes_open = true;
     let period = Duration::from_secs_f64(1.0 / config.plan.control_rate_hz);
     let state_timeout = Duration::from_secs_f64(config.state_timeout_s);
     let ros1_key = ros1_joint_command_key(&config.ros1.namespace, config.model.arm.name());
@@ -374,6 +469,37 @@ async fn run(
                 }
                 planning = start_planning(&latest_state(&wiring), state_problem(&wiring), state_timeout, &chain, &plane, &config, (&session, &keys), std::slice::from_ref(&id),
                     { let id = id.clone(); move |chain, plane, posture, settings| (id, plan(chain, plane, &trajectory, posture, settings)) }).await;
+            }
+            changed = wiring.planes.changed(), if planes_open => {
+                if changed.is_err() {
+                    planes_open = false;
+                    continue;
+                }
+                waiting_pose = wiring.planes.borrow_and_update().clone();
+                if splicing.is_none() && let Some(pose) = waiting_pose.take() {
+                    splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
+                }
+            }
+            spliced = wait_for_splice(&mut splicing), if splicing.is_some() => {
+                splicing = None;
+                let event = match spliced {
+                    Ok((id, Ok(splice))) => executor.splice(&id, splice).unwrap_or_else(|rejection| StatusEvent {
+                        reason: Some(rejection.to_string()),
+                        ..StatusEvent::new(State::AdjustRefused, &id, 0.0)
+                    }),
+                    Ok((id, Err(rejection))) => StatusEvent {
+                        reason: Some(rejection.to_string()),
+                        ..StatusEvent::new(State::AdjustRefused, &id, 0.0)
+                    },
+                    Err(e) => StatusEvent {
+                        reason: Some(format!("the splice failed: {e}")),
+                        ..StatusEvent::new(State::AdjustRefused, executor.running_id().unwrap_or_default(), 0.0)
+                    },
+                };
+                publish_status(&session, &keys, &event).await;
+                if let Some(pose) = waiting_pose.take() {
+                    splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
+                }
             }
             planned = wait_for_writing(&mut writing_planning), if writing_planning.is_some() => {
                 writing_planning = None;

@@ -64,6 +64,24 @@ impl Simulator {
         initial: Option<Vec<f64>>,
     ) -> Result<Self, BridgeError> {
         let (chain, plane) = config.pen_chain_and_plane()?;
+        // The sheet as a tracker reports it: the simulated one moves with it, and the pen
+        // samples stay in its own coordinates.
+        let sheet = Arc::new(Mutex::new(plane));
+        let sheet_sink = Arc::clone(&sheet);
+        let sheet_config = config.plane.clone();
+        let poses = session
+            .declare_subscriber(config.keys().plane())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                let frame = quill_wire::PlanePose::from_payload(&bytes)
+                    .ok()
+                    .and_then(|pose| sheet_config.with_pose(&pose).frame().ok());
+                if let (Some(frame), Ok(mut sheet)) = (frame, sheet_sink.lock()) {
+                    *sheet = frame;
+                }
+            })
+            .await
+            .map_err(BridgeError::zenoh)?;
         let initial = match initial {
             Some(q) => q,
             None if chain.dof() == BAXTER_NEUTRAL.len() => config.model.arm.neutral().to_vec(),
@@ -115,13 +133,15 @@ impl Simulator {
                         let state = JointState { stamp, names: names.clone(), positions: q.clone(), velocities };
                         let body = serde_json::to_string(&state).unwrap_or_default();
                         let _ = session.put(keys.joint_states(), body).encoding(Encoding::APPLICATION_JSON).await;
+                        let plane = sheet.lock().map(|s| s.clone()).ok();
+                        let Some(plane) = plane else { continue };
                         let pen = pen_sample(&chain, &plane, &q, stamp);
                         let body = serde_json::to_string(&pen).unwrap_or_default();
                         let _ = session.put(keys.pen(), body).encoding(Encoding::APPLICATION_JSON).await;
                     }
                 }
             }
-            drop(commands);
+            drop((commands, poses));
             Ok(())
         });
         let running = Stoppable::new(shutdown, task);

@@ -112,14 +112,24 @@ impl Executor {
                 splice.from, running.next
             )));
         }
-        let total = running.plan.positions.len();
-        if splice.from + splice.positions.len() != total {
+        let plan = &mut running.plan;
+        let kept_paper = splice.from.checked_sub(plan.path_start);
+        if splice.positions.len() != splice.pen_down.len()
+            || kept_paper.is_some_and(|_| splice.paper.len() != splice.positions.len())
+        {
             return Err(Rejection::Adjust(
-                "the new rest does not end where the plan does".into(),
+                "the new rest's commands, pen states and targets disagree".into(),
             ));
         }
-        running.plan.positions.truncate(splice.from);
-        running.plan.positions.extend(splice.positions);
+        plan.positions.truncate(splice.from);
+        plan.positions.extend(splice.positions);
+        plan.pen_down.truncate(splice.from);
+        plan.pen_down.extend(splice.pen_down);
+        if let Some(kept) = kept_paper {
+            plan.paper.truncate(kept);
+            plan.paper.extend(splice.paper);
+        }
+        let total = plan.positions.len();
         Ok(StatusEvent {
             splice: Some(splice.report),
             ..StatusEvent::new(State::Adjusted, id, running.next as f64 / total as f64)
@@ -273,6 +283,8 @@ mod tests {
         let splice = |from: usize| Splice {
             from,
             positions: vec![vec![0.5]; 30 - from],
+            pen_down: vec![true; 30 - from],
+            paper: vec![[0.0; 3]; 30 - from],
             report: SpliceReport::default(),
         };
         assert!(matches!(

@@ -29,15 +29,14 @@ const BLENDS_S: [f64; 8] = [MIN_BLEND_S, 0.15, 0.2, 0.25, 0.3, 0.45, 0.7, MAX_BL
 /// weight (0 at the switch, 1 from `steps` on): position, velocity and acceleration are
 /// continuous at both ends.
 fn blend(old: &[Vec<f64>], new: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
-    old.iter()
-        .zip(new)
+    new.iter()
         .enumerate()
-        .map(|(i, (a, b))| {
-            if i >= steps {
-                return b.clone();
+        .map(|(i, b)| match old.get(i) {
+            Some(a) if i < steps => {
+                let s = min_jerk(i as f64 / steps as f64);
+                a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
             }
-            let s = min_jerk(i as f64 / steps as f64);
-            a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+            _ => b.clone(),
         })
         .collect()
 }
@@ -47,16 +46,22 @@ fn blend(old: &[Vec<f64>], new: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
 pub struct Splice {
     /// The first command replaced.
     pub from: usize,
-    /// The commands from `from` to the plan's end (the blend first).
+    /// The commands from `from` to the plan's new end (the blend first).
     pub positions: Vec<Vec<f64>>,
+    /// Pen on the paper at each of them.
+    pub pen_down: Vec<bool>,
+    /// Their pen targets in the paper's coordinates (what a later splice places again).
+    pub paper: Vec<[f64; 3]>,
     /// What the checks found.
     pub report: SpliceReport,
 }
 
 /// The rest of `plan` from command `from` on, with its pen targets placed on `plane`: IK of
 /// every target (on both cores, each half warm-started from the old plan's posture), a blend
-/// as short as the acceleration limits allow, and the checks of the result. `received` is
-/// when the request arrived, for the report's `checked_ms`.
+/// as short as the acceleration limits allow, and the checks of the result. Where the path
+/// on the moved sheet needs more acceleration than the limit, the rest is slowed down (its
+/// path unchanged) by as little as keeps it within, up to the plan's `max_slowdown`.
+/// `received` is when the request arrived, for the report's `checked_ms`.
 pub fn splice_plane(
     chain: &Chain,
     plan: &JointPlan,
@@ -77,71 +82,157 @@ pub fn splice_plane(
             "the plan ends before the switch could happen".into(),
         ));
     }
-    if plan.paper.len() != end - plan.path_start {
+    if plan.paper.len() != end - plan.path_start || plan.pen_down.len() != end {
         return Err(Rejection::Adjust(
             "the running plan keeps no pen targets to place again".into(),
         ));
     }
-    let started = Instant::now();
-    let solved = solve_rest(chain, plan, from, plane, settings)?;
-    let ik_ms = started.elapsed().as_secs_f64() * 1e3;
-
     let dt = plan.period_s;
-    let old = &plan.positions[from..];
     // The velocity into the switch counts: the checks start at the last old commands kept.
     let before: Vec<&[f64]> = plan.positions[from.saturating_sub(2)..from]
         .iter()
         .map(Vec::as_slice)
         .collect();
-    // The shortest blend whose commands pass every check: the blend's own acceleration
-    // falls with the square of its length.
-    let mut refusal = None;
-    let mut chosen = None;
-    for blend_s in BLENDS_S {
-        let blend_steps = ((blend_s / dt).round() as usize).clamp(1, old.len());
-        let positions = blend(old, &solved.positions, blend_steps);
-        match check_rest(
+    // Measured on the commands, the plan's own acceleration can read above the limit where
+    // the slow-down resampled it (a kink between path steps); the new rest may reach what
+    // the accepted plan reaches there, by the same measure, and no more.
+    let old_rows: Vec<&[f64]> = before
+        .iter()
+        .copied()
+        .chain(plan.positions[from..].iter().map(Vec::as_slice))
+        .collect();
+    let allowed_acceleration =
+        peak_acceleration(&old_rows, before.len(), dt, settings, plan.report.slowdown).max(1.0);
+    let most_stretch = (settings.max_slowdown / plan.report.slowdown.max(1.0)).max(1.0);
+    let mut stretch: f64 = 1.0;
+    let mut ik_ms = 0.0;
+    loop {
+        let rest = Rest::of(plan, from, stretch);
+        let started = Instant::now();
+        let solved = solve_rest(chain, plan, &rest, plane, settings)?;
+        ik_ms += started.elapsed().as_secs_f64() * 1e3;
+        let slowdown = plan.report.slowdown * stretch;
+        let blended = shortest_blend(
             chain,
             &before,
+            &plan.positions[from..],
+            &solved.positions,
+            (from, dt),
+            settings,
+            (slowdown, allowed_acceleration),
+        );
+        match blended {
+            Ok((blend_steps, positions, figures)) => {
+                return Ok(Splice {
+                    from,
+                    report: SpliceReport {
+                        cause: "plane".into(),
+                        from_s: from as f64 * dt,
+                        blend_s: blend_steps as f64 * dt,
+                        stretch,
+                        commands: positions.len(),
+                        checked_ms: received.elapsed().as_secs_f64() * 1e3,
+                        ik_ms,
+                        max_ik_error_m: solved.max_ik_error_m,
+                        min_limit_distance_rad: figures.min_limit_distance_rad,
+                        peak_velocity_fraction: figures.peak_velocity_fraction,
+                        peak_acceleration_fraction: figures.peak_acceleration_fraction,
+                    },
+                    positions,
+                    pen_down: rest.pen_down,
+                    paper: rest.paper,
+                });
+            }
+            // Accelerations scale with the square of the time: slow the rest by the root
+            // of the excess (and a little more), within what the plan may still be slowed.
+            Err(Rejection::TooFast {
+                acceleration_fraction,
+                ..
+            }) if acceleration_fraction > allowed_acceleration && stretch < most_stretch => {
+                let more = (acceleration_fraction / allowed_acceleration).sqrt() * 1.03;
+                stretch = (stretch * more).min(most_stretch);
+            }
+            Err(rejection) => return Err(rejection),
+        }
+    }
+}
+
+/// The shortest blend of `old` into `new` whose commands pass every check: the blend's own
+/// acceleration falls with the square of its length. `at` is the first command's index and
+/// the period; `pace` the slow-down of the new commands and the acceleration allowed.
+fn shortest_blend(
+    chain: &Chain,
+    before: &[&[f64]],
+    old: &[Vec<f64>],
+    new: &[Vec<f64>],
+    (from, dt): (usize, f64),
+    settings: &PlanSettings,
+    (slowdown, allowed_acceleration): (f64, f64),
+) -> Result<(usize, Vec<Vec<f64>>, Figures), Rejection> {
+    let mut last = None;
+    for blend_s in BLENDS_S {
+        let blend_steps = ((blend_s / dt).round() as usize).clamp(1, old.len().min(new.len()));
+        let positions = blend(old, new, blend_steps);
+        let checked = check_rest(
+            chain,
+            before,
             &positions,
             from,
             dt,
             settings,
-            plan.report.slowdown,
-        ) {
-            Ok(figures) => {
-                chosen = Some((blend_steps, positions, figures));
-                break;
-            }
+            slowdown,
+            allowed_acceleration,
+        );
+        match checked {
+            Ok(figures) => return Ok((blend_steps, positions, figures)),
             // Only the acceleration depends on the blend; anything else stays refused.
             Err(Rejection::TooFast { .. }) if blend_s < MAX_BLEND_S => {}
-            Err(rejection) => {
-                refusal = Some(rejection);
-                break;
-            }
+            Err(rejection) => last = Some(rejection),
+        }
+        if last.is_some() {
+            break;
         }
     }
-    let Some((blend_steps, positions, figures)) = chosen else {
-        return Err(refusal.unwrap_or_else(|| {
-            Rejection::Adjust("no blend keeps the joints within their limits".into())
-        }));
-    };
-    Ok(Splice {
-        from,
-        report: SpliceReport {
-            cause: "plane".into(),
-            from_s: from as f64 * dt,
-            blend_s: blend_steps as f64 * dt,
-            commands: positions.len(),
-            checked_ms: received.elapsed().as_secs_f64() * 1e3,
-            ik_ms,
-            max_ik_error_m: solved.max_ik_error_m,
-            min_limit_distance_rad: figures.min_limit_distance_rad,
-            peak_velocity_fraction: figures.peak_velocity_fraction,
-            peak_acceleration_fraction: figures.peak_acceleration_fraction,
-        },
-        positions,
-    })
+    Err(last.unwrap_or_else(|| {
+        Rejection::Adjust("no blend keeps the joints within their limits".into())
+    }))
+}
+
+/// The pen targets of a plan's rest, from command `from` to its end, re-timed by `stretch`
+/// (1 = as planned): the paper point and pen state of each new command, and the old command
+/// nearest in the path, whose posture seeds its IK.
+struct Rest {
+    paper: Vec<[f64; 3]>,
+    pen_down: Vec<bool>,
+    seeds: Vec<usize>,
+}
+
+impl Rest {
+    fn of(plan: &JointPlan, from: usize, stretch: f64) -> Rest {
+        let last = plan.positions.len() - 1;
+        let count = ((last - from) as f64 * stretch).ceil() as usize + 1;
+        let mut rest = Rest {
+            paper: Vec::with_capacity(count),
+            pen_down: Vec::with_capacity(count),
+            seeds: Vec::with_capacity(count),
+        };
+        for i in 0..count {
+            let at = (from as f64 + i as f64 / stretch).min(last as f64);
+            let a = (at.floor() as usize).min(last);
+            let b = (a + 1).min(last);
+            let u = at - a as f64;
+            let (pa, pb) = (
+                plan.paper[a - plan.path_start],
+                plan.paper[b - plan.path_start],
+            );
+            rest.paper
+                .push(std::array::from_fn(|k| pa[k] + (pb[k] - pa[k]) * u));
+            rest.pen_down
+                .push(plan.pen_down[a] && (u == 0.0 || plan.pen_down[b]));
+            rest.seeds.push(a);
+        }
+        rest
+    }
 }
 
 struct Solved {
@@ -149,24 +240,25 @@ struct Solved {
     max_ik_error_m: f64,
 }
 
-/// IK of the pen targets from `from` on, placed on `plane`: the rest split in two, each half
-/// on its own thread, each point seeded by the one before (the first of each half by the old
-/// plan's posture there, a few millimetres from the answer).
+/// IK of the `rest`'s targets placed on `plane`: split in two, each half on its own thread,
+/// each point seeded by the one before (the first of each half by the old plan's posture
+/// there, a few millimetres from the answer).
 fn solve_rest(
     chain: &Chain,
     plan: &JointPlan,
-    from: usize,
+    rest: &Rest,
     plane: &PlaneFrame,
     settings: &PlanSettings,
 ) -> Result<Solved, Rejection> {
-    let end = plan.positions.len();
-    let middle = from + (end - from) / 2;
-    let halves = [(from, middle), (middle, end)];
+    let count = rest.paper.len();
+    let halves = [(0, count / 2), (count / 2, count)];
     let results: Vec<Result<Solved, Rejection>> = std::thread::scope(|scope| {
         let handles: Vec<_> = halves
             .iter()
             .filter(|(a, b)| a < b)
-            .map(|&(a, b)| scope.spawn(move || solve_span(chain, plan, a, b, plane, settings)))
+            .map(|&(a, b)| {
+                scope.spawn(move || solve_span(chain, plan, rest, a..b, plane, settings))
+            })
             .collect();
         handles
             .into_iter()
@@ -177,7 +269,7 @@ fn solve_rest(
             })
             .collect()
     });
-    let mut positions = Vec::with_capacity(end - from);
+    let mut positions = Vec::with_capacity(count);
     let mut max_ik_error_m: f64 = 0.0;
     for result in results {
         let solved = result?;
@@ -193,19 +285,20 @@ fn solve_rest(
 fn solve_span(
     chain: &Chain,
     plan: &JointPlan,
-    from: usize,
-    to: usize,
+    rest: &Rest,
+    span: std::ops::Range<usize>,
     plane: &PlaneFrame,
     settings: &PlanSettings,
 ) -> Result<Solved, Rejection> {
     let mut solver = path_solver(chain, settings)?;
-    let mut seed = plan.positions[from].clone();
-    let mut positions = Vec::with_capacity(to - from);
+    let mut seed = plan.positions[rest.seeds[span.start]].clone();
+    let mut positions = Vec::with_capacity(span.len());
     let mut max_ik_error_m: f64 = 0.0;
     let mut unreachable = 0;
     let mut first: Option<(usize, [f64; 3], String)> = None;
-    for k in from..to {
-        let target = plan.paper[k - plan.path_start];
+    let points = span.len();
+    for i in span {
+        let target = rest.paper[i];
         let pose = plane.pen_pose([target[0], target[1]], target[2]);
         match solver.solve(&pose, &seed) {
             Ok(solution) => {
@@ -215,7 +308,7 @@ fn solve_span(
             }
             Err(error) => {
                 unreachable += 1;
-                first.get_or_insert((k, target, error.to_string()));
+                first.get_or_insert((rest.seeds[i], target, error.to_string()));
                 positions.push(seed.clone());
             }
         }
@@ -223,7 +316,7 @@ fn solve_span(
     if let Some((index, point, detail)) = first {
         return Err(Rejection::Unreachable {
             count: unreachable,
-            points: to - from,
+            points,
             first_index: index,
             first_point_m: point,
             detail,
@@ -233,6 +326,28 @@ fn solve_span(
         positions,
         max_ik_error_m,
     })
+}
+
+/// The peak joint acceleration of the commands `rows` from `offset` on, as a fraction of the
+/// limit: second differences over as many commands as the plan's slow-down stretched each
+/// path step over, as the planner measures it on the path itself.
+fn peak_acceleration(
+    rows: &[&[f64]],
+    offset: usize,
+    dt: f64,
+    settings: &PlanSettings,
+    slowdown: f64,
+) -> f64 {
+    let span = (slowdown.ceil() as usize).max(1);
+    let h = span as f64 * dt;
+    let mut peak: f64 = 0.0;
+    for i in span.max(offset)..rows.len().saturating_sub(span) {
+        for j in 0..rows[i].len() {
+            let a = (rows[i + span][j] - 2.0 * rows[i][j] + rows[i - span][j]) / (h * h);
+            peak = peak.max(a.abs() / settings.acceleration_limit_rad_s2);
+        }
+    }
+    peak
 }
 
 struct Figures {
@@ -254,6 +369,7 @@ fn check_rest(
     dt: f64,
     settings: &PlanSettings,
     slowdown: f64,
+    allowed_acceleration: f64,
 ) -> Result<Figures, Rejection> {
     let limits = chain.limits();
     let names = chain.joint_names();
@@ -307,17 +423,8 @@ fn check_rest(
             acceleration_fraction: 0.0,
         });
     }
-    let span = (slowdown.ceil() as usize).max(1);
-    let h = span as f64 * dt;
-    for i in span.max(offset)..rows.len().saturating_sub(span) {
-        for j in 0..rows[i].len() {
-            let a = (rows[i + span][j] - 2.0 * rows[i][j] + rows[i - span][j]) / (h * h);
-            figures.peak_acceleration_fraction = figures
-                .peak_acceleration_fraction
-                .max(a.abs() / settings.acceleration_limit_rad_s2);
-        }
-    }
-    if figures.peak_acceleration_fraction > 1.0 {
+    figures.peak_acceleration_fraction = peak_acceleration(&rows, offset, dt, settings, slowdown);
+    if figures.peak_acceleration_fraction > allowed_acceleration {
         return Err(Rejection::TooFast {
             required_slowdown: figures.peak_acceleration_fraction.sqrt(),
             max_slowdown: 1.0,
@@ -412,8 +519,21 @@ mod tests {
                 Err(Rejection::Adjust(_))
             ));
         }
-        // A sheet turned half round needs more than any blend allows.
+        // A sheet turned half round needs more than any blend allows when the plan may not
+        // be slowed down any further.
         let turned = sheet.moved([0.0, 0.0], 3.0).frame().unwrap();
-        assert!(splice_plane(&chain, &plan, from, &turned, &settings, Instant::now()).is_err());
+        let tight = PlanSettings {
+            max_slowdown: plan.report.slowdown.max(1.0),
+            ..settings.clone()
+        };
+        assert!(matches!(
+            splice_plane(&chain, &plan, from, &turned, &tight, Instant::now()),
+            Err(Rejection::TooFast { .. })
+        ));
+        // With room to slow down, the rest is slowed, its path unchanged, within the limits.
+        let slowed = splice_plane(&chain, &plan, from, &turned, &settings, Instant::now()).unwrap();
+        assert!(slowed.report.stretch > 1.0, "{:?}", slowed.report);
+        assert!(slowed.positions.len() > plan.positions.len() - from);
+        assert!(slowed.report.peak_acceleration_fraction <= 1.0);
     }
 }

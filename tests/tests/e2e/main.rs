@@ -10,6 +10,7 @@ mod cross_process;
 mod defaults;
 mod deploy_configs;
 mod messages;
+mod moving_sheet;
 mod panda_ik;
 mod robot_outcomes;
 mod ros2_arm;

@@ -1,0 +1,207 @@
+//! Live adaptation (issue 42) on the simulated Baxter: the sheet is moved while the arm
+//! writes the learned 永, a tracker's pose arrives on `quill/robots/baxter-left/plane`, the
+//! bridge splices the rest of the plan onto the moved sheet, and the simulated sheet moves
+//! with the pose, so that the pen's trace, in the sheet's own coordinates, shows whether the
+//! writing followed it.
+
+use std::time::{Duration, Instant};
+
+use crate::rig::{Rig, worst_distance};
+use quill_bridge::{Chain, WritingPlane};
+use quill_testkit::{Collector, Received, data};
+
+/// Rolls the learned 永 out to `baxter-left`, and once the bridge reports `progress` of at
+/// least 0.4 puts `pose` on the robot's plane key. Returns the rollout, every status event
+/// (with when it came), and when the pose was sent.
+async fn move_the_sheet_while_writing(
+    world: &Rig,
+    skill: &str,
+    pose: &quill_wire::PlanePose,
+    status: &mut Collector,
+) -> (quill_wire::Trajectory, Vec<Received>, Instant) {
+    let rollout = world.api().send_rollout(skill, "baxter-left").await;
+    let keys = world.bridge_config.keys();
+    let mut seen: Vec<Received> = Vec::new();
+    let mut sent = None;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let received = tokio::time::timeout(left, status.rx.recv())
+            .await
+            .unwrap_or_else(|_| panic!("the rollout did not end; saw {:?}", values(&seen)))
+            .unwrap();
+        let state = received.value["state"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        let progress = received.value["progress"].as_f64().unwrap_or_default();
+        seen.push(received);
+        assert!(
+            !["rejected", "stopped"].contains(&state.as_str()),
+            "{:?}",
+            values(&seen)
+        );
+        if sent.is_none() && state == "executing" && progress >= 0.4 {
+            let body = serde_json::to_string(pose).unwrap();
+            world.client.put(keys.plane(), body).await.unwrap();
+            sent = Some(Instant::now());
+        }
+        if state == "done" {
+            break;
+        }
+    }
+    (
+        rollout,
+        seen,
+        sent.expect("the pose was sent while the arm wrote"),
+    )
+}
+
+/// The events seen, progress reports left out (a rollout sends hundreds).
+fn values(seen: &[Received]) -> Vec<&serde_json::Value> {
+    seen.iter()
+        .map(|r| &r.value)
+        .filter(|v| v["state"] != "executing")
+        .collect()
+}
+
+/// Every joint command's step within the joint's velocity limit, and inside its limits.
+fn assert_within_limits(commands: &mut Collector) {
+    let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
+    let limits = chain.limits();
+    let sent: Vec<Vec<f64>> = commands
+        .values()
+        .into_iter()
+        .map(|c| serde_json::from_value(c["positions"].clone()).unwrap())
+        .collect();
+    assert!(sent.len() > 100, "{} commands", sent.len());
+    for pair in sent.windows(2) {
+        for ((a, b), l) in pair[0].iter().zip(&pair[1]).zip(limits) {
+            assert!((l.lower..=l.upper).contains(b), "{b} outside {l:?}");
+            // One control period (10 ms) apart, with 1 % for the stamp's jitter.
+            assert!(
+                (b - a).abs() <= l.velocity * 0.01 * 1.01,
+                "step {} of {l:?}",
+                b - a
+            );
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
+    let world = Rig::start(true).await;
+    let skill = world.skill("永").await;
+    world
+        .quill()
+        .upload_demos(&skill, &data("u6c38_n3.json"))
+        .await
+        .unwrap();
+    world.learn(&skill, "{}").await;
+    let keys = world.bridge_config.keys();
+    let mut status = world.collect(&keys.status()).await;
+    let mut pen = world.collect(&keys.pen()).await;
+    let mut commands = world.collect(&keys.joint_command()).await;
+    world.settle().await;
+
+    let moved = WritingPlane::default().moved([0.02, 0.01], 10f64.to_radians());
+    let (rollout, seen, sent) =
+        move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut status).await;
+    let adjusted = seen
+        .iter()
+        .find(|r| r.value["state"] == "adjusted")
+        .unwrap_or_else(|| panic!("no splice: {:?}", values(&seen)));
+    let splice: quill_wire::SpliceReport =
+        serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
+    eprintln!(
+        "splice: {splice:?}, adjusted {:?} after the pose",
+        adjusted.at - sent
+    );
+    assert_eq!(adjusted.value["trajectory"], rollout.rollout.as_str());
+    assert!(
+        adjusted.at - sent < Duration::from_millis(200),
+        "{:?}",
+        adjusted.at - sent
+    );
+    assert!(splice.checked_ms < 100.0, "{splice:?}");
+    assert!(splice.blend_s <= 0.45, "{splice:?}");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+
+    // Before the pose the pen wrote on the sheet where it lay; from the end of the blend on
+    // (the switch is 0.1 s after the splice was checked) it writes on the moved sheet, in
+    // whose coordinates the simulator now reports it.
+    let samples: Vec<(Instant, [f64; 2])> = pen
+        .drain()
+        .into_iter()
+        .filter(|p| p.value["down"] == true)
+        .map(|p| (p.at, serde_json::from_value(p.value["xy"].clone()).unwrap()))
+        .collect();
+    let settled = adjusted.at + Duration::from_secs_f64(0.1 + splice.blend_s + 0.05);
+    let before: Vec<[f64; 2]> = samples
+        .iter()
+        .filter(|(at, _)| *at < sent)
+        .map(|s| s.1)
+        .collect();
+    let after: Vec<[f64; 2]> = samples
+        .iter()
+        .filter(|(at, _)| *at > settled)
+        .map(|s| s.1)
+        .collect();
+    assert!(
+        before.len() > 100 && after.len() > 100,
+        "{} and {}",
+        before.len(),
+        after.len()
+    );
+    let (worst_before, worst_after) = (
+        worst_distance(&before, &rollout),
+        worst_distance(&after, &rollout),
+    );
+    eprintln!("worst before {worst_before} m, after the blend {worst_after} m");
+    assert!(worst_before < 1e-3, "{worst_before} m before the move");
+    assert!(worst_after < 1e-3, "{worst_after} m on the moved sheet");
+    assert_within_limits(&mut commands);
+    world.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_moved_out_of_reach_is_refused_and_the_writing_goes_on() {
+    let world = Rig::start(true).await;
+    let skill = world.skill("永").await;
+    world
+        .quill()
+        .upload_demos(&skill, &data("u6c38_n3.json"))
+        .await
+        .unwrap();
+    world.learn(&skill, "{}").await;
+    let keys = world.bridge_config.keys();
+    let mut status = world.collect(&keys.status()).await;
+    let mut commands = world.collect(&keys.joint_command()).await;
+    world.settle().await;
+
+    let far = WritingPlane::default().moved([1.5, 0.0], 0.0);
+    let (rollout, seen, _) =
+        move_the_sheet_while_writing(&world, &skill, &far.pose(), &mut status).await;
+    let refused = seen
+        .iter()
+        .find(|r| r.value["state"] == "adjust_refused")
+        .unwrap_or_else(|| panic!("not refused: {:?}", values(&seen)));
+    let reason = refused.value["reason"].as_str().unwrap();
+    assert!(reason.contains("unreachable"), "{reason}");
+    assert!(!seen.iter().any(|r| r.value["state"] == "adjusted"));
+    let done = seen.last().unwrap();
+    assert_eq!(done.value["trajectory"], rollout.rollout.as_str());
+    assert_within_limits(&mut commands);
+    // The server's outcome of the rollout: accepted, and done.
+    let outcome = world
+        .quill()
+        .rollout_outcome("baxter-left", &rollout.rollout, None)
+        .await
+        .unwrap();
+    assert_eq!(
+        outcome.state,
+        Some(quill_wire::BridgeState::Done),
+        "{outcome:?}"
+    );
+    world.stop().await;
+}
