@@ -55,8 +55,8 @@ fn apply(outcome: &mut RolloutOutcome, event: &StatusEvent, now_ms: i64) {
 /// What a robot reported, as relayed to waiters and event streams.
 #[derive(Debug, Clone)]
 pub enum Report {
-    /// A status event of its bridge.
-    Status(StatusEvent),
+    /// A status event of its bridge (boxed: with its reports it is the far larger one).
+    Status(Box<StatusEvent>),
     /// A pen sample of its simulator (or of a robot that publishes one).
     Pen(PenSample),
 }
@@ -138,7 +138,7 @@ impl RobotRegistry {
         }
         let event = RobotEvent {
             robot: robot.to_string(),
-            report: Report::Status(status.clone()),
+            report: Report::Status(Box::new(status.clone())),
         };
         self.update(robot, |presence| {
             if status.state != BridgeState::Executing {

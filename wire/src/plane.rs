@@ -55,8 +55,7 @@ mod tests {
         assert_eq!(pose.origin_m, [0.6, 0.35, -0.05]);
         let back = serde_json::to_string(&pose).unwrap();
         assert_eq!(PlanePose::from_payload(back.as_bytes()).unwrap(), pose);
-        let huge =
-            format!(r#"{{"origin_m": [1e999, 0, 0], "x_axis": [0, -1, 0], "y_axis": [1, 0, 0]}}"#);
+        let huge = r#"{"origin_m": [1e999, 0, 0], "x_axis": [0, -1, 0], "y_axis": [1, 0, 0]}"#;
         assert!(PlanePose::from_payload(huge.as_bytes()).is_err());
         let missing = r#"{"origin_m": [0, 0, 0], "x_axis": [0, -1, 0]}"#;
         let error = PlanePose::from_payload(missing.as_bytes()).unwrap_err();

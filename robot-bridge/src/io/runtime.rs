@@ -331,7 +331,7 @@ async fn take_sheet_pose(
         }
     };
     *sheet = moved;
-    *plane = frame.clone();
+    *plane = frame;
     if following {
         let reason = "a trajectory a ROS 2 controller follows is not spliced yet; the sheet's new pose holds from the next trajectory on";
         publish_status(session, keys, &refuse(reason.into())).await;
@@ -349,15 +349,6 @@ async fn take_sheet_pose(
         let splice = splice_plane(&chain, &plan, from, &frame, &settings, received);
         (id, splice)
     }))
-}
-
-async fn wait_for_splice(
-    splicing: &mut Option<Splicing>,
-) -> Result<(String, Result<Splice, Rejection>), tokio::task::JoinError> {
-    match splicing {
-        Some(task) => task.await,
-        None => std::future::pending().await,
-    }
 }
 
 /// Every part of a writing planned, in order.
@@ -480,7 +471,7 @@ async fn run(
                     splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
                 }
             }
-            spliced = wait_for_splice(&mut splicing), if splicing.is_some() => {
+            spliced = finish(&mut splicing), if splicing.is_some() => {
                 splicing = None;
                 let event = match spliced {
                     Ok((id, Ok(splice))) => executor.splice(&id, splice).unwrap_or_else(|rejection| StatusEvent {
@@ -501,7 +492,7 @@ async fn run(
                     splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
                 }
             }
-            planned = wait_for_writing(&mut writing_planning), if writing_planning.is_some() => {
+            planned = finish(&mut writing_planning), if writing_planning.is_some() => {
                 writing_planning = None;
                 match planned {
                     Ok(plans) => {
@@ -526,7 +517,7 @@ async fn run(
                     Err(e) => tracing::error!(error = %e, "planning task failed"),
                 }
             }
-            finished = wait_for(&mut planning), if planning.is_some() => {
+            finished = finish(&mut planning), if planning.is_some() => {
                 planning = None;
                 match finished {
                     Ok((id, Ok(plan))) => {
@@ -759,11 +750,12 @@ async fn hold(
     publish_status(session, keys, &event).await;
 }
 
-/// The planning task's result; pending forever when none runs (that branch is disabled then).
-async fn wait_for(
-    planning: &mut Option<Planning>,
-) -> Result<(String, Result<JointPlan, Rejection>), tokio::task::JoinError> {
-    match planning {
+/// The result of a background task, when there is one; never, when there is none (so that a
+/// `select!` branch over it waits on the others).
+async fn finish<T>(
+    task: &mut Option<tokio::task::JoinHandle<T>>,
+) -> Result<T, tokio::task::JoinError> {
+    match task {
         Some(task) => task.await,
         None => std::future::pending().await,
     }
@@ -777,15 +769,6 @@ fn busy_with(executor: &Executor, following: Option<&(Follower, Instant)>) -> St
         .or(following.map(|(f, _)| f.id()))
         .unwrap_or("(planning)")
         .to_string()
-}
-
-async fn wait_for_writing(
-    planning: &mut Option<WritingPlanning>,
-) -> Result<Vec<(String, Result<JointPlan, Rejection>)>, tokio::task::JoinError> {
-    match planning {
-        Some(task) => task.await,
-        None => std::future::pending().await,
-    }
 }
 
 /// The latest joint state's positions, unless there is none or it is older than

@@ -133,7 +133,7 @@ impl Simulator {
                         let state = JointState { stamp, names: names.clone(), positions: q.clone(), velocities };
                         let body = serde_json::to_string(&state).unwrap_or_default();
                         let _ = session.put(keys.joint_states(), body).encoding(Encoding::APPLICATION_JSON).await;
-                        let plane = sheet.lock().map(|s| s.clone()).ok();
+                        let plane = sheet.lock().map(|s| *s).ok();
                         let Some(plane) = plane else { continue };
                         let pen = pen_sample(&chain, &plane, &q, stamp);
                         let body = serde_json::to_string(&pen).unwrap_or_default();

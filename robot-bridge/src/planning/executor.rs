@@ -271,13 +271,19 @@ mod tests {
         assert!(!executor.is_busy());
     }
 
-    #[test]
-    fn a_splice_replaces_the_rest_unless_it_comes_too_late() {
+    /// An executor running a plan of `rows` as `r1`, `ticks` commands in.
+    fn running(rows: usize, ticks: usize) -> Executor {
         let mut executor = executor();
-        executor.start("r1", plan(30)).unwrap();
-        for _ in 0..10 {
+        executor.start("r1", plan(rows)).unwrap();
+        for _ in 0..ticks {
             executor.tick();
         }
+        executor
+    }
+
+    #[test]
+    fn a_splice_replaces_the_rest_unless_it_comes_too_late() {
+        let mut executor = running(30, 10);
         let (id, running, next) = executor.running_plan().unwrap();
         assert_eq!((id, next, running.positions.len()), ("r1", 10, 30));
         let splice = |from: usize| Splice {
@@ -308,11 +314,7 @@ mod tests {
 
     #[test]
     fn stop_holds_the_last_position_on_the_very_next_tick() {
-        let mut executor = executor();
-        executor.start("r1", plan(100)).unwrap();
-        for _ in 0..10 {
-            executor.tick();
-        }
+        let mut executor = running(100, 10);
         let last = executor.last_command()[0];
         executor.request_stop("requested");
         let tick = executor.tick();

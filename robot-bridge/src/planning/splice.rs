@@ -180,8 +180,7 @@ fn shortest_blend(
             from,
             dt,
             settings,
-            slowdown,
-            allowed_acceleration,
+            (slowdown, allowed_acceleration),
         );
         match checked {
             Ok(figures) => return Ok((blend_steps, positions, figures)),
@@ -368,8 +367,7 @@ fn check_rest(
     from: usize,
     dt: f64,
     settings: &PlanSettings,
-    slowdown: f64,
-    allowed_acceleration: f64,
+    (slowdown, allowed_acceleration): (f64, f64),
 ) -> Result<Figures, Rejection> {
     let limits = chain.limits();
     let names = chain.joint_names();

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use crate::rig::{Rig, worst_distance};
 use quill_bridge::{Chain, WritingPlane};
-use quill_testkit::{Collector, Received, data};
+use quill_testkit::{Collector, Received};
 
 /// Rolls the learned 永 out to `baxter-left`, and once the bridge reports `progress` of at
 /// least 0.4 puts `pose` on the robot's plane key. Returns the rollout, every status event
@@ -57,6 +57,13 @@ async fn move_the_sheet_while_writing(
     )
 }
 
+/// The first event of `seen` in `state`.
+fn first_in<'a>(seen: &'a [Received], state: &str) -> &'a Received {
+    seen.iter()
+        .find(|r| r.value["state"] == state)
+        .unwrap_or_else(|| panic!("no `{state}` event: {:?}", values(seen)))
+}
+
 /// The events seen, progress reports left out (a rollout sends hundreds).
 fn values(seen: &[Received]) -> Vec<&serde_json::Value> {
     seen.iter()
@@ -90,27 +97,12 @@ fn assert_within_limits(commands: &mut Collector) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
-    let world = Rig::start(true).await;
-    let skill = world.skill("永").await;
-    world
-        .quill()
-        .upload_demos(&skill, &data("u6c38_n3.json"))
-        .await
-        .unwrap();
-    world.learn(&skill, "{}").await;
-    let keys = world.bridge_config.keys();
-    let mut status = world.collect(&keys.status()).await;
-    let mut pen = world.collect(&keys.pen()).await;
-    let mut commands = world.collect(&keys.joint_command()).await;
-    world.settle().await;
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
 
     let moved = WritingPlane::default().moved([0.02, 0.01], 10f64.to_radians());
     let (rollout, seen, sent) =
-        move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut status).await;
-    let adjusted = seen
-        .iter()
-        .find(|r| r.value["state"] == "adjusted")
-        .unwrap_or_else(|| panic!("no splice: {:?}", values(&seen)));
+        move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut watch.status).await;
+    let adjusted = first_in(&seen, "adjusted");
     let splice: quill_wire::SpliceReport =
         serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
     eprintln!(
@@ -130,7 +122,8 @@ async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
     // Before the pose the pen wrote on the sheet where it lay; from the end of the blend on
     // (the switch is 0.1 s after the splice was checked) it writes on the moved sheet, in
     // whose coordinates the simulator now reports it.
-    let samples: Vec<(Instant, [f64; 2])> = pen
+    let samples: Vec<(Instant, [f64; 2])> = watch
+        .pen
         .drain()
         .into_iter()
         .filter(|p| p.value["down"] == true)
@@ -160,38 +153,24 @@ async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
     eprintln!("worst before {worst_before} m, after the blend {worst_after} m");
     assert!(worst_before < 1e-3, "{worst_before} m before the move");
     assert!(worst_after < 1e-3, "{worst_after} m on the moved sheet");
-    assert_within_limits(&mut commands);
+    assert_within_limits(&mut watch.commands);
     world.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_sheet_moved_out_of_reach_is_refused_and_the_writing_goes_on() {
-    let world = Rig::start(true).await;
-    let skill = world.skill("永").await;
-    world
-        .quill()
-        .upload_demos(&skill, &data("u6c38_n3.json"))
-        .await
-        .unwrap();
-    world.learn(&skill, "{}").await;
-    let keys = world.bridge_config.keys();
-    let mut status = world.collect(&keys.status()).await;
-    let mut commands = world.collect(&keys.joint_command()).await;
-    world.settle().await;
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
 
     let far = WritingPlane::default().moved([1.5, 0.0], 0.0);
     let (rollout, seen, _) =
-        move_the_sheet_while_writing(&world, &skill, &far.pose(), &mut status).await;
-    let refused = seen
-        .iter()
-        .find(|r| r.value["state"] == "adjust_refused")
-        .unwrap_or_else(|| panic!("not refused: {:?}", values(&seen)));
+        move_the_sheet_while_writing(&world, &skill, &far.pose(), &mut watch.status).await;
+    let refused = first_in(&seen, "adjust_refused");
     let reason = refused.value["reason"].as_str().unwrap();
     assert!(reason.contains("unreachable"), "{reason}");
     assert!(!seen.iter().any(|r| r.value["state"] == "adjusted"));
     let done = seen.last().unwrap();
     assert_eq!(done.value["trajectory"], rollout.rollout.as_str());
-    assert_within_limits(&mut commands);
+    assert_within_limits(&mut watch.commands);
     // The server's outcome of the rollout: accepted, and done.
     let outcome = world
         .quill()

@@ -118,6 +118,34 @@ impl Rig {
         format!("{}{path}", self.api().base)
     }
 
+    /// A rig with the simulated Baxter and a skill that has learned the shipped 永; the rig
+    /// and the skill's id.
+    pub async fn with_learned_yong() -> (Rig, String) {
+        let world = Rig::start(true).await;
+        let skill = world.skill("永").await;
+        world
+            .quill()
+            .upload_demos(&skill, &quill_testkit::data("u6c38_n3.json"))
+            .await
+            .unwrap();
+        world.learn(&skill, "{}").await;
+        (world, skill)
+    }
+
+    /// [`Rig::with_learned_yong`], collecting the robot's status events, pen samples and
+    /// joint commands, settled.
+    pub async fn watching_learned_yong() -> (Rig, String, Watch) {
+        let (world, skill) = Rig::with_learned_yong().await;
+        let keys = world.bridge_config.keys();
+        let watch = Watch {
+            status: world.collect(&keys.status()).await,
+            pen: world.collect(&keys.pen()).await,
+            commands: world.collect(&keys.joint_command()).await,
+        };
+        world.settle().await;
+        (world, skill, watch)
+    }
+
     /// Creates a skill; returns its id.
     pub async fn skill(&self, name: &str) -> String {
         self.api().skill(name).await
@@ -164,6 +192,13 @@ impl Rig {
         self.client.close().await.unwrap();
         self.router.close().await.unwrap();
     }
+}
+
+/// What a test hears from the simulated robot.
+pub struct Watch {
+    pub status: Collector,
+    pub pen: Collector,
+    pub commands: Collector,
 }
 
 /// The pen-down samples of the simulator's pen trace collected so far, m on the paper.

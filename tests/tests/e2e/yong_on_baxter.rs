@@ -6,29 +6,17 @@
 use std::time::Duration;
 
 use crate::rig::{Rig, pen_trace, worst_distance};
-use quill_testkit::{data, nearest_distance};
+use quill_testkit::nearest_distance;
 use quill_wire::api::{Composed, WritingState};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_millimetre() {
-    let world = Rig::start(true).await;
-    let skill = world.skill("永").await;
-    world
-        .quill()
-        .upload_demos(&skill, &data("u6c38_n3.json"))
-        .await
-        .unwrap();
-    world.learn(&skill, "{}").await;
-
-    let keys = world.bridge_config.keys();
-    let mut status = world.collect(&keys.status()).await;
-    let mut pen = world.collect(&keys.pen()).await;
-    // Subscriptions take a moment to reach the router.
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
+    let (status, pen) = (&mut watch.status, &mut watch.pen);
 
     let (rollout, seen) = world
         .api()
-        .roll_out_done(&skill, "baxter-left", &mut status)
+        .roll_out_done(&skill, "baxter-left", status)
         .await;
     let accepted = seen.iter().find(|s| s["state"] == "accepted").unwrap();
     eprintln!("plan report: {}", accepted["report"]);
@@ -37,7 +25,7 @@ async fn a_learned_yong_rollout_is_written_by_the_simulated_baxter_within_a_mill
 
     let path: Vec<[f64; 2]> = (0..rollout.t.len()).map(|i| rollout.xy(i)).collect();
     let down = &rollout.pen_down;
-    let trace = pen_trace(&mut pen);
+    let trace = pen_trace(pen);
     assert!(trace.len() > 100, "{} pen-down samples", trace.len());
     let worst = worst_distance(&trace, &rollout);
     assert!(worst < 1e-3, "the pen strays {worst} m from the rollout");
