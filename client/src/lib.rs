@@ -423,6 +423,16 @@ impl Client {
     pub async fn stop(&self, robot: &str) -> Result<StopSent, ClientError> {
         self.post_nothing(&format!("/v1/robots/{robot}/stop")).await
     }
+
+    /// `POST /v1/robots/{robot}/adjust`: a change of pace for the robot's running plan.
+    pub async fn adjust(
+        &self,
+        robot: &str,
+        adjust: &quill_wire::Adjust,
+    ) -> Result<quill_wire::api::AdjustSent, ClientError> {
+        let path = format!("/v1/robots/{robot}/adjust");
+        Ok(self.post_json(&path, to_json(adjust)).await?.body)
+    }
 }
 
 /// A success's body read as `T`; a body that is not one is [`ClientError::Unexpected`].

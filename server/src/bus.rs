@@ -244,8 +244,25 @@ impl Bus {
 
     /// Asks `robot`'s bridge to stop and hold position (`{prefix}/robots/{robot}/stop`).
     pub async fn publish_stop(&self, robot: &str) -> Result<(), BusError> {
+        self.put_whole(self.keys.robot(robot).stop(), Vec::new())
+            .await
+    }
+
+    /// Publishes a change of pace for `robot`'s running plan (`{prefix}/robots/{robot}/adjust`).
+    pub async fn publish_adjust(
+        &self,
+        robot: &str,
+        adjust: &quill_wire::Adjust,
+    ) -> Result<(), BusError> {
+        let body = serde_json::to_vec(adjust).map_err(err)?;
+        self.put_whole(self.keys.robot(robot).adjust(), body).await
+    }
+
+    /// Puts `body` on `key`, waiting for room rather than dropping it: a stop or a change of
+    /// pace is said once.
+    async fn put_whole(&self, key: String, body: Vec<u8>) -> Result<(), BusError> {
         self.session
-            .put(self.keys.robot(robot).stop(), Vec::<u8>::new())
+            .put(key, body)
             .congestion_control(CongestionControl::Block)
             .await
             .map_err(err)

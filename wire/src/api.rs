@@ -183,6 +183,18 @@ pub struct StopSent {
     pub alive: bool,
 }
 
+/// What `POST /v1/robots/{robot}/adjust` did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct AdjustSent {
+    /// The robot asked.
+    pub robot: String,
+    /// The pace asked for; the bridge's `adjusted` event says what it applied.
+    pub speed: f64,
+    /// Whether its bridge's liveliness token is present.
+    pub alive: bool,
+}
+
 /// Where a rollout sent to a robot stands, as the robot's bridge reported it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]

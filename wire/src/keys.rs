@@ -116,6 +116,8 @@ pub enum RobotTopic {
     Stop,
     /// The paper's pose in the robot's base frame, from a tracker ([`crate::PlanePose`]).
     Plane,
+    /// A change of pace for the running plan ([`crate::Adjust`]).
+    Adjust,
 }
 
 impl RobotTopic {
@@ -129,6 +131,7 @@ impl RobotTopic {
             RobotTopic::Pen => "pen",
             RobotTopic::Stop => "stop",
             RobotTopic::Plane => "plane",
+            RobotTopic::Adjust => "adjust",
         }
     }
 
@@ -141,6 +144,7 @@ impl RobotTopic {
             RobotTopic::Pen,
             RobotTopic::Stop,
             RobotTopic::Plane,
+            RobotTopic::Adjust,
         ]
         .into_iter()
         .find(|t| t.leaf() == leaf)
@@ -231,6 +235,8 @@ impl RobotKeys {
         pen => Pen,
         /// The paper's pose, from a tracker.
         plane => Plane,
+        /// Changes of pace for the running plan.
+        adjust => Adjust,
     }
     /// The bridge's liveliness token.
     pub fn alive(&self) -> String {

@@ -15,6 +15,7 @@
 //! - [`JobEvent`]: a learning job's progress and final state.
 //! - [`KeySpace`], [`RobotKeys`] and [`Key`]: the keys, built and parsed.
 
+pub mod adjust;
 pub mod api;
 pub mod demo;
 mod error;
@@ -29,6 +30,7 @@ pub mod status;
 pub mod trajectory;
 pub mod writing;
 
+pub use adjust::Adjust;
 pub use error::PayloadError;
 pub use job::{JobEvent, JobProgress, JobState};
 pub use joints::{JointCommand, JointState};

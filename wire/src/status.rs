@@ -102,6 +102,9 @@ pub struct SpliceReport {
     /// Factor by which the rest was slowed down, its path unchanged, so that it keeps within
     /// the acceleration limits on the moved sheet (1 = its timing unchanged).
     pub stretch: f64,
+    /// The rest's pace after the splice as a factor of the planned one (what a change of
+    /// pace asks for; 1 = as planned).
+    pub pace: f64,
     /// Commands replaced (the rest of the plan).
     pub commands: usize,
     /// Time from the request's arrival to the checked new rest, ms.

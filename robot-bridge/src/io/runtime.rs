@@ -28,7 +28,7 @@ use crate::io::writing::{Assembly, plan_writing};
 use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::planning::executor::{Executor, State, StatusEvent};
 use crate::planning::plan::{JointPlan, PlanSettings, plan};
-use crate::planning::splice::{Splice, splice_plane};
+use crate::planning::splice::{Splice, retime, splice_plane};
 use crate::planning::trajectory::{Trajectory, paper_trajectory};
 
 /// The longest `state_timeout_s` a bridge takes, s.
@@ -117,7 +117,9 @@ struct Wiring {
     trajectories: mpsc::UnboundedReceiver<Vec<u8>>,
     /// The latest sheet pose a tracker sent, with when it came: newer ones replace older
     /// ones not yet taken, so that a fast tracker never queues work.
-    planes: watch::Receiver<Option<(Instant, Vec<u8>)>>,
+    planes: Newest<Vec<u8>>,
+    /// The latest change of pace asked for, with when it came (coalesced as the poses are).
+    speeds: Newest<Vec<u8>>,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _token: zenoh::liveliness::LivelinessToken,
 }
@@ -201,18 +203,9 @@ impl Wiring {
             })
             .await
             .map_err(BridgeError::zenoh)?;
-        let (plane_tx, planes) = watch::channel(None);
-        let poses = session
-            .declare_subscriber(keys.plane())
-            .callback(move |sample| {
-                let _ = plane_tx.send(Some((
-                    Instant::now(),
-                    sample.payload().to_bytes().into_owned(),
-                )));
-            })
-            .await
-            .map_err(BridgeError::zenoh)?;
-        subscribers.extend([stops, incoming, poses]);
+        let (poses, planes) = latest_on(session, keys.plane()).await?;
+        let (paces, speeds) = latest_on(session, keys.adjust()).await?;
+        subscribers.extend([stops, incoming, poses, paces]);
         let token = session
             .liveliness()
             .declare_token(keys.alive())
@@ -225,11 +218,35 @@ impl Wiring {
             stop,
             trajectories,
             planes,
+            speeds,
             _subscribers: subscribers,
             _token: token,
         })
     }
 }
+
+/// The latest payload on `key`, with when it came: a newer one replaces one not yet taken,
+/// so that a fast publisher never queues work.
+async fn latest_on(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<(zenoh::pubsub::Subscriber<()>, Newest<Vec<u8>>), BridgeError> {
+    let (sender, latest) = watch::channel(None);
+    let subscriber = session
+        .declare_subscriber(key)
+        .callback(move |sample| {
+            let _ = sender.send(Some((
+                Instant::now(),
+                sample.payload().to_bytes().into_owned(),
+            )));
+        })
+        .await
+        .map_err(BridgeError::zenoh)?;
+    Ok((subscriber, latest))
+}
+
+/// The receiving side of [`latest_on`].
+type Newest<T> = watch::Receiver<Option<(Instant, T)>>;
 
 fn record_state(
     sink: &Mutex<Option<Latest>>,
@@ -294,63 +311,6 @@ type Splicing = tokio::task::JoinHandle<(String, Result<Splice, Rejection>)>;
 /// of the new rest (a few milliseconds on the shipped skills), so that the arm never waits.
 const SPLICE_LEAD_S: f64 = 0.1;
 
-/// Takes a sheet pose a tracker sent: from now on the sheet lies there (for every plan to
-/// come), and the rest of the executing plan, if any, is placed on it. Returns the splice
-/// being computed; a pose that cannot be used, or a plan that cannot be spliced, is said in
-/// an `adjust_refused` event and changes nothing.
-#[allow(clippy::too_many_arguments)]
-async fn take_sheet_pose(
-    (received, payload): (Instant, Vec<u8>),
-    sheet: &mut crate::geometry::plane::WritingPlane,
-    plane: &mut PlaneFrame,
-    executor: &Executor,
-    following: bool,
-    chain: &Chain,
-    settings: &PlanSettings,
-    (session, keys): (&zenoh::Session, &Keys),
-) -> Option<Splicing> {
-    let running = executor.running_id().unwrap_or_default().to_string();
-    let refuse = |reason: String| StatusEvent {
-        reason: Some(reason),
-        ..StatusEvent::new(State::AdjustRefused, &running, 0.0)
-    };
-    let moved = quill_wire::PlanePose::from_payload(&payload)
-        .map_err(|e| e.to_string())
-        .and_then(|pose| {
-            let moved = sheet.with_pose(&pose);
-            moved
-                .frame()
-                .map(|frame| (moved, frame))
-                .map_err(|e| e.to_string())
-        });
-    let (moved, frame) = match moved {
-        Ok(placed) => placed,
-        Err(reason) => {
-            publish_status(session, keys, &refuse(format!("sheet pose: {reason}"))).await;
-            return None;
-        }
-    };
-    *sheet = moved;
-    *plane = frame;
-    if following {
-        let reason = "a trajectory a ROS 2 controller follows is not spliced yet; the sheet's new pose holds from the next trajectory on";
-        publish_status(session, keys, &refuse(reason.into())).await;
-        return None;
-    }
-    let (id, plan, next) = executor.running_plan()?;
-    let from = next + (SPLICE_LEAD_S / plan.period_s).ceil() as usize;
-    let (id, plan, chain, settings) = (
-        id.to_string(),
-        plan.clone(),
-        chain.clone(),
-        settings.clone(),
-    );
-    Some(tokio::task::spawn_blocking(move || {
-        let splice = splice_plane(&chain, &plan, from, &frame, &settings, received);
-        (id, splice)
-    }))
-}
-
 /// Every part of a writing planned, in order.
 type WritingPlanning = tokio::task::JoinHandle<Vec<(String, Result<JointPlan, Rejection>)>>;
 
@@ -370,6 +330,8 @@ async fn run(
     // A sheet pose that came while a splice was being computed: taken when it ends.
     let mut waiting_pose: Option<(Instant, Vec<u8>)> = None;
     let mut planes_open = true;
+    let mut waiting_speed: Option<(Instant, Vec<u8>)> = None;
+    let mut speeds_open = true;
     let period = Duration::from_secs_f64(1.0 / config.plan.control_rate_hz);
     let state_timeout = Duration::from_secs_f64(config.state_timeout_s);
     let ros1_key = ros1_joint_command_key(&config.ros1.namespace, config.model.arm.name());
@@ -462,13 +424,15 @@ async fn run(
                     { let id = id.clone(); move |chain, plane, posture, settings| (id, plan(chain, plane, &trajectory, posture, settings)) }).await;
             }
             changed = wiring.planes.changed(), if planes_open => {
-                if changed.is_err() {
-                    planes_open = false;
-                    continue;
+                planes_open = changed.is_ok();
+                if planes_open {
+                    waiting_pose = wiring.planes.borrow_and_update().clone();
                 }
-                waiting_pose = wiring.planes.borrow_and_update().clone();
-                if splicing.is_none() && let Some(pose) = waiting_pose.take() {
-                    splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
+            }
+            changed = wiring.speeds.changed(), if speeds_open => {
+                speeds_open = changed.is_ok();
+                if speeds_open {
+                    waiting_speed = wiring.speeds.borrow_and_update().clone();
                 }
             }
             spliced = finish(&mut splicing), if splicing.is_some() => {
@@ -488,9 +452,6 @@ async fn run(
                     },
                 };
                 publish_status(&session, &keys, &event).await;
-                if let Some(pose) = waiting_pose.take() {
-                    splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &executor, following.is_some(), &chain, &config.plan, (&session, &keys)).await;
-                }
             }
             planned = finish(&mut writing_planning), if writing_planning.is_some() => {
                 writing_planning = None;
@@ -632,6 +593,23 @@ async fn run(
                 }
             }
         }
+        // A sheet pose or a change of pace that came is taken once no splice is being
+        // computed (the pose first: it changes where the rest is written).
+        if splicing.is_none() && (waiting_pose.is_some() || waiting_speed.is_some()) {
+            let adjusting = Adjusting {
+                executor: &executor,
+                following: following.is_some(),
+                chain: &chain,
+                settings: &config.plan,
+                session: &session,
+                keys: &keys,
+            };
+            if let Some(pose) = waiting_pose.take() {
+                splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &adjusting).await;
+            } else if let Some(speed) = waiting_speed.take() {
+                splicing = take_speed(speed, &adjusting).await;
+            }
+        }
     }
     if let Some((follower, sent)) = following.take() {
         hold(
@@ -748,6 +726,107 @@ async fn hold(
         )
     };
     publish_status(session, keys, &event).await;
+}
+
+/// What taking a sheet pose or a change of pace needs of the running bridge.
+struct Adjusting<'a> {
+    executor: &'a Executor,
+    /// Whether a ROS 2 controller follows the running trajectory (not spliced yet).
+    following: bool,
+    chain: &'a Chain,
+    settings: &'a PlanSettings,
+    session: &'a zenoh::Session,
+    keys: &'a Keys,
+}
+
+impl Adjusting<'_> {
+    /// Says why a change was refused; the old plan goes on.
+    async fn refuse(&self, reason: String) {
+        let running = self.executor.running_id().unwrap_or_default();
+        let event = StatusEvent {
+            reason: Some(reason),
+            ..StatusEvent::new(State::AdjustRefused, running, 0.0)
+        };
+        publish_status(self.session, self.keys, &event).await;
+    }
+
+    /// Computes `work` over the rest of the executing plan, from [`SPLICE_LEAD_S`] ahead of
+    /// its next command, off the control loop; none when nothing executes.
+    fn splice_rest(
+        &self,
+        work: impl FnOnce(&Chain, &JointPlan, usize, &PlanSettings) -> Result<Splice, Rejection>
+        + Send
+        + 'static,
+    ) -> Option<Splicing> {
+        let (id, plan, next) = self.executor.running_plan()?;
+        let from = next + (SPLICE_LEAD_S / plan.period_s).ceil() as usize;
+        let (id, plan) = (id.to_string(), plan.clone());
+        let (chain, settings) = (self.chain.clone(), self.settings.clone());
+        Some(tokio::task::spawn_blocking(move || {
+            (id, work(&chain, &plan, from, &settings))
+        }))
+    }
+}
+
+/// Takes a sheet pose a tracker sent: from now on the sheet lies there (for every plan to
+/// come), and the rest of the executing plan, if any, is placed on it. Returns the splice
+/// being computed; a pose that cannot be used, or a plan that cannot be spliced, is said in
+/// an `adjust_refused` event and changes nothing.
+async fn take_sheet_pose(
+    (received, payload): (Instant, Vec<u8>),
+    sheet: &mut crate::geometry::plane::WritingPlane,
+    plane: &mut PlaneFrame,
+    adjusting: &Adjusting<'_>,
+) -> Option<Splicing> {
+    let moved = quill_wire::PlanePose::from_payload(&payload)
+        .map_err(|e| e.to_string())
+        .and_then(|pose| {
+            let moved = sheet.with_pose(&pose);
+            moved
+                .frame()
+                .map(|frame| (moved, frame))
+                .map_err(|e| e.to_string())
+        });
+    let (moved, frame) = match moved {
+        Ok(placed) => placed,
+        Err(reason) => {
+            adjusting.refuse(format!("sheet pose: {reason}")).await;
+            return None;
+        }
+    };
+    *sheet = moved;
+    *plane = frame;
+    if adjusting.following {
+        let reason = "a trajectory a ROS 2 controller follows is not spliced yet; the sheet's new pose holds from the next trajectory on";
+        adjusting.refuse(reason.into()).await;
+        return None;
+    }
+    adjusting.splice_rest(move |chain, plan, from, settings| {
+        splice_plane(chain, plan, from, &frame, settings, received)
+    })
+}
+
+/// Takes a change of pace: the rest of the executing plan, if any, re-timed from a little
+/// ahead of now. Returns the splice being computed; a message that cannot be used, or a plan
+/// that cannot be re-timed, is said in an `adjust_refused` event.
+async fn take_speed(
+    (received, payload): (Instant, Vec<u8>),
+    adjusting: &Adjusting<'_>,
+) -> Option<Splicing> {
+    let refusal = match quill_wire::Adjust::from_payload(&payload) {
+        Err(e) => e.to_string(),
+        Ok(_) if adjusting.following => {
+            "a trajectory a ROS 2 controller follows is not re-timed yet".into()
+        }
+        Ok(adjust) => match adjusting.splice_rest(move |chain, plan, from, settings| {
+            retime(chain, plan, from, adjust.speed, settings, received)
+        }) {
+            Some(splicing) => return Some(splicing),
+            None => "no trajectory is executing".into(),
+        },
+    };
+    adjusting.refuse(refusal).await;
+    None
 }
 
 /// The result of a background task, when there is one; never, when there is none (so that a

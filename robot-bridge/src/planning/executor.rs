@@ -125,6 +125,7 @@ impl Executor {
         plan.positions.extend(splice.positions);
         plan.pen_down.truncate(splice.from);
         plan.pen_down.extend(splice.pen_down);
+        plan.pace = splice.pace;
         if let Some(kept) = kept_paper {
             plan.paper.truncate(kept);
             plan.paper.extend(splice.paper);
@@ -226,6 +227,7 @@ mod tests {
             pen_down: vec![true; rows],
             path_start: 0,
             paper: vec![[0.0; 3]; rows],
+            pace: 1.0,
             report: PlanReport {
                 trajectory_samples: rows,
                 points: rows,
@@ -291,6 +293,7 @@ mod tests {
             positions: vec![vec![0.5]; 30 - from],
             pen_down: vec![true; 30 - from],
             paper: vec![[0.0; 3]; 30 - from],
+            pace: 1.0,
             report: SpliceReport::default(),
         };
         assert!(matches!(

@@ -158,6 +158,9 @@ pub struct JointPlan {
     /// The pen target of every command from `path_start` on, in the paper's coordinates:
     /// `[x, y, height above the paper]`, m. What a splice places on a moved sheet.
     pub paper: Vec<[f64; 3]>,
+    /// The pace of the commands still to come as a factor of the planned one: 1 as planned,
+    /// changed by a splice that re-times the rest.
+    pub pace: f64,
     /// What the checks found.
     pub report: PlanReport,
 }
@@ -694,6 +697,7 @@ fn plan_within(
         pen_down,
         path_start: move_steps,
         paper,
+        pace: 1.0,
         report,
     })
 }

@@ -52,6 +52,8 @@ pub struct Splice {
     pub pen_down: Vec<bool>,
     /// Their pen targets in the paper's coordinates (what a later splice places again).
     pub paper: Vec<[f64; 3]>,
+    /// Their pace as a factor of the planned one.
+    pub pace: f64,
     /// What the checks found.
     pub report: SpliceReport,
 }
@@ -88,21 +90,7 @@ pub fn splice_plane(
         ));
     }
     let dt = plan.period_s;
-    // The velocity into the switch counts: the checks start at the last old commands kept.
-    let before: Vec<&[f64]> = plan.positions[from.saturating_sub(2)..from]
-        .iter()
-        .map(Vec::as_slice)
-        .collect();
-    // Measured on the commands, the plan's own acceleration can read above the limit where
-    // the slow-down resampled it (a kink between path steps); the new rest may reach what
-    // the accepted plan reaches there, by the same measure, and no more.
-    let old_rows: Vec<&[f64]> = before
-        .iter()
-        .copied()
-        .chain(plan.positions[from..].iter().map(Vec::as_slice))
-        .collect();
-    let allowed_acceleration =
-        peak_acceleration(&old_rows, before.len(), dt, settings, plan.report.slowdown).max(1.0);
+    let (before, allowed_acceleration) = at_the_switch(plan, from, settings);
     let most_stretch = (settings.max_slowdown / plan.report.slowdown.max(1.0)).max(1.0);
     let mut stretch: f64 = 1.0;
     let mut ik_ms = 0.0;
@@ -130,6 +118,7 @@ pub fn splice_plane(
                         from_s: from as f64 * dt,
                         blend_s: blend_steps as f64 * dt,
                         stretch,
+                        pace: plan.pace / stretch,
                         commands: positions.len(),
                         checked_ms: received.elapsed().as_secs_f64() * 1e3,
                         ik_ms,
@@ -141,6 +130,7 @@ pub fn splice_plane(
                     positions,
                     pen_down: rest.pen_down,
                     paper: rest.paper,
+                    pace: plan.pace / stretch,
                 });
             }
             // Accelerations scale with the square of the time: slow the rest by the root
@@ -155,6 +145,166 @@ pub fn splice_plane(
             Err(rejection) => return Err(rejection),
         }
     }
+}
+
+/// The slowest and fastest speed factors a running plan takes.
+pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=10.0;
+
+/// How long a speed change takes to settle, s: the plan's clock speeds up (or slows down)
+/// along a minimum-jerk ramp, so that velocity and acceleration stay continuous.
+pub const SPEED_RAMP_S: f64 = 0.3;
+
+/// The rest of `plan` from command `from` on at `speed` times its planned pace (2 = twice as
+/// fast as planned, whatever pace it runs at now), reached along a [`SPEED_RAMP_S`] ramp. The commands are the old ones re-timed (read
+/// between commands where the new clock falls between them), so the pen's path in space is
+/// the plan's own. Where the limits do not allow `speed`, the fastest speed they allow is
+/// taken instead (a slow-down is always allowed); the report's `pace` is the speed applied,
+/// its `stretch` the factor by which the rest's time changed.
+pub fn retime(
+    chain: &Chain,
+    plan: &JointPlan,
+    from: usize,
+    speed: f64,
+    settings: &PlanSettings,
+    received: Instant,
+) -> Result<Splice, Rejection> {
+    if !(speed.is_finite() && SPEED_RANGE.contains(&speed)) {
+        return Err(Rejection::Adjust(format!(
+            "speed {speed} is outside {}–{}",
+            SPEED_RANGE.start(),
+            SPEED_RANGE.end()
+        )));
+    }
+    let end = plan.positions.len();
+    if from < plan.path_start || from >= end || plan.paper.len() != end - plan.path_start {
+        return Err(Rejection::Adjust(
+            "the plan is not on its path at the switch (still moving to the paper, or ended)"
+                .into(),
+        ));
+    }
+    let dt = plan.period_s;
+    let (before, allowed_acceleration) = at_the_switch(plan, from, settings);
+    // The factor on the pace it runs at now.
+    let mut applied = speed / plan.pace;
+    for _ in 0..4 {
+        let (positions, pen_down, paper) = along_new_clock(plan, from, applied, dt);
+        let slowdown = plan.report.slowdown / applied;
+        match check_rest(
+            chain,
+            &before,
+            &positions,
+            from,
+            dt,
+            settings,
+            (slowdown, allowed_acceleration),
+        ) {
+            Ok(figures) => {
+                return Ok(Splice {
+                    from,
+                    report: SpliceReport {
+                        cause: "speed".into(),
+                        from_s: from as f64 * dt,
+                        blend_s: SPEED_RAMP_S,
+                        stretch: 1.0 / applied,
+                        pace: plan.pace * applied,
+                        commands: positions.len(),
+                        checked_ms: received.elapsed().as_secs_f64() * 1e3,
+                        ik_ms: 0.0,
+                        max_ik_error_m: 0.0,
+                        min_limit_distance_rad: figures.min_limit_distance_rad,
+                        peak_velocity_fraction: figures.peak_velocity_fraction,
+                        peak_acceleration_fraction: figures.peak_acceleration_fraction,
+                    },
+                    positions,
+                    pen_down,
+                    paper,
+                    pace: plan.pace * applied,
+                });
+            }
+            // Velocities scale with the speed and accelerations with its square: the cap is
+            // the speed at which the worst of them just fits (a little under).
+            Err(Rejection::TooFast {
+                velocity_fraction,
+                acceleration_fraction,
+                ..
+            }) if applied > 1.0 => {
+                let over = velocity_fraction
+                    .max((acceleration_fraction / allowed_acceleration).sqrt())
+                    .max(1.0);
+                applied = (applied / over * 0.97).max(1.0);
+            }
+            Err(rejection) => return Err(rejection),
+        }
+    }
+    Err(Rejection::Adjust(format!(
+        "no speed up to {speed} keeps the joints within their limits"
+    )))
+}
+
+/// The plan's commands from `from` on, read along a clock that goes from the planned pace to
+/// `speed` times it over the ramp: positions, pen states and pen targets, each interpolated
+/// between the two commands the new clock falls between.
+fn along_new_clock(
+    plan: &JointPlan,
+    from: usize,
+    speed: f64,
+    dt: f64,
+) -> (Vec<Vec<f64>>, Vec<bool>, Vec<[f64; 3]>) {
+    let last = plan.positions.len() - 1;
+    let ramp_steps = (SPEED_RAMP_S / dt).round().max(1.0);
+    let mut at = from as f64;
+    let mut i = 0.0;
+    let (mut positions, mut pen_down, mut paper) = (Vec::new(), Vec::new(), Vec::new());
+    loop {
+        let a = (at.floor() as usize).min(last);
+        let b = (a + 1).min(last);
+        let u = at - a as f64;
+        let (qa, qb) = (&plan.positions[a], &plan.positions[b]);
+        positions.push(qa.iter().zip(qb).map(|(x, y)| x + (y - x) * u).collect());
+        pen_down.push(plan.pen_down[a] && (u == 0.0 || plan.pen_down[b]));
+        let (pa, pb) = (
+            plan.paper[a - plan.path_start],
+            plan.paper[b - plan.path_start],
+        );
+        paper.push(std::array::from_fn(|k| pa[k] + (pb[k] - pa[k]) * u));
+        if a == last {
+            break;
+        }
+        let rate = 1.0 + (speed - 1.0) * min_jerk(i / ramp_steps);
+        at = (at + rate).min(last as f64);
+        i += 1.0;
+    }
+    (positions, pen_down, paper)
+}
+
+/// What the checks of a new rest from `from` on start from: the last old commands kept (the
+/// velocity into the switch counts), and the acceleration the new rest may reach. Measured on
+/// the commands, the plan's own acceleration can read above the limit where the slow-down
+/// resampled it (a kink between path steps); the new rest may reach what the accepted plan
+/// reaches there, by the same measure, and no more.
+fn at_the_switch<'a>(
+    plan: &'a JointPlan,
+    from: usize,
+    settings: &PlanSettings,
+) -> (Vec<&'a [f64]>, f64) {
+    let before: Vec<&[f64]> = plan.positions[from.saturating_sub(2)..from]
+        .iter()
+        .map(Vec::as_slice)
+        .collect();
+    let old_rows: Vec<&[f64]> = before
+        .iter()
+        .copied()
+        .chain(plan.positions[from..].iter().map(Vec::as_slice))
+        .collect();
+    let allowed = peak_acceleration(
+        &old_rows,
+        before.len(),
+        plan.period_s,
+        settings,
+        plan.report.slowdown,
+    )
+    .max(1.0);
+    (before, allowed)
 }
 
 /// The shortest blend of `old` into `new` whose commands pass every check: the blend's own
@@ -533,5 +683,58 @@ mod tests {
         assert!(slowed.report.stretch > 1.0, "{:?}", slowed.report);
         assert!(slowed.positions.len() > plan.positions.len() - from);
         assert!(slowed.report.peak_acceleration_fraction <= 1.0);
+    }
+
+    /// The pen tip of each command, in the paper's coordinates of `sheet`.
+    fn traced(chain: &Chain, sheet: &PlaneFrame, positions: &[Vec<f64>]) -> Vec<[f64; 2]> {
+        positions
+            .iter()
+            .map(|q| {
+                let tip = chain.tool_pose(q);
+                sheet
+                    .to_paper(&nalgebra::Point3::from(tip.translation.vector))
+                    .0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_new_speed_keeps_the_path_in_space_and_is_capped_by_the_limits() {
+        let (chain, sheet, plan, settings) = planned();
+        let frame = sheet.frame().unwrap();
+        let from = at_40_percent(&plan);
+        let old_path = traced(&chain, &frame, &plan.positions[from..]);
+        let everywhere = vec![true; old_path.len()];
+        let rest = plan.positions.len() - from;
+        for speed in [0.5, 2.0] {
+            let splice = retime(&chain, &plan, from, speed, &settings, Instant::now()).unwrap();
+            assert_eq!(splice.positions[0], plan.positions[from]);
+            assert_eq!(splice.positions.last(), plan.positions.last());
+            let applied = 1.0 / splice.report.stretch;
+            assert!(
+                applied <= speed + 1e-12 && applied > 0.4,
+                "{:?}",
+                splice.report
+            );
+            // Slower is longer, faster shorter (the ramp and the approach aside).
+            assert_eq!(splice.positions.len() > rest, speed < 1.0, "{speed}");
+            let worst = traced(&chain, &frame, &splice.positions)
+                .iter()
+                .map(|p| quill_testkit::distance_to_polyline(*p, &old_path, &everywhere))
+                .fold(0.0, f64::max);
+            assert!(worst < 2e-4, "{speed}: the trace moved {worst} m");
+            assert!(splice.report.peak_velocity_fraction <= 1.0);
+        }
+        // Ten times faster is more than the joints allow: capped, and said.
+        let capped = retime(&chain, &plan, from, 10.0, &settings, Instant::now()).unwrap();
+        let applied = 1.0 / capped.report.stretch;
+        assert!((1.0..10.0).contains(&applied), "{:?}", capped.report);
+        assert!(capped.report.peak_acceleration_fraction <= 1.0 + 1e-9);
+        for bad in [0.0, -1.0, f64::NAN, 11.0] {
+            assert!(matches!(
+                retime(&chain, &plan, from, bad, &settings, Instant::now()),
+                Err(Rejection::Adjust(_))
+            ));
+        }
     }
 }

@@ -67,6 +67,7 @@ pub fn router(state: Arc<AppState>, max_body_bytes: usize, guarded: bool) -> Rou
             get(robots::get_rollout_outcome),
         )
         .route("/v1/robots/{robot}/stop", post(robots::stop_robot))
+        .route("/v1/robots/{robot}/adjust", post(robots::adjust_robot))
         .route("/v1/robots/{robot}/events", get(robots::robot_events))
         .route("/", get(studio::page))
         .route("/skills/{id}", get(studio::page))

@@ -36,6 +36,7 @@ use utoipa::OpenApi;
         super::robots::get_robot,
         super::robots::get_rollout_outcome,
         super::robots::stop_robot,
+        super::robots::adjust_robot,
         super::robots::robot_events,
         super::operations::health,
         super::operations::ready,
@@ -58,7 +59,7 @@ const OPTIONAL_BODIES: &[&str] = &["start_job", "rollout"];
 
 /// Operations that reach a robot over Zenoh by the name in their path (`RobotName`): 409
 /// when Zenoh is off on the server, 422 when the name is not a robot's.
-const TO_A_ROBOT: &[&str] = &["stop_robot", "robot_events"];
+const TO_A_ROBOT: &[&str] = &["stop_robot", "adjust_robot", "robot_events"];
 
 /// An OpenAPI link: from an operation's response (operation id, status) to the operation
 /// that uses what it created, with that operation's parameters as runtime expressions.

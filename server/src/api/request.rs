@@ -90,6 +90,10 @@ impl RequestBody for ConfigOverrides {
     const WHAT: &'static str = "the job's config overrides";
 }
 
+impl RequestBody for quill_wire::Adjust {
+    const WHAT: &'static str = "the adjustment";
+}
+
 impl RequestBody for quill_wire::api::CreateWriting {
     const WHAT: &'static str = "the writing request";
 }

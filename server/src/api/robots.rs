@@ -8,11 +8,11 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use serde::Deserialize;
 
-use super::request::{RobotName, bus_or_conflict};
+use super::request::{JsonBody, RobotName, bus_or_conflict};
 use crate::problem::{self, ApiError};
 use crate::state::Shared;
 
-use quill_wire::api::{RobotList, StopSent};
+use quill_wire::api::{AdjustSent, RobotList, StopSent};
 
 /// List robots
 #[utoipa::path(get, path = "/v1/robots", tag = "robots",
@@ -107,6 +107,42 @@ pub(crate) async fn stop_robot(
     })?;
     let alive = state.robots.get(&robot).is_some_and(|p| p.alive);
     Ok((StatusCode::ACCEPTED, Json(StopSent { robot, alive })))
+}
+
+/// Change the pace of a robot's running plan
+///
+/// The rest of the plan the robot executes is re-timed from a little ahead of now, its path
+/// unchanged: `speed` 2 writes the rest twice as fast, 0.5 at half the pace. The bridge takes
+/// at most the fastest pace the joints' limits allow and says in its `adjusted` status event
+/// what it applied (`splice.pace`), or in `adjust_refused` why not.
+#[utoipa::path(post, path = "/v1/robots/{robot}/adjust", tag = "robots", params(("robot" = String, Path, description = "robot name")),
+    request_body = quill_wire::Adjust,
+    responses((status = 202, description = "The change was published; the bridge reports `adjusted` (or `adjust_refused`) on the robot's status", body = AdjustSent),
+              (status = 503, description = "The change could not be published on Zenoh", body = problem::Problem)))]
+pub(crate) async fn adjust_robot(
+    State(state): Shared,
+    RobotName(robot): RobotName,
+    JsonBody(adjust): JsonBody<quill_wire::Adjust>,
+) -> Result<(StatusCode, Json<AdjustSent>), ApiError> {
+    adjust
+        .check()
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let bus = bus_or_conflict(&state, "it cannot reach any robot")?;
+    bus.publish_adjust(&robot, &adjust).await.map_err(|e| {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("the change could not be published: {e}"),
+        )
+    })?;
+    let alive = state.robots.get(&robot).is_some_and(|p| p.alive);
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(AdjustSent {
+            robot,
+            speed: adjust.speed,
+            alive,
+        }),
+    ))
 }
 
 /// Follow a robot (server-sent events)

@@ -25,22 +25,7 @@ async fn move_the_sheet_while_writing(
     let mut sent = None;
     let deadline = Instant::now() + Duration::from_secs(120);
     loop {
-        let left = deadline.saturating_duration_since(Instant::now());
-        let received = tokio::time::timeout(left, status.rx.recv())
-            .await
-            .unwrap_or_else(|_| panic!("the rollout did not end; saw {:?}", values(&seen)))
-            .unwrap();
-        let state = received.value["state"]
-            .as_str()
-            .unwrap_or_default()
-            .to_string();
-        let progress = received.value["progress"].as_f64().unwrap_or_default();
-        seen.push(received);
-        assert!(
-            !["rejected", "stopped"].contains(&state.as_str()),
-            "{:?}",
-            values(&seen)
-        );
+        let (state, progress) = next_status(status, &mut seen, deadline, &[]).await;
         if sent.is_none() && state == "executing" && progress >= 0.4 {
             let body = serde_json::to_string(pose).unwrap();
             world.client.put(keys.plane(), body).await.unwrap();
@@ -55,6 +40,31 @@ async fn move_the_sheet_while_writing(
         seen,
         sent.expect("the pose was sent while the arm wrote"),
     )
+}
+
+/// The next status event, kept in `seen`: its state and progress. A `rejected`, `stopped` or
+/// `also_refused` event fails the test, as does none before `deadline`.
+async fn next_status(
+    status: &mut Collector,
+    seen: &mut Vec<Received>,
+    deadline: Instant,
+    also_refused: &[&str],
+) -> (String, f64) {
+    let left = deadline.saturating_duration_since(Instant::now());
+    let received = tokio::time::timeout(left, status.rx.recv())
+        .await
+        .unwrap_or_else(|_| panic!("the rollout did not end; saw {:?}", values(seen)))
+        .unwrap();
+    let state = received.value["state"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    let progress = received.value["progress"].as_f64().unwrap_or_default();
+    seen.push(received);
+    let refused =
+        ["rejected", "stopped"].contains(&state.as_str()) || also_refused.contains(&state.as_str());
+    assert!(!refused, "{:?}", values(seen));
+    (state, progress)
 }
 
 /// The first event of `seen` in `state`.
@@ -182,5 +192,67 @@ async fn a_sheet_moved_out_of_reach_is_refused_and_the_writing_goes_on() {
         Some(quill_wire::BridgeState::Done),
         "{outcome:?}"
     );
+    world.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn half_then_double_speed_mid_writing_keeps_the_trace_and_the_limits() {
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
+    let rollout = world.api().send_rollout(&skill, "baxter-left").await;
+    let mut seen: Vec<Received> = Vec::new();
+    let mut asked = 0;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let (state, progress) =
+            next_status(&mut watch.status, &mut seen, deadline, &["adjust_refused"]).await;
+        // Half the pace at 30 % over HTTP, then twice the planned pace once that took hold.
+        let adjusted = seen
+            .iter()
+            .filter(|r| r.value["state"] == "adjusted")
+            .count();
+        let ask = match (asked, adjusted) {
+            (0, _) if state == "executing" && progress >= 0.3 => Some(0.5),
+            (1, 1) if state == "executing" => Some(2.0),
+            _ => None,
+        };
+        if let Some(speed) = ask {
+            let sent = world
+                .quill()
+                .adjust("baxter-left", &quill_wire::Adjust { speed })
+                .await
+                .unwrap();
+            assert!(sent.alive && sent.speed == speed, "{sent:?}");
+            asked += 1;
+        }
+        if state == "done" {
+            break;
+        }
+    }
+    let splices: Vec<quill_wire::SpliceReport> = seen
+        .iter()
+        .filter(|r| r.value["state"] == "adjusted")
+        .map(|r| serde_json::from_value(r.value["splice"].clone()).unwrap())
+        .collect();
+    eprintln!("splices: {splices:?}");
+    assert_eq!(splices.len(), 2, "{:?}", values(&seen));
+    assert!(splices.iter().all(|s| s.cause == "speed"));
+    // Half the planned pace: the rest takes twice its time.
+    assert!((splices[0].pace - 0.5).abs() < 1e-9, "{:?}", splices[0]);
+    assert!((splices[0].stretch - 2.0).abs() < 1e-9, "{:?}", splices[0]);
+    // Then twice the planned pace, or the fastest the joints allow, as the report says.
+    let pace = splices[1].pace;
+    assert!(pace > 0.5 && pace <= 2.0 + 1e-9, "{:?}", splices[1]);
+    assert!(
+        splices[1].peak_velocity_fraction <= 1.0 && splices[1].peak_acceleration_fraction <= 1.0
+    );
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let trace: Vec<[f64; 2]> = crate::rig::pen_trace(&mut watch.pen);
+    let worst = worst_distance(&trace, &rollout);
+    eprintln!("worst {worst} m");
+    assert!(
+        worst < 2e-4,
+        "the re-timed pen strays {worst} m from the path"
+    );
+    assert_within_limits(&mut watch.commands);
     world.stop().await;
 }
