@@ -554,6 +554,7 @@ async fn the_openapi_document_lists_every_route_and_the_docs_page_serves_it() {
         ("get", "/v1/robots/{robot}"),
         ("get", "/v1/robots/{robot}/rollouts/{rollout}"),
         ("post", "/v1/robots/{robot}/stop"),
+        ("post", "/v1/robots/{robot}/adjust"),
         ("get", "/v1/robots/{robot}/events"),
         ("get", "/healthz"),
         ("get", "/readyz"),
