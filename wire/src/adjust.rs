@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::PayloadError;
 
+/// The pace factors an `adjust` takes, against the planned pace.
+pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=10.0;
+
 /// What an `adjust` message asks of the running plan.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -34,7 +37,7 @@ impl Adjust {
 
     /// Checks the factor: finite, 0.1 to 10.
     pub fn check(&self) -> Result<(), PayloadError> {
-        if self.speed.is_finite() && (0.1..=10.0).contains(&self.speed) {
+        if self.speed.is_finite() && SPEED_RANGE.contains(&self.speed) {
             Ok(())
         } else {
             Err(PayloadError(format!(

@@ -142,6 +142,15 @@ impl StatusEvent {
         }
     }
 
+    /// A refused replacement of the rest of the running plan for `reason`; the old plan goes
+    /// on.
+    pub fn adjust_refused(trajectory: &str, reason: impl std::fmt::Display) -> Self {
+        Self {
+            reason: Some(reason.to_string()),
+            ..Self::new(BridgeState::AdjustRefused, trajectory, 0.0)
+        }
+    }
+
     /// Parses a status payload (small by nature: anything over 64 KiB is not a bridge's).
     pub fn from_payload(bytes: &[u8]) -> Option<Self> {
         if bytes.len() > 64 * 1024 {

@@ -92,6 +92,15 @@ impl WritingPlane {
         }
     }
 
+    /// This plane where a tracker's pose payload (`quill_wire::PlanePose`) puts it, with its
+    /// checked frame, or why the payload cannot place it.
+    pub fn placed_by(&self, payload: &[u8]) -> Result<(Self, PlaneFrame), String> {
+        let pose = quill_wire::PlanePose::from_payload(payload).map_err(|e| e.to_string())?;
+        let placed = self.with_pose(&pose);
+        let frame = placed.frame().map_err(|e| e.to_string())?;
+        Ok((placed, frame))
+    }
+
     /// The pose part of this plane, as a tracker sends it.
     pub fn pose(&self) -> quill_wire::PlanePose {
         quill_wire::PlanePose {

@@ -327,7 +327,8 @@ async fn run(
     let mut plane = plane;
     let mut sheet = config.plane.clone();
     let mut splicing: Option<Splicing> = None;
-    // A sheet pose that came while a splice was being computed: taken when it ends.
+    // The latest sheet pose and change of pace not taken yet: taken, one at a time, once no
+    // splice is being computed.
     let mut waiting_pose: Option<(Instant, Vec<u8>)> = None;
     let mut planes_open = true;
     let mut waiting_speed: Option<(Instant, Vec<u8>)> = None;
@@ -438,18 +439,10 @@ async fn run(
             spliced = finish(&mut splicing), if splicing.is_some() => {
                 splicing = None;
                 let event = match spliced {
-                    Ok((id, Ok(splice))) => executor.splice(&id, splice).unwrap_or_else(|rejection| StatusEvent {
-                        reason: Some(rejection.to_string()),
-                        ..StatusEvent::new(State::AdjustRefused, &id, 0.0)
-                    }),
-                    Ok((id, Err(rejection))) => StatusEvent {
-                        reason: Some(rejection.to_string()),
-                        ..StatusEvent::new(State::AdjustRefused, &id, 0.0)
-                    },
-                    Err(e) => StatusEvent {
-                        reason: Some(format!("the splice failed: {e}")),
-                        ..StatusEvent::new(State::AdjustRefused, executor.running_id().unwrap_or_default(), 0.0)
-                    },
+                    Ok((id, spliced)) => spliced
+                        .and_then(|splice| executor.splice(&id, splice))
+                        .unwrap_or_else(|rejection| StatusEvent::adjust_refused(&id, rejection)),
+                    Err(e) => StatusEvent::adjust_refused(executor.running_id().unwrap_or_default(), format!("the splice failed: {e}")),
                 };
                 publish_status(&session, &keys, &event).await;
             }
@@ -743,10 +736,7 @@ impl Adjusting<'_> {
     /// Says why a change was refused; the old plan goes on.
     async fn refuse(&self, reason: String) {
         let running = self.executor.running_id().unwrap_or_default();
-        let event = StatusEvent {
-            reason: Some(reason),
-            ..StatusEvent::new(State::AdjustRefused, running, 0.0)
-        };
+        let event = StatusEvent::adjust_refused(running, reason);
         publish_status(self.session, self.keys, &event).await;
     }
 
@@ -778,16 +768,7 @@ async fn take_sheet_pose(
     plane: &mut PlaneFrame,
     adjusting: &Adjusting<'_>,
 ) -> Option<Splicing> {
-    let moved = quill_wire::PlanePose::from_payload(&payload)
-        .map_err(|e| e.to_string())
-        .and_then(|pose| {
-            let moved = sheet.with_pose(&pose);
-            moved
-                .frame()
-                .map(|frame| (moved, frame))
-                .map_err(|e| e.to_string())
-        });
-    let (moved, frame) = match moved {
+    let (moved, frame) = match sheet.placed_by(&payload) {
         Ok(placed) => placed,
         Err(reason) => {
             adjusting.refuse(format!("sheet pose: {reason}")).await;

@@ -73,9 +73,7 @@ impl Simulator {
             .declare_subscriber(config.keys().plane())
             .callback(move |sample| {
                 let bytes = sample.payload().to_bytes();
-                let frame = quill_wire::PlanePose::from_payload(&bytes)
-                    .ok()
-                    .and_then(|pose| sheet_config.with_pose(&pose).frame().ok());
+                let frame = sheet_config.placed_by(&bytes).ok().map(|(_, frame)| frame);
                 if let (Some(frame), Ok(mut sheet)) = (frame, sheet_sink.lock()) {
                     *sheet = frame;
                 }

@@ -125,7 +125,7 @@ impl Executor {
         plan.positions.extend(splice.positions);
         plan.pen_down.truncate(splice.from);
         plan.pen_down.extend(splice.pen_down);
-        plan.pace = splice.pace;
+        plan.pace = splice.report.pace;
         if let Some(kept) = kept_paper {
             plan.paper.truncate(kept);
             plan.paper.extend(splice.paper);
@@ -293,8 +293,10 @@ mod tests {
             positions: vec![vec![0.5]; 30 - from],
             pen_down: vec![true; 30 - from],
             paper: vec![[0.0; 3]; 30 - from],
-            pace: 1.0,
-            report: SpliceReport::default(),
+            report: SpliceReport {
+                pace: 1.0,
+                ..SpliceReport::default()
+            },
         };
         assert!(matches!(
             executor.splice("r1", splice(5)),

@@ -52,10 +52,39 @@ pub struct Splice {
     pub pen_down: Vec<bool>,
     /// Their pen targets in the paper's coordinates (what a later splice places again).
     pub paper: Vec<[f64; 3]>,
-    /// Their pace as a factor of the planned one.
-    pub pace: f64,
-    /// What the checks found.
+    /// What the checks found, the pace of the new commands (`pace`) among them.
     pub report: SpliceReport,
+}
+
+impl Splice {
+    /// The splice of `positions` from command `from` on (period `dt`), with the pen states
+    /// and targets of `rest`: `report` completed with what every splice reports (the switch,
+    /// the commands, the checks' figures, the time since the request was `received`).
+    fn checked(
+        from: usize,
+        dt: f64,
+        positions: Vec<Vec<f64>>,
+        rest: Rest,
+        figures: &Figures,
+        report: SpliceReport,
+        received: Instant,
+    ) -> Splice {
+        Splice {
+            from,
+            report: SpliceReport {
+                from_s: from as f64 * dt,
+                commands: positions.len(),
+                checked_ms: received.elapsed().as_secs_f64() * 1e3,
+                min_limit_distance_rad: figures.min_limit_distance_rad,
+                peak_velocity_fraction: figures.peak_velocity_fraction,
+                peak_acceleration_fraction: figures.peak_acceleration_fraction,
+                ..report
+            },
+            positions,
+            pen_down: rest.pen_down,
+            paper: rest.paper,
+        }
+    }
 }
 
 /// The rest of `plan` from command `from` on, with its pen targets placed on `plane`: IK of
@@ -72,30 +101,14 @@ pub fn splice_plane(
     settings: &PlanSettings,
     received: Instant,
 ) -> Result<Splice, Rejection> {
-    let end = plan.positions.len();
-    if from < plan.path_start {
-        return Err(Rejection::Adjust(
-            "the arm is still moving to the paper; a moved sheet is taken from the next trajectory on"
-                .into(),
-        ));
-    }
-    if from >= end {
-        return Err(Rejection::Adjust(
-            "the plan ends before the switch could happen".into(),
-        ));
-    }
-    if plan.paper.len() != end - plan.path_start || plan.pen_down.len() != end {
-        return Err(Rejection::Adjust(
-            "the running plan keeps no pen targets to place again".into(),
-        ));
-    }
+    check_switch(plan, from)?;
     let dt = plan.period_s;
     let (before, allowed_acceleration) = at_the_switch(plan, from, settings);
     let most_stretch = (settings.max_slowdown / plan.report.slowdown.max(1.0)).max(1.0);
     let mut stretch: f64 = 1.0;
     let mut ik_ms = 0.0;
     loop {
-        let rest = Rest::of(plan, from, stretch);
+        let rest = Rest::of(plan, &stretched_clock(plan, from, stretch));
         let started = Instant::now();
         let solved = solve_rest(chain, plan, &rest, plane, settings)?;
         ik_ms += started.elapsed().as_secs_f64() * 1e3;
@@ -111,27 +124,18 @@ pub fn splice_plane(
         );
         match blended {
             Ok((blend_steps, positions, figures)) => {
-                return Ok(Splice {
-                    from,
-                    report: SpliceReport {
-                        cause: "plane".into(),
-                        from_s: from as f64 * dt,
-                        blend_s: blend_steps as f64 * dt,
-                        stretch,
-                        pace: plan.pace / stretch,
-                        commands: positions.len(),
-                        checked_ms: received.elapsed().as_secs_f64() * 1e3,
-                        ik_ms,
-                        max_ik_error_m: solved.max_ik_error_m,
-                        min_limit_distance_rad: figures.min_limit_distance_rad,
-                        peak_velocity_fraction: figures.peak_velocity_fraction,
-                        peak_acceleration_fraction: figures.peak_acceleration_fraction,
-                    },
-                    positions,
-                    pen_down: rest.pen_down,
-                    paper: rest.paper,
+                let report = SpliceReport {
+                    cause: "plane".into(),
+                    blend_s: blend_steps as f64 * dt,
+                    stretch,
                     pace: plan.pace / stretch,
-                });
+                    ik_ms,
+                    max_ik_error_m: solved.max_ik_error_m,
+                    ..SpliceReport::default()
+                };
+                return Ok(Splice::checked(
+                    from, dt, positions, rest, &figures, report, received,
+                ));
             }
             // Accelerations scale with the square of the time: slow the rest by the root
             // of the excess (and a little more), within what the plan may still be slowed.
@@ -147,8 +151,8 @@ pub fn splice_plane(
     }
 }
 
-/// The slowest and fastest speed factors a running plan takes.
-pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=10.0;
+/// The slowest and fastest speed factors a running plan takes (the contract's).
+pub use quill_wire::adjust::SPEED_RANGE;
 
 /// How long a speed change takes to settle, s: the plan's clock speeds up (or slows down)
 /// along a minimum-jerk ramp, so that velocity and acceleration stay continuous.
@@ -175,19 +179,14 @@ pub fn retime(
             SPEED_RANGE.end()
         )));
     }
-    let end = plan.positions.len();
-    if from < plan.path_start || from >= end || plan.paper.len() != end - plan.path_start {
-        return Err(Rejection::Adjust(
-            "the plan is not on its path at the switch (still moving to the paper, or ended)"
-                .into(),
-        ));
-    }
+    check_switch(plan, from)?;
     let dt = plan.period_s;
     let (before, allowed_acceleration) = at_the_switch(plan, from, settings);
     // The factor on the pace it runs at now.
     let mut applied = speed / plan.pace;
     for _ in 0..4 {
-        let (positions, pen_down, paper) = along_new_clock(plan, from, applied, dt);
+        let clock = ramped_clock(plan, from, applied);
+        let (positions, rest) = (commands_along(plan, &clock), Rest::of(plan, &clock));
         let slowdown = plan.report.slowdown / applied;
         match check_rest(
             chain,
@@ -199,27 +198,16 @@ pub fn retime(
             (slowdown, allowed_acceleration),
         ) {
             Ok(figures) => {
-                return Ok(Splice {
-                    from,
-                    report: SpliceReport {
-                        cause: "speed".into(),
-                        from_s: from as f64 * dt,
-                        blend_s: SPEED_RAMP_S,
-                        stretch: 1.0 / applied,
-                        pace: plan.pace * applied,
-                        commands: positions.len(),
-                        checked_ms: received.elapsed().as_secs_f64() * 1e3,
-                        ik_ms: 0.0,
-                        max_ik_error_m: 0.0,
-                        min_limit_distance_rad: figures.min_limit_distance_rad,
-                        peak_velocity_fraction: figures.peak_velocity_fraction,
-                        peak_acceleration_fraction: figures.peak_acceleration_fraction,
-                    },
-                    positions,
-                    pen_down,
-                    paper,
+                let report = SpliceReport {
+                    cause: "speed".into(),
+                    blend_s: SPEED_RAMP_S,
+                    stretch: 1.0 / applied,
                     pace: plan.pace * applied,
-                });
+                    ..SpliceReport::default()
+                };
+                return Ok(Splice::checked(
+                    from, dt, positions, rest, &figures, report, received,
+                ));
             }
             // Velocities scale with the speed and accelerations with its square: the cap is
             // the speed at which the worst of them just fits (a little under).
@@ -241,40 +229,40 @@ pub fn retime(
     )))
 }
 
-/// The plan's commands from `from` on, read along a clock that goes from the planned pace to
-/// `speed` times it over the ramp: positions, pen states and pen targets, each interpolated
-/// between the two commands the new clock falls between.
-fn along_new_clock(
-    plan: &JointPlan,
-    from: usize,
-    speed: f64,
-    dt: f64,
-) -> (Vec<Vec<f64>>, Vec<bool>, Vec<[f64; 3]>) {
-    let last = plan.positions.len() - 1;
-    let ramp_steps = (SPEED_RAMP_S / dt).round().max(1.0);
-    let mut at = from as f64;
-    let mut i = 0.0;
-    let (mut positions, mut pen_down, mut paper) = (Vec::new(), Vec::new(), Vec::new());
-    loop {
-        let a = (at.floor() as usize).min(last);
-        let b = (a + 1).min(last);
-        let u = at - a as f64;
-        let (qa, qb) = (&plan.positions[a], &plan.positions[b]);
-        positions.push(qa.iter().zip(qb).map(|(x, y)| x + (y - x) * u).collect());
-        pen_down.push(plan.pen_down[a] && (u == 0.0 || plan.pen_down[b]));
-        let (pa, pb) = (
-            plan.paper[a - plan.path_start],
-            plan.paper[b - plan.path_start],
-        );
-        paper.push(std::array::from_fn(|k| pa[k] + (pb[k] - pa[k]) * u));
-        if a == last {
-            break;
-        }
-        let rate = 1.0 + (speed - 1.0) * min_jerk(i / ramp_steps);
-        at = (at + rate).min(last as f64);
-        i += 1.0;
+/// The plan's commands read along `clock`, each interpolated between the two old commands
+/// its index falls between.
+fn commands_along(plan: &JointPlan, clock: &[f64]) -> Vec<Vec<f64>> {
+    clock
+        .iter()
+        .map(|&at| {
+            let (a, b, u) = between(plan, at);
+            let (qa, qb) = (&plan.positions[a], &plan.positions[b]);
+            qa.iter().zip(qb).map(|(x, y)| x + (y - x) * u).collect()
+        })
+        .collect()
+}
+
+/// Whether the rest of `plan` can be replaced from command `from` on: the switch on the pen's
+/// path (not in the move to the paper, not past the end), with the plan's pen targets kept.
+fn check_switch(plan: &JointPlan, from: usize) -> Result<(), Rejection> {
+    let end = plan.positions.len();
+    if from < plan.path_start {
+        return Err(Rejection::Adjust(
+            "the arm is still moving to the paper; a change is taken from the next trajectory on"
+                .into(),
+        ));
     }
-    (positions, pen_down, paper)
+    if from >= end {
+        return Err(Rejection::Adjust(
+            "the plan ends before the switch could happen".into(),
+        ));
+    }
+    if plan.paper.len() != end - plan.path_start || plan.pen_down.len() != end {
+        return Err(Rejection::Adjust(
+            "the running plan keeps no pen targets to place again".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// What the checks of a new rest from `from` on start from: the last old commands kept (the
@@ -347,9 +335,9 @@ fn shortest_blend(
     }))
 }
 
-/// The pen targets of a plan's rest, from command `from` to its end, re-timed by `stretch`
-/// (1 = as planned): the paper point and pen state of each new command, and the old command
-/// nearest in the path, whose posture seeds its IK.
+/// The pen targets of a plan's rest along a new clock (the old command index, fractional,
+/// that each new command reads): the paper point and pen state of each, and the old command
+/// whose posture seeds its IK.
 struct Rest {
     paper: Vec<[f64; 3]>,
     pen_down: Vec<bool>,
@@ -357,19 +345,14 @@ struct Rest {
 }
 
 impl Rest {
-    fn of(plan: &JointPlan, from: usize, stretch: f64) -> Rest {
-        let last = plan.positions.len() - 1;
-        let count = ((last - from) as f64 * stretch).ceil() as usize + 1;
+    fn of(plan: &JointPlan, clock: &[f64]) -> Rest {
         let mut rest = Rest {
-            paper: Vec::with_capacity(count),
-            pen_down: Vec::with_capacity(count),
-            seeds: Vec::with_capacity(count),
+            paper: Vec::with_capacity(clock.len()),
+            pen_down: Vec::with_capacity(clock.len()),
+            seeds: Vec::with_capacity(clock.len()),
         };
-        for i in 0..count {
-            let at = (from as f64 + i as f64 / stretch).min(last as f64);
-            let a = (at.floor() as usize).min(last);
-            let b = (a + 1).min(last);
-            let u = at - a as f64;
+        for &at in clock {
+            let (a, b, u) = between(plan, at);
             let (pa, pb) = (
                 plan.paper[a - plan.path_start],
                 plan.paper[b - plan.path_start],
@@ -382,6 +365,41 @@ impl Rest {
         }
         rest
     }
+}
+
+/// The two commands of `plan` that the fractional command index `at` falls between, and how
+/// far along from the first.
+fn between(plan: &JointPlan, at: f64) -> (usize, usize, f64) {
+    let last = plan.positions.len() - 1;
+    let a = (at.floor() as usize).min(last);
+    (a, (a + 1).min(last), at - a as f64)
+}
+
+/// The old command each new one reads when the rest from `from` takes `stretch` times its
+/// time.
+fn stretched_clock(plan: &JointPlan, from: usize, stretch: f64) -> Vec<f64> {
+    let last = plan.positions.len() - 1;
+    let count = ((last - from) as f64 * stretch).ceil() as usize + 1;
+    (0..count)
+        .map(|i| (from as f64 + i as f64 / stretch).min(last as f64))
+        .collect()
+}
+
+/// The old command each new one reads when the rest from `from` goes from the planned pace
+/// to `speed` times it along a [`SPEED_RAMP_S`] minimum-jerk ramp.
+fn ramped_clock(plan: &JointPlan, from: usize, speed: f64) -> Vec<f64> {
+    let last = plan.positions.len() - 1;
+    let ramp_steps = (SPEED_RAMP_S / plan.period_s).round().max(1.0);
+    let mut clock = vec![from as f64];
+    let mut at = from as f64;
+    let mut i = 0.0;
+    while (at.floor() as usize).min(last) != last {
+        let rate = 1.0 + (speed - 1.0) * min_jerk(i / ramp_steps);
+        at = (at + rate).min(last as f64);
+        clock.push(at);
+        i += 1.0;
+    }
+    clock
 }
 
 struct Solved {
