@@ -1,7 +1,8 @@
 //! `quill-bridge`: runs beside a robot. `run` subscribes to trajectories on Zenoh, plans and
 //! checks them, and streams joint commands (with `--sim`, to a simulated Baxter in the same
 //! process); `ik` plans a trajectory file offline; `teach` records a dragged demonstration
-//! and uploads it to the server.
+//! and uploads it to the server; `sheet` moves the sheet (its pose on the robot's `plane`
+//! key, as a tracker would send it), so that live adaptation can be tried without a camera.
 
 use std::path::PathBuf;
 
@@ -18,6 +19,9 @@ enum Command {
     Ik(IkArgs),
     /// Record a dragged demonstration from the robot's joint states and upload it.
     Teach(TeachArgs),
+    /// Move the sheet: publish its pose on `{prefix}/robots/{robot}/plane`, shifted and turned
+    /// from the configured `[plane]`, at once or sliding there as a tracker reports it.
+    Sheet(SheetArgs),
 }
 
 /// Options shared by every subcommand.
@@ -146,6 +150,29 @@ struct TeachArgs {
     contact_height: f64,
 }
 
+#[derive(Debug, Args)]
+struct SheetArgs {
+    #[command(flatten)]
+    common: Common,
+    /// How far the sheet slides along its own x and y, m: `x,y`.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "0,0"
+    )]
+    shift_m: Vec<f64>,
+    /// How far it turns about its normal, degrees (counter-clockwise from the pen's side).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    turn_deg: f64,
+    /// Slide there over this many seconds, reporting the pose as it goes (at once if absent).
+    #[arg(long)]
+    slide_s: Option<f64>,
+    /// How often the pose is reported while sliding, Hz (a camera's 30 by default).
+    #[arg(long, default_value_t = 30.0)]
+    rate_hz: f64,
+}
+
 fn main() {
     let cli = quill_process::parse_command_line!(Command, "quill-bridge");
     cli.log.init("info");
@@ -153,6 +180,7 @@ fn main() {
         Command::Run(args) => run(args),
         Command::Ik(args) => ik(args),
         Command::Teach(args) => teach_command(args),
+        Command::Sheet(args) => sheet(args),
     };
     quill_process::exit_on_error("quill-bridge", result);
 }
@@ -303,6 +331,75 @@ fn teach_command(args: TeachArgs) -> Result<()> {
             outcome.samples, outcome.strokes
         );
         println!("{}", outcome.reply);
+        Ok(())
+    })
+}
+
+/// The most a `sheet` command slides or turns the sheet: 1 m and 180°, so that a slip of the
+/// finger is refused here rather than by the bridge.
+const MAX_SHEET_SHIFT_M: f64 = 1.0;
+
+/// The longest slide, s: ten minutes of poses.
+const MAX_SLIDE_S: f64 = 600.0;
+
+fn sheet(args: SheetArgs) -> Result<()> {
+    let config = args.common.config()?;
+    let [dx, dy] = args.shift_m[..] else {
+        bail!(
+            "--shift-m takes two numbers, x,y in m; got {}",
+            args.shift_m.len()
+        );
+    };
+    if !(dx.is_finite() && dy.is_finite() && dx.hypot(dy) <= MAX_SHEET_SHIFT_M) {
+        bail!("--shift-m {dx},{dy} must be finite and at most {MAX_SHEET_SHIFT_M} m long");
+    }
+    if !(args.turn_deg.is_finite() && args.turn_deg.abs() <= 180.0) {
+        bail!("--turn-deg {} must lie in [-180, 180]", args.turn_deg);
+    }
+    let slide_s = args
+        .slide_s
+        .map(|s| quill_process::seconds_option("slide-s", s))
+        .transpose()?;
+    if slide_s.is_some_and(|s| s.as_secs_f64() > MAX_SLIDE_S) {
+        bail!("--slide-s must be at most {MAX_SLIDE_S} s");
+    }
+    if !(args.rate_hz.is_finite() && (1.0..=1000.0).contains(&args.rate_hz)) {
+        bail!("--rate-hz {} must lie in [1, 1000]", args.rate_hz);
+    }
+    // Checked before anything is sent: a pose the bridge would refuse is refused here.
+    config.plane.frame()?;
+    let target = |fraction: f64| {
+        config.plane.moved(
+            [dx * fraction, dy * fraction],
+            (args.turn_deg * fraction).to_radians(),
+        )
+    };
+    target(1.0).frame()?;
+    let zenoh_config = config.zenoh_config().map_err(anyhow::Error::msg)?;
+    let key = config.keys().plane();
+    runtime()?.block_on(async move {
+        let session = zenoh::open(zenoh_config)
+            .await
+            .map_err(anyhow::Error::msg)?;
+        let poses = match slide_s {
+            Some(duration) => ((duration.as_secs_f64() * args.rate_hz).ceil() as usize).max(1),
+            None => 1,
+        };
+        let mut ticks =
+            tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / args.rate_hz));
+        let mut last = String::new();
+        for k in 1..=poses {
+            ticks.tick().await;
+            last = serde_json::to_string(&target(k as f64 / poses as f64).pose())?;
+            session
+                .put(&key, last.clone())
+                .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+                .await
+                .map_err(anyhow::Error::msg)?;
+        }
+        eprintln!("sent {poses} sheet pose(s) on {key}");
+        println!("{last}");
+        session.close().await.map_err(anyhow::Error::msg)?;
         Ok(())
     })
 }

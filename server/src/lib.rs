@@ -10,6 +10,7 @@ pub mod jobs;
 pub mod problem;
 pub mod recording;
 pub mod robots;
+pub mod sent;
 pub mod state;
 pub mod store;
 pub mod writings;
@@ -148,6 +149,7 @@ pub async fn start(config: ServerConfig) -> Result<RunningServer, StartError> {
         models: std::sync::Mutex::new(std::collections::HashMap::new()),
         robots: Arc::new(robots::RobotRegistry::default()),
         writings: writings::Writings::default(),
+        sent: sent::SentRollouts::default(),
         recordings: state::Recordings {
             viewer: config.viewer.clone(),
             scratch: std::env::temp_dir(),

@@ -39,6 +39,8 @@ pub struct AppState {
     pub robots: Arc<RobotRegistry>,
     /// The writings composed here, with the rollout id of each part.
     pub writings: crate::writings::Writings,
+    /// The rollouts sent to robots, for their continuations.
+    pub sent: crate::sent::SentRollouts,
     /// How job recordings are made.
     pub recordings: Recordings,
 }

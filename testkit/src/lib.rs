@@ -227,6 +227,7 @@ pub fn circle(samples: usize, radius: f64, duration: f64) -> quill_wire::Traject
         frame: "paper".into(),
         pen_down: vec![true; samples],
         writing: None,
+        continues: None,
         t,
         p,
     }

@@ -146,6 +146,7 @@ mod tests {
             p: (0..pen.len()).map(|i| vec![i as f64, 0.0]).collect(),
             pen_down: pen.to_vec(),
             writing: None,
+            continues: None,
         }
     }
 

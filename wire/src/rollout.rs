@@ -29,4 +29,22 @@ pub struct RolloutRequest {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(pattern = "^[A-Za-z0-9_-]{1,64}$"))]
     pub robot: Option<String>,
+    /// Continue a running rollout from its state at a time, with this request's goals (or
+    /// origin, scale, rotation): the DMP's own online change (HTTP only, with `robot`).
+    #[serde(rename = "continue", skip_serializing_if = "Option::is_none")]
+    pub continue_from: Option<Continuation>,
+}
+
+/// Which rollout a trajectory continues, and from when: `t`, s on that rollout's clock (0 at
+/// its first sample). The continuation starts at the rollout's first sample at or after `t`,
+/// from the position, velocity and phase the rollout has there.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct Continuation {
+    /// The rollout's id.
+    #[cfg_attr(feature = "openapi", schema(pattern = "^[A-Za-z0-9_-]{1,64}$"))]
+    pub rollout: String,
+    /// The time from which it changes, s on the rollout's clock.
+    pub t: f64,
 }

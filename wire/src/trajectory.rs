@@ -44,6 +44,11 @@ pub struct Trajectory {
     /// The writing it is (part of); absent for a rollout.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub writing: Option<WritingPart>,
+    /// The rollout this trajectory continues (its `rollout` is the same id), and from when:
+    /// its first sample is at `continues.t` on that rollout's clock. A bridge splices it into
+    /// the running plan from there; absent for a trajectory that starts afresh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continues: Option<crate::rollout::Continuation>,
 }
 
 /// The most parts one writing may have.
@@ -184,6 +189,21 @@ impl Trajectory {
                 )));
             }
         }
+        if let Some(continues) = &self.continues {
+            let id = continues.rollout.chars().count();
+            if !(1..=64).contains(&id) || continues.rollout != self.rollout {
+                return Err(PayloadError(format!(
+                    "continues: rollout {:?} must be this trajectory's own id {:?} (1 to 64 characters)",
+                    continues.rollout, self.rollout
+                )));
+            }
+            if !((continues.t - self.t[0]).abs() <= 1e-9) {
+                return Err(PayloadError(format!(
+                    "continues: t = {} s must be the first sample's time, t[0] = {} s",
+                    continues.t, self.t[0]
+                )));
+            }
+        }
         let duration = self.duration_s();
         if !(duration <= MAX_TRAJECTORY_DURATION_S) {
             return Err(PayloadError(format!(
@@ -210,6 +230,30 @@ impl Trajectory {
             p.first().copied().unwrap_or(0.0),
             p.get(1).copied().unwrap_or(0.0),
         ]
+    }
+
+    /// The position in the plane at time `t`, s: read between the two samples it falls
+    /// between, the first or the last outside them (`[0, 0]` for an empty trajectory).
+    pub fn xy_at(&self, t: f64) -> [f64; 2] {
+        let n = self.t.len().min(self.p.len());
+        if n == 0 {
+            return [0.0, 0.0];
+        }
+        let after = self.t[..n].partition_point(|&ti| ti <= t);
+        if after == 0 {
+            return self.xy(0);
+        }
+        if after >= n {
+            return self.xy(n - 1);
+        }
+        let (a, b) = (self.xy(after - 1), self.xy(after));
+        let span = self.t[after] - self.t[after - 1];
+        let u = if span > 0.0 {
+            ((t - self.t[after - 1]) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        [a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u]
     }
 }
 

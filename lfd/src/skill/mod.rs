@@ -3,6 +3,7 @@
 //! (`progress`), and rolling it out under a new start, goal, scale and speed (`rollout`).
 
 pub mod config;
+pub mod continuation;
 pub mod learn;
 pub mod model;
 pub mod progress;

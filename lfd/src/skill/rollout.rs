@@ -189,6 +189,7 @@ pub(crate) fn empty_on_paper(skill: String) -> Trajectory {
         p: Vec::new(),
         pen_down: Vec::new(),
         writing: None,
+        continues: None,
     }
 }
 

@@ -5,6 +5,7 @@
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
 
 mod common;
+mod continuation;
 
 mod generalized;
 mod magnitudes;

@@ -28,7 +28,7 @@ use crate::io::writing::{Assembly, plan_writing};
 use crate::planning::command::{JointState, ros1_joint_command_key, ros1_joint_states_key};
 use crate::planning::executor::{Executor, State, StatusEvent};
 use crate::planning::plan::{JointPlan, PlanSettings, plan};
-use crate::planning::splice::{Splice, retime, splice_plane};
+use crate::planning::splice::{Splice, retime, splice_continuation, splice_plane};
 use crate::planning::trajectory::{Trajectory, paper_trajectory};
 
 /// The longest `state_timeout_s` a bridge takes, s.
@@ -333,6 +333,8 @@ async fn run(
     let mut planes_open = true;
     let mut waiting_speed: Option<(Instant, Vec<u8>)> = None;
     let mut speeds_open = true;
+    // The latest continuation of the running rollout not taken yet (a newer one replaces it).
+    let mut waiting_continuation: Option<(Instant, Trajectory)> = None;
     let period = Duration::from_secs_f64(1.0 / config.plan.control_rate_hz);
     let state_timeout = Duration::from_secs_f64(config.state_timeout_s);
     let ros1_key = ros1_joint_command_key(&config.ros1.namespace, config.model.arm.name());
@@ -374,6 +376,11 @@ async fn run(
                     }
                 };
                 let id = trajectory_id(&trajectory, &mut counter);
+                // A continuation of the running rollout is spliced into it, not queued.
+                if trajectory.continues.is_some() {
+                    waiting_continuation = Some((Instant::now(), trajectory));
+                    continue;
+                }
                 // A later part of the writing being gathered joins it, whatever else runs.
                 if let (Some(gathering), Some(part)) = (assembly.as_mut(), trajectory.writing.as_ref())
                     && part.writing == gathering.writing()
@@ -588,7 +595,9 @@ async fn run(
         }
         // A sheet pose or a change of pace that came is taken once no splice is being
         // computed (the pose first: it changes where the rest is written).
-        if splicing.is_none() && (waiting_pose.is_some() || waiting_speed.is_some()) {
+        if splicing.is_none()
+            && (waiting_pose.is_some() || waiting_speed.is_some() || waiting_continuation.is_some())
+        {
             let adjusting = Adjusting {
                 executor: &executor,
                 following: following.is_some(),
@@ -599,6 +608,8 @@ async fn run(
             };
             if let Some(pose) = waiting_pose.take() {
                 splicing = take_sheet_pose(pose, &mut sheet, &mut plane, &adjusting).await;
+            } else if let Some(continuation) = waiting_continuation.take() {
+                splicing = take_continuation(continuation, &plane, &adjusting).await;
             } else if let Some(speed) = waiting_speed.take() {
                 splicing = take_speed(speed, &adjusting).await;
             }
@@ -785,6 +796,39 @@ async fn take_sheet_pose(
     adjusting.splice_rest(move |chain, plan, from, settings| {
         splice_plane(chain, plan, from, &frame, settings, received)
     })
+}
+
+/// Takes a continuation of the executing rollout (a trajectory whose `continues` names it):
+/// the rest of its plan replaced from the continuation's switch on, on the sheet where it
+/// lies now. Returns the splice being computed; a continuation of a rollout that is not
+/// executing, or that cannot be spliced, is said in an `adjust_refused` event under the
+/// continuation's rollout id.
+async fn take_continuation(
+    (received, continuation): (Instant, Trajectory),
+    plane: &PlaneFrame,
+    adjusting: &Adjusting<'_>,
+) -> Option<Splicing> {
+    let rollout = continuation.rollout.clone();
+    let running = adjusting.executor.running_id();
+    let refusal = if adjusting.following {
+        "a trajectory a ROS 2 controller follows is not spliced yet".to_string()
+    } else if running != Some(rollout.as_str()) {
+        match running {
+            Some(other) => format!("rollout {rollout} is not executing ({other} is)"),
+            None => format!("rollout {rollout} is not executing"),
+        }
+    } else {
+        let frame = *plane;
+        match adjusting.splice_rest(move |chain, plan, from, settings| {
+            splice_continuation(chain, plan, from, &continuation, &frame, settings, received)
+        }) {
+            Some(splicing) => return Some(splicing),
+            None => format!("rollout {rollout} is not executing"),
+        }
+    };
+    let event = StatusEvent::adjust_refused(&rollout, refusal);
+    publish_status(adjusting.session, adjusting.keys, &event).await;
+    None
 }
 
 /// Takes a change of pace: the rest of the executing plan, if any, re-timed from a little

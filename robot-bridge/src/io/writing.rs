@@ -206,6 +206,7 @@ mod tests {
                     },
                 ],
             }),
+            continues: None,
         }
     }
 

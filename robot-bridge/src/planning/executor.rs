@@ -115,7 +115,10 @@ impl Executor {
         let plan = &mut running.plan;
         let kept_paper = splice.from.checked_sub(plan.path_start);
         if splice.positions.len() != splice.pen_down.len()
-            || kept_paper.is_some_and(|_| splice.paper.len() != splice.positions.len())
+            || kept_paper.is_some_and(|_| {
+                splice.paper.len() != splice.positions.len()
+                    || splice.trajectory_t.len() != splice.positions.len()
+            })
         {
             return Err(Rejection::Adjust(
                 "the new rest's commands, pen states and targets disagree".into(),
@@ -129,6 +132,8 @@ impl Executor {
         if let Some(kept) = kept_paper {
             plan.paper.truncate(kept);
             plan.paper.extend(splice.paper);
+            plan.trajectory_t.truncate(kept);
+            plan.trajectory_t.extend(splice.trajectory_t);
         }
         let total = plan.positions.len();
         Ok(StatusEvent {
@@ -227,6 +232,7 @@ mod tests {
             pen_down: vec![true; rows],
             path_start: 0,
             paper: vec![[0.0; 3]; rows],
+            trajectory_t: (0..rows).map(|k| 0.01 * k as f64).collect(),
             pace: 1.0,
             report: PlanReport {
                 trajectory_samples: rows,
@@ -293,6 +299,7 @@ mod tests {
             positions: vec![vec![0.5]; 30 - from],
             pen_down: vec![true; 30 - from],
             paper: vec![[0.0; 3]; 30 - from],
+            trajectory_t: vec![0.0; 30 - from],
             report: SpliceReport {
                 pace: 1.0,
                 ..SpliceReport::default()

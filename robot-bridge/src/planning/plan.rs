@@ -158,6 +158,9 @@ pub struct JointPlan {
     /// The pen target of every command from `path_start` on, in the paper's coordinates:
     /// `[x, y, height above the paper]`, m. What a splice places on a moved sheet.
     pub paper: Vec<[f64; 3]>,
+    /// The trajectory's own time (s) that every command from `path_start` on reads: where a
+    /// continuation of the trajectory (`continues`) switches in.
+    pub trajectory_t: Vec<f64>,
     /// The pace of the commands still to come as a factor of the planned one: 1 as planned,
     /// changed by a splice that re-times the rest.
     pub pace: f64,
@@ -206,15 +209,25 @@ struct Waypoint {
     pose: IsometryMatrix3<f64>,
     paper: [f64; 3],
     pen_down: bool,
+    /// The trajectory's own time this point reads, s (its first for the approach, its last
+    /// for the retreat).
+    trajectory_t: f64,
 }
 
 impl Waypoint {
-    fn new(t: f64, plane: &PlaneFrame, xy: [f64; 2], height: f64, pen_down: bool) -> Self {
+    fn new(
+        (t, trajectory_t): (f64, f64),
+        plane: &PlaneFrame,
+        xy: [f64; 2],
+        height: f64,
+        pen_down: bool,
+    ) -> Self {
         Waypoint {
             t,
             pose: plane.pen_pose(xy, height),
             paper: [xy[0], xy[1], height],
             pen_down,
+            trajectory_t,
         }
     }
 }
@@ -329,7 +342,13 @@ fn waypoints(
     for k in 0..approach_steps {
         let u = k as f64 / approach_steps as f64;
         let height = plane.approach_height_m - drop * min_jerk(u);
-        points.push(Waypoint::new(k as f64 * dt, plane, first, height, false));
+        points.push(Waypoint::new(
+            (k as f64 * dt, t0),
+            plane,
+            first,
+            height,
+            false,
+        ));
     }
     let offset = approach_steps as f64 * dt;
     // The trajectory itself, resampled on the control grid through an ease-in/ease-out time
@@ -365,7 +384,7 @@ fn waypoints(
             trajectory.pen_down[sample + 1]
         };
         points.push(Waypoint::new(
-            offset + r,
+            (offset + r, tau.min(trajectory.t[trajectory.t.len() - 1])),
             plane,
             xy,
             height,
@@ -383,7 +402,7 @@ fn waypoints(
         let u = k as f64 / retreat_steps as f64;
         let height = heights[last_index] + rise * min_jerk(u);
         points.push(Waypoint::new(
-            end + k as f64 * dt,
+            (end + k as f64 * dt, trajectory.t[last_index]),
             plane,
             last,
             height,
@@ -610,6 +629,7 @@ fn plan_within(
         Vec::with_capacity(move_steps + (times[times.len() - 1] * slowdown / dt) as usize + 2);
     let mut pen_down = Vec::with_capacity(positions.capacity());
     let mut paper = Vec::with_capacity(positions.capacity());
+    let mut trajectory_t = Vec::with_capacity(positions.capacity());
     for k in 0..move_steps {
         let s = min_jerk(k as f64 / move_steps as f64);
         positions.push(
@@ -638,11 +658,17 @@ fn plan_within(
         pen_down.push(targets[segment].pen_down && (u < 1.0 || targets[segment + 1].pen_down));
         let (pa, pb) = (targets[segment].paper, targets[segment + 1].paper);
         paper.push(std::array::from_fn(|i| pa[i] + (pb[i] - pa[i]) * u));
+        let (ta, tb) = (
+            targets[segment].trajectory_t,
+            targets[segment + 1].trajectory_t,
+        );
+        trajectory_t.push(ta + (tb - ta) * u);
     }
     if steps as f64 * dt < total - 1e-12 {
         positions.push(solutions[solutions.len() - 1].clone());
         pen_down.push(false);
         paper.push(targets[targets.len() - 1].paper);
+        trajectory_t.push(targets[targets.len() - 1].trajectory_t);
     }
 
     // The stream itself, checked against the hard URDF limits: what is sent is what counts.
@@ -697,6 +723,7 @@ fn plan_within(
         pen_down,
         path_start: move_steps,
         paper,
+        trajectory_t,
         pace: 1.0,
         report,
     })

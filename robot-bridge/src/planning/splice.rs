@@ -13,6 +13,7 @@ use crate::error::Rejection;
 use crate::geometry::model::Chain;
 use crate::geometry::plane::PlaneFrame;
 use crate::planning::plan::{JointPlan, PlanSettings, min_jerk, path_solver};
+use crate::planning::trajectory::Trajectory;
 
 pub use quill_wire::SpliceReport;
 
@@ -52,6 +53,8 @@ pub struct Splice {
     pub pen_down: Vec<bool>,
     /// Their pen targets in the paper's coordinates (what a later splice places again).
     pub paper: Vec<[f64; 3]>,
+    /// The trajectory time each reads, s (where a later continuation switches in).
+    pub trajectory_t: Vec<f64>,
     /// What the checks found, the pace of the new commands (`pace`) among them.
     pub report: SpliceReport,
 }
@@ -83,6 +86,7 @@ impl Splice {
             positions,
             pen_down: rest.pen_down,
             paper: rest.paper,
+            trajectory_t: rest.trajectory_t,
         }
     }
 }
@@ -102,13 +106,120 @@ pub fn splice_plane(
     received: Instant,
 ) -> Result<Splice, Rejection> {
     check_switch(plan, from)?;
+    let placed = Replacement {
+        cause: "plane",
+        blends: &BLENDS_S,
+        retarget: &|_: &mut Rest| {},
+    };
+    replace_rest(chain, plan, from, plane, settings, received, &placed)
+}
+
+/// The rest of `plan` replaced by `continuation`, a trajectory that continues the one the
+/// plan was made from (its `continues`, a DMP rolled on from its state at a time): from the
+/// first command that reads the old trajectory at or after the continuation's first time,
+/// and not before command `earliest`, every command reads the continuation at the time it
+/// read the old one, on `plane` (where the sheet lies now), at the pen heights it had (a
+/// continuation keeps the clock, so the pen lifts and lands when it did). The continuation
+/// starts where the old trajectory is, with its velocity, so no blend is needed; one is
+/// only taken where the checks ask for it, and the rest slowed down as on a moved sheet.
+pub fn splice_continuation(
+    chain: &Chain,
+    plan: &JointPlan,
+    earliest: usize,
+    continuation: &Trajectory,
+    plane: &PlaneFrame,
+    settings: &PlanSettings,
+    received: Instant,
+) -> Result<Splice, Rejection> {
+    let (Some(&t_switch), Some(&t_end)) = (continuation.t.first(), continuation.t.last()) else {
+        return Err(Rejection::Adjust("the continuation has no sample".into()));
+    };
+    let on_path = plan
+        .trajectory_t
+        .iter()
+        .position(|&t| t >= t_switch - 1e-9)
+        .map(|i| i + plan.path_start);
+    let from = match on_path {
+        Some(from) if from >= earliest => from,
+        Some(_) => {
+            let now =
+                plan.trajectory_t[(earliest - plan.path_start).min(plan.trajectory_t.len() - 1)];
+            return Err(Rejection::Adjust(format!(
+                "the continuation switches at t = {t_switch:.3} s on the rollout's clock, but the \
+                 arm can switch no sooner than t = {now:.3} s: continue from a later t"
+            )));
+        }
+        None => {
+            return Err(Rejection::Adjust(format!(
+                "the continuation switches at t = {t_switch:.3} s, after the running plan's end"
+            )));
+        }
+    };
+    check_switch(plan, from)?;
+    if t_end + 1e-9 < plan.trajectory_t[plan.trajectory_t.len() - 1] {
+        return Err(Rejection::Adjust(format!(
+            "the continuation ends at t = {t_end:.3} s, before the rollout it continues \
+             ({:.3} s): a continuation keeps the clock",
+            plan.trajectory_t[plan.trajectory_t.len() - 1]
+        )));
+    }
+    let place = |rest: &mut Rest| {
+        for (target, &t) in rest.paper.iter_mut().zip(&rest.trajectory_t) {
+            let xy = continuation.xy_at(t);
+            target[0] = xy[0];
+            target[1] = xy[1];
+        }
+    };
+    let continued = Replacement {
+        cause: "continue",
+        blends: &CONTINUATION_BLENDS_S,
+        retarget: &place,
+    };
+    replace_rest(chain, plan, from, plane, settings, received, &continued)
+}
+
+/// The blends tried for a continuation: none first (it starts where the arm is, at its
+/// velocity), then those of a moved sheet.
+const CONTINUATION_BLENDS_S: [f64; 9] = [
+    0.0,
+    MIN_BLEND_S,
+    0.15,
+    0.2,
+    0.25,
+    0.3,
+    0.45,
+    0.7,
+    MAX_BLEND_S,
+];
+
+/// What replaces the rest of a plan: what caused it (the report's `cause`), the blends to
+/// try (shortest first, s), and how the old rest's pen targets change (before they are
+/// placed on the sheet).
+struct Replacement<'a> {
+    cause: &'a str,
+    blends: &'a [f64],
+    retarget: &'a dyn Fn(&mut Rest),
+}
+
+/// The rest of `plan` from `from` on, its targets changed by `replacement` and placed on
+/// `plane`, solved, blended in and checked; slowed down where the acceleration limit asks.
+fn replace_rest(
+    chain: &Chain,
+    plan: &JointPlan,
+    from: usize,
+    plane: &PlaneFrame,
+    settings: &PlanSettings,
+    received: Instant,
+    replacement: &Replacement,
+) -> Result<Splice, Rejection> {
     let dt = plan.period_s;
     let (before, allowed_acceleration) = at_the_switch(plan, from, settings);
     let most_stretch = (settings.max_slowdown / plan.report.slowdown.max(1.0)).max(1.0);
     let mut stretch: f64 = 1.0;
     let mut ik_ms = 0.0;
     loop {
-        let rest = Rest::of(plan, &stretched_clock(plan, from, stretch));
+        let mut rest = Rest::of(plan, &stretched_clock(plan, from, stretch));
+        (replacement.retarget)(&mut rest);
         let started = Instant::now();
         let solved = solve_rest(chain, plan, &rest, plane, settings)?;
         ik_ms += started.elapsed().as_secs_f64() * 1e3;
@@ -116,16 +227,16 @@ pub fn splice_plane(
         let blended = shortest_blend(
             chain,
             &before,
-            &plan.positions[from..],
-            &solved.positions,
+            (&plan.positions[from..], &solved.positions),
             (from, dt),
             settings,
             (slowdown, allowed_acceleration),
+            replacement.blends,
         );
         match blended {
             Ok((blend_steps, positions, figures)) => {
                 let report = SpliceReport {
-                    cause: "plane".into(),
+                    cause: replacement.cause.into(),
                     blend_s: blend_steps as f64 * dt,
                     stretch,
                     pace: plan.pace / stretch,
@@ -257,7 +368,10 @@ fn check_switch(plan: &JointPlan, from: usize) -> Result<(), Rejection> {
             "the plan ends before the switch could happen".into(),
         ));
     }
-    if plan.paper.len() != end - plan.path_start || plan.pen_down.len() != end {
+    if plan.paper.len() != end - plan.path_start
+        || plan.trajectory_t.len() != end - plan.path_start
+        || plan.pen_down.len() != end
+    {
         return Err(Rejection::Adjust(
             "the running plan keeps no pen targets to place again".into(),
         ));
@@ -295,21 +409,23 @@ fn at_the_switch<'a>(
     (before, allowed)
 }
 
-/// The shortest blend of `old` into `new` whose commands pass every check: the blend's own
-/// acceleration falls with the square of its length. `at` is the first command's index and
-/// the period; `pace` the slow-down of the new commands and the acceleration allowed.
+/// The shortest of `blends` (s) of `old` into `new` whose commands pass every check: the
+/// blend's own acceleration falls with the square of its length. `at` is the first command's
+/// index and the period; `pace` the slow-down of the new commands and the acceleration
+/// allowed.
 fn shortest_blend(
     chain: &Chain,
     before: &[&[f64]],
-    old: &[Vec<f64>],
-    new: &[Vec<f64>],
+    (old, new): (&[Vec<f64>], &[Vec<f64>]),
     (from, dt): (usize, f64),
     settings: &PlanSettings,
     (slowdown, allowed_acceleration): (f64, f64),
+    blends: &[f64],
 ) -> Result<(usize, Vec<Vec<f64>>, Figures), Rejection> {
     let mut last = None;
-    for blend_s in BLENDS_S {
-        let blend_steps = ((blend_s / dt).round() as usize).clamp(1, old.len().min(new.len()));
+    let longest = blends.last().copied().unwrap_or(MAX_BLEND_S);
+    for &blend_s in blends {
+        let blend_steps = ((blend_s / dt).round() as usize).min(old.len().min(new.len()));
         let positions = blend(old, new, blend_steps);
         let checked = check_rest(
             chain,
@@ -323,7 +439,7 @@ fn shortest_blend(
         match checked {
             Ok(figures) => return Ok((blend_steps, positions, figures)),
             // Only the acceleration depends on the blend; anything else stays refused.
-            Err(Rejection::TooFast { .. }) if blend_s < MAX_BLEND_S => {}
+            Err(Rejection::TooFast { .. }) if blend_s < longest => {}
             Err(rejection) => last = Some(rejection),
         }
         if last.is_some() {
@@ -341,6 +457,7 @@ fn shortest_blend(
 struct Rest {
     paper: Vec<[f64; 3]>,
     pen_down: Vec<bool>,
+    trajectory_t: Vec<f64>,
     seeds: Vec<usize>,
 }
 
@@ -349,6 +466,7 @@ impl Rest {
         let mut rest = Rest {
             paper: Vec::with_capacity(clock.len()),
             pen_down: Vec::with_capacity(clock.len()),
+            trajectory_t: Vec::with_capacity(clock.len()),
             seeds: Vec::with_capacity(clock.len()),
         };
         for &at in clock {
@@ -361,6 +479,11 @@ impl Rest {
                 .push(std::array::from_fn(|k| pa[k] + (pb[k] - pa[k]) * u));
             rest.pen_down
                 .push(plan.pen_down[a] && (u == 0.0 || plan.pen_down[b]));
+            let (ta, tb) = (
+                plan.trajectory_t[a - plan.path_start],
+                plan.trajectory_t[b - plan.path_start],
+            );
+            rest.trajectory_t.push(ta + (tb - ta) * u);
             rest.seeds.push(a);
         }
         rest
@@ -754,5 +877,94 @@ mod tests {
                 Err(Rejection::Adjust(_))
             ));
         }
+    }
+
+    /// The circle of [`planned`] from `t_s` on, its centre drifting `drift_m` along x over
+    /// the next second with a minimum-jerk weight: a continuation that starts where the old
+    /// one is, at its velocity.
+    fn drifting(t_s: f64, drift_m: f64) -> quill_wire::Trajectory {
+        let mut old = circle(201, 0.03, 4.0);
+        let first = old.t.partition_point(|&t| t < t_s);
+        old.t.drain(..first);
+        old.p.drain(..first);
+        old.pen_down.drain(..first);
+        for (t, p) in old.t.iter().zip(old.p.iter_mut()) {
+            p[0] += drift_m * min_jerk(((t - old.t[0]) / 1.0).clamp(0.0, 1.0));
+        }
+        old.continues = Some(quill_wire::rollout::Continuation {
+            rollout: old.rollout.clone(),
+            t: old.t[0],
+        });
+        old
+    }
+
+    #[test]
+    fn a_continuation_is_spliced_in_at_its_first_time_without_a_blend() {
+        let (chain, sheet, plan, settings) = planned();
+        let frame = sheet.frame().unwrap();
+        let earliest = at_40_percent(&plan);
+        let t_s = plan.trajectory_t[earliest - plan.path_start] + 0.5;
+        let continuation = drifting(t_s, 0.01);
+        let splice = splice_continuation(
+            &chain,
+            &plan,
+            earliest,
+            &continuation,
+            &frame,
+            &settings,
+            Instant::now(),
+        )
+        .unwrap();
+        assert_eq!(splice.report.cause, "continue");
+        assert_eq!(splice.report.blend_s, 0.0, "{:?}", splice.report);
+        let switch = splice.from - plan.path_start;
+        assert!(plan.trajectory_t[switch] >= continuation.t[0] - 1e-9);
+        assert!(plan.trajectory_t[switch - 1] < continuation.t[0]);
+        // Every command writes the continuation at the time it reads.
+        let trace = traced(&chain, &frame, &splice.positions);
+        let worst = trace
+            .iter()
+            .zip(&splice.trajectory_t)
+            .zip(&splice.pen_down)
+            .filter(|(_, down)| **down)
+            .map(|((p, &t), _)| {
+                let want = continuation.xy_at(t);
+                (p[0] - want[0]).hypot(p[1] - want[1])
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-4, "{worst} m from the continuation");
+        // The last command written is 1 cm over from the old plan's.
+        let old_end = traced(&chain, &frame, &plan.positions[plan.positions.len() - 1..]);
+        assert!((trace[trace.len() - 1][0] - old_end[0][0] - 0.01).abs() < 1e-4);
+
+        // Too soon: the arm is past the switch before the splice could be made.
+        let early = drifting(plan.trajectory_t[earliest - plan.path_start] - 0.2, 0.01);
+        let refused = splice_continuation(
+            &chain,
+            &plan,
+            earliest,
+            &early,
+            &frame,
+            &settings,
+            Instant::now(),
+        );
+        assert!(
+            matches!(&refused, Err(Rejection::Adjust(reason)) if reason.contains("no sooner")),
+            "{refused:?}"
+        );
+        // Out of reach: refused, with the point.
+        let far = drifting(t_s, 1.5);
+        assert!(matches!(
+            splice_continuation(
+                &chain,
+                &plan,
+                earliest,
+                &far,
+                &frame,
+                &settings,
+                Instant::now()
+            ),
+            Err(Rejection::Unreachable { .. })
+        ));
     }
 }

@@ -20,6 +20,7 @@ fn trajectory(x0: f64, y0: f64, steps: Vec<(f64, f64, f64, bool, bool)>) -> Traj
         p: Vec::new(),
         pen_down: Vec::new(),
         writing: None,
+        continues: None,
     };
     for (dt, dx, dy, down, outlier) in steps {
         t += dt;

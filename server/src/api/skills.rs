@@ -13,6 +13,7 @@ use serde::Deserialize;
 
 use super::request::{JsonBody, StoredSkill, bus_or_conflict, check_robot_field};
 use crate::problem::{self, ApiError};
+use crate::sent::SentRollout;
 use crate::state::AppState;
 use crate::state::Shared;
 use quill_wire::api::{self, CreateSkill, UpdateSkill};
@@ -168,8 +169,8 @@ pub(crate) async fn get_model(
 #[utoipa::path(post, path = "/v1/skills/{id}/rollouts", tag = "skills", params(("id" = String, Path, description = "skill id")),
     request_body = RolloutRequest,
     responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
-              (status = 202, description = "Sent to `robot`: the trajectory, with `Location: /v1/robots/{robot}/rollouts/{rollout}`, where the bridge's verdict (`accepted` with its report, or `rejected` with its reason) can be read, or waited for with `?wait=S`", body = Object),
-              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
+              (status = 202, description = "Sent to `robot`: the trajectory, with `Location: /v1/robots/{robot}/rollouts/{rollout}`, where the bridge's verdict (`accepted` with its report, or `rejected` with its reason) can be read, or waited for with `?wait=S`. With `continue`: the continuation of that running rollout, sent to its robot under the same id (the bridge reports `adjusted` or `adjust_refused`)", body = Object),
+              (status = 404, description = "Not found (the skill, or with `continue` the rollout)", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn rollout(
     State(state): Shared,
     StoredSkill(stored): StoredSkill,
@@ -177,6 +178,9 @@ pub(crate) async fn rollout(
 ) -> Result<Response, ApiError> {
     check_robot_field(request.robot.as_deref())?;
     let id = stored.id;
+    if let Some(continuation) = request.continue_from.clone() {
+        return continue_rollout(&state, &id, continuation, request).await;
+    }
     // Before any work: a rollout for a robot that no bus can reach is not computed (nor
     // counted) at all.
     if request.robot.is_some() {
@@ -202,6 +206,19 @@ pub(crate) async fn rollout(
         state
             .robots
             .sent(robot, &trajectory.rollout, crate::store::now_ms());
+        state.sent.insert(
+            &trajectory.rollout,
+            SentRollout {
+                skill_id: id.clone(),
+                skill: Arc::clone(&skill),
+                robot: robot.clone(),
+                request: RolloutRequest {
+                    robot: None,
+                    ..request.clone()
+                },
+                changes: Vec::new(),
+            },
+        );
     }
     if let Some(bus) = bus
         && let Err(e) = bus
@@ -229,6 +246,90 @@ pub(crate) async fn rollout(
             .into_response()),
         None => Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response()),
     }
+}
+
+/// `continue: {rollout, t}`: the running rollout rolled on from its state at `t` under the
+/// request's goals (or origin, scale, rotation), sent to its robot as a replacement under the
+/// same rollout id, which the bridge splices in (`adjusted`, or `adjust_refused` with the
+/// reason, in the rollout's status events).
+async fn continue_rollout(
+    state: &AppState,
+    id: &str,
+    continuation: quill_wire::rollout::Continuation,
+    request: RolloutRequest,
+) -> Result<Response, ApiError> {
+    let sent = state.sent.get(&continuation.rollout).ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            format!(
+                "rollout {:?} was not sent to a robot by this server, or is forgotten (it \
+                 remembers the latest {} since it started)",
+                continuation.rollout,
+                crate::sent::MAX_SENT
+            ),
+        )
+    })?;
+    if sent.skill_id != id {
+        return Err(ApiError::invalid(format!(
+            "rollout {} is of skill {}, not {id}",
+            continuation.rollout, sent.skill_id
+        )));
+    }
+    if let Some(robot) = &request.robot
+        && *robot != sent.robot
+    {
+        return Err(ApiError::invalid(format!(
+            "rollout {} runs on {}, not {robot}; leave `robot` out",
+            continuation.rollout, sent.robot
+        )));
+    }
+    let bus = bus_or_conflict(state, "a continuation cannot reach the robot")?;
+    let change = RolloutRequest {
+        robot: None,
+        continue_from: None,
+        ..request
+    };
+    let mut changes = sent.changes.clone();
+    changes.push((continuation.t, change.clone()));
+    let mut trajectory = sent
+        .skill
+        .continue_rollout(&sent.request, &changes)
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    trajectory.skill = id.to_string();
+    trajectory.rollout.clone_from(&continuation.rollout);
+    if let Some(continues) = trajectory.continues.as_mut() {
+        continues.rollout.clone_from(&continuation.rollout);
+    }
+    state.rollouts.fetch_add(1, Ordering::Relaxed);
+    let body = serde_json::to_string(&trajectory)
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    // Noted as sent: a later continuation rolls on from this one.
+    state
+        .sent
+        .changed(&continuation.rollout, continuation.t, change);
+    bus.publish_rollout(id, Some(&sent.robot), &body)
+        .await
+        .map_err(|e| {
+            ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                format!("the continuation was computed but could not be published: {e}"),
+            )
+        })?;
+    Ok((
+        StatusCode::ACCEPTED,
+        [
+            (header::CONTENT_TYPE, "application/json".to_string()),
+            (
+                header::LOCATION,
+                format!(
+                    "/v1/robots/{}/rollouts/{}",
+                    sent.robot, continuation.rollout
+                ),
+            ),
+        ],
+        body,
+    )
+        .into_response())
 }
 
 /// The latest learned skill of `id`, parsed (cached per model).

@@ -176,3 +176,89 @@ async fn clients_outlive_a_router_restart_and_a_killed_bridge_is_reported_gone()
     server.terminate_cleanly(Duration::from_secs(30));
     site.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn quill_bridge_sheet_slides_the_sheet_as_a_tracker_reports_it() {
+    use quill_bridge::{Arm, BridgeConfig, WritingPlane};
+    let site = Site::start("sheet").await;
+    let config = BridgeConfig::for_arm(Arm::Left);
+    let mut poses = site.collect(&config.keys().plane()).await;
+    let zenoh = site.zenoh_file.clone();
+    let output = tokio::task::spawn_blocking(move || {
+        quill_testkit::run_to_success(
+            std::process::Command::new(quill_testkit::process::binary("quill-bridge")).args([
+                "sheet",
+                "--zenoh",
+                &zenoh,
+                "--shift-m",
+                "0.02,0.01",
+                "--turn-deg",
+                "10",
+                "--slide-s",
+                "0.5",
+                "--rate-hz",
+                "30",
+            ]),
+        )
+    })
+    .await
+    .unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let sent: Vec<quill_wire::PlanePose> = poses
+        .values()
+        .into_iter()
+        .map(|v| serde_json::from_value(v).unwrap())
+        .collect();
+    assert_eq!(sent.len(), 15, "{sent:?}");
+    let target = WritingPlane::default().moved([0.02, 0.01], 10f64.to_radians());
+    let last = &sent[sent.len() - 1];
+    let expected = target.pose();
+    for (a, b) in last
+        .origin_m
+        .iter()
+        .chain(&last.x_axis)
+        .chain(&last.y_axis)
+        .zip(
+            expected
+                .origin_m
+                .iter()
+                .chain(&expected.x_axis)
+                .chain(&expected.y_axis),
+        )
+    {
+        assert!((a - b).abs() < 1e-12, "{last:?} is not {expected:?}");
+    }
+    // It slides: each pose farther from where the sheet lay.
+    let start = WritingPlane::default().origin_m;
+    let away: Vec<f64> = sent
+        .iter()
+        .map(|p| {
+            (0..3)
+                .map(|i| (p.origin_m[i] - start[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    assert!(away.windows(2).all(|w| w[1] > w[0]), "{away:?}");
+    let printed: quill_wire::PlanePose =
+        serde_json::from_slice(&output.stdout).expect("the last pose on standard output");
+    assert_eq!(&printed, last);
+
+    // A shift that is not two numbers is refused before anything is sent.
+    let zenoh = site.zenoh_file.clone();
+    let refused = tokio::task::spawn_blocking(move || {
+        quill_testkit::run_to_failure(
+            std::process::Command::new(quill_testkit::process::binary("quill-bridge")).args([
+                "sheet",
+                "--zenoh",
+                &zenoh,
+                "--shift-m",
+                "0.02",
+            ]),
+        )
+    })
+    .await
+    .unwrap();
+    assert!(refused.contains("--shift-m takes two numbers"), "{refused}");
+    assert!(poses.values().is_empty());
+}

@@ -256,3 +256,243 @@ async fn half_then_double_speed_mid_writing_keeps_the_trace_and_the_limits() {
     assert_within_limits(&mut watch.commands);
     world.stop().await;
 }
+
+/// How long the tracked sheet slides, s, how far (along its own x), m, and how often the
+/// tracker reports its pose, Hz: the issue's tracking case.
+const SLIDE_S: f64 = 5.0;
+const SLIDE_M: f64 = 0.05;
+const TRACKER_HZ: f64 = 30.0;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_tracked_at_30_hz_while_it_slides_5_cm_keeps_the_pen_within_3_mm_of_the_path() {
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
+    let rollout = world.api().send_rollout(&skill, "baxter-left").await;
+    let keys = world.bridge_config.keys();
+    let mut seen: Vec<Received> = Vec::new();
+    let mut tracker = None;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let (state, progress) = next_status(&mut watch.status, &mut seen, deadline, &[]).await;
+        if tracker.is_none() && state == "executing" && progress >= 0.15 {
+            // The tracker: the sheet's pose, 30 times a second, as it slides at 1 cm/s.
+            let (client, key) = (world.client.clone(), keys.plane());
+            tracker = Some(tokio::spawn(async move {
+                let started = Instant::now();
+                let mut sent = Vec::new();
+                let mut ticks = tokio::time::interval(Duration::from_secs_f64(1.0 / TRACKER_HZ));
+                let poses = (SLIDE_S * TRACKER_HZ).round() as usize;
+                for k in 1..=poses {
+                    ticks.tick().await;
+                    let shift = SLIDE_M * k as f64 / poses as f64;
+                    let pose = WritingPlane::default().moved([shift, 0.0], 0.0).pose();
+                    client
+                        .put(&key, serde_json::to_string(&pose).unwrap())
+                        .await
+                        .unwrap();
+                    sent.push(Instant::now());
+                }
+                (started, sent)
+            }));
+        }
+        if state == "done" {
+            break;
+        }
+    }
+    let (started, sent) = tracker
+        .expect("the sheet slid while the arm wrote")
+        .await
+        .unwrap();
+    let ended = *sent.last().unwrap();
+    let splices: Vec<quill_wire::SpliceReport> = seen
+        .iter()
+        .filter(|r| r.value["state"] == "adjusted")
+        .map(|r| serde_json::from_value(r.value["splice"].clone()).unwrap())
+        .collect();
+    let refused: Vec<_> = values(&seen)
+        .into_iter()
+        .filter(|v| v["state"] == "adjust_refused")
+        .collect();
+    let mut checked: Vec<f64> = splices.iter().map(|s| s.checked_ms).collect();
+    checked.sort_by(f64::total_cmp);
+    eprintln!(
+        "{} poses in {:?}, {} splices, {} refused {refused:?}; checked_ms median {:.1}, max {:.1}; blends {:?}; stretches {:?}",
+        sent.len(),
+        ended - started,
+        splices.len(),
+        refused.len(),
+        checked[checked.len() / 2],
+        checked[checked.len() - 1],
+        splices.iter().map(|s| s.blend_s).collect::<Vec<_>>(),
+        splices.iter().map(|s| s.stretch).collect::<Vec<_>>(),
+    );
+    // Coalesced, the latest pose wins: far fewer splices than poses, but many of them.
+    assert!(splices.len() >= 20, "{} splices", splices.len());
+    assert!(refused.is_empty(), "{refused:?}");
+    assert!(checked[checked.len() - 1] < 100.0, "{checked:?}");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+
+    // The pen, in the coordinates of the sheet under it, all along: before, while and after
+    // the sheet slid.
+    let samples: Vec<(Instant, [f64; 2])> = watch
+        .pen
+        .drain()
+        .into_iter()
+        .filter(|p| p.value["down"] == true)
+        .map(|p| (p.at, serde_json::from_value(p.value["xy"].clone()).unwrap()))
+        .collect();
+    let sliding: Vec<[f64; 2]> = samples
+        .iter()
+        .filter(|(at, _)| *at > started && *at <= ended)
+        .map(|s| s.1)
+        .collect();
+    let all: Vec<[f64; 2]> = samples.iter().map(|s| s.1).collect();
+    assert!(
+        sliding.len() > 200,
+        "{} samples while it slid",
+        sliding.len()
+    );
+    let (worst_sliding, worst) = (
+        worst_distance(&sliding, &rollout),
+        worst_distance(&all, &rollout),
+    );
+    eprintln!("worst while sliding {worst_sliding} m, all along {worst} m");
+    assert!(
+        worst < 3e-3,
+        "the pen strays {worst} m from the sliding path"
+    );
+    assert_within_limits(&mut watch.commands);
+    world.stop().await;
+}
+
+/// The longest pen-down run of `rollout`: its stroke number and its samples.
+fn longest_stroke(rollout: &quill_wire::Trajectory) -> (usize, std::ops::Range<usize>) {
+    let mut runs = Vec::new();
+    let mut start = None;
+    for (i, &down) in rollout.pen_down.iter().enumerate() {
+        match (down, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                runs.push(s..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        runs.push(s..rollout.pen_down.len());
+    }
+    runs.into_iter()
+        .enumerate()
+        .max_by_key(|(_, r)| r.len())
+        .unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_goal_moved_3_cm_at_half_a_stroke_is_written_through_the_dmp() {
+    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
+    let rollout = world.api().send_rollout(&skill, "baxter-left").await;
+    let (k, stroke) = longest_stroke(&rollout);
+    let half = stroke.start + stroke.len() / 2;
+    let old_goal = rollout.xy(stroke.end - 1);
+    let new_goal = [old_goal[0] + 0.03, old_goal[1]];
+    let strokes = rollout
+        .pen_down
+        .windows(2)
+        .filter(|w| !w[0] && w[1])
+        .count()
+        + 1;
+    let mut goals = vec![serde_json::Value::Null; strokes];
+    goals[k] = serde_json::json!(new_goal);
+    let change = serde_json::json!({
+        "continue": {"rollout": rollout.rollout, "t": rollout.t[half]},
+        "goal": goals,
+    });
+    let mut seen: Vec<Received> = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let mut continuation = None;
+    loop {
+        let (state, _) =
+            next_status(&mut watch.status, &mut seen, deadline, &["adjust_refused"]).await;
+        if continuation.is_none() && state == "executing" {
+            let (status, body) = world
+                .api()
+                .post(&format!("/v1/skills/{skill}/rollouts"), &change.to_string())
+                .await;
+            assert_eq!(status, 202, "{body}");
+            continuation = Some((
+                Instant::now(),
+                serde_json::from_value::<quill_wire::Trajectory>(body).unwrap(),
+            ));
+        }
+        if state == "done" {
+            break;
+        }
+    }
+    let (posted, continuation) = continuation.unwrap();
+    assert_eq!(continuation.rollout, rollout.rollout);
+    assert_eq!(continuation.t[0], rollout.t[half]);
+    assert_eq!(
+        continuation.p[0], rollout.p[half],
+        "it starts where the rollout is"
+    );
+    let adjusted = first_in(&seen, "adjusted");
+    let splice: quill_wire::SpliceReport =
+        serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
+    eprintln!(
+        "continuation spliced {:?} after the request: {splice:?}",
+        adjusted.at - posted
+    );
+    assert_eq!(splice.cause, "continue");
+    assert_eq!(adjusted.value["trajectory"], rollout.rollout.as_str());
+    tokio::time::sleep(Duration::from_millis(200)).await;
+
+    let trace = crate::rig::pen_trace(&mut watch.pen);
+    let nearest = |to: [f64; 2]| {
+        trace
+            .iter()
+            .map(|p| (p[0] - to[0]).hypot(p[1] - to[1]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (at_new, at_old) = (nearest(new_goal), nearest(old_goal));
+    // The path the arm was to write from the switch on, and the skill's own path to the new
+    // goal (rolled out with it from the start).
+    let (status, from_start) = world
+        .api()
+        .post(
+            &format!("/v1/skills/{skill}/rollouts"),
+            &serde_json::json!({"goal": goals}).to_string(),
+        )
+        .await;
+    assert_eq!(status, 200);
+    let from_start: quill_wire::Trajectory = serde_json::from_value(from_start).unwrap();
+    let worst = worst_distance(&trace, &rollout);
+    let late: Vec<[f64; 2]> = (stroke.end - stroke.len() / 6..stroke.end)
+        .map(|i| continuation.xy(i - half))
+        .collect();
+    let shape = worst_distance(&late, &from_start);
+    eprintln!(
+        "stroke {k}: the trace comes {at_new:.2e} m from the new goal, {at_old:.2e} m from the \
+         old; the continuation's last sixth lies within {shape:.2e} m of the skill's own path to \
+         the new goal; the trace strays {worst:.2e} m from the old rollout"
+    );
+    assert!(
+        at_new <= 1e-3,
+        "the stroke ends {at_new} m from the new goal"
+    );
+    assert!(
+        at_old > 5e-3,
+        "the pen still went to the old goal ({at_old} m)"
+    );
+    assert!(shape <= 3e-3, "{shape} m from the skill's own path");
+    // What was written from the switch on is the continuation.
+    let written_after = trace
+        .iter()
+        .filter(|p| crate::rig::distance_to_path(**p, &continuation) < 1e-3)
+        .count();
+    assert!(
+        written_after > 50,
+        "{written_after} samples on the continuation"
+    );
+    assert_within_limits(&mut watch.commands);
+    world.stop().await;
+}
