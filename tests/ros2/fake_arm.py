@@ -2,7 +2,9 @@
 Zenoh client, in pure Python): it publishes `sensor_msgs/msg/JointState` at 100 Hz,
 subscribes to the `joint_trajectory_controller`'s `trajectory_msgs/msg/JointTrajectory`
 topic, and "executes" each trajectory it receives by replaying its positions at their
-`time_from_start`, as the controller would. Every trajectory received is written, as JSON
+`time_from_start`, as the controller would. A newer trajectory replaces the running one on
+receipt, as `joint_trajectory_controller` does: the arm goes from where it is to the new
+first point by its time (linearly here, by a spline there), then follows the new points. Every trajectory received is written, as JSON
 lines, to --out. Message definitions come from --msgs (the shipped .msg files), so the SDK
 computes its own type hashes from them and clones nothing.
 
@@ -14,6 +16,7 @@ Faults, for the failure tests: --missing JOINT leaves a joint out of the states,
 subscribes to nothing (a controller that is not running)."""
 
 import argparse
+import collections
 import json
 import os
 import sys
@@ -33,7 +36,7 @@ parser.add_argument("--trajectory-topic", default="/joint_trajectory_controller/
 parser.add_argument("--missing")
 parser.add_argument("--stale-after", type=float)
 parser.add_argument("--no-controller", action="store_true")
-parser.add_argument("--seconds", type=float, default=120.0, help="exit after this long")
+parser.add_argument("--seconds", type=float, default=600.0, help="exit after this long")
 args = parser.parse_args()
 
 # Explicit loopback endpoints only: a client of the test's router, no scouting.
@@ -67,20 +70,28 @@ Header = get_message_class("std_msgs/msg/Header")
 out = open(args.out, "a", buffering=1)
 
 
-def execute(points):
-    """Replays the points at their times, as joint_trajectory_controller would."""
-    global posture
-    start = time.monotonic()
-    for t, positions in points:
-        delay = start + t - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        with lock:
-            posture = list(positions)
+# What the controller follows: when (monotonic s) to be at which positions, and where the
+# arm was when the trajectory arrived (what it moves from toward the first point).
+schedule = collections.deque()
+leaving = None
+
+
+def advance():
+    """Moves the posture along the schedule to now."""
+    global posture, leaving
+    now = time.monotonic()
+    with lock:
+        while schedule and schedule[0][0] <= now:
+            posture = list(schedule.popleft()[1])
+            leaving = None
+        if schedule and leaving is not None:
+            (t0, q0), (t1, q1) = leaving, schedule[0]
+            u = min(max((now - t0) / (t1 - t0), 0.0), 1.0) if t1 > t0 else 1.0
+            posture = [a + (b - a) * u for a, b in zip(q0, q1)]
 
 
 def on_trajectory(msg):
-    global stale_at
+    global stale_at, leaving
     points = [
         (p.time_from_start.sec + p.time_from_start.nanosec * 1e-9, [float(q) for q in p.positions])
         for p in msg.points
@@ -97,7 +108,11 @@ def on_trajectory(msg):
     if args.stale_after is not None and stale_at is None:
         stale_at = time.monotonic() + args.stale_after
     # A newer trajectory replaces the running one, as in the controller.
-    threading.Thread(target=execute, args=(points,), daemon=True).start()
+    now = time.monotonic()
+    with lock:
+        schedule.clear()
+        schedule.extend((now + t, q) for t, q in points)
+        leaving = (now, list(posture))
 
 
 subscriber = None
@@ -118,6 +133,7 @@ if args.ready:
 
 deadline = time.monotonic() + args.seconds
 while time.monotonic() < deadline:
+    advance()
     if stale_at is None or time.monotonic() < stale_at:
         with lock:
             named = [(n, q) for n, q in zip(joints, posture) if n != args.missing]

@@ -21,7 +21,8 @@ use crate::geometry::plane::PlaneFrame;
 use crate::io::config::{BridgeConfig, BusyPolicy, Keys, Ros2Mode};
 use crate::io::ros2::link::Listeners;
 use crate::io::ros2::{
-    Follower, JointStateMessage, Outcome, Ros2Link, hold_message, trajectory_message,
+    Follower, JointStateMessage, Outcome, Ros2Link, hold_message, replacement_message,
+    trajectory_message,
 };
 use crate::io::stoppable::Stoppable;
 use crate::io::writing::{Assembly, plan_writing};
@@ -350,8 +351,9 @@ async fn run(
     let mut assembly: Option<Assembly> = None;
     let mut writing_planning: Option<WritingPlanning> = None;
     let mut writing_ready: VecDeque<(String, JointPlan)> = VecDeque::new();
-    // A trajectory a ROS 2 controller executes, and when it was sent.
-    let mut following: Option<(Follower, Instant)> = None;
+    // A trajectory a ROS 2 controller executes, when it was sent, and its plan (what a
+    // splice replaces).
+    let mut following: Option<Followed> = None;
     let ros2_mode = config.ros2.enabled.then_some(config.ros2.mode);
     let mut counter = 0u64;
     let mut ticker = tokio::time::interval(period);
@@ -446,9 +448,16 @@ async fn run(
             spliced = finish(&mut splicing), if splicing.is_some() => {
                 splicing = None;
                 let event = match spliced {
-                    Ok((id, spliced)) => spliced
-                        .and_then(|splice| executor.splice(&id, splice))
-                        .unwrap_or_else(|rejection| StatusEvent::adjust_refused(&id, rejection)),
+                    Ok((id, Ok(splice))) => {
+                        let result = match (following.as_mut(), wiring.ros2.as_mut()) {
+                            (Some(followed), Some(link)) if followed.follower.id() == id => {
+                                splice_followed(followed, link, &session, &config, splice).await
+                            }
+                            _ => executor.splice(&id, splice),
+                        };
+                        result.unwrap_or_else(|rejection| StatusEvent::adjust_refused(&id, rejection))
+                    }
+                    Ok((id, Err(rejection))) => StatusEvent::adjust_refused(&id, rejection),
                     Err(e) => StatusEvent::adjust_refused(executor.running_id().unwrap_or_default(), format!("the splice failed: {e}")),
                 };
                 publish_status(&session, &keys, &event).await;
@@ -521,7 +530,7 @@ async fn run(
                     if let Some(p) = planning.take() {
                         p.abort();
                     }
-                    if let Some((follower, sent)) = following.take() {
+                    if let Some(Followed { follower, sent, .. }) = following.take() {
                         hold(&mut wiring, &session, &keys, &chain, &follower, sent, "stop requested").await;
                     }
                 } else if executor.is_busy() || following.is_some() {
@@ -531,13 +540,13 @@ async fn run(
                         if executor.is_busy() {
                             executor.request_stop(&reason);
                         }
-                        if let Some((follower, sent)) = following.take() {
+                        if let Some(Followed { follower, sent, .. }) = following.take() {
                             hold(&mut wiring, &session, &keys, &chain, &follower, sent, &reason).await;
                         }
                     }
                 }
                 let mut followed_to_the_end = false;
-                if let Some((follower, sent)) = following.as_mut()
+                if let Some(Followed { follower, sent, .. }) = following.as_mut()
                     && let Some(measured) = latest_state(&wiring)
                 {
                     let (outcome, events) = follower.tick(sent.elapsed().as_secs_f64(), &measured.positions);
@@ -600,7 +609,9 @@ async fn run(
         {
             let adjusting = Adjusting {
                 executor: &executor,
-                following: following.is_some(),
+                following: following
+                    .as_ref()
+                    .map(|f| (f.follower.id(), &f.plan, f.next())),
                 chain: &chain,
                 settings: &config.plan,
                 session: &session,
@@ -615,7 +626,7 @@ async fn run(
             }
         }
     }
-    if let Some((follower, sent)) = following.take() {
+    if let Some(Followed { follower, sent, .. }) = following.take() {
         hold(
             &mut wiring,
             &session,
@@ -678,7 +689,7 @@ async fn hand_over(
     config: &BridgeConfig,
     id: &str,
     plan: JointPlan,
-) -> Option<(Follower, Instant)> {
+) -> Option<Followed> {
     let message = trajectory_message(&plan);
     if let Err(e) = link.send_trajectory(session, &message).await {
         let rejection = Rejection::NoController(format!("the trajectory was not published: {e}"));
@@ -691,16 +702,76 @@ async fn hand_over(
         ..StatusEvent::new(State::Accepted, id, 0.0)
     };
     publish_status(session, keys, &event).await;
+    Some(Followed {
+        follower: follower_of(id, &plan, config),
+        sent,
+        plan,
+    })
+}
+
+/// A trajectory a ROS 2 controller executes: who follows it through the joint states, when
+/// it was sent, and its plan (what a splice replaces).
+struct Followed {
+    follower: Follower,
+    sent: Instant,
+    plan: JointPlan,
+}
+
+impl Followed {
+    /// The next command the controller has not reached yet: command `k` is at `(k + 1)`
+    /// periods after receipt.
+    fn next(&self) -> usize {
+        (self.sent.elapsed().as_secs_f64() / self.plan.period_s).ceil() as usize
+    }
+}
+
+/// Who follows `plan` through the joint states, to its last point.
+fn follower_of(id: &str, plan: &JointPlan, config: &BridgeConfig) -> Follower {
     let last = plan.positions.last().cloned().unwrap_or_default();
     let duration_s = plan.positions.len() as f64 * plan.period_s;
-    let follower = Follower::new(
+    Follower::new(
         id,
         last,
         duration_s,
         config.ros2.reach_tolerance_rad,
         config.ros2.execution_grace_s,
-    );
-    Some((follower, sent))
+    )
+}
+
+/// Switches the trajectory the ROS 2 controller executes to `splice`: the followed plan's
+/// rest replaced, and the controller sent a replacement whose first point is the switch's
+/// command at its own time (`joint_trajectory_controller` replaces the running trajectory
+/// from there). Refused, with nothing sent, when the controller is already past the switch.
+async fn splice_followed(
+    followed: &mut Followed,
+    link: &mut Ros2Link,
+    session: &zenoh::Session,
+    config: &BridgeConfig,
+    splice: Splice,
+) -> Result<StatusEvent, Rejection> {
+    let next = followed.next();
+    if next > splice.from {
+        return Err(Rejection::Adjust(format!(
+            "the switch at command {} came after the controller reached command {next}",
+            splice.from
+        )));
+    }
+    let (from, report) = (splice.from, splice.report.clone());
+    let mut plan = followed.plan.clone();
+    plan.splice_in(splice)?;
+    let first_at_s = (from + 1) as f64 * plan.period_s - followed.sent.elapsed().as_secs_f64();
+    let message = replacement_message(&plan, from, first_at_s);
+    link.send_trajectory(session, &message)
+        .await
+        .map_err(|e| Rejection::NoController(format!("the replacement was not published: {e}")))?;
+    let id = followed.follower.id().to_string();
+    followed.follower = follower_of(&id, &plan, config);
+    let progress = next as f64 / plan.positions.len().max(1) as f64;
+    followed.plan = plan;
+    Ok(StatusEvent {
+        splice: Some(report),
+        ..StatusEvent::new(State::Adjusted, &id, progress)
+    })
 }
 
 /// Stops a followed trajectory: the controller gets a trajectory that holds the arm where its
@@ -735,8 +806,9 @@ async fn hold(
 /// What taking a sheet pose or a change of pace needs of the running bridge.
 struct Adjusting<'a> {
     executor: &'a Executor,
-    /// Whether a ROS 2 controller follows the running trajectory (not spliced yet).
-    following: bool,
+    /// The trajectory a ROS 2 controller follows, if any: its id, its plan and the next
+    /// command the controller has not reached.
+    following: Option<(&'a str, &'a JointPlan, usize)>,
     chain: &'a Chain,
     settings: &'a PlanSettings,
     session: &'a zenoh::Session,
@@ -744,9 +816,15 @@ struct Adjusting<'a> {
 }
 
 impl Adjusting<'_> {
+    /// The executing trajectory (on the executor, or followed on a ROS 2 controller): its
+    /// id, its plan and its next command.
+    fn running(&self) -> Option<(&str, &JointPlan, usize)> {
+        self.executor.running_plan().or(self.following)
+    }
+
     /// Says why a change was refused; the old plan goes on.
     async fn refuse(&self, reason: String) {
-        let running = self.executor.running_id().unwrap_or_default();
+        let running = self.running().map(|(id, _, _)| id).unwrap_or_default();
         let event = StatusEvent::adjust_refused(running, reason);
         publish_status(self.session, self.keys, &event).await;
     }
@@ -759,7 +837,7 @@ impl Adjusting<'_> {
         + Send
         + 'static,
     ) -> Option<Splicing> {
-        let (id, plan, next) = self.executor.running_plan()?;
+        let (id, plan, next) = self.running()?;
         let from = next + (SPLICE_LEAD_S / plan.period_s).ceil() as usize;
         let (id, plan) = (id.to_string(), plan.clone());
         let (chain, settings) = (self.chain.clone(), self.settings.clone());
@@ -788,11 +866,6 @@ async fn take_sheet_pose(
     };
     *sheet = moved;
     *plane = frame;
-    if adjusting.following {
-        let reason = "a trajectory a ROS 2 controller follows is not spliced yet; the sheet's new pose holds from the next trajectory on";
-        adjusting.refuse(reason.into()).await;
-        return None;
-    }
     adjusting.splice_rest(move |chain, plan, from, settings| {
         splice_plane(chain, plan, from, &frame, settings, received)
     })
@@ -809,10 +882,8 @@ async fn take_continuation(
     adjusting: &Adjusting<'_>,
 ) -> Option<Splicing> {
     let rollout = continuation.rollout.clone();
-    let running = adjusting.executor.running_id();
-    let refusal = if adjusting.following {
-        "a trajectory a ROS 2 controller follows is not spliced yet".to_string()
-    } else if running != Some(rollout.as_str()) {
+    let running = adjusting.running().map(|(id, _, _)| id);
+    let refusal = if running != Some(rollout.as_str()) {
         match running {
             Some(other) => format!("rollout {rollout} is not executing ({other} is)"),
             None => format!("rollout {rollout} is not executing"),
@@ -840,9 +911,6 @@ async fn take_speed(
 ) -> Option<Splicing> {
     let refusal = match quill_wire::Adjust::from_payload(&payload) {
         Err(e) => e.to_string(),
-        Ok(_) if adjusting.following => {
-            "a trajectory a ROS 2 controller follows is not re-timed yet".into()
-        }
         Ok(adjust) => match adjusting.splice_rest(move |chain, plan, from, settings| {
             retime(chain, plan, from, adjust.speed, settings, received)
         }) {
@@ -867,10 +935,10 @@ async fn finish<T>(
 
 /// What keeps the bridge busy, for a `busy` refusal: the executing trajectory, the one a
 /// ROS 2 controller follows, or else planning.
-fn busy_with(executor: &Executor, following: Option<&(Follower, Instant)>) -> String {
+fn busy_with(executor: &Executor, following: Option<&Followed>) -> String {
     executor
         .running_id()
-        .or(following.map(|(f, _)| f.id()))
+        .or(following.map(|f| f.follower.id()))
         .unwrap_or("(planning)")
         .to_string()
 }

@@ -112,32 +112,12 @@ impl Executor {
                 splice.from, running.next
             )));
         }
+        let report = splice.report.clone();
         let plan = &mut running.plan;
-        let kept_paper = splice.from.checked_sub(plan.path_start);
-        if splice.positions.len() != splice.pen_down.len()
-            || kept_paper.is_some_and(|_| {
-                splice.paper.len() != splice.positions.len()
-                    || splice.trajectory_t.len() != splice.positions.len()
-            })
-        {
-            return Err(Rejection::Adjust(
-                "the new rest's commands, pen states and targets disagree".into(),
-            ));
-        }
-        plan.positions.truncate(splice.from);
-        plan.positions.extend(splice.positions);
-        plan.pen_down.truncate(splice.from);
-        plan.pen_down.extend(splice.pen_down);
-        plan.pace = splice.report.pace;
-        if let Some(kept) = kept_paper {
-            plan.paper.truncate(kept);
-            plan.paper.extend(splice.paper);
-            plan.trajectory_t.truncate(kept);
-            plan.trajectory_t.extend(splice.trajectory_t);
-        }
+        plan.splice_in(splice)?;
         let total = plan.positions.len();
         Ok(StatusEvent {
-            splice: Some(splice.report),
+            splice: Some(report),
             ..StatusEvent::new(State::Adjusted, id, running.next as f64 / total as f64)
         })
     }

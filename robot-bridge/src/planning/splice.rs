@@ -91,6 +91,37 @@ impl Splice {
     }
 }
 
+impl JointPlan {
+    /// Switches to `splice` from its first command on: the commands, pen states, pen
+    /// targets, trajectory times and pace of the rest replaced. Refused (and nothing changed)
+    /// when they disagree in length.
+    pub fn splice_in(&mut self, splice: Splice) -> Result<(), Rejection> {
+        let kept_paper = splice.from.checked_sub(self.path_start);
+        if splice.positions.len() != splice.pen_down.len()
+            || kept_paper.is_some_and(|_| {
+                splice.paper.len() != splice.positions.len()
+                    || splice.trajectory_t.len() != splice.positions.len()
+            })
+        {
+            return Err(Rejection::Adjust(
+                "the new rest's commands, pen states and targets disagree".into(),
+            ));
+        }
+        self.positions.truncate(splice.from);
+        self.positions.extend(splice.positions);
+        self.pen_down.truncate(splice.from);
+        self.pen_down.extend(splice.pen_down);
+        self.pace = splice.report.pace;
+        if let Some(kept) = kept_paper {
+            self.paper.truncate(kept);
+            self.paper.extend(splice.paper);
+            self.trajectory_t.truncate(kept);
+            self.trajectory_t.extend(splice.trajectory_t);
+        }
+        Ok(())
+    }
+}
+
 /// The rest of `plan` from command `from` on, with its pen targets placed on `plane`: IK of
 /// every target (on both cores, each half warm-started from the old plan's posture), a blend
 /// as short as the acceleration limits allow, and the checks of the result. Where the path

@@ -409,3 +409,121 @@ async fn a_controller_nobody_runs_is_reported_not_waited_for() {
     assert!(received(&arm.out).is_empty());
     arm.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_moved_while_a_ros2_arm_writes_replaces_its_running_trajectory() {
+    let Some(python) = sdk_python() else { return };
+    let world = Rig::start(false).await;
+    let dir = TempDir::new("ros2-splice");
+    let (mut arm, out) = fake_arm(&python, world.port, &dir, &[]);
+    let config = ros2_bridge_config(world.port);
+    let session = open(&client_config(world.port)).await;
+    let bridge = Bridge::start(config.clone(), session.clone())
+        .await
+        .unwrap();
+    let keys = config.keys();
+    let mut status = Collector::subscribe(&world.client, &keys.status()).await;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let skill = world.api().learned_yong().await;
+    let rollout = world.api().send_rollout(&skill, "baxter-left").await;
+
+    let moved = quill_bridge::WritingPlane::default().moved([0.02, 0.01], 10f64.to_radians());
+    let mut seen = Vec::new();
+    let mut sent = None;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let event = tokio::time::timeout(left, status.rx.recv())
+            .await
+            .unwrap_or_else(|_| panic!("no end; saw {seen:?}"))
+            .unwrap();
+        let state = event.value["state"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        let progress = event.value["progress"].as_f64().unwrap_or_default();
+        if state != "executing" {
+            seen.push(event.value.clone());
+        }
+        assert!(
+            !["rejected", "stopped", "adjust_refused"].contains(&state.as_str()),
+            "{seen:?}"
+        );
+        if sent.is_none() && state == "executing" && progress >= 0.4 {
+            let body = serde_json::to_string(&moved.pose()).unwrap();
+            world.client.put(keys.plane(), body).await.unwrap();
+            sent = Some(Instant::now());
+        }
+        if state == "done" {
+            break;
+        }
+    }
+    let adjusted = seen
+        .iter()
+        .find(|v| v["state"] == "adjusted")
+        .unwrap_or_else(|| panic!("no splice: {seen:?}"));
+    let splice: quill_wire::SpliceReport =
+        serde_json::from_value(adjusted["splice"].clone()).unwrap();
+    assert_eq!(adjusted["trajectory"], rollout.rollout.as_str());
+    assert_eq!(seen.last().unwrap()["trajectory"], rollout.rollout.as_str());
+
+    // The controller got the whole trajectory, then the replacement of its rest, whose first
+    // point is the switch a little ahead of its receipt.
+    let trajectories = received(&out);
+    assert_eq!(trajectories.len(), 2, "the trajectory and its replacement");
+    let replacement = &trajectories[1];
+    let t: Vec<f64> = serde_json::from_value(replacement["t"].clone()).unwrap();
+    let positions: Vec<Vec<f64>> =
+        serde_json::from_value(replacement["positions"].clone()).unwrap();
+    eprintln!(
+        "splice {splice:?}; the replacement's first point {:.3} s after receipt, {} points",
+        t[0],
+        t.len()
+    );
+    assert!(t[0] > 0.0 && t[0] <= 0.2, "first point at {} s", t[0]);
+    assert_eq!(positions.len(), splice.commands);
+    assert!(t.windows(2).all(|w| w[1] > w[0]));
+    let first: Vec<Vec<f64>> =
+        serde_json::from_value(trajectories[0]["positions"].clone()).unwrap();
+    let (old_end, new_end) = (&first[first.len() - 1], &positions[positions.len() - 1]);
+    let moved_by = old_end
+        .iter()
+        .zip(new_end)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved_by > 1e-2,
+        "the replacement ends where the old one did"
+    );
+    // The pen, through the bridge's kinematics, writes on the moved sheet: every point on
+    // the paper lies on the rollout placed there. `done` came from the arm's own joint states
+    // reaching the replacement's last point.
+    let chain = Chain::baxter(quill_bridge::Arm::Left)
+        .unwrap()
+        .with_tool(quill_bridge::PenTool::default().tool_frame());
+    let frame = moved.frame().unwrap();
+    let on_paper: Vec<[f64; 2]> = positions
+        .iter()
+        .map(|q| {
+            let tip = chain.tool_pose(q);
+            frame.to_paper(&quill_bridge::nalgebra::Point3::from(
+                tip.translation.vector,
+            ))
+        })
+        .filter(|(_, height)| height.abs() < 1e-4)
+        .map(|(xy, _)| xy)
+        .skip((splice.blend_s * 100.0).ceil() as usize)
+        .collect();
+    assert!(
+        on_paper.len() > 100,
+        "{} points on the paper",
+        on_paper.len()
+    );
+    let worst = crate::rig::worst_distance(&on_paper, &rollout);
+    eprintln!("worst {worst} m from the path on the moved sheet");
+    assert!(worst < 1e-3, "{worst} m from the moved path");
+
+    bridge.shutdown().await.unwrap();
+    arm.assert_running();
+    world.stop().await;
+}

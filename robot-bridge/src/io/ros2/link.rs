@@ -229,6 +229,20 @@ impl Ros2Link {
 /// difference lies between the two steps around the point, so within the plan's checked
 /// velocity limit.
 pub fn trajectory_message(plan: &JointPlan) -> JointTrajectoryMessage {
+    replacement_message(plan, 0, plan.period_s)
+}
+
+/// The rest of `plan` from command `from` on, as a trajectory that replaces the one the
+/// controller executes (`joint_trajectory_controller` takes a newer trajectory from its
+/// first point on): command `from` at `first_at_s` after receipt, each later one a period
+/// after the one before; velocities as in [`trajectory_message`], central differences over
+/// the whole plan (zero at its two ends), so that the replacement passes each point with the
+/// slope the old trajectory had there.
+pub fn replacement_message(
+    plan: &JointPlan,
+    from: usize,
+    first_at_s: f64,
+) -> JointTrajectoryMessage {
     let n = plan.positions.len();
     let velocity = |k: usize| -> Vec<f64> {
         if k == 0 || k + 1 >= n {
@@ -240,13 +254,17 @@ pub fn trajectory_message(plan: &JointPlan) -> JointTrajectoryMessage {
             .map(|(next, previous)| (next - previous) / (2.0 * plan.period_s))
             .collect()
     };
-    let points = (0..n)
+    let points = (from.min(n)..n)
         .map(|k| JointTrajectoryPoint {
             positions: plan.positions[k].clone(),
             velocities: velocity(k),
             accelerations: Vec::new(),
             effort: Vec::new(),
-            time_from_start: Stamp::from_seconds((k + 1) as f64 * plan.period_s),
+            // Written so that a whole plan (`first_at_s` one period) keeps the times it
+            // always had, to the bit.
+            time_from_start: Stamp::from_seconds(
+                (first_at_s - plan.period_s) + (k - from + 1) as f64 * plan.period_s,
+            ),
         })
         .collect();
     JointTrajectoryMessage {

@@ -21,7 +21,7 @@ pub mod settings;
 pub mod type_hash;
 
 pub use follow::{Follower, Outcome};
-pub use link::{Ros2Link, hold_message, trajectory_message};
+pub use link::{Ros2Link, hold_message, replacement_message, trajectory_message};
 pub use messages::{
     Float64MultiArrayMessage, JointStateMessage, JointTrajectoryMessage, JointTrajectoryPoint,
 };
