@@ -8,18 +8,21 @@
 //! | `{prefix}/robots/{robot}/joint_command` | `live/robots/{robot}/command/{joint}` | `Scalars` |
 //! | `{prefix}/robots/{robot}/joint_states` | `live/robots/{robot}/joints/{joint}` | `Scalars` |
 //! | `{prefix}/robots/{robot}/status` | `live/robots/{robot}/status` | `TextLog` |
+//! | (its `adjusted` events) | `live/robots/{robot}/splices`, `live/robots/{robot}/splice/checked_ms` | `TextLog`, `Scalars` |
 //! | `{prefix}/robots/{robot}/pen` | `live/robots/{robot}/pen` | `Points2D` while the pen is down |
+//! | `{prefix}/robots/{robot}/plane` | `live/robots/{robot}/plane` | `Arrows3D`: the sheet's x and y axes (10 cm) from its origin, m in the base frame |
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use rerun::{LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
+use rerun::{Arrows3D, LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
 use tokio::sync::{mpsc, watch};
 
 use quill_wire::keys::{ANY, RobotTopic};
 use quill_wire::{
-    JobEvent, JointCommand, JointState, Key, KeySpace, PenSample, StatusEvent, Trajectory,
+    JobEvent, JointCommand, JointState, Key, KeySpace, PenSample, PlanePose, StatusEvent,
+    Trajectory,
 };
 
 use crate::error::ViewerError;
@@ -111,7 +114,58 @@ pub fn log_sample(
                 &TextLog::new(text.trim().to_string()),
             )
             .ok()?;
+            // Every splice, on its own: what replaced the rest of the plan, and how fast.
+            if let Some(splice) = &event.splice {
+                let text = format!(
+                    "{} {}: from {:.2} s, blend {:.2} s, stretch {:.2}, pace {:.2}, {} commands, checked in {:.1} ms (IK {:.1} ms)",
+                    splice.cause,
+                    event.trajectory,
+                    splice.from_s,
+                    splice.blend_s,
+                    splice.stretch,
+                    splice.pace,
+                    splice.commands,
+                    splice.checked_ms,
+                    splice.ik_ms
+                );
+                rec.log(format!("live/robots/{robot}/splices"), &TextLog::new(text))
+                    .ok()?;
+                rec.log(
+                    format!("live/robots/{robot}/splice/checked_ms"),
+                    &Scalars::new([splice.checked_ms]),
+                )
+                .ok()?;
+                return Some("splice");
+            }
             Some("status")
+        }
+        Key::Robot {
+            robot,
+            topic: RobotTopic::Plane,
+        } => {
+            let pose: PlanePose = serde_json::from_slice(payload).ok()?;
+            let finite = pose
+                .origin_m
+                .iter()
+                .chain(&pose.x_axis)
+                .chain(&pose.y_axis)
+                .all(|v| v.is_finite());
+            if !finite {
+                return None;
+            }
+            let arrow = |axis: [f64; 3]| {
+                let length = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+                let scale = if length > 0.0 { 0.1 / length } else { 0.0 };
+                axis.map(|v| (v * scale) as f32)
+            };
+            let origin = pose.origin_m.map(|v| v as f32);
+            rec.log(
+                format!("live/robots/{robot}/plane"),
+                &Arrows3D::from_vectors([arrow(pose.x_axis), arrow(pose.y_axis)])
+                    .with_origins([origin, origin]),
+            )
+            .ok()?;
+            Some("plane")
         }
         Key::Robot {
             robot,
@@ -157,6 +211,7 @@ pub async fn record(
         robots.joint_states(),
         robots.status(),
         robots.pen(),
+        robots.plane(),
     ] {
         let tx = tx.clone();
         let subscriber = session

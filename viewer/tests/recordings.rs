@@ -229,6 +229,15 @@ async fn the_live_recorder_captures_the_key_space() {
         put("quill/robots/baxter-left/joint_states", state.to_string()).await;
         put("quill/robots/baxter-left/pen", pen.to_string()).await;
     }
+    let plane =
+        r#"{"origin_m": [0.6, 0.3, -0.1], "x_axis": [1.0, 0.0, 0.0], "y_axis": [0.0, 1.0, 0.0]}"#;
+    put("quill/robots/baxter-left/plane", plane.to_string()).await;
+    let adjusted = serde_json::json!({"state": "adjusted", "trajectory": "r1", "progress": 0.4,
+        "splice": {"cause": "plane", "from_s": 9.9, "blend_s": 0.3, "stretch": 1.7, "pace": 0.58,
+            "commands": 2504, "checked_ms": 22.5, "ik_ms": 13.3, "max_ik_error_m": 5.7e-7,
+            "min_limit_distance_rad": 0.77, "peak_velocity_fraction": 0.24,
+            "peak_acceleration_fraction": 0.88}});
+    put("quill/robots/baxter-left/status", adjusted.to_string()).await;
     let done = r#"{"state": "done", "trajectory": "r1", "progress": 1.0}"#;
     put("quill/robots/baxter-left/status", done.to_string()).await;
     let counts = recorder.await.unwrap().unwrap();
@@ -237,6 +246,8 @@ async fn the_live_recorder_captures_the_key_space() {
     assert_eq!(counts.get("joint_states"), Some(&10));
     assert_eq!(counts.get("pen"), Some(&10));
     assert_eq!(counts.get("status"), Some(&1));
+    assert_eq!(counts.get("splice"), Some(&1), "{counts:?}");
+    assert_eq!(counts.get("plane"), Some(&1), "{counts:?}");
     publisher.close().await.unwrap();
     router.close().await.unwrap();
     if let Some(entities) = read_back(&file) {
@@ -247,7 +258,13 @@ async fn the_live_recorder_captures_the_key_space() {
                 .contains(&"time".to_string())
         );
         assert_eq!(entities["/live/skills/s1/rollout"].rows, 1);
-        assert_eq!(entities["/live/robots/baxter-left/status"].rows, 1);
+        assert_eq!(entities["/live/robots/baxter-left/status"].rows, 2);
+        assert_eq!(entities["/live/robots/baxter-left/splices"].rows, 1);
+        assert_eq!(
+            entities["/live/robots/baxter-left/splice/checked_ms"].rows,
+            1
+        );
+        assert_eq!(entities["/live/robots/baxter-left/plane"].rows, 1);
         assert_eq!(entities["/live/jobs/j1/log_likelihood"].rows, 1);
     }
 }

@@ -19,7 +19,10 @@ async fn move_the_sheet_while_writing(
     pose: &quill_wire::PlanePose,
     status: &mut Collector,
 ) -> (quill_wire::Trajectory, Vec<Received>, Instant) {
-    let rollout = world.api().send_rollout(skill, "baxter-left").await;
+    let rollout = world
+        .api()
+        .send_rollout(skill, &world.bridge_config.robot)
+        .await;
     let keys = world.bridge_config.keys();
     let mut seen: Vec<Received> = Vec::new();
     let mut sent = None;
@@ -82,9 +85,14 @@ fn values(seen: &[Received]) -> Vec<&serde_json::Value> {
         .collect()
 }
 
-/// Every joint command's step within the joint's velocity limit, and inside its limits.
+/// Every joint command's step within the joint's velocity limit, and inside its limits, on
+/// Baxter's left arm.
 fn assert_within_limits(commands: &mut Collector) {
-    let chain = Chain::baxter(quill_bridge::Arm::Left).unwrap();
+    assert_within_limits_of(&Chain::baxter(quill_bridge::Arm::Left).unwrap(), commands);
+}
+
+/// [`assert_within_limits`] on `chain`.
+fn assert_within_limits_of(chain: &Chain, commands: &mut Collector) {
     let limits = chain.limits();
     let sent: Vec<Vec<f64>> = commands
         .values()
@@ -494,5 +502,47 @@ async fn a_goal_moved_3_cm_at_half_a_stroke_is_written_through_the_dmp() {
         "{written_after} samples on the continuation"
     );
     assert_within_limits(&mut watch.commands);
+    world.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_moved_while_a_simulated_panda_writes_yong_is_followed_after_the_blend() {
+    let (world, skill, mut watch) =
+        Rig::watching_learned_yong_on(Some(quill_bridge::Arm::Panda)).await;
+    let moved =
+        WritingPlane::for_arm(quill_bridge::Arm::Panda).moved([0.02, 0.01], 10f64.to_radians());
+    let (rollout, seen, sent) =
+        move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut watch.status).await;
+    let adjusted = first_in(&seen, "adjusted");
+    let splice: quill_wire::SpliceReport =
+        serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
+    eprintln!(
+        "Panda splice: {splice:?}, adjusted {:?} after the pose",
+        adjusted.at - sent
+    );
+    assert!(adjusted.at - sent < Duration::from_millis(200));
+    assert!(splice.checked_ms < 100.0, "{splice:?}");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let samples: Vec<(Instant, [f64; 2])> = watch
+        .pen
+        .drain()
+        .into_iter()
+        .filter(|p| p.value["down"] == true)
+        .map(|p| (p.at, serde_json::from_value(p.value["xy"].clone()).unwrap()))
+        .collect();
+    let settled = adjusted.at + Duration::from_secs_f64(0.1 + splice.blend_s + 0.05);
+    let after: Vec<[f64; 2]> = samples
+        .iter()
+        .filter(|(at, _)| *at > settled)
+        .map(|s| s.1)
+        .collect();
+    assert!(after.len() > 100, "{} samples after the blend", after.len());
+    let worst = worst_distance(&after, &rollout);
+    eprintln!("Panda: worst after the blend {worst} m");
+    assert!(worst < 1e-3, "{worst} m on the moved sheet");
+    assert_within_limits_of(
+        &Chain::shipped(quill_bridge::Arm::Panda).unwrap(),
+        &mut watch.commands,
+    );
     world.stop().await;
 }

@@ -118,10 +118,19 @@ impl Rig {
         format!("{}{path}", self.api().base)
     }
 
-    /// A rig with the simulated Baxter and a skill that has learned the shipped 永; the rig
-    /// and the skill's id.
-    pub async fn with_learned_yong() -> (Rig, String) {
-        let world = Rig::start(true).await;
+    /// A rig with the simulated `arm` (its shipped robot name, model and writing plane;
+    /// Baxter's left when none) and a skill that has learned the shipped 永; the rig and the
+    /// skill's id.
+    async fn with_learned_yong_on(arm: Option<quill_bridge::Arm>) -> (Rig, String) {
+        let world = Rig::assemble(true, true, |config| {
+            if let Some(arm) = arm {
+                *config = BridgeConfig {
+                    zenoh_json5: config.zenoh_json5.take(),
+                    ..BridgeConfig::for_arm(arm)
+                };
+            }
+        })
+        .await;
         let skill = world.skill("永").await;
         world
             .quill()
@@ -132,10 +141,15 @@ impl Rig {
         (world, skill)
     }
 
-    /// [`Rig::with_learned_yong`], collecting the robot's status events, pen samples and
-    /// joint commands, settled.
+    /// [`Rig::with_learned_yong_on`] Baxter, collecting the robot's status events, pen samples
+    /// and joint commands, settled.
     pub async fn watching_learned_yong() -> (Rig, String, Watch) {
-        let (world, skill) = Rig::with_learned_yong().await;
+        Rig::watching_learned_yong_on(None).await
+    }
+
+    /// [`Rig::watching_learned_yong`] with the simulated `arm` (Baxter's left when none).
+    pub async fn watching_learned_yong_on(arm: Option<quill_bridge::Arm>) -> (Rig, String, Watch) {
+        let (world, skill) = Rig::with_learned_yong_on(arm).await;
         let keys = world.bridge_config.keys();
         let watch = Watch {
             status: world.collect(&keys.status()).await,
