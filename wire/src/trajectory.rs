@@ -232,6 +232,26 @@ impl Trajectory {
         ]
     }
 
+    /// The runs of samples with the pen down, in order: one per stroke of a rollout.
+    pub fn pen_down_runs(&self) -> Vec<std::ops::Range<usize>> {
+        let mut runs = Vec::new();
+        let mut start = None;
+        for (i, &down) in self.pen_down.iter().enumerate() {
+            match (down, start) {
+                (true, None) => start = Some(i),
+                (false, Some(s)) => {
+                    runs.push(s..i);
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = start {
+            runs.push(s..self.pen_down.len());
+        }
+        runs
+    }
+
     /// The position in the plane at time `t`, s: read between the two samples it falls
     /// between, the first or the last outside them (`[0, 0]` for an empty trajectory).
     pub fn xy_at(&self, t: f64) -> [f64; 2] {

@@ -28,26 +28,6 @@ fn continuation_error(reason: String) -> LearnError {
     LearnError::Rollout { reason }
 }
 
-/// Where each stroke's samples lie in a rollout: the range of its pen-down samples.
-fn strokes_of(rollout: &Trajectory) -> Vec<std::ops::Range<usize>> {
-    let mut runs = Vec::new();
-    let mut start = None;
-    for (i, &down) in rollout.pen_down.iter().enumerate() {
-        match (down, start) {
-            (true, None) => start = Some(i),
-            (false, Some(s)) => {
-                runs.push(s..i);
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(s) = start {
-        runs.push(s..rollout.pen_down.len());
-    }
-    runs
-}
-
 /// The sample of `rollout` where a change at `at_s` is taken (the first at or after it,
 /// within a stroke with at least one sample after it), and that stroke's samples.
 fn switch_at(rollout: &Trajectory, at_s: f64) -> Result<(usize, std::ops::Range<usize>), String> {
@@ -58,7 +38,7 @@ fn switch_at(rollout: &Trajectory, at_s: f64) -> Result<(usize, std::ops::Range<
     }
     let end = rollout.t.last().copied().unwrap_or(0.0);
     let sample = rollout.t.partition_point(|&t| t < at_s - 1e-9);
-    let strokes = strokes_of(rollout);
+    let strokes = rollout.pen_down_runs();
     match strokes.iter().position(|s| s.contains(&sample)) {
         Some(k) if sample + 1 < strokes[k].end => Ok((sample, strokes[k].clone())),
         Some(k) => Err(format!(

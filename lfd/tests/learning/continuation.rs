@@ -15,22 +15,9 @@ fn skill() -> Skill {
 
 /// The longest stroke's index and its samples' range in a plain rollout.
 fn longest_stroke(rollout: &Trajectory) -> (usize, std::ops::Range<usize>) {
-    let mut runs = Vec::new();
-    let mut start = None;
-    for (i, &down) in rollout.pen_down.iter().enumerate() {
-        match (down, start) {
-            (true, None) => start = Some(i),
-            (false, Some(s)) => {
-                runs.push(s..i);
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(s) = start {
-        runs.push(s..rollout.pen_down.len());
-    }
-    runs.into_iter()
+    rollout
+        .pen_down_runs()
+        .into_iter()
         .enumerate()
         .max_by_key(|(_, r)| r.len())
         .expect("a stroke")

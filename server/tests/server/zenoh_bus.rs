@@ -329,3 +329,78 @@ async fn the_server_tracks_bridges_by_liveliness_and_status() {
     h.stop().await;
     early.close().await.unwrap();
 }
+
+/// `continue: {rollout, t}`: the rollout sent to a robot rolled on from `t` with a moved goal
+/// and sent to the same robot under the same id; what cannot be continued is a problem that
+/// says why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_rollout_sent_to_a_robot_is_continued_under_its_own_id() {
+    let (h, session) = server_on_zenoh("zenoh-continue").await;
+    let c = &h.client;
+    let id = skill_with_demos(&h.quill, "u53e3_n3.json").await;
+    h.api.learn(&id, "{}").await;
+    let (robot, _rollouts) = rollout_subscribers(&session, &id).await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let url = h.url(&format!("/v1/skills/{id}/rollouts"));
+    let (status, sent) = post(c, &url, r#"{"robot": "baxter-left"}"#).await;
+    assert_eq!(status, 202, "{sent}");
+    let sent: quill_wire::Trajectory = crate::common::typed(&sent);
+    let first = robot.recv_async().await.unwrap();
+    let first = quill_wire::Trajectory::from_payload(&first.payload().to_bytes()).unwrap();
+    assert!(first.continues.is_none());
+
+    let stroke = sent.pen_down_runs()[0].clone();
+    let half = stroke.start + stroke.len() / 2;
+    let end = sent.xy(stroke.end - 1);
+    let strokes = sent.pen_down_runs().len();
+    let mut goals = vec![serde_json::Value::Null; strokes];
+    goals[0] = serde_json::json!([end[0] + 0.01, end[1]]);
+    let change = |extra: serde_json::Value| {
+        let mut body = serde_json::json!({
+            "continue": {"rollout": sent.rollout, "t": sent.t[half]},
+            "goal": goals,
+        });
+        if let (Some(body), Some(extra)) = (body.as_object_mut(), extra.as_object()) {
+            body.extend(extra.clone());
+        }
+        body.to_string()
+    };
+    let (status, continued) = post(c, &url, &change(serde_json::json!({}))).await;
+    assert_eq!(status, 202, "{continued}");
+    let continued: quill_wire::Trajectory = crate::common::typed(&continued);
+    assert_eq!(continued.rollout, sent.rollout);
+    let continues = continued.continues.clone().unwrap();
+    assert_eq!(
+        (continues.rollout.as_str(), continues.t),
+        (sent.rollout.as_str(), sent.t[half])
+    );
+    assert_eq!(
+        continued.p[0], sent.p[half],
+        "it starts where the rollout is"
+    );
+    let reached = continued.xy(stroke.end - 1 - half);
+    assert!(
+        (reached[0] - end[0] - 0.01).abs() < 1e-3,
+        "the stroke ends at {reached:?}, not 1 cm over from {end:?}"
+    );
+    let arrived = robot.recv_async().await.unwrap();
+    let arrived = quill_wire::Trajectory::from_payload(&arrived.payload().to_bytes()).unwrap();
+    assert_eq!(arrived, continued, "the robot gets the continuation");
+
+    // What cannot be continued.
+    let unknown = serde_json::json!({"continue": {"rollout": "nobody", "t": 0.5}}).to_string();
+    assert_problem(&post(c, &url, &unknown).await, 404, "not sent to a robot");
+    let slower = change(serde_json::json!({"duration": 2.0}));
+    assert_problem(&post(c, &url, &slower).await, 422, "cannot change");
+    let elsewhere = change(serde_json::json!({"robot": "panda"}));
+    assert_problem(&post(c, &url, &elsewhere).await, 422, "runs on baxter-left");
+    let between = serde_json::json!({
+        "continue": {"rollout": sent.rollout, "t": sent.t[stroke.end + 1]},
+    })
+    .to_string();
+    assert_problem(&post(c, &url, &between).await, 422, "pen-up move");
+
+    drop(robot);
+    session.close().await.unwrap();
+    h.stop().await;
+}

@@ -115,16 +115,29 @@ fn assert_within_limits_of(chain: &Chain, commands: &mut Collector) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
-    let (world, skill, mut watch) = Rig::watching_learned_yong().await;
+    a_moved_sheet_is_followed_after_the_blend(quill_bridge::Arm::Left).await;
+}
 
-    let moved = WritingPlane::default().moved([0.02, 0.01], 10f64.to_radians());
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sheet_moved_while_a_simulated_panda_writes_yong_is_followed_after_the_blend() {
+    a_moved_sheet_is_followed_after_the_blend(quill_bridge::Arm::Panda).await;
+}
+
+/// The first case on the simulated `arm`: the sheet moved by (2 cm, 1 cm) and 10° at
+/// 40 % of 永, followed within 1 mm after the blend, no command over a limit.
+async fn a_moved_sheet_is_followed_after_the_blend(arm: quill_bridge::Arm) {
+    let on = (arm != quill_bridge::Arm::Left).then_some(arm);
+    let (world, skill, mut watch) = Rig::watching_learned_yong_on(on).await;
+
+    let moved = WritingPlane::for_arm(arm).moved([0.02, 0.01], 10f64.to_radians());
     let (rollout, seen, sent) =
         move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut watch.status).await;
     let adjusted = first_in(&seen, "adjusted");
     let splice: quill_wire::SpliceReport =
         serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
     eprintln!(
-        "splice: {splice:?}, adjusted {:?} after the pose",
+        "{}: splice {splice:?}, adjusted {:?} after the pose",
+        arm.name(),
         adjusted.at - sent
     );
     assert_eq!(adjusted.value["trajectory"], rollout.rollout.as_str());
@@ -168,10 +181,13 @@ async fn a_sheet_moved_while_yong_is_written_is_followed_after_the_blend() {
         worst_distance(&before, &rollout),
         worst_distance(&after, &rollout),
     );
-    eprintln!("worst before {worst_before} m, after the blend {worst_after} m");
+    eprintln!(
+        "{}: worst before {worst_before} m, after the blend {worst_after} m",
+        arm.name()
+    );
     assert!(worst_before < 1e-3, "{worst_before} m before the move");
     assert!(worst_after < 1e-3, "{worst_after} m on the moved sheet");
-    assert_within_limits(&mut watch.commands);
+    assert_within_limits_of(&Chain::shipped(arm).unwrap(), &mut watch.commands);
     world.stop().await;
 }
 
@@ -374,22 +390,9 @@ async fn a_sheet_tracked_at_30_hz_while_it_slides_5_cm_keeps_the_pen_within_3_mm
 
 /// The longest pen-down run of `rollout`: its stroke number and its samples.
 fn longest_stroke(rollout: &quill_wire::Trajectory) -> (usize, std::ops::Range<usize>) {
-    let mut runs = Vec::new();
-    let mut start = None;
-    for (i, &down) in rollout.pen_down.iter().enumerate() {
-        match (down, start) {
-            (true, None) => start = Some(i),
-            (false, Some(s)) => {
-                runs.push(s..i);
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(s) = start {
-        runs.push(s..rollout.pen_down.len());
-    }
-    runs.into_iter()
+    rollout
+        .pen_down_runs()
+        .into_iter()
         .enumerate()
         .max_by_key(|(_, r)| r.len())
         .unwrap()
@@ -502,47 +505,5 @@ async fn a_goal_moved_3_cm_at_half_a_stroke_is_written_through_the_dmp() {
         "{written_after} samples on the continuation"
     );
     assert_within_limits(&mut watch.commands);
-    world.stop().await;
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_sheet_moved_while_a_simulated_panda_writes_yong_is_followed_after_the_blend() {
-    let (world, skill, mut watch) =
-        Rig::watching_learned_yong_on(Some(quill_bridge::Arm::Panda)).await;
-    let moved =
-        WritingPlane::for_arm(quill_bridge::Arm::Panda).moved([0.02, 0.01], 10f64.to_radians());
-    let (rollout, seen, sent) =
-        move_the_sheet_while_writing(&world, &skill, &moved.pose(), &mut watch.status).await;
-    let adjusted = first_in(&seen, "adjusted");
-    let splice: quill_wire::SpliceReport =
-        serde_json::from_value(adjusted.value["splice"].clone()).unwrap();
-    eprintln!(
-        "Panda splice: {splice:?}, adjusted {:?} after the pose",
-        adjusted.at - sent
-    );
-    assert!(adjusted.at - sent < Duration::from_millis(200));
-    assert!(splice.checked_ms < 100.0, "{splice:?}");
-    tokio::time::sleep(Duration::from_millis(200)).await;
-    let samples: Vec<(Instant, [f64; 2])> = watch
-        .pen
-        .drain()
-        .into_iter()
-        .filter(|p| p.value["down"] == true)
-        .map(|p| (p.at, serde_json::from_value(p.value["xy"].clone()).unwrap()))
-        .collect();
-    let settled = adjusted.at + Duration::from_secs_f64(0.1 + splice.blend_s + 0.05);
-    let after: Vec<[f64; 2]> = samples
-        .iter()
-        .filter(|(at, _)| *at > settled)
-        .map(|s| s.1)
-        .collect();
-    assert!(after.len() > 100, "{} samples after the blend", after.len());
-    let worst = worst_distance(&after, &rollout);
-    eprintln!("Panda: worst after the blend {worst} m");
-    assert!(worst < 1e-3, "{worst} m on the moved sheet");
-    assert_within_limits_of(
-        &Chain::shipped(quill_bridge::Arm::Panda).unwrap(),
-        &mut watch.commands,
-    );
     world.stop().await;
 }

@@ -302,8 +302,8 @@ async fn a_learned_yong_rollout_reaches_a_ros2_arm_as_one_joint_trajectory() {
     world.stop().await;
 }
 
-/// A rig without a simulated robot, the fake arm started with `extra` options, and a bridge
-/// driving it over ROS 2.
+/// A rig with a server but without a simulated robot, the fake arm started with `extra`
+/// options, and a bridge driving it over ROS 2.
 struct FaultyArm {
     world: Rig,
     _arm: Child,
@@ -413,15 +413,8 @@ async fn a_controller_nobody_runs_is_reported_not_waited_for() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_sheet_moved_while_a_ros2_arm_writes_replaces_its_running_trajectory() {
     let Some(python) = sdk_python() else { return };
-    let world = Rig::start(false).await;
-    let dir = TempDir::new("ros2-splice");
-    let (mut arm, out) = fake_arm(&python, world.port, &dir, &[]);
-    let config = ros2_bridge_config(world.port);
-    let session = open(&client_config(world.port)).await;
-    let bridge = Bridge::start(config.clone(), session.clone())
-        .await
-        .unwrap();
-    let keys = config.keys();
+    let rig = FaultyArm::start(&python, "ros2-splice", &[]).await;
+    let (world, keys) = (&rig.world, rig.config.keys());
     let mut status = Collector::subscribe(&world.client, &keys.status()).await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let skill = world.api().learned_yong().await;
@@ -469,7 +462,7 @@ async fn a_sheet_moved_while_a_ros2_arm_writes_replaces_its_running_trajectory()
 
     // The controller got the whole trajectory, then the replacement of its rest, whose first
     // point is the switch a little ahead of its receipt.
-    let trajectories = received(&out);
+    let trajectories = received(&rig.out);
     assert_eq!(trajectories.len(), 2, "the trajectory and its replacement");
     let replacement = &trajectories[1];
     let t: Vec<f64> = serde_json::from_value(replacement["t"].clone()).unwrap();
@@ -522,8 +515,5 @@ async fn a_sheet_moved_while_a_ros2_arm_writes_replaces_its_running_trajectory()
     let worst = crate::rig::worst_distance(&on_paper, &rollout);
     eprintln!("worst {worst} m from the path on the moved sheet");
     assert!(worst < 1e-3, "{worst} m from the moved path");
-
-    bridge.shutdown().await.unwrap();
-    arm.assert_running();
-    world.stop().await;
+    rig.stop().await;
 }
