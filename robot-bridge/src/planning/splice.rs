@@ -93,8 +93,11 @@ impl Splice {
 
 impl JointPlan {
     /// Switches to `splice` from its first command on: the commands, pen states, pen
-    /// targets, trajectory times and pace of the rest replaced. Refused (and nothing changed)
-    /// when they disagree in length.
+    /// targets, trajectory times and pace of the rest replaced, and the plan's slow-down
+    /// (`report.slowdown`) multiplied by the splice's `stretch`, so that the next splice
+    /// starts from the slow-down the rest really has (and splices one after another cannot
+    /// slow the plan beyond `max_slowdown`). Refused (and nothing changed) when they
+    /// disagree in length.
     pub fn splice_in(&mut self, splice: Splice) -> Result<(), Rejection> {
         let kept_paper = splice.from.checked_sub(self.path_start);
         if splice.positions.len() != splice.pen_down.len()
@@ -112,6 +115,9 @@ impl JointPlan {
         self.pen_down.truncate(splice.from);
         self.pen_down.extend(splice.pen_down);
         self.pace = splice.report.pace;
+        if splice.report.stretch.is_finite() && splice.report.stretch > 0.0 {
+            self.report.slowdown *= splice.report.stretch;
+        }
         if let Some(kept) = kept_paper {
             self.paper.truncate(kept);
             self.paper.extend(splice.paper);
@@ -855,6 +861,26 @@ mod tests {
         assert!(slowed.report.stretch > 1.0, "{:?}", slowed.report);
         assert!(slowed.positions.len() > plan.positions.len() - from);
         assert!(slowed.report.peak_acceleration_fraction <= 1.0);
+
+        // Spliced in, the stretch counts against the plan's slow-down: turning the sheet back
+        // cannot slow the rest beyond `max_slowdown` in all.
+        let (planned_slowdown, stretch) = (plan.report.slowdown, slowed.report.stretch);
+        let mut spliced = plan.clone();
+        spliced.splice_in(slowed).unwrap();
+        assert!((spliced.report.slowdown - planned_slowdown * stretch).abs() < 1e-12);
+        let capped = PlanSettings {
+            max_slowdown: spliced.report.slowdown,
+            ..settings.clone()
+        };
+        let back = sheet.frame().unwrap();
+        let from = from + 200;
+        match splice_plane(&chain, &spliced, from, &back, &capped, Instant::now()) {
+            Ok(splice) => assert_eq!(splice.report.stretch, 1.0, "{:?}", splice.report),
+            Err(rejection) => assert!(
+                matches!(rejection, Rejection::TooFast { .. }),
+                "{rejection:?}"
+            ),
+        }
     }
 
     /// The pen tip of each command, in the paper's coordinates of `sheet`.
