@@ -2,7 +2,8 @@
 //! `zenoh-bridge-ros1` does: the "robot" here reads `baxter_core_msgs/JointCommand` bodies
 //! from the ROS1 key and answers with `sensor_msgs/JointState` bodies on the ROS1 joint-states
 //! key — no JSON anywhere on the robot's side. The bridge executes a circle from those states,
-//! and stops when they cease.
+//! splices a second one onto a moved sheet exactly as in its JSON commands, and stops when
+//! the states cease.
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -156,6 +157,70 @@ async fn a_ros1_only_robot_is_driven_from_its_own_joint_states() {
         moved > 0.05,
         "the arm ended {moved} rad from neutral: it never moved"
     );
+
+    // The sheet moved while it writes: the splice comes out in the ROS1 bytes command for
+    // command as in the JSON ones.
+    let mut json_commands =
+        quill_testkit::Collector::subscribe(&client, &keys.joint_command()).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    commands.lock().unwrap().clear();
+    let mut spliced = circle(401, 0.03, 4.0);
+    spliced.rollout = "spliced".into();
+    client
+        .put(keys.trajectory(), serde_json::to_string(&spliced).unwrap())
+        .await
+        .unwrap();
+    loop {
+        let event = tokio::time::timeout(Duration::from_secs(20), status.rx.recv())
+            .await
+            .expect("the circle runs")
+            .unwrap();
+        assert!(event.value["state"] != "rejected", "{}", event.value);
+        if event.value["state"] == "executing"
+            && event.value["progress"].as_f64().unwrap_or_default() >= 0.4
+        {
+            break;
+        }
+    }
+    let moved_sheet = quill_bridge::WritingPlane::default().moved([0.01, 0.005], 0.1);
+    client
+        .put(
+            keys.plane(),
+            serde_json::to_string(&moved_sheet.pose()).unwrap(),
+        )
+        .await
+        .unwrap();
+    let seen_states = status
+        .until_state(&["done", "rejected", "stopped"], Duration::from_secs(30))
+        .await;
+    assert!(
+        seen_states.iter().any(|v| v["state"] == "adjusted"),
+        "{seen_states:?}"
+    );
+    assert_eq!(seen_states.last().unwrap()["state"], "done");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let json: Vec<Vec<f64>> = json_commands
+        .values()
+        .into_iter()
+        .map(|c| serde_json::from_value(c["positions"].clone()).unwrap())
+        .collect();
+    let ros1: Vec<Vec<f64>> = commands
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(_, _, positions)| positions.clone())
+        .collect();
+    assert!(json.len() > 300, "{} JSON commands", json.len());
+    assert_eq!(ros1.len(), json.len());
+    assert!(ros1 == json, "the ROS1 commands differ from the JSON ones");
+    // Back on the configured sheet for what follows.
+    client
+        .put(
+            keys.plane(),
+            serde_json::to_string(&quill_bridge::WritingPlane::default().pose()).unwrap(),
+        )
+        .await
+        .unwrap();
 
     // The robot's states stop while it writes: the bridge stops rather than run blind.
     client
