@@ -22,11 +22,7 @@
 
 use crate::error::LearnError;
 use crate::skill::model::Skill;
-use crate::skill::rollout::{RolloutRequest, Trajectory};
-
-fn continuation_error(reason: String) -> LearnError {
-    LearnError::Rollout { reason }
-}
+use crate::skill::rollout::{RolloutRequest, Trajectory, rollout_error};
 
 /// The sample of `rollout` where a change at `at_s` is taken (the first at or after it,
 /// within a stroke with at least one sample after it), and that stroke's samples.
@@ -107,24 +103,24 @@ impl Skill {
         for (c, (at_s, request)) in changes.iter().enumerate() {
             if clock(request) != clock(first) {
                 let (factor, dt) = clock(first);
-                return Err(continuation_error(format!(
+                return Err(rollout_error(format!(
                     "change {c}: `duration` and `dt` cannot change in a continuation (they set \
                      the clock the robot follows: `duration` {factor}, `dt` {dt} s)"
                 )));
             }
             let (switch, stroke) = switch_at(&path, *at_s)
-                .map_err(|reason| continuation_error(format!("change {c}: {reason}")))?;
+                .map_err(|reason| rollout_error(format!("change {c}: {reason}")))?;
             if let Some(before) = last_switch
                 && switch <= before
             {
-                return Err(continuation_error(format!(
+                return Err(rollout_error(format!(
                     "change {c} at t = {at_s} s does not follow the change before it (at {} s)",
                     path.t[before]
                 )));
             }
             let fresh = self.rollout(request)?;
             if fresh.t != path.t || fresh.pen_down != path.pen_down {
-                return Err(continuation_error(format!(
+                return Err(rollout_error(format!(
                     "change {c}: the new request's rollout does not keep the running one's clock"
                 )));
             }
@@ -132,7 +128,7 @@ impl Skill {
             last_switch = Some(switch);
         }
         let Some(switch) = last_switch else {
-            return Err(continuation_error(
+            return Err(rollout_error(
                 "a continuation needs a change: the time and the new request".into(),
             ));
         };

@@ -46,7 +46,7 @@ impl Similarity {
     }
 }
 
-fn rollout_error(reason: String) -> LearnError {
+pub(crate) fn rollout_error(reason: String) -> LearnError {
     LearnError::Rollout { reason }
 }
 

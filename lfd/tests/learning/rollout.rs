@@ -119,25 +119,8 @@ fn explicit_start_and_goal_are_reached() {
         })
         .expect("rolls out");
     // Stroke 1 is the second pen-down run.
-    let runs: Vec<(usize, usize)> = {
-        let mut runs = Vec::new();
-        let mut begin = None;
-        for (i, &down) in traj.pen_down.iter().enumerate() {
-            match (down, begin) {
-                (true, None) => begin = Some(i),
-                (false, Some(b)) => {
-                    runs.push((b, i - 1));
-                    begin = None;
-                }
-                _ => {}
-            }
-        }
-        if let Some(b) = begin {
-            runs.push((b, traj.pen_down.len() - 1));
-        }
-        runs
-    };
-    let (a, b) = runs[1];
+    let stroke = traj.pen_down_runs()[1].clone();
+    let (a, b) = (stroke.start, stroke.end - 1);
     assert!(close(&traj.p[a], &[0.031, 0.07], 1e-12));
     assert!(close(&traj.p[b], &[0.075, 0.035], 2e-3), "{:?}", traj.p[b]);
     // The other strokes keep their learned (translated) start.

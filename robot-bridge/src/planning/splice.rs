@@ -23,8 +23,19 @@ pub const MIN_BLEND_S: f64 = 0.1;
 /// See [`MIN_BLEND_S`].
 pub const MAX_BLEND_S: f64 = 1.0;
 
-/// The blends tried, shortest first, s.
-const BLENDS_S: [f64; 8] = [MIN_BLEND_S, 0.15, 0.2, 0.25, 0.3, 0.45, 0.7, MAX_BLEND_S];
+/// The blends tried, shortest first, s: none first, for a continuation (it starts where the
+/// arm is, at its velocity); a moved sheet starts from [`MIN_BLEND_S`] (`BLENDS_S[1..]`).
+const BLENDS_S: [f64; 9] = [
+    0.0,
+    MIN_BLEND_S,
+    0.15,
+    0.2,
+    0.25,
+    0.3,
+    0.45,
+    0.7,
+    MAX_BLEND_S,
+];
 
 /// The old commands carried into the new ones over `steps` commands with a minimum-jerk
 /// weight (0 at the switch, 1 from `steps` on): position, velocity and acceleration are
@@ -145,7 +156,7 @@ pub fn splice_plane(
     check_switch(plan, from)?;
     let placed = Replacement {
         cause: "plane",
-        blends: &BLENDS_S,
+        blends: &BLENDS_S[1..],
         retarget: &|_: &mut Rest| {},
     };
     replace_rest(chain, plan, from, plane, settings, received, &placed)
@@ -209,25 +220,11 @@ pub fn splice_continuation(
     };
     let continued = Replacement {
         cause: "continue",
-        blends: &CONTINUATION_BLENDS_S,
+        blends: &BLENDS_S,
         retarget: &place,
     };
     replace_rest(chain, plan, from, plane, settings, received, &continued)
 }
-
-/// The blends tried for a continuation: none first (it starts where the arm is, at its
-/// velocity), then those of a moved sheet.
-const CONTINUATION_BLENDS_S: [f64; 9] = [
-    0.0,
-    MIN_BLEND_S,
-    0.15,
-    0.2,
-    0.25,
-    0.3,
-    0.45,
-    0.7,
-    MAX_BLEND_S,
-];
 
 /// What replaces the rest of a plan: what caused it (the report's `cause`), the blends to
 /// try (shortest first, s), and how the old rest's pen targets change (before they are

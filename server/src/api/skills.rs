@@ -232,18 +232,7 @@ pub(crate) async fn rollout(
     }
     match &request.robot {
         // The robot's verdict comes later: 202, and where to read it.
-        Some(robot) => Ok((
-            StatusCode::ACCEPTED,
-            [
-                (header::CONTENT_TYPE, "application/json".to_string()),
-                (
-                    header::LOCATION,
-                    format!("/v1/robots/{robot}/rollouts/{}", trajectory.rollout),
-                ),
-            ],
-            body,
-        )
-            .into_response()),
+        Some(robot) => Ok(sent_to_robot(robot, &trajectory.rollout, body)),
         None => Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response()),
     }
 }
@@ -315,21 +304,24 @@ async fn continue_rollout(
                 format!("the continuation was computed but could not be published: {e}"),
             )
         })?;
-    Ok((
+    Ok(sent_to_robot(&sent.robot, &continuation.rollout, body))
+}
+
+/// 202 with the trajectory `body` sent to `robot` as `rollout`, and where the robot's verdict
+/// is read.
+fn sent_to_robot(robot: &str, rollout: &str, body: String) -> Response {
+    (
         StatusCode::ACCEPTED,
         [
             (header::CONTENT_TYPE, "application/json".to_string()),
             (
                 header::LOCATION,
-                format!(
-                    "/v1/robots/{}/rollouts/{}",
-                    sent.robot, continuation.rollout
-                ),
+                format!("/v1/robots/{robot}/rollouts/{rollout}"),
             ),
         ],
         body,
     )
-        .into_response())
+        .into_response()
 }
 
 /// The latest learned skill of `id`, parsed (cached per model).
