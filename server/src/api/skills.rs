@@ -170,7 +170,7 @@ pub(crate) async fn get_model(
     request_body = RolloutRequest,
     responses((status = 200, description = "The trajectory (quill.trajectory/1), also published on Zenoh", body = Object),
               (status = 202, description = "Sent to `robot`: the trajectory, with `Location: /v1/robots/{robot}/rollouts/{rollout}`, where the bridge's verdict (`accepted` with its report, or `rejected` with its reason) can be read, or waited for with `?wait=S`. With `continue`: the continuation of that running rollout, sent to its robot under the same id (the bridge reports `adjusted` or `adjust_refused`)", body = Object),
-              (status = 404, description = "Not found (the skill, or with `continue` the rollout)", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
+              (status = 404, description = "Not found", body = problem::Problem), (status = 409, description = "Conflicts with the stored state", body = problem::Problem), (status = 422, description = "Invalid content", body = problem::Problem), (status = 503, description = "Unavailable", body = problem::Problem)))]
 pub(crate) async fn rollout(
     State(state): Shared,
     StoredSkill(stored): StoredSkill,
@@ -247,9 +247,10 @@ async fn continue_rollout(
     continuation: quill_wire::rollout::Continuation,
     request: RolloutRequest,
 ) -> Result<Response, ApiError> {
+    // 422, not 404: the skill in the path exists; what is wrong is the body's rollout.
     let sent = state.sent.get(&continuation.rollout).ok_or_else(|| {
         ApiError::new(
-            StatusCode::NOT_FOUND,
+            StatusCode::UNPROCESSABLE_ENTITY,
             format!(
                 "rollout {:?} was not sent to a robot by this server, or is forgotten (it \
                  remembers the latest {} since it started)",

@@ -389,7 +389,7 @@ async fn a_rollout_sent_to_a_robot_is_continued_under_its_own_id() {
 
     // What cannot be continued.
     let unknown = serde_json::json!({"continue": {"rollout": "nobody", "t": 0.5}}).to_string();
-    assert_problem(&post(c, &url, &unknown).await, 404, "not sent to a robot");
+    assert_problem(&post(c, &url, &unknown).await, 422, "not sent to a robot");
     let slower = change(serde_json::json!({"duration": 2.0}));
     assert_problem(&post(c, &url, &slower).await, 422, "cannot change");
     let elsewhere = change(serde_json::json!({"robot": "panda"}));
